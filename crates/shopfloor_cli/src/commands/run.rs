@@ -1,0 +1,131 @@
+//! `shopfloor run`: a seeded batch of episodes, a progress bar, a per-episode table and a
+//! summary (or JSON).
+
+use std::io::Write;
+
+use anyhow::Context;
+use clap::Args;
+use serde::Serialize;
+use shopfloor_core::episode::{EpisodeResult, run_episode};
+use shopfloor_report::Table;
+use shopfloor_report::progress::bar;
+use shopfloor_report::stats::{mean_interval, wilson};
+
+use crate::policies::PolicySpec;
+
+/// Arguments of `shopfloor run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Scenario file or bundled name (factory, factory_people, corridor); default factory.
+    pub scenario: Option<String>,
+    /// Policy: scripted, random or checkpoint:PATH.
+    #[arg(long, default_value = "scripted")]
+    pub policy: PolicySpec,
+    /// Number of episodes.
+    #[arg(long, default_value_t = 10)]
+    pub episodes: u64,
+    /// Seed; episodes 0..N of this seed are run (default: the scenario's seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Print JSON instead of tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Serialize)]
+struct Summary {
+    scenario: String,
+    policy: String,
+    seed: u64,
+    episodes: u64,
+    success_rate: f64,
+    success_ci: (f64, f64),
+    mean_reward: f64,
+    reward_ci: (f64, f64),
+    mean_steps: f64,
+    mean_gates_passed: f64,
+    collisions: u64,
+    misses: u64,
+    timeouts: u64,
+}
+
+#[derive(Debug, Serialize)]
+struct Report {
+    summary: Summary,
+    episodes: Vec<EpisodeResult>,
+}
+
+/// Runs the command.
+pub fn run(args: RunArgs) -> anyhow::Result<()> {
+    let scenario = super::load_scenario(args.scenario.as_deref())?;
+    let seed = args.seed.unwrap_or(scenario.seed);
+    let name = scenario.name.clone();
+    let mut env = crate::standard_plugins()
+        .build(scenario)
+        .context("building the environment")?;
+    let mut policy = args.policy.instantiate()?;
+    let pb = bar(args.episodes, "episodes");
+    let mut results = Vec::new();
+    for e in 0..args.episodes {
+        let r = run_episode(&mut env, policy.as_mut(), seed, e, false, &mut ());
+        pb.set_message(format!("last: {}", r.outcome.label()));
+        pb.inc(1);
+        results.push(r);
+    }
+    pb.finish_and_clear();
+
+    let n = results.len() as u64;
+    let successes = results.iter().filter(|r| r.success()).count() as u64;
+    let rewards: Vec<f64> = results.iter().map(|r| r.reward).collect();
+    let sr = wilson(successes, n);
+    let rw = mean_interval(&rewards);
+    let count = |f: &dyn Fn(&EpisodeResult) -> bool| results.iter().filter(|r| f(r)).count() as u64;
+    let summary = Summary {
+        scenario: name,
+        policy: policy.name(),
+        seed,
+        episodes: n,
+        success_rate: sr.value,
+        success_ci: (sr.lo, sr.hi),
+        mean_reward: rw.value,
+        reward_ci: (rw.lo, rw.hi),
+        mean_steps: results.iter().map(|r| r.steps as f64).sum::<f64>() / n.max(1) as f64,
+        mean_gates_passed: results.iter().map(|r| r.gates_passed as f64).sum::<f64>()
+            / n.max(1) as f64,
+        collisions: count(&|r| r.collision.is_some()),
+        misses: count(&|r| matches!(r.outcome, shopfloor_core::mission::Outcome::MissedGate { .. })),
+        timeouts: count(&|r| r.outcome == shopfloor_core::mission::Outcome::TimeLimit),
+    };
+    let mut out = std::io::stdout().lock();
+    if args.json {
+        serde_json::to_writer_pretty(&mut out, &Report { summary, episodes: results })?;
+        writeln!(out)?;
+        return Ok(());
+    }
+    let mut t = Table::new(["episode", "outcome", "reward", "steps", "gates", "path (m)"]);
+    for r in &results {
+        t.row([
+            r.episode.to_string(),
+            r.outcome.label(),
+            format!("{:.2}", r.reward),
+            r.steps.to_string(),
+            format!("{}/{}", r.gates_passed, env.scenario().gates.len()),
+            format!("{:.1}", r.path_length),
+        ]);
+    }
+    writeln!(out, "{t}")?;
+    let mut s = Table::new(["metric", "value"]);
+    s.row(["scenario", &summary.scenario])
+        .row(["policy", &summary.policy])
+        .row(["seed", &summary.seed.to_string()])
+        .row(["episodes", &n.to_string()])
+        .row(["success rate (95% CI)", &sr.fmt_percent()])
+        .row(["mean reward (95% CI)", &rw.fmt(2)])
+        .row(["mean steps", &format!("{:.1}", summary.mean_steps)])
+        .row(["mean gates passed", &format!("{:.2}", summary.mean_gates_passed)])
+        .row(["collisions", &summary.collisions.to_string()])
+        .row(["missed gates", &summary.misses.to_string()])
+        .row(["timeouts", &summary.timeouts.to_string()]);
+    writeln!(out, "{s}")?;
+    Ok(())
+}

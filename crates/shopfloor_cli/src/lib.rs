@@ -1,0 +1,77 @@
+//! # shopfloor_cli
+//!
+//! The `shopfloor` command line: `run`, `snapshot`, `train`, `experiment`, `eval`, `replay`,
+//! `merge`, `detector`. Exit code 0 on success, 1 when a run fails, 2 for bad input (a broken
+//! scenario, experiment or checkpoint, or a bad argument), always with a message that says
+//! where the problem is.
+
+mod commands;
+pub mod plugins;
+pub mod policies;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+pub use plugins::standard_plugins;
+
+/// Marks an error as the user's input being wrong (exit code 2).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct BadInput(pub String);
+
+/// shopfloor: simulate, train and evaluate autonomous mobile robots on an industrial floor.
+#[derive(Debug, Parser)]
+#[command(name = "shopfloor", version, about, long_about = None)]
+pub struct Cli {
+    /// Log level filter (also RUST_LOG), e.g. `info`, `debug`, `shopfloor_learn=debug`.
+    #[arg(long, global = true, default_value = "warn")]
+    pub log: String,
+    #[command(subcommand)]
+    command: commands::Command,
+}
+
+/// Whether an error is the user's input being wrong.
+fn is_bad_input(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.is::<BadInput>()
+            || c.is::<shopfloor_core::scenario::ScenarioError>()
+            || matches!(
+                c.downcast_ref::<shopfloor_core::EnvError>(),
+                Some(shopfloor_core::EnvError::Build(_))
+            )
+    })
+}
+
+fn init_logging(level: &str) {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(level));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}
+
+/// Runs the CLI with the process arguments.
+pub fn main_entry() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = e.exit_code();
+            let _ = e.print();
+            return ExitCode::from(code as u8);
+        }
+    };
+    init_logging(&cli.log);
+    match commands::dispatch(cli.command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            if is_bad_input(&e) {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
+        }
+    }
+}

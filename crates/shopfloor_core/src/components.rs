@@ -1,0 +1,257 @@
+//! The ECS vocabulary: components of the robot, people and static solids, and the resources
+//! every plugin shares (scenario, clock, commands, collisions, episode metrics).
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use bevy_ecs::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::floor_map::SolidKind;
+use crate::scenario::Scenario;
+
+/// A planar pose: position in metres, heading in radians counter-clockwise from +x.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Component, Serialize, Deserialize)]
+pub struct Pose2 {
+    /// x, metres.
+    pub x: f64,
+    /// y, metres.
+    pub y: f64,
+    /// Heading, radians in `(-pi, pi]`.
+    pub theta: f64,
+}
+
+impl Pose2 {
+    /// Position as a vector.
+    pub fn position(&self) -> crate::geometry::Vec2 {
+        crate::geometry::Vec2::new(self.x, self.y)
+    }
+}
+
+/// Marks the robot entity.
+#[derive(Debug, Clone, Copy, Default, Component)]
+pub struct Robot;
+
+/// The robot's body velocity after limits: linear m/s and angular rad/s.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Component)]
+pub struct BodyVelocity {
+    /// Linear velocity along the heading, m/s.
+    pub v: f64,
+    /// Angular velocity, rad/s.
+    pub w: f64,
+}
+
+/// Wheel state of a differential-drive robot, integrated by the physics step.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Component)]
+pub struct Wheels {
+    /// Left wheel rotation since the episode began, radians.
+    pub left_angle: f64,
+    /// Right wheel rotation since the episode began, radians.
+    pub right_angle: f64,
+    /// Left wheel rate over the last sub-step, rad/s.
+    pub left_rate: f64,
+    /// Right wheel rate over the last sub-step, rad/s.
+    pub right_rate: f64,
+}
+
+/// The command a policy proposes for this tick (written in `SimSystems::Decide`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Component)]
+pub struct ProposedCommand {
+    /// Index into the scenario's action table, when the command came from one.
+    pub action: Option<usize>,
+    /// Linear velocity, m/s.
+    pub v: f64,
+    /// Angular velocity, rad/s.
+    pub w: f64,
+}
+
+/// The final command after arbitration (written in `SimSystems::Arbitrate`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Component)]
+pub struct DriveCommand {
+    /// Linear velocity, m/s.
+    pub v: f64,
+    /// Angular velocity, rad/s.
+    pub w: f64,
+    /// Whether an arbiter overrode the proposed command this tick.
+    pub overridden: bool,
+}
+
+/// A command an arbiter imposes this tick instead of the proposed one (written in
+/// `SimSystems::Arbitrate`, consumed in `SimSystems::Actuate`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Component)]
+pub struct CommandOverride(pub Option<(f64, f64)>);
+
+/// Robot poses over the current tick: the pose before it and after each physics sub-step.
+/// The mission reads it to find gate crossings exactly.
+#[derive(Debug, Clone, Default, Component)]
+pub struct TickPath {
+    /// Poses in order; the first is the pose at the start of the tick.
+    pub poses: Vec<Pose2>,
+}
+
+/// A person walking on the floor.
+#[derive(Debug, Clone, Copy, PartialEq, Component)]
+pub struct Person {
+    /// Index among the scenario's people.
+    pub index: usize,
+    /// Body radius, metres.
+    pub radius: f64,
+    /// Body height, metres.
+    pub height: f64,
+}
+
+/// A planar velocity in the world frame, m/s (used by people).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Component)]
+pub struct PlanarVelocity {
+    /// x component.
+    pub x: f64,
+    /// y component.
+    pub y: f64,
+}
+
+/// A static solid entity (wall, obstacle or post); its geometry is `FloorMap::solids[index]`.
+#[derive(Debug, Clone, Copy, PartialEq, Component)]
+pub struct StaticSolid {
+    /// Index into `FloorMap::solids`.
+    pub index: usize,
+    /// What it is.
+    pub kind: SolidKind,
+}
+
+/// A workstation gate entity.
+#[derive(Debug, Clone, Copy, PartialEq, Component)]
+pub struct Workstation {
+    /// Position in the mission order.
+    pub index: usize,
+}
+
+/// The scenario this world was built from.
+#[derive(Debug, Clone, Resource)]
+pub struct ScenarioConfig(pub Arc<Scenario>);
+
+/// Simulation time: control steps since reset and the fixed step lengths.
+#[derive(Debug, Clone, Copy, PartialEq, Resource)]
+pub struct SimClock {
+    /// Control steps taken in this episode.
+    pub step: u32,
+    /// Seconds of simulated time in this episode.
+    pub time: f64,
+    /// Seconds per control step.
+    pub control_period: f64,
+    /// Physics sub-steps per control step.
+    pub substeps: u32,
+}
+
+impl SimClock {
+    /// Seconds per physics sub-step.
+    pub fn substep_dt(&self) -> f64 {
+        self.control_period / self.substeps as f64
+    }
+}
+
+/// The action the Env API was asked to take this tick.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Resource)]
+pub struct PendingAction(pub Option<usize>);
+
+/// Which way the robot was facing the thing it hit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum ContactSide {
+    /// Within 60 degrees of the heading.
+    Front,
+    /// Between 60 and 120 degrees.
+    Side,
+    /// Beyond 120 degrees.
+    Rear,
+}
+
+/// What the robot collided with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum CollisionKind {
+    /// A wall.
+    Wall,
+    /// An obstacle.
+    Obstacle,
+    /// A gate post.
+    Post,
+    /// A person.
+    Person,
+}
+
+impl CollisionKind {
+    /// The kind of a collision with a solid.
+    pub fn of(kind: SolidKind) -> Option<Self> {
+        match kind {
+            SolidKind::Wall(_) => Some(CollisionKind::Wall),
+            SolidKind::Obstacle(_) => Some(CollisionKind::Obstacle),
+            SolidKind::Post { .. } => Some(CollisionKind::Post),
+            SolidKind::Person(_) => Some(CollisionKind::Person),
+            SolidKind::Robot => None,
+        }
+    }
+
+    /// Lower-case name used in CSV columns.
+    pub fn name(self) -> &'static str {
+        match self {
+            CollisionKind::Wall => "wall",
+            CollisionKind::Obstacle => "obstacle",
+            CollisionKind::Post => "post",
+            CollisionKind::Person => "person",
+        }
+    }
+
+    /// All kinds, in column order.
+    pub const ALL: [CollisionKind; 4] = [
+        CollisionKind::Wall,
+        CollisionKind::Obstacle,
+        CollisionKind::Post,
+        CollisionKind::Person,
+    ];
+}
+
+/// A contact between the robot and something, found by the physics step.
+#[derive(Debug, Clone, Copy, PartialEq, Message, Serialize, Deserialize)]
+pub struct Collision {
+    /// What was hit.
+    pub kind: CollisionKind,
+    /// The exact solid or person.
+    #[serde(skip)]
+    pub other: Option<SolidKind>,
+    /// Which side of the robot the contact is on.
+    pub side: ContactSide,
+    /// Robot speed toward the other body at contact, m/s (positive: the robot drove into it).
+    pub robot_closing_speed: f64,
+    /// The other body's speed toward the robot at contact, m/s (people only).
+    pub other_closing_speed: f64,
+    /// Simulation time of the contact, s.
+    pub time: f64,
+}
+
+/// Named per-episode metrics contributed by plugins (localisation error, safety counters, ...).
+/// Ordered by name, so reports are deterministic.
+#[derive(Debug, Clone, Default, PartialEq, Resource)]
+pub struct EpisodeMetrics {
+    /// Robot path length so far, metres.
+    pub path_length: f64,
+    /// The first collision of the episode, if any.
+    pub collision: Option<Collision>,
+    /// Plugin metrics by name.
+    pub values: BTreeMap<String, f64>,
+}
+
+impl EpisodeMetrics {
+    /// Sets a named metric.
+    pub fn set(&mut self, name: &str, value: f64) {
+        self.values.insert(name.to_string(), value);
+    }
+    /// Adds to a named metric (starting from 0).
+    pub fn add(&mut self, name: &str, value: f64) {
+        *self.values.entry(name.to_string()).or_insert(0.0) += value;
+    }
+    /// Keeps the minimum of a named metric.
+    pub fn min(&mut self, name: &str, value: f64) {
+        let e = self.values.entry(name.to_string()).or_insert(value);
+        if value < *e {
+            *e = value;
+        }
+    }
+}

@@ -1,0 +1,254 @@
+//! The core plugin: the shared resources, the robot and static entities, and the systems of the
+//! world itself (action to command, command commit, physics, mission, message upkeep).
+
+use bevy_ecs::message::Messages;
+use bevy_ecs::prelude::*;
+use rand::RngExt;
+
+use crate::components::*;
+use crate::floor_map::FloorMap;
+use crate::geometry::{Vec2, v2, wrap_angle};
+use crate::mission::{MissionState, mission_system};
+use crate::physics::{Physics, physics_step};
+use crate::rng::RngStreams;
+use crate::scenario::{Scenario, Start};
+use crate::schedule::{Plugin, ResetSystems, SimBuilder, SimSystems};
+
+/// Resources, entities and systems every environment has. Added by [`SimBuilder::new`].
+///
+/// Tick systems:
+/// 1. [`SimSystems::Decide`]: the Env API's action becomes the robot's `ProposedCommand`.
+/// 2. [`SimSystems::Actuate`]: the proposal, or an arbiter's `CommandOverride`, becomes `DriveCommand`.
+/// 3. [`SimSystems::Physics`]: [`physics_step`].
+/// 4. [`SimSystems::Mission`]: [`mission_system`].
+/// 5. [`SimSystems::Record`]: collision messages are rotated.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CorePlugin;
+
+impl Plugin for CorePlugin {
+    fn build(&self, sim: &mut SimBuilder) {
+        let scenario = sim.scenario_arc();
+        let map = FloorMap::from_scenario(&scenario);
+        let people: Vec<(f64, f64)> = (0..scenario.people.count)
+            .map(|_| (scenario.people.radius, scenario.people.height))
+            .collect();
+        let physics = Physics::new(
+            &map,
+            scenario.robot.footprint_radius,
+            scenario.robot.height,
+            &people,
+        );
+        let start = initial_pose(&scenario);
+        sim.insert_resource(MissionState::new(&map, start.position()))
+            .insert_resource(physics)
+            .insert_resource(SimClock {
+                step: 0,
+                time: 0.0,
+                control_period: scenario.timing.control_period,
+                substeps: scenario.timing.physics_substeps,
+            })
+            .insert_resource(RngStreams::new(scenario.seed, 0))
+            .insert_resource(ScenarioConfig(scenario.clone()))
+            .init_resource::<EpisodeMetrics>()
+            .init_resource::<PendingAction>()
+            .init_resource::<Messages<Collision>>();
+
+        let world = sim.world_mut();
+        for (i, solid) in map.solids.iter().enumerate() {
+            world.spawn(StaticSolid {
+                index: i,
+                kind: solid.kind,
+            });
+        }
+        for i in 0..map.gates.len() {
+            world.spawn(Workstation { index: i });
+        }
+        world.spawn((
+            Robot,
+            start,
+            BodyVelocity::default(),
+            Wheels::default(),
+            ProposedCommand::default(),
+            CommandOverride::default(),
+            DriveCommand::default(),
+            TickPath::default(),
+        ));
+        world.insert_resource(map);
+
+        sim.add_reset_systems(ResetSystems::Clear, clear_episode)
+            .add_reset_systems(ResetSystems::Spawn, spawn_robot)
+            .add_reset_systems(ResetSystems::Init, (sync_physics, init_mission).chain())
+            .add_systems(SimSystems::Decide, apply_pending_action)
+            .add_systems(SimSystems::Actuate, commit_command)
+            .add_systems(SimSystems::Physics, physics_step)
+            .add_systems(SimSystems::Mission, mission_system)
+            .add_systems(SimSystems::Record, rotate_messages);
+        sim.add_plugin(crate::people::PeoplePlugin);
+    }
+}
+
+/// The start pose without randomness (a fixed pose, or the centre of the spawn region).
+fn initial_pose(s: &Scenario) -> Pose2 {
+    match &s.robot.start {
+        Start::Pose {
+            position,
+            heading_deg,
+        } => Pose2 {
+            x: position.0,
+            y: position.1,
+            theta: wrap_angle(heading_deg.to_radians()),
+        },
+        Start::Region {
+            min,
+            max,
+            heading_deg,
+        } => Pose2 {
+            x: (min.0 + max.0) * 0.5,
+            y: (min.1 + max.1) * 0.5,
+            theta: wrap_angle(((heading_deg.0 + heading_deg.1) * 0.5).to_radians()),
+        },
+    }
+}
+
+/// Draws the robot's start pose for an episode from the `spawn` stream.
+pub fn sample_start(s: &Scenario, map: &FloorMap, streams: &RngStreams) -> Pose2 {
+    match &s.robot.start {
+        Start::Pose { .. } => initial_pose(s),
+        Start::Region {
+            min,
+            max,
+            heading_deg,
+        } => {
+            let mut rng = streams.stream("spawn");
+            let r = s.robot.footprint_radius;
+            let draw = |rng: &mut crate::rng::SimRng, lo: f64, hi: f64| {
+                if hi > lo { rng.random_range(lo..hi) } else { lo }
+            };
+            for _ in 0..10_000 {
+                let p = Vec2::new(draw(&mut rng, min.0, max.0), draw(&mut rng, min.1, max.1));
+                let h = draw(&mut rng, heading_deg.0, heading_deg.1);
+                if map.is_free(p, r) {
+                    return Pose2 {
+                        x: p.x,
+                        y: p.y,
+                        theta: wrap_angle(h.to_radians()),
+                    };
+                }
+            }
+            // Validation guarantees free space; a deterministic fallback keeps this total.
+            let c = (v2(*min) + v2(*max)) * 0.5;
+            Pose2 {
+                x: c.x,
+                y: c.y,
+                theta: wrap_angle(heading_deg.0.to_radians()),
+            }
+        }
+    }
+}
+
+fn clear_episode(
+    mut metrics: ResMut<EpisodeMetrics>,
+    mut messages: ResMut<Messages<Collision>>,
+    mut robot: Query<
+        (
+            &mut BodyVelocity,
+            &mut Wheels,
+            &mut ProposedCommand,
+            &mut CommandOverride,
+            &mut DriveCommand,
+            &mut TickPath,
+        ),
+        With<Robot>,
+    >,
+) {
+    *metrics = EpisodeMetrics::default();
+    messages.clear();
+    for (mut v, mut w, mut p, mut o, mut c, mut path) in &mut robot {
+        *v = BodyVelocity::default();
+        *w = Wheels::default();
+        *p = ProposedCommand::default();
+        *o = CommandOverride::default();
+        *c = DriveCommand::default();
+        path.poses.clear();
+    }
+}
+
+fn spawn_robot(
+    scenario: Res<ScenarioConfig>,
+    map: Res<FloorMap>,
+    streams: Res<RngStreams>,
+    mut robot: Query<&mut Pose2, With<Robot>>,
+) {
+    let start = sample_start(&scenario.0, &map, &streams);
+    for mut pose in &mut robot {
+        *pose = start;
+    }
+}
+
+/// Moves every collider to its entity's pose and refreshes the broad phase.
+fn sync_physics(
+    mut physics: ResMut<Physics>,
+    robot: Query<&Pose2, With<Robot>>,
+    people: Query<(&Person, &Pose2), Without<Robot>>,
+) {
+    for pose in &robot {
+        physics.set_robot_pose(*pose);
+    }
+    for (person, pose) in &people {
+        physics.set_person_position(person.index, pose.position());
+    }
+    physics.refresh();
+}
+
+fn init_mission(
+    map: Res<FloorMap>,
+    mut mission: ResMut<MissionState>,
+    mut robot: Query<(&Pose2, &mut TickPath), With<Robot>>,
+) {
+    if let Ok((pose, mut path)) = robot.single_mut() {
+        *mission = MissionState::new(&map, pose.position());
+        path.poses.clear();
+        path.poses.push(*pose);
+    }
+}
+
+fn apply_pending_action(
+    scenario: Res<ScenarioConfig>,
+    pending: Res<PendingAction>,
+    mut robot: Query<&mut ProposedCommand, With<Robot>>,
+) {
+    let Some(a) = pending.0 else { return };
+    let Some(spec) = scenario.0.actions.get(a) else {
+        return;
+    };
+    for mut cmd in &mut robot {
+        *cmd = ProposedCommand {
+            action: Some(a),
+            v: spec.v,
+            w: spec.w,
+        };
+    }
+}
+
+fn commit_command(
+    mut robot: Query<(&ProposedCommand, &mut CommandOverride, &mut DriveCommand), With<Robot>>,
+) {
+    for (proposed, mut over, mut cmd) in &mut robot {
+        *cmd = match over.0.take() {
+            Some((v, w)) => DriveCommand {
+                v,
+                w,
+                overridden: true,
+            },
+            None => DriveCommand {
+                v: proposed.v,
+                w: proposed.w,
+                overridden: false,
+            },
+        };
+    }
+}
+
+fn rotate_messages(mut messages: ResMut<Messages<Collision>>) {
+    messages.update();
+}

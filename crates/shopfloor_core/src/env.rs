@@ -1,0 +1,327 @@
+//! The Env API, with Gymnasium's meaning: `reset(seed) -> (observation, info)` and
+//! `step(action) -> Step { observation, reward, terminated, truncated, info }`, where
+//! terminated is the task's end (success, collision, missed gate) and truncated the episode
+//! limit, decided in one place (`mission_system`).
+//!
+//! An `Env` is one bevy_ecs `World` and its schedules; it is `Send`, so rayon can step many.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use bevy_ecs::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::components::{
+    BodyVelocity, Collision, EpisodeMetrics, PendingAction, Pose2, Robot, SimClock,
+};
+use crate::floor_map::FloorMap;
+use crate::mission::{MissionState, Outcome};
+use crate::observation::{Observation, ObservationLayout};
+use crate::rng::RngStreams;
+use crate::scenario::Scenario;
+use crate::spaces::{Space, Value};
+
+/// Errors of the Env API.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EnvError {
+    /// `step` before the first `reset`.
+    #[error("step called before reset: call reset(seed) first")]
+    NotReset,
+    /// `step` after the episode ended.
+    #[error("step called after the episode ended ({0}): call reset first")]
+    EpisodeOver(String),
+    /// An action outside the action space.
+    #[error("action {action} is outside the action space Discrete({n})")]
+    InvalidAction {
+        /// The action given.
+        action: usize,
+        /// Number of actions.
+        n: usize,
+    },
+    /// The plugins do not make a working environment.
+    #[error("cannot build the environment: {0}")]
+    Build(String),
+}
+
+/// What `reset` and `step` report besides the observation.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Info {
+    /// Control steps taken in this episode.
+    pub step: u32,
+    /// Simulated seconds in this episode.
+    pub time: f64,
+    /// How the episode ended, once it has.
+    pub outcome: Option<Outcome>,
+    /// Gates passed in order.
+    pub gates_passed: usize,
+    /// Total gates of the mission.
+    pub gates_total: usize,
+    /// Robot path length, metres.
+    pub path_length: f64,
+    /// Sum of rewards so far.
+    pub episode_reward: f64,
+    /// The collision that ended the episode, if one did.
+    pub collision: Option<Collision>,
+    /// Plugin metrics (localisation error, safety counters, ...), by name.
+    pub metrics: BTreeMap<String, f64>,
+}
+
+/// The result of one `step`.
+#[derive(Debug)]
+pub struct Step<'a> {
+    /// The observation after the step.
+    pub observation: &'a Observation,
+    /// Reward of the step.
+    pub reward: f64,
+    /// The task ended (success, collision, missed gate).
+    pub terminated: bool,
+    /// The episode limit was reached.
+    pub truncated: bool,
+    /// Episode information after the step.
+    pub info: &'a Info,
+}
+
+/// Ground truth about the robot and mission, for scripted policies and recorders.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Truth {
+    /// True pose.
+    pub pose: Pose2,
+    /// True body velocity `(v, w)`.
+    pub velocity: (f64, f64),
+    /// Index of the next gate.
+    pub next_gate: usize,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Status {
+    NeedsReset,
+    Running,
+    Done,
+}
+
+/// A simulation environment.
+pub struct Env {
+    world: World,
+    tick: Schedule,
+    reset: Schedule,
+    scenario: Arc<Scenario>,
+    plugins: Vec<String>,
+    status: Status,
+    seed: Option<u64>,
+    episode: u64,
+    observation_space: Space,
+    action_space: Space,
+    info: Info,
+}
+
+impl Env {
+    pub(crate) fn from_parts(
+        world: World,
+        tick: Schedule,
+        reset: Schedule,
+        scenario: Arc<Scenario>,
+        plugins: Vec<String>,
+    ) -> Self {
+        let observation_space = world.resource::<ObservationLayout>().space();
+        let action_space = Space::Discrete {
+            n: scenario.actions.len(),
+        };
+        Self {
+            world,
+            tick,
+            reset,
+            scenario,
+            plugins,
+            status: Status::NeedsReset,
+            seed: None,
+            episode: 0,
+            observation_space,
+            action_space,
+            info: Info::default(),
+        }
+    }
+
+    /// Starts an episode. With a seed, the episode index restarts at 0; without one, the next
+    /// episode of the current seed begins (the scenario's seed before any was given).
+    pub fn reset(&mut self, seed: Option<u64>) -> (&Observation, &Info) {
+        match (seed, self.seed) {
+            (Some(s), _) => {
+                self.seed = Some(s);
+                self.episode = 0;
+            }
+            (None, Some(_)) => self.episode += 1,
+            (None, None) => {
+                self.seed = Some(self.scenario.seed);
+                self.episode = 0;
+            }
+        }
+        self.reset_episode(self.seed.unwrap_or(self.scenario.seed), self.episode)
+    }
+
+    /// Starts episode `episode` of `seed` directly (what replay keys name).
+    pub fn reset_episode(&mut self, seed: u64, episode: u64) -> (&Observation, &Info) {
+        self.seed = Some(seed);
+        self.episode = episode;
+        self.world.insert_resource(RngStreams::new(seed, episode));
+        self.world.insert_resource(PendingAction(None));
+        {
+            let mut clock = self.world.resource_mut::<SimClock>();
+            clock.step = 0;
+            clock.time = 0.0;
+        }
+        self.reset.run(&mut self.world);
+        self.status = Status::Running;
+        self.refresh_info();
+        (self.world.resource::<Observation>(), &self.info)
+    }
+
+    /// Advances one control step with action index `action`.
+    pub fn step(&mut self, action: usize) -> Result<Step<'_>, EnvError> {
+        match self.status {
+            Status::NeedsReset => return Err(EnvError::NotReset),
+            Status::Done => {
+                return Err(EnvError::EpisodeOver(
+                    self.info
+                        .outcome
+                        .map(|o| o.label())
+                        .unwrap_or_else(|| "ended".into()),
+                ));
+            }
+            Status::Running => {}
+        }
+        let n = self.scenario.actions.len();
+        if action >= n {
+            return Err(EnvError::InvalidAction { action, n });
+        }
+        self.world.resource_mut::<PendingAction>().0 = Some(action);
+        {
+            let mut clock = self.world.resource_mut::<SimClock>();
+            clock.step += 1;
+            clock.time = clock.step as f64 * clock.control_period;
+        }
+        self.tick.run(&mut self.world);
+        self.refresh_info();
+        let mission = self.world.resource::<MissionState>();
+        let (reward, terminated, truncated) =
+            (mission.step_reward, mission.terminated(), mission.truncated());
+        if terminated || truncated {
+            self.status = Status::Done;
+        }
+        Ok(Step {
+            observation: self.world.resource::<Observation>(),
+            reward,
+            terminated,
+            truncated,
+            info: &self.info,
+        })
+    }
+
+    fn refresh_info(&mut self) {
+        let clock = *self.world.resource::<SimClock>();
+        let mission = self.world.resource::<MissionState>();
+        let metrics = self.world.resource::<EpisodeMetrics>();
+        self.info = Info {
+            step: clock.step,
+            time: clock.time,
+            outcome: mission.outcome,
+            gates_passed: mission.gates_passed(),
+            gates_total: self.scenario.gates.len(),
+            path_length: metrics.path_length,
+            episode_reward: mission.total_reward,
+            collision: metrics.collision,
+            metrics: metrics.values.clone(),
+        };
+    }
+
+    /// The current observation.
+    pub fn observation(&self) -> &Observation {
+        self.world.resource::<Observation>()
+    }
+
+    /// The current info.
+    pub fn info(&self) -> &Info {
+        &self.info
+    }
+
+    /// Whether the current episode has ended (or none has started).
+    pub fn is_done(&self) -> bool {
+        self.status != Status::Running
+    }
+
+    /// The observation space: `Dict { image: Box(0, 1, [3, 64, 64]), vector: Box }`.
+    pub fn observation_space(&self) -> &Space {
+        &self.observation_space
+    }
+
+    /// The action space: `Discrete(actions.len())`.
+    pub fn action_space(&self) -> &Space {
+        &self.action_space
+    }
+
+    /// The observation as a space value (for membership checks).
+    pub fn observation_value(&self) -> Value {
+        let obs = self.observation();
+        let mut items = Vec::new();
+        if self.observation_space.get("image").is_some() {
+            items.push(("image".to_string(), Value::Box(obs.image.clone())));
+        }
+        items.push(("vector".to_string(), Value::Box(obs.vector.clone())));
+        Value::Dict(items)
+    }
+
+    /// The scenario.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The scenario, shared.
+    pub fn scenario_arc(&self) -> Arc<Scenario> {
+        self.scenario.clone()
+    }
+
+    /// The static floor map.
+    pub fn floor_map(&self) -> &FloorMap {
+        self.world.resource::<FloorMap>()
+    }
+
+    /// The plugins this environment was built from.
+    pub fn plugins(&self) -> &[String] {
+        &self.plugins
+    }
+
+    /// Seed and episode index of the current episode.
+    pub fn episode_id(&self) -> (u64, u64) {
+        (self.seed.unwrap_or(self.scenario.seed), self.episode)
+    }
+
+    /// The streams of the current episode.
+    pub fn streams(&self) -> RngStreams {
+        *self.world.resource::<RngStreams>()
+    }
+
+    /// Ground truth about the robot.
+    pub fn truth(&self) -> Truth {
+        let mut q = self
+            .world
+            .try_query_filtered::<(&Pose2, &BodyVelocity), With<Robot>>()
+            .expect("the core plugin registers the robot components");
+        let (pose, vel) = q
+            .single(&self.world)
+            .expect("the core plugin spawns one robot");
+        Truth {
+            pose: *pose,
+            velocity: (vel.v, vel.w),
+            next_gate: self.world.resource::<MissionState>().next_gate,
+        }
+    }
+
+    /// The world, for plugins and recorders.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// The world, mutably (for tests and tools that place things by hand).
+    pub fn world_mut(&mut self) -> &mut World {
+        &mut self.world
+    }
+}

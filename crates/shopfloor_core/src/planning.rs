@@ -1,0 +1,287 @@
+//! Grid path planning on the floor map: a clearance grid (distance to the nearest solid or
+//! floor edge at each cell centre), A* over 8-connected cells with a comfort cost near
+//! obstacles, and string-pulling so that paths are few straight segments. Used by the scripted
+//! gate follower and by the pedestrian models.
+
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+use crate::floor_map::FloorMap;
+use crate::geometry::Vec2;
+
+/// Distance to the nearest solid (or floor edge) at the centre of every grid cell.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClearanceGrid {
+    /// Cell size, metres.
+    pub resolution: f64,
+    /// Cells along x.
+    pub width: usize,
+    /// Cells along y.
+    pub height: usize,
+    clearance: Vec<f32>,
+}
+
+impl ClearanceGrid {
+    /// Computes the grid for a floor map.
+    pub fn new(map: &FloorMap, resolution: f64) -> Self {
+        let width = (map.size.x / resolution).ceil().max(1.0) as usize;
+        let height = (map.size.y / resolution).ceil().max(1.0) as usize;
+        let mut clearance = Vec::with_capacity(width * height);
+        for j in 0..height {
+            for i in 0..width {
+                let p = Vec2::new((i as f64 + 0.5) * resolution, (j as f64 + 0.5) * resolution);
+                let edge = p.x.min(p.y).min(map.size.x - p.x).min(map.size.y - p.y);
+                clearance.push(map.clearance(p).min(edge) as f32);
+            }
+        }
+        Self {
+            resolution,
+            width,
+            height,
+            clearance,
+        }
+    }
+
+    /// A copy in which thin virtual walls along `segments` block passage (clearance is the
+    /// distance to the nearest real solid or virtual segment).
+    pub fn with_virtual_walls(&self, segments: &[(Vec2, Vec2)]) -> Self {
+        let mut out = self.clone();
+        for j in 0..self.height {
+            for i in 0..self.width {
+                let p = self.center((i, j));
+                let k = j * self.width + i;
+                for &(a, b) in segments {
+                    let d = point_segment_distance(p, a, b) as f32;
+                    if d < out.clearance[k] {
+                        out.clearance[k] = d;
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// The cell containing `p`, clamped to the grid.
+    pub fn cell(&self, p: Vec2) -> (usize, usize) {
+        let i = (p.x / self.resolution).floor().clamp(0.0, (self.width - 1) as f64) as usize;
+        let j = (p.y / self.resolution).floor().clamp(0.0, (self.height - 1) as f64) as usize;
+        (i, j)
+    }
+
+    /// Centre of a cell.
+    pub fn center(&self, c: (usize, usize)) -> Vec2 {
+        Vec2::new(
+            (c.0 as f64 + 0.5) * self.resolution,
+            (c.1 as f64 + 0.5) * self.resolution,
+        )
+    }
+
+    /// Clearance at a cell centre.
+    pub fn clearance(&self, c: (usize, usize)) -> f64 {
+        self.clearance[c.1 * self.width + c.0] as f64
+    }
+
+    /// Clearance at the cell containing `p`.
+    pub fn clearance_at(&self, p: Vec2) -> f64 {
+        self.clearance(self.cell(p))
+    }
+
+    /// Whether a disc of radius `r` fits along the segment `a -> b` (sampled every half cell).
+    pub fn segment_free(&self, a: Vec2, b: Vec2, r: f64) -> bool {
+        let len = (b - a).norm();
+        let n = (len / (self.resolution * 0.5)).ceil().max(1.0) as usize;
+        // Cell-centre clearance can overestimate by up to half a cell diagonal.
+        let slack = self.resolution * std::f64::consts::FRAC_1_SQRT_2;
+        (0..=n).all(|k| {
+            let p = a + (b - a) * (k as f64 / n as f64);
+            self.clearance_at(p) >= r + slack
+        })
+    }
+
+    /// The free cell nearest to `p` (by Manhattan rings), for starts or goals inside obstacles.
+    pub fn nearest_free(&self, p: Vec2, r: f64) -> Option<(usize, usize)> {
+        let (ci, cj) = self.cell(p);
+        let max_ring = self.width.max(self.height);
+        for ring in 0..max_ring as isize {
+            let mut best: Option<((usize, usize), f64)> = None;
+            for dj in -ring..=ring {
+                for di in -ring..=ring {
+                    if di.abs() != ring && dj.abs() != ring {
+                        continue;
+                    }
+                    let (i, j) = (ci as isize + di, cj as isize + dj);
+                    if i < 0 || j < 0 || i >= self.width as isize || j >= self.height as isize {
+                        continue;
+                    }
+                    let c = (i as usize, j as usize);
+                    if self.clearance(c) >= r {
+                        let d = (self.center(c) - p).norm();
+                        if best.is_none_or(|(_, bd)| d < bd) {
+                            best = Some((c, d));
+                        }
+                    }
+                }
+            }
+            if let Some((c, _)) = best {
+                return Some(c);
+            }
+        }
+        None
+    }
+
+    /// A* from `from` to `to` for a disc of radius `r`, preferring cells with at least
+    /// `r + comfort` clearance. Returns waypoints (string-pulled) ending at `to`, or `None`
+    /// when no path exists.
+    pub fn plan(&self, from: Vec2, to: Vec2, r: f64, comfort: f64) -> Option<Vec<Vec2>> {
+        let start = if self.clearance_at(from) >= r {
+            self.cell(from)
+        } else {
+            self.nearest_free(from, r)?
+        };
+        let goal = if self.clearance_at(to) >= r {
+            self.cell(to)
+        } else {
+            self.nearest_free(to, r)?
+        };
+        let idx = |c: (usize, usize)| c.1 * self.width + c.0;
+        let n = self.width * self.height;
+        let mut g = vec![f64::INFINITY; n];
+        let mut parent = vec![usize::MAX; n];
+        let mut closed = vec![false; n];
+        let mut open = BinaryHeap::new();
+        let h = |c: (usize, usize)| (self.center(c) - self.center(goal)).norm();
+        g[idx(start)] = 0.0;
+        // Non-negative f64 bit patterns order like the values; the index breaks ties.
+        open.push(Reverse((h(start).to_bits(), idx(start))));
+        while let Some(Reverse((_, ci))) = open.pop() {
+            if closed[ci] {
+                continue;
+            }
+            closed[ci] = true;
+            if ci == idx(goal) {
+                break;
+            }
+            let c = (ci % self.width, ci / self.width);
+            for (di, dj) in [
+                (-1, 0),
+                (1, 0),
+                (0, -1),
+                (0, 1),
+                (-1, -1),
+                (1, -1),
+                (-1, 1),
+                (1, 1),
+            ] {
+                let (i, j) = (c.0 as isize + di, c.1 as isize + dj);
+                if i < 0 || j < 0 || i >= self.width as isize || j >= self.height as isize {
+                    continue;
+                }
+                let nc = (i as usize, j as usize);
+                let ni = idx(nc);
+                let cl = self.clearance(nc);
+                if closed[ni] || cl < r {
+                    continue;
+                }
+                let step = if di != 0 && dj != 0 {
+                    std::f64::consts::SQRT_2
+                } else {
+                    1.0
+                } * self.resolution;
+                let penalty = if comfort > 0.0 && cl < r + comfort {
+                    3.0 * (r + comfort - cl) / comfort
+                } else {
+                    0.0
+                };
+                let cost = g[ci] + step * (1.0 + penalty);
+                if cost < g[ni] {
+                    g[ni] = cost;
+                    parent[ni] = ci;
+                    open.push(Reverse(((cost + h(nc)).to_bits(), ni)));
+                }
+            }
+        }
+        if !closed[idx(goal)] {
+            return None;
+        }
+        let mut cells = vec![idx(goal)];
+        while *cells.last().expect("non-empty") != idx(start) {
+            let p = parent[*cells.last().expect("non-empty")];
+            if p == usize::MAX {
+                return None;
+            }
+            cells.push(p);
+        }
+        cells.reverse();
+        let mut points: Vec<Vec2> = cells
+            .iter()
+            .map(|&i| self.center((i % self.width, i / self.width)))
+            .collect();
+        points[0] = from;
+        let last = points.len() - 1;
+        points[last] = to;
+        Some(self.string_pull(&points, r))
+    }
+
+    /// Drops waypoints that a straight segment can skip with clearance `r`.
+    fn string_pull(&self, points: &[Vec2], r: f64) -> Vec<Vec2> {
+        if points.len() <= 2 {
+            return points[1..].to_vec();
+        }
+        let mut out = Vec::new();
+        let mut anchor = 0;
+        while anchor < points.len() - 1 {
+            let mut far = anchor + 1;
+            for k in (anchor + 2..points.len()).rev() {
+                if self.segment_free(points[anchor], points[k], r) {
+                    far = k;
+                    break;
+                }
+            }
+            out.push(points[far]);
+            anchor = far;
+        }
+        out
+    }
+}
+
+/// Distance from `p` to the segment `a -> b`.
+pub fn point_segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f64 {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    let t = if len2 > 0.0 {
+        ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a + ab * t - p).norm()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Scenario;
+
+    #[test]
+    fn plans_around_an_obstacle() {
+        let s = Scenario::from_ron_str(
+            r#"(floor: (size: (10.0, 6.0)),
+                obstacles: [(shape: Box(center: (5.0, 3.0), size: (1.0, 4.0)), height: 1.0)],
+                gates: [(posts: ((8.0, 4.0), (8.0, 2.0)), colour: (0.0, 1.0, 0.0))],
+                robot: (start: Pose(position: (1.0, 3.0), heading_deg: 0.0)))"#,
+            "test",
+        )
+        .unwrap();
+        let map = FloorMap::from_scenario(&s);
+        let grid = ClearanceGrid::new(&map, 0.1);
+        let path = grid
+            .plan(Vec2::new(1.0, 3.0), Vec2::new(9.0, 3.0), 0.3, 0.2)
+            .unwrap();
+        assert!((path.last().unwrap() - Vec2::new(9.0, 3.0)).norm() < 1e-9);
+        let mut prev = Vec2::new(1.0, 3.0);
+        for p in &path {
+            assert!(grid.segment_free(prev, *p, 0.3 - 0.08), "segment {prev} -> {p} is blocked");
+            prev = *p;
+        }
+        assert!(path.len() >= 2, "must go around the obstacle: {path:?}");
+    }
+}

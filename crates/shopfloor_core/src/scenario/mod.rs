@@ -1,0 +1,185 @@
+//! Scenario files: the RON schema of a world, loading with errors that name the file, line and
+//! column, semantic validation that names the field, the bundled scenarios, and content hashes.
+//!
+//! ```
+//! use shopfloor_core::scenario::Scenario;
+//! let s = Scenario::bundled("factory").unwrap();
+//! assert_eq!(s.gates.len(), 4);
+//! ```
+
+mod observation;
+mod people;
+mod safety;
+mod schema;
+mod sensors;
+mod validate;
+
+use std::fmt;
+use std::path::Path;
+
+pub use observation::{ObservationSpec, PoseSource, VectorField, default_vector};
+pub use people::{PeopleConfig, Region};
+pub use safety::{SafetyConfig, SafetyMode};
+pub use schema::*;
+pub use sensors::{
+    CameraConfig, EncoderConfig, EstimatorConfig, GpsConfig, GpsDropout, ImuConfig, SensorsConfig,
+};
+pub use validate::validate;
+
+use sha2::{Digest, Sha256};
+
+/// The scenarios shipped inside the binary, by name.
+pub const BUNDLED: &[(&str, &str)] = &[
+    ("factory", include_str!("../../../../scenarios/factory.ron")),
+    (
+        "factory_people",
+        include_str!("../../../../scenarios/factory_people.ron"),
+    ),
+    (
+        "corridor",
+        include_str!("../../../../scenarios/corridor.ron"),
+    ),
+];
+
+/// One semantic problem in a scenario, with the path of the field it is about.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Issue {
+    /// Field path, e.g. `gates[1].posts.0`.
+    pub field: String,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+impl fmt::Display for Issue {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.field, self.message)
+    }
+}
+
+/// Why a scenario could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// The file could not be read.
+    #[error("{origin}: cannot read scenario: {source}")]
+    Io {
+        /// The path.
+        origin: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// RON syntax or schema error (typo, wrong type, missing field).
+    #[error("{origin}:{line}:{col}: {message}")]
+    Parse {
+        /// File path or bundled name.
+        origin: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        col: usize,
+        /// The parser's message, naming the field where it can.
+        message: String,
+    },
+    /// The file parsed but describes an impossible world.
+    #[error("{origin}: invalid scenario:\n{}", issues.iter().map(|i| format!("  - {i}")).collect::<Vec<_>>().join("\n"))]
+    Invalid {
+        /// File path or bundled name.
+        origin: String,
+        /// Every problem found.
+        issues: Vec<Issue>,
+    },
+    /// A name that is neither a file nor a bundled scenario.
+    #[error("no scenario file or bundled scenario named `{0}` (bundled: {bundled})", bundled = bundled_names())]
+    Unknown(String),
+}
+
+fn bundled_names() -> String {
+    BUNDLED
+        .iter()
+        .map(|(n, _)| *n)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+impl Scenario {
+    /// Parses and validates scenario text; `origin` names it in errors.
+    pub fn from_ron_str(text: &str, origin: &str) -> Result<Self, ScenarioError> {
+        let scenario: Scenario = ron::Options::default()
+            .from_str(text)
+            .map_err(|e| ScenarioError::Parse {
+                origin: origin.to_string(),
+                line: e.span.start.line,
+                col: e.span.start.col,
+                message: e.code.to_string(),
+            })?;
+        let issues = validate(&scenario);
+        if issues.is_empty() {
+            Ok(scenario)
+        } else {
+            Err(ScenarioError::Invalid {
+                origin: origin.to_string(),
+                issues,
+            })
+        }
+    }
+
+    /// Reads, parses and validates a scenario file.
+    pub fn from_path(path: impl AsRef<Path>) -> Result<Self, ScenarioError> {
+        let path = path.as_ref();
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            origin: origin.clone(),
+            source,
+        })?;
+        Self::from_ron_str(&text, &origin)
+    }
+
+    /// A scenario shipped with shopfloor, by name (`factory`, `factory_people`, `corridor`).
+    pub fn bundled(name: &str) -> Result<Self, ScenarioError> {
+        let text = bundled_text(name).ok_or_else(|| ScenarioError::Unknown(name.to_string()))?;
+        Self::from_ron_str(text, &format!("<bundled {name}.ron>"))
+    }
+
+    /// A file path if one exists, else a bundled name (with or without `.ron`).
+    pub fn resolve(arg: &str) -> Result<Self, ScenarioError> {
+        let path = Path::new(arg);
+        if path.exists() {
+            return Self::from_path(path);
+        }
+        let stem = arg.strip_suffix(".ron").unwrap_or(arg);
+        let stem = stem.rsplit('/').next().unwrap_or(stem);
+        if bundled_text(stem).is_some() && !arg.contains('/') {
+            return Self::bundled(stem);
+        }
+        if arg.contains('/') || arg.ends_with(".ron") {
+            return Err(ScenarioError::Io {
+                origin: arg.to_string(),
+                source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
+            });
+        }
+        Err(ScenarioError::Unknown(arg.to_string()))
+    }
+
+    /// The scenario as pretty RON (every default written out).
+    pub fn to_ron(&self) -> String {
+        ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::default())
+            .expect("scenarios always serialise")
+    }
+
+    /// A content hash of the scenario's meaning (its canonical RON, defaults written out), so two
+    /// files that differ only in layout or comments hash alike. 16 hex digits.
+    pub fn content_hash(&self) -> String {
+        let canonical = ron::ser::to_string(self).expect("scenarios always serialise");
+        let digest = Sha256::digest(canonical.as_bytes());
+        hex::encode(&digest[..8])
+    }
+
+    /// Number of actions in the discrete action table.
+    pub fn num_actions(&self) -> usize {
+        self.actions.len()
+    }
+}
+
+/// The text of a bundled scenario.
+pub fn bundled_text(name: &str) -> Option<&'static str> {
+    BUNDLED.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
+}

@@ -1,0 +1,493 @@
+//! Semantic validation: rejects impossible worlds with messages that name the field and the
+//! allowed range (a post inside a wall, a spawn region inside an obstacle, a gate narrower than
+//! the robot, negative or NaN sizes, an empty gate list, ...).
+
+use crate::floor_map::{FloorMap, SolidKind};
+use crate::geometry::{Vec2, v2};
+use crate::scenario::{Issue, PoseSource, Scenario, Shape, Start, VectorField};
+
+struct Checker {
+    issues: Vec<Issue>,
+}
+
+impl Checker {
+    fn push(&mut self, field: impl Into<String>, message: impl Into<String>) {
+        self.issues.push(Issue {
+            field: field.into(),
+            message: message.into(),
+        });
+    }
+
+    /// A finite value in `[lo, hi]`.
+    fn range(&mut self, field: &str, v: f64, lo: f64, hi: f64) -> bool {
+        if !v.is_finite() || v < lo || v > hi {
+            self.push(
+                field,
+                format!("{v} is out of range: allowed {}", fmt_range(lo, hi)),
+            );
+            false
+        } else {
+            true
+        }
+    }
+
+    /// A finite value strictly above zero and at most `hi`.
+    fn positive(&mut self, field: &str, v: f64, hi: f64) -> bool {
+        if !v.is_finite() || v <= 0.0 || v > hi {
+            self.push(
+                field,
+                format!("{v} is out of range: allowed (0, {hi}], must be positive"),
+            );
+            false
+        } else {
+            true
+        }
+    }
+
+    fn finite(&mut self, field: &str, v: f64) -> bool {
+        if !v.is_finite() {
+            self.push(field, format!("{v} is not a finite number"));
+            false
+        } else {
+            true
+        }
+    }
+
+    fn point(&mut self, field: &str, p: (f64, f64)) -> bool {
+        let a = self.finite(&format!("{field}.0"), p.0);
+        let b = self.finite(&format!("{field}.1"), p.1);
+        a && b
+    }
+
+    fn ordered(&mut self, field: &str, r: (f64, f64), lo: f64, hi: f64) -> bool {
+        let a = self.range(&format!("{field}.0"), r.0, lo, hi);
+        let b = self.range(&format!("{field}.1"), r.1, lo, hi);
+        if a && b && r.0 > r.1 {
+            self.push(
+                field,
+                format!("range ({}, {}) is reversed: min must be <= max", r.0, r.1),
+            );
+            return false;
+        }
+        a && b
+    }
+}
+
+fn fmt_range(lo: f64, hi: f64) -> String {
+    let f = |v: f64| {
+        if v == f64::INFINITY {
+            "inf".to_string()
+        } else if v == f64::NEG_INFINITY {
+            "-inf".to_string()
+        } else {
+            format!("{v}")
+        }
+    };
+    format!("[{}, {}]", f(lo), f(hi))
+}
+
+fn describe(kind: SolidKind) -> String {
+    match kind {
+        SolidKind::Wall(i) => format!("walls[{i}] (or a perimeter wall)"),
+        SolidKind::Obstacle(i) => format!("obstacles[{i}]"),
+        SolidKind::Post { gate, side } => format!("gates[{gate}].posts.{side}"),
+        SolidKind::Person(i) => format!("person {i}"),
+        SolidKind::Robot => "the robot".into(),
+    }
+}
+
+/// Checks a parsed scenario; an empty list means it is valid.
+pub fn validate(s: &Scenario) -> Vec<Issue> {
+    let mut c = Checker { issues: Vec::new() };
+    const BIG: f64 = 10_000.0;
+
+    // Floor and static geometry: sizes first, so later geometric checks see sane numbers.
+    let floor_ok = c.positive("floor.size.0", s.floor.size.0, BIG)
+        & c.positive("floor.size.1", s.floor.size.1, BIG);
+    if let Some(p) = &s.floor.perimeter {
+        c.positive("floor.perimeter.thickness", p.thickness, 10.0);
+        c.positive("floor.perimeter.height", p.height, 100.0);
+    }
+    let mut geometry_ok = floor_ok;
+    for (i, w) in s.walls.iter().enumerate() {
+        let f = format!("walls[{i}]");
+        geometry_ok &= c.point(&format!("{f}.from"), w.from);
+        geometry_ok &= c.point(&format!("{f}.to"), w.to);
+        geometry_ok &= c.positive(&format!("{f}.thickness"), w.thickness, 10.0);
+        geometry_ok &= c.positive(&format!("{f}.height"), w.height, 100.0);
+        if w.from == w.to {
+            c.push(&f, "wall has zero length: `from` and `to` are the same point");
+            geometry_ok = false;
+        }
+    }
+    for (i, o) in s.obstacles.iter().enumerate() {
+        let f = format!("obstacles[{i}]");
+        geometry_ok &= c.positive(&format!("{f}.height"), o.height, 100.0);
+        match &o.shape {
+            Shape::Box {
+                center,
+                size,
+                yaw_deg,
+            } => {
+                geometry_ok &= c.point(&format!("{f}.shape.center"), *center);
+                geometry_ok &= c.positive(&format!("{f}.shape.size.0"), size.0, BIG);
+                geometry_ok &= c.positive(&format!("{f}.shape.size.1"), size.1, BIG);
+                geometry_ok &= c.finite(&format!("{f}.shape.yaw_deg"), *yaw_deg);
+            }
+            Shape::Cylinder { center, radius } => {
+                geometry_ok &= c.point(&format!("{f}.shape.center"), *center);
+                geometry_ok &= c.positive(&format!("{f}.shape.radius"), *radius, BIG);
+            }
+        }
+    }
+
+    // Robot body.
+    let r = &s.robot;
+    let robot_ok = c.positive("robot.wheel_radius", r.wheel_radius, 5.0)
+        & c.positive("robot.axle_length", r.axle_length, 10.0)
+        & c.positive("robot.max_speed", r.max_speed, 20.0)
+        & c.positive("robot.footprint_radius", r.footprint_radius, 10.0)
+        & c.positive("robot.height", r.height, 10.0);
+    if let Some(a) = r.max_linear_accel {
+        c.positive("robot.max_linear_accel", a, 1000.0);
+    }
+    if let Some(a) = r.max_angular_accel {
+        c.positive("robot.max_angular_accel", a, 1000.0);
+    }
+
+    // Gates.
+    if s.gates.is_empty() {
+        c.push("gates", "the gate list is empty: a mission needs at least one gate");
+    }
+    for (i, g) in s.gates.iter().enumerate() {
+        let f = format!("gates[{i}]");
+        geometry_ok &= c.point(&format!("{f}.posts.0"), g.posts.0);
+        geometry_ok &= c.point(&format!("{f}.posts.1"), g.posts.1);
+        geometry_ok &= c.positive(&format!("{f}.post_radius"), g.post_radius, 10.0);
+        geometry_ok &= c.positive(&format!("{f}.post_height"), g.post_height, 100.0);
+        for (k, v) in g.colour.to_array().iter().enumerate() {
+            c.range(&format!("{f}.colour.{k}"), *v as f64, 0.0, 1.0);
+        }
+    }
+    c.positive("mission.miss_margin", s.mission.miss_margin, BIG);
+
+    // Reward scales: any finite value.
+    let rw = &s.reward;
+    for (name, v) in [
+        ("progress_scale", rw.progress_scale),
+        ("collision", rw.collision),
+        ("gate", rw.gate),
+        ("miss", rw.miss),
+        ("success", rw.success),
+        ("step", rw.step),
+    ] {
+        c.finite(&format!("reward.{name}"), v);
+    }
+
+    // Timing.
+    c.range("timing.control_period", s.timing.control_period, 1e-4, 10.0);
+    if s.timing.control_period <= 0.0 {
+        c.push("timing.control_period", "must be positive");
+    }
+    if !(1..=1000).contains(&s.timing.physics_substeps) {
+        c.push(
+            "timing.physics_substeps",
+            format!(
+                "{} is out of range: allowed [1, 1000]",
+                s.timing.physics_substeps
+            ),
+        );
+    }
+    if s.timing.max_steps == 0 {
+        c.push("timing.max_steps", "0 is out of range: allowed [1, 4294967295]");
+    }
+
+    // Actions must be reachable by the wheels.
+    if s.actions.is_empty() {
+        c.push("actions", "the action table is empty: at least one action is needed");
+    }
+    for (i, a) in s.actions.iter().enumerate() {
+        let f = format!("actions[{i}]");
+        let ok = c.finite(&format!("{f}.v"), a.v) & c.finite(&format!("{f}.w"), a.w);
+        if ok && robot_ok {
+            let rim = a.v.abs() + a.w.abs() * r.axle_length * 0.5;
+            if rim > r.max_speed + 1e-9 {
+                c.push(
+                    &f,
+                    format!(
+                        "needs a wheel rim speed of {rim:.3} m/s (|v| + |w| * axle_length / 2), \
+                         above robot.max_speed = {}",
+                        r.max_speed
+                    ),
+                );
+            }
+        }
+    }
+
+    validate_sensors(&mut c, s);
+    validate_people(&mut c, s);
+    validate_safety(&mut c, s);
+
+    if !geometry_ok || !robot_ok {
+        return c.issues;
+    }
+
+    // Geometric consistency, on the derived floor map.
+    let map = FloorMap::from_scenario(s);
+    let size = map.size;
+    let inside = |p: Vec2| p.x >= 0.0 && p.y >= 0.0 && p.x <= size.x && p.y <= size.y;
+    for (i, g) in s.gates.iter().enumerate() {
+        let geo = &map.gates[i];
+        for (side, p) in [g.posts.0, g.posts.1].into_iter().enumerate() {
+            let field = format!("gates[{i}].posts.{side}");
+            if !inside(v2(p)) {
+                c.push(
+                    &field,
+                    format!(
+                        "post at ({}, {}) lies outside the floor [0, {}] x [0, {}]",
+                        p.0, p.1, size.x, size.y
+                    ),
+                );
+            }
+            for solid in &map.solids {
+                if matches!(solid.kind, SolidKind::Post { gate, .. } if gate == i) {
+                    continue;
+                }
+                if solid.footprint.overlaps_circle(v2(p), g.post_radius) {
+                    c.push(
+                        &field,
+                        format!(
+                            "post at ({}, {}) lies inside {}",
+                            p.0,
+                            p.1,
+                            describe(solid.kind)
+                        ),
+                    );
+                }
+            }
+        }
+        let need = 2.0 * r.footprint_radius;
+        if geo.opening <= need {
+            c.push(
+                format!("gates[{i}].posts"),
+                format!(
+                    "gate opening between the posts is {:.3} m, narrower than the robot \
+                     (2 * robot.footprint_radius = {need:.3} m)",
+                    geo.opening.max(0.0)
+                ),
+            );
+        }
+    }
+
+    match &r.start {
+        Start::Pose {
+            position,
+            heading_deg,
+        } => {
+            if c.point("robot.start.position", *position)
+                & c.finite("robot.start.heading_deg", *heading_deg)
+            {
+                let p = v2(*position);
+                if !map.is_free(p, r.footprint_radius) {
+                    let what = map
+                        .first_overlap(p, r.footprint_radius)
+                        .map(|s| format!("overlaps {}", describe(s.kind)))
+                        .unwrap_or_else(|| "is not inside the floor".into());
+                    c.push(
+                        "robot.start.position",
+                        format!(
+                            "the robot's footprint at ({}, {}) {what}",
+                            position.0, position.1
+                        ),
+                    );
+                }
+            }
+        }
+        Start::Region {
+            min,
+            max,
+            heading_deg,
+        } => {
+            let ok = c.point("robot.start.min", *min)
+                & c.point("robot.start.max", *max)
+                & c.ordered("robot.start.heading_deg", *heading_deg, -3600.0, 3600.0);
+            if ok {
+                if min.0 > max.0 || min.1 > max.1 {
+                    c.push("robot.start", "region is reversed: min must be <= max on both axes");
+                } else if free_fraction(&map, v2(*min), v2(*max), r.footprint_radius) == 0.0 {
+                    let centre = (v2(*min) + v2(*max)) * 0.5;
+                    let what = map
+                        .first_overlap(centre, r.footprint_radius)
+                        .map(|s| format!(": it lies inside {}", describe(s.kind)))
+                        .unwrap_or_default();
+                    c.push(
+                        "robot.start",
+                        format!("spawn region has no free space for the robot{what}"),
+                    );
+                }
+            }
+        }
+    }
+
+    for (i, region) in s.people.spawn_regions.iter().enumerate() {
+        let f = format!("people.spawn_regions[{i}]");
+        if c.point(&format!("{f}.min"), region.min) & c.point(&format!("{f}.max"), region.max) {
+            if region.min.0 > region.max.0 || region.min.1 > region.max.1 {
+                c.push(&f, "region is reversed: min must be <= max on both axes");
+            } else if free_fraction(&map, v2(region.min), v2(region.max), s.people.radius) == 0.0 {
+                c.push(&f, "spawn region has no free space for a person");
+            }
+        }
+    }
+
+    c.issues
+}
+
+/// Fraction of a grid of sample points in the rectangle where a disc of radius `r` is free.
+fn free_fraction(map: &FloorMap, min: Vec2, max: Vec2, r: f64) -> f64 {
+    const N: usize = 16;
+    let mut free = 0;
+    for i in 0..N {
+        for j in 0..N {
+            let fx = (i as f64 + 0.5) / N as f64;
+            let fy = (j as f64 + 0.5) / N as f64;
+            let p = Vec2::new(min.x + fx * (max.x - min.x), min.y + fy * (max.y - min.y));
+            if map.is_free(p, r) {
+                free += 1;
+            }
+        }
+    }
+    free as f64 / (N * N) as f64
+}
+
+fn validate_sensors(c: &mut Checker, s: &Scenario) {
+    let g = &s.sensors.gps;
+    c.range("sensors.gps.noise_std", g.noise_std, 0.0, 1000.0);
+    c.point("sensors.gps.bias", g.bias);
+    c.positive("sensors.gps.rate_hz", g.rate_hz, 10_000.0);
+    if let Some(d) = &g.dropout {
+        c.range("sensors.gps.dropout.rate_per_s", d.rate_per_s, 0.0, 1000.0);
+        c.ordered("sensors.gps.dropout.duration_s", d.duration_s, 0.0, 1e6);
+    }
+    for (i, o) in g.outages.iter().enumerate() {
+        c.ordered(&format!("sensors.gps.outages[{i}]"), *o, 0.0, 1e9);
+    }
+    let imu = &s.sensors.imu;
+    c.range("sensors.imu.gyro_noise_std", imu.gyro_noise_std, 0.0, 100.0);
+    c.range("sensors.imu.gyro_bias", imu.gyro_bias, -100.0, 100.0);
+    c.range("sensors.imu.gyro_bias_walk", imu.gyro_bias_walk, 0.0, 100.0);
+    c.range("sensors.imu.accel_noise_std", imu.accel_noise_std, 0.0, 1000.0);
+    let e = &s.sensors.encoders;
+    if !(1..=1_000_000).contains(&e.ticks_per_rev) {
+        c.push(
+            "sensors.encoders.ticks_per_rev",
+            format!("{} is out of range: allowed [1, 1000000]", e.ticks_per_rev),
+        );
+    }
+    c.range("sensors.encoders.slip_std", e.slip_std, 0.0, 1.0);
+    let cam = &s.sensors.camera;
+    for (name, v) in [("width", cam.width), ("height", cam.height)] {
+        if !(1..=1024).contains(&v) {
+            c.push(
+                format!("sensors.camera.{name}"),
+                format!("{v} is out of range: allowed [1, 1024]"),
+            );
+        }
+    }
+    c.range("sensors.camera.hfov_deg", cam.hfov_deg, 1.0, 170.0);
+    c.point(
+        "sensors.camera.mount",
+        (cam.mount.0, cam.mount.1),
+    );
+    c.positive("sensors.camera.mount.2", cam.mount.2, 100.0);
+    c.positive("sensors.camera.max_range", cam.max_range, 10_000.0);
+    if !(1..=16).contains(&cam.stack) {
+        c.push(
+            "sensors.camera.stack",
+            format!("{} is out of range: allowed [1, 16]", cam.stack),
+        );
+    }
+    if !(1..=1000).contains(&cam.skip) {
+        c.push(
+            "sensors.camera.skip",
+            format!("{} is out of range: allowed [1, 1000]", cam.skip),
+        );
+    }
+    let est = &s.sensors.estimator;
+    c.range("sensors.estimator.odometry_noise", est.odometry_noise, 0.0, 10.0);
+    c.range("sensors.estimator.heading_noise", est.heading_noise, 0.0, 10.0);
+    c.positive("sensors.estimator.outlier_gate_sigma", est.outlier_gate_sigma, 1e6);
+
+    let o = &s.observation;
+    if !o.image && o.vector.is_empty() {
+        c.push(
+            "observation",
+            "observes nothing: set `image: true` or list at least one vector field",
+        );
+    }
+    if o.image && !cam.enabled {
+        c.push(
+            "observation.image",
+            "the image is observed but sensors.camera.enabled is false",
+        );
+    }
+    for (i, f) in o.vector.iter().enumerate() {
+        if o.vector[..i].contains(f) {
+            c.push(
+                format!("observation.vector[{i}]"),
+                format!("{f:?} is listed twice"),
+            );
+        }
+    }
+    let uses_pose = o.vector.iter().any(|f| {
+        matches!(
+            f,
+            VectorField::Position | VectorField::Heading | VectorField::GateRange
+        )
+    });
+    if uses_pose && o.pose_source == PoseSource::Estimate && !est.enabled {
+        c.push(
+            "observation.pose_source",
+            "Estimate needs sensors.estimator.enabled: true",
+        );
+    }
+}
+
+fn validate_people(c: &mut Checker, s: &Scenario) {
+    let p = &s.people;
+    if p.count > 10_000 {
+        c.push(
+            "people.count",
+            format!("{} is out of range: allowed [0, 10000]", p.count),
+        );
+    }
+    if p.model.trim().is_empty() {
+        c.push("people.model", "model name is empty");
+    }
+    c.ordered("people.speed", p.speed, 0.0, 20.0);
+    c.ordered("people.pause_s", p.pause_s, 0.0, 1e6);
+    c.positive("people.radius", p.radius, 10.0);
+    c.positive("people.height", p.height, 10.0);
+    c.range("people.start_clearance", p.start_clearance, 0.0, 1e4);
+    for (k, v) in &p.params {
+        c.finite(&format!("people.params.{k}"), *v);
+    }
+}
+
+fn validate_safety(c: &mut Checker, s: &Scenario) {
+    let sf = &s.safety;
+    c.range("safety.threshold", sf.threshold as f64, 0.0, 1.0);
+    if let Some(r) = sf.release_threshold
+        && c.range("safety.release_threshold", r as f64, 0.0, 1.0)
+        && r > sf.threshold
+    {
+        c.push(
+            "safety.release_threshold",
+            format!(
+                "{r} is above safety.threshold = {}: release must be at or below the brake threshold",
+                sf.threshold
+            ),
+        );
+    }
+    c.positive("safety.near_distance", sf.near_distance, 1e4);
+}

@@ -1,0 +1,341 @@
+//! The tick schedule, the reset schedule, the [`Plugin`] trait and the [`SimBuilder`] that
+//! assembles an [`Env`](crate::env::Env) from a scenario and plugins.
+//!
+//! Each tick runs the [`SimSystems`] sets in this order:
+//!
+//! 1. [`SimSystems::Decide`]: a policy writes the robot's `ProposedCommand` (the Env API writes
+//!    it from the action it was given).
+//! 2. [`SimSystems::Arbitrate`]: the safety arbiter may override it; the result is `DriveCommand`.
+//! 3. [`SimSystems::Actuate`]: actuator models (the diff-drive limits live in the physics step).
+//! 4. [`SimSystems::Move`]: pedestrian models choose people's velocities.
+//! 5. [`SimSystems::Physics`]: rapier sub-steps, poses, contacts become `Collision` messages.
+//! 6. [`SimSystems::Mission`]: gate crossings, reward, termination and truncation.
+//! 7. [`SimSystems::Perceive`]: sensors read the new state; the observation is assembled.
+//! 8. [`SimSystems::Record`]: episode metrics and recorders.
+//!
+//! An episode starts with the reset schedule's [`ResetSystems`]: `Clear`, `Spawn`, `Populate`, `Init`,
+//! then `Perceive` (the same sensor systems, so reset returns a first observation).
+//! Both schedules are single-threaded and treat ambiguous system order as a build error, so a
+//! run is deterministic by construction.
+
+use std::collections::BTreeSet;
+use std::sync::Arc;
+
+use bevy_ecs::prelude::*;
+use bevy_ecs::schedule::{LogLevel, ScheduleBuildSettings, ScheduleLabel, SingleThreadedExecutor};
+use bevy_ecs::system::ScheduleSystem;
+
+use crate::env::{Env, EnvError};
+use crate::scenario::Scenario;
+
+/// The phases of one tick, in order.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SimSystems {
+    /// A policy proposes a command.
+    Decide,
+    /// The safety arbiter may override it.
+    Arbitrate,
+    /// Actuator models.
+    Actuate,
+    /// Pedestrian models set people's velocities.
+    Move,
+    /// Rapier steps and contacts.
+    Physics,
+    /// Gates, reward, termination, truncation.
+    Mission,
+    /// Sensors and observation assembly.
+    Perceive,
+    /// Metrics and recorders.
+    Record,
+}
+
+impl SimSystems {
+    /// All sets in tick order.
+    pub const ORDER: [SimSystems; 8] = [
+        SimSystems::Decide,
+        SimSystems::Arbitrate,
+        SimSystems::Actuate,
+        SimSystems::Move,
+        SimSystems::Physics,
+        SimSystems::Mission,
+        SimSystems::Perceive,
+        SimSystems::Record,
+    ];
+}
+
+/// The phases of an episode reset, in order.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ResetSystems {
+    /// Forget the last episode's state.
+    Clear,
+    /// Place the robot.
+    Spawn,
+    /// Place people and other movable things (the robot's pose is known).
+    Populate,
+    /// Initialise sensors, filters and the mission from the new poses.
+    Init,
+    /// Take the first readings and assemble the first observation.
+    Perceive,
+}
+
+/// Label of the tick schedule.
+#[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
+pub struct TickSchedule;
+
+/// Label of the reset schedule.
+#[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
+pub struct ResetSchedule;
+
+/// A piece of simulation: resources first, then systems in the [`SimSystems`] sets.
+/// Mirrors Bevy's `Plugin` so Bevy users feel at home; an environment is built from a list
+/// of plugins by [`SimBuilder`].
+pub trait Plugin: Send + Sync + 'static {
+    /// Adds resources and systems.
+    fn build(&self, sim: &mut SimBuilder);
+    /// A name for logs and errors.
+    fn name(&self) -> &str {
+        std::any::type_name::<Self>()
+    }
+}
+
+fn new_schedule(label: impl ScheduleLabel) -> Schedule {
+    let mut s = Schedule::new(label);
+    s.set_executor(SingleThreadedExecutor::new());
+    s.set_build_settings(ScheduleBuildSettings {
+        ambiguity_detection: LogLevel::Error,
+        ..Default::default()
+    });
+    s
+}
+
+/// Assembles a world, its tick and reset schedules, and an [`Env`] around them.
+pub struct SimBuilder {
+    world: World,
+    tick: Schedule,
+    reset: Schedule,
+    scenario: Arc<Scenario>,
+    pedestrian_models: BTreeSet<String>,
+    plugins: Vec<String>,
+}
+
+impl SimBuilder {
+    /// A builder for a (validated) scenario with the core plugin already added.
+    pub fn new(scenario: Scenario) -> Self {
+        let mut tick = new_schedule(TickSchedule);
+        tick.configure_sets(
+            (
+                SimSystems::Decide,
+                SimSystems::Arbitrate,
+                SimSystems::Actuate,
+                SimSystems::Move,
+                SimSystems::Physics,
+                SimSystems::Mission,
+                SimSystems::Perceive,
+                SimSystems::Record,
+            )
+                .chain(),
+        );
+        let mut reset = new_schedule(ResetSchedule);
+        reset.configure_sets(
+            (
+                ResetSystems::Clear,
+                ResetSystems::Spawn,
+                ResetSystems::Populate,
+                ResetSystems::Init,
+                ResetSystems::Perceive,
+            )
+                .chain(),
+        );
+        let mut b = Self {
+            world: World::new(),
+            tick,
+            reset,
+            scenario: Arc::new(scenario),
+            pedestrian_models: BTreeSet::new(),
+            plugins: Vec::new(),
+        };
+        b.add_plugin(crate::CorePlugin);
+        b
+    }
+
+    /// The scenario being built.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The scenario, shared.
+    pub fn scenario_arc(&self) -> Arc<Scenario> {
+        self.scenario.clone()
+    }
+
+    /// Adds a plugin (runs its `build` now).
+    pub fn add_plugin(&mut self, plugin: impl Plugin) -> &mut Self {
+        self.plugins.push(plugin.name().to_string());
+        plugin.build(self);
+        self
+    }
+
+    /// Adds a boxed plugin.
+    pub fn add_boxed_plugin(&mut self, plugin: &dyn Plugin) -> &mut Self {
+        self.plugins.push(plugin.name().to_string());
+        plugin.build(self);
+        self
+    }
+
+    /// Names of the plugins added so far, in order.
+    pub fn plugins(&self) -> &[String] {
+        &self.plugins
+    }
+
+    /// Adds systems to a tick set.
+    pub fn add_systems<M>(
+        &mut self,
+        set: SimSystems,
+        systems: impl IntoScheduleConfigs<ScheduleSystem, M>,
+    ) -> &mut Self {
+        self.tick.add_systems(systems.in_set(set));
+        self
+    }
+
+    /// Adds systems to a reset phase.
+    pub fn add_reset_systems<M>(
+        &mut self,
+        set: ResetSystems,
+        systems: impl IntoScheduleConfigs<ScheduleSystem, M>,
+    ) -> &mut Self {
+        self.reset.add_systems(systems.in_set(set));
+        self
+    }
+
+    /// Adds sensor systems to both `SimSystems::Perceive` and `ResetSystems::Perceive`
+    /// (`make` is called twice, once per schedule).
+    pub fn add_perceive_systems<M, S: IntoScheduleConfigs<ScheduleSystem, M>>(
+        &mut self,
+        make: impl Fn() -> S,
+    ) -> &mut Self {
+        self.tick.add_systems(make().in_set(SimSystems::Perceive));
+        self.reset.add_systems(make().in_set(ResetSystems::Perceive));
+        self
+    }
+
+    /// Inserts a resource.
+    pub fn insert_resource<R: Resource>(&mut self, r: R) -> &mut Self {
+        self.world.insert_resource(r);
+        self
+    }
+
+    /// Initialises a resource from its `Default`/`FromWorld`.
+    pub fn init_resource<R: Resource + FromWorld>(&mut self) -> &mut Self {
+        self.world.init_resource::<R>();
+        self
+    }
+
+    /// The world being built.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// The world being built, mutably.
+    pub fn world_mut(&mut self) -> &mut World {
+        &mut self.world
+    }
+
+    /// Declares that a plugin implements the pedestrian model `name`.
+    pub fn register_pedestrian_model(&mut self, name: &str) -> &mut Self {
+        self.pedestrian_models.insert(name.to_string());
+        self
+    }
+
+    /// The pedestrian models registered so far.
+    pub fn pedestrian_models(&self) -> &BTreeSet<String> {
+        &self.pedestrian_models
+    }
+
+    /// Checks the assembly and builds the environment.
+    pub fn build(mut self) -> Result<Env, EnvError> {
+        let people = &self.scenario.people;
+        if people.count > 0 && !self.pedestrian_models.contains(&people.model) {
+            return Err(EnvError::Build(format!(
+                "people.model: unknown pedestrian model `{}` (registered: {}); \
+                 add the plugin that provides it",
+                people.model,
+                self.pedestrian_models
+                    .iter()
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )));
+        }
+        if self
+            .world
+            .get_resource::<crate::observation::ObservationLayout>()
+            .is_none()
+        {
+            return Err(EnvError::Build(
+                "no plugin assembles observations: add shopfloor_sensors::SensorsPlugin \
+                 (or shopfloor_core::TruthObservationPlugin for ground-truth vectors)"
+                    .into(),
+            ));
+        }
+        for (schedule, name) in [(&mut self.tick, "tick"), (&mut self.reset, "reset")] {
+            schedule.initialize(&mut self.world).map_err(|e| {
+                EnvError::Build(format!(
+                    "{name} schedule: {}",
+                    e.to_string(schedule.graph(), &self.world)
+                ))
+            })?;
+        }
+        Ok(Env::from_parts(
+            self.world,
+            self.tick,
+            self.reset,
+            self.scenario,
+            self.plugins,
+        ))
+    }
+}
+
+/// An ordered list of plugins that builds environments for any scenario: the way callers tell
+/// trainers, evaluators and bindings which plugins make up a world.
+#[derive(Clone, Default)]
+pub struct PluginSet {
+    plugins: Vec<Arc<dyn Plugin>>,
+}
+
+impl PluginSet {
+    /// An empty set (the core plugin is always added by [`SimBuilder::new`]).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Appends a plugin.
+    pub fn with(mut self, plugin: impl Plugin) -> Self {
+        self.plugins.push(Arc::new(plugin));
+        self
+    }
+
+    /// Appends a shared plugin.
+    pub fn push(&mut self, plugin: Arc<dyn Plugin>) {
+        self.plugins.push(plugin);
+    }
+
+    /// Names of the plugins, in order.
+    pub fn names(&self) -> Vec<String> {
+        self.plugins.iter().map(|p| p.name().to_string()).collect()
+    }
+
+    /// Builds an environment for a scenario with these plugins.
+    pub fn build(&self, scenario: Scenario) -> Result<Env, EnvError> {
+        let mut b = SimBuilder::new(scenario);
+        for p in &self.plugins {
+            b.add_boxed_plugin(p.as_ref());
+        }
+        b.build()
+    }
+}
+
+impl std::fmt::Debug for PluginSet {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list().entries(self.names()).finish()
+    }
+}
