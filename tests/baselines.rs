@@ -15,7 +15,11 @@ fn successes(policy: &mut dyn Policy, scenario: &str, episodes: u64) -> (usize, 
         if r.success() {
             ok += 1;
         } else {
-            failures.push(format!("episode {e}: {} after {} gates", r.outcome.label(), r.gates_passed));
+            failures.push(format!(
+                "episode {e}: {} after {} gates",
+                r.outcome.label(),
+                r.gates_passed
+            ));
         }
     }
     (ok, failures)

@@ -49,7 +49,11 @@ fn broken_scenarios_exit_2_with_location() {
             "{}: message does not contain `{expect}`:\n{stderr}",
             path.display()
         );
-        assert!(!stderr.contains("panicked"), "{}: panicked:\n{stderr}", path.display());
+        assert!(
+            !stderr.contains("panicked"),
+            "{}: panicked:\n{stderr}",
+            path.display()
+        );
     }
 }
 

@@ -38,7 +38,9 @@ impl PolicySpec {
             PolicySpec::Scripted => Box::new(ScriptedPolicy::default()),
             PolicySpec::Random => Box::new(RandomPolicy::default()),
             PolicySpec::Checkpoint(p) => {
-                return Err(BadInput(format!("checkpoint policies are not available yet: {p}")).into());
+                return Err(
+                    BadInput(format!("checkpoint policies are not available yet: {p}")).into(),
+                );
             }
         })
     }

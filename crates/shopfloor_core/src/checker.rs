@@ -41,7 +41,11 @@ fn observation_in_space(env: &Env, when: &str) -> Result<(), CheckFailure> {
     {
         return Err(fail(
             "observation_in_space",
-            format!("{when}: image has {} values, space has {}", obs.image.len(), low.len()),
+            format!(
+                "{when}: image has {} values, space has {}",
+                obs.image.len(),
+                low.len()
+            ),
         ));
     }
     if let Some(s) = space.get("image")
@@ -52,7 +56,9 @@ fn observation_in_space(env: &Env, when: &str) -> Result<(), CheckFailure> {
             format!("{when}: image[{i}] = {v} outside [{l}, {h}]"),
         ));
     }
-    let vs = space.get("vector").expect("observation spaces have a vector");
+    let vs = space
+        .get("vector")
+        .expect("observation spaces have a vector");
     if vs.flat_len() != obs.vector.len() {
         return Err(fail(
             "observation_in_space",
@@ -70,7 +76,10 @@ fn observation_in_space(env: &Env, when: &str) -> Result<(), CheckFailure> {
         ));
     }
     if !space.contains(&env.observation_value()) {
-        return Err(fail("observation_in_space", format!("{when}: not a member")));
+        return Err(fail(
+            "observation_in_space",
+            format!("{when}: not a member"),
+        ));
     }
     Ok(())
 }
@@ -79,7 +88,10 @@ fn run_trace(env: &mut Env, seed: u64, actions: &[usize]) -> Result<Trace, Check
     env.reset(Some(seed));
     observation_in_space(env, "after reset")?;
     let mut t = Trace {
-        observations: vec![(env.observation().image.clone(), env.observation().vector.clone())],
+        observations: vec![(
+            env.observation().image.clone(),
+            env.observation().vector.clone(),
+        )],
         rewards: Vec::new(),
         flags: Vec::new(),
     };
@@ -89,7 +101,10 @@ fn run_trace(env: &mut Env, seed: u64, actions: &[usize]) -> Result<Trace, Check
             .step(a)
             .map_err(|e| fail("step", format!("step {k}: {e}")))?;
         if !step.reward.is_finite() {
-            return Err(fail("reward_finite", format!("step {k}: reward {}", step.reward)));
+            return Err(fail(
+                "reward_finite",
+                format!("step {k}: reward {}", step.reward),
+            ));
         }
         if step.terminated && step.truncated {
             return Err(fail(
@@ -112,7 +127,10 @@ fn run_trace(env: &mut Env, seed: u64, actions: &[usize]) -> Result<Trace, Check
             ));
         }
         observation_in_space(env, &format!("after step {k}"))?;
-        t.observations.push((env.observation().image.clone(), env.observation().vector.clone()));
+        t.observations.push((
+            env.observation().image.clone(),
+            env.observation().vector.clone(),
+        ));
         t.rewards.push(reward);
         t.flags.push((terminated, truncated));
         if terminated || truncated {
@@ -133,11 +151,7 @@ fn run_trace(env: &mut Env, seed: u64, actions: &[usize]) -> Result<Trace, Check
 
 /// Runs every check on environments made by `make`, for `seed`, with up to `steps` random
 /// actions per episode.
-pub fn check_env(
-    make: &dyn Fn() -> Env,
-    seed: u64,
-    steps: usize,
-) -> Result<(), CheckFailure> {
+pub fn check_env(make: &dyn Fn() -> Env, seed: u64, steps: usize) -> Result<(), CheckFailure> {
     let mut env = make();
     match env.step(0) {
         Err(EnvError::NotReset) => {}
@@ -173,7 +187,10 @@ pub fn check_env(
         (o.clone(), i.clone())
     };
     if first != second {
-        return Err(fail("reset_deterministic", "two resets with one seed differ"));
+        return Err(fail(
+            "reset_deterministic",
+            "two resets with one seed differ",
+        ));
     }
 
     // Step is deterministic, on the same env and on a fresh one.
@@ -183,10 +200,16 @@ pub fn check_env(
     let b = run_trace(&mut env, seed, &actions)?;
     let c = run_trace(&mut make(), seed, &actions)?;
     if a != b {
-        return Err(fail("step_deterministic", "the same env replayed differently"));
+        return Err(fail(
+            "step_deterministic",
+            "the same env replayed differently",
+        ));
     }
     if a != c {
-        return Err(fail("step_deterministic", "a fresh env replayed differently"));
+        return Err(fail(
+            "step_deterministic",
+            "a fresh env replayed differently",
+        ));
     }
 
     // The space's own samples are members.

@@ -122,7 +122,11 @@ pub fn sample_start(s: &Scenario, map: &FloorMap, streams: &RngStreams) -> Pose2
             let mut rng = streams.stream("spawn");
             let r = s.robot.footprint_radius;
             let draw = |rng: &mut crate::rng::SimRng, lo: f64, hi: f64| {
-                if hi > lo { rng.random_range(lo..hi) } else { lo }
+                if hi > lo {
+                    rng.random_range(lo..hi)
+                } else {
+                    lo
+                }
             };
             for _ in 0..10_000 {
                 let p = Vec2::new(draw(&mut rng, min.0, max.0), draw(&mut rng, min.1, max.1));

@@ -35,7 +35,10 @@ impl DiffDrive {
     /// Wheel angular rates `(left, right)` in rad/s for a body velocity.
     pub fn wheel_rates(&self, v: f64, w: f64) -> (f64, f64) {
         let half = self.axle_length * 0.5;
-        ((v - w * half) / self.wheel_radius, (v + w * half) / self.wheel_radius)
+        (
+            (v - w * half) / self.wheel_radius,
+            (v + w * half) / self.wheel_radius,
+        )
     }
 
     /// Body velocity `(v, w)` for wheel angular rates `(left, right)` in rad/s.
@@ -127,7 +130,11 @@ mod tests {
 
     #[test]
     fn full_circle_returns_home() {
-        let mut p = Pose2 { x: 1.0, y: 2.0, theta: 0.3 };
+        let mut p = Pose2 {
+            x: 1.0,
+            y: 2.0,
+            theta: 0.3,
+        };
         let w = 1.0;
         let n = 1000;
         let dt = std::f64::consts::TAU / w / n as f64;

@@ -202,8 +202,11 @@ impl Env {
         self.tick.run(&mut self.world);
         self.refresh_info();
         let mission = self.world.resource::<MissionState>();
-        let (reward, terminated, truncated) =
-            (mission.step_reward, mission.terminated(), mission.truncated());
+        let (reward, terminated, truncated) = (
+            mission.step_reward,
+            mission.terminated(),
+            mission.truncated(),
+        );
         if terminated || truncated {
             self.status = Status::Done;
         }

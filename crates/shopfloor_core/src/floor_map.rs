@@ -192,7 +192,9 @@ impl FloorMap {
 
     /// The first solid a disc of radius `r` at `p` overlaps.
     pub fn first_overlap(&self, p: Vec2, r: f64) -> Option<&Solid> {
-        self.solids.iter().find(|s| s.footprint.overlaps_circle(p, r))
+        self.solids
+            .iter()
+            .find(|s| s.footprint.overlaps_circle(p, r))
     }
 
     /// Whether a disc of radius `r` at `p` is inside the floor and touches no solid.

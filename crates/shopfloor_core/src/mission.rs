@@ -336,21 +336,18 @@ mod tests {
 
     #[test]
     fn out_of_order_is_a_miss() {
-        let gates = [
-            gate((2.0, 1.0), (2.0, -1.0)),
-            gate((2.0, 6.0), (2.0, 4.0)),
-        ];
+        let gates = [gate((2.0, 1.0), (2.0, -1.0)), gate((2.0, 6.0), (2.0, 4.0))];
         let path = [Vec2::new(1.5, 5.0), Vec2::new(2.5, 5.0)];
         let e = check_gates(&gates, &cfg(), 0, &path);
-        assert_eq!(e.missed, Some((0, MissReason::OutOfOrder, Vec2::new(2.0, 5.0))));
+        assert_eq!(
+            e.missed,
+            Some((0, MissReason::OutOfOrder, Vec2::new(2.0, 5.0)))
+        );
     }
 
     #[test]
     fn two_gates_on_one_segment_in_order() {
-        let gates = [
-            gate((2.0, 1.0), (2.0, -1.0)),
-            gate((3.0, 1.0), (3.0, -1.0)),
-        ];
+        let gates = [gate((2.0, 1.0), (2.0, -1.0)), gate((3.0, 1.0), (3.0, -1.0))];
         let path = [Vec2::new(1.5, 0.0), Vec2::new(3.5, 0.0)];
         let e = check_gates(&gates, &cfg(), 0, &path);
         assert_eq!(e.passed.len(), 2);
@@ -359,10 +356,7 @@ mod tests {
 
     #[test]
     fn progress_reward_is_piecewise_across_a_pass() {
-        let gates = [
-            gate((2.0, 1.0), (2.0, -1.0)),
-            gate((4.0, 1.0), (4.0, -1.0)),
-        ];
+        let gates = [gate((2.0, 1.0), (2.0, -1.0)), gate((4.0, 1.0), (4.0, -1.0))];
         let r = RewardConfig::default();
         // From x=1.0 (1 m before gate 0) to x=2.5 (1.5 m before gate 1).
         let (rew, d_end) = progress_reward(

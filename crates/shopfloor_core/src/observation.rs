@@ -40,7 +40,11 @@ impl ObservationLayout {
                 VectorField::WheelSpeeds => vec!["left".into(), "right".into()],
                 VectorField::NextGate => (0..=gates).map(|i| i.to_string()).collect(),
                 VectorField::GateRange => {
-                    vec!["distance".into(), "bearing_sin".into(), "bearing_cos".into()]
+                    vec![
+                        "distance".into(),
+                        "bearing_sin".into(),
+                        "bearing_cos".into(),
+                    ]
                 }
             };
             for (bound, suffix) in b.into_iter().zip(suffixes) {
@@ -144,7 +148,11 @@ pub fn assemble_vector(s: &Scenario, map: &FloorMap, r: &VectorReadings, out: &m
             }
             VectorField::NextGate => {
                 for i in 0..=gates {
-                    out.push(if i == r.next_gate.min(gates) { 1.0 } else { 0.0 });
+                    out.push(if i == r.next_gate.min(gates) {
+                        1.0
+                    } else {
+                        0.0
+                    });
                 }
             }
             VectorField::GateRange => match map.gates.get(r.next_gate) {

@@ -146,7 +146,13 @@ pub fn place_people(
     streams: Res<RngStreams>,
     robot: Query<&Pose2, With<Robot>>,
     mut people: Query<
-        (&Person, &mut Pose2, &mut PlanarVelocity, &mut PersonRng, &mut Walk),
+        (
+            &Person,
+            &mut Pose2,
+            &mut PlanarVelocity,
+            &mut PersonRng,
+            &mut Walk,
+        ),
         Without<Robot>,
     >,
 ) {
@@ -164,7 +170,9 @@ pub fn place_people(
         **pose = Pose2 {
             x: p.x,
             y: p.y,
-            theta: rng.0.random_range(-std::f64::consts::PI..std::f64::consts::PI),
+            theta: rng
+                .0
+                .random_range(-std::f64::consts::PI..std::f64::consts::PI),
         };
         **vel = PlanarVelocity::default();
         **walk = Walk::default();
@@ -209,7 +217,13 @@ pub fn random_walk(
     map: Res<FloorMap>,
     grid: Res<PeopleGrid>,
     clock: Res<SimClock>,
-    mut people: Query<(&Person, &mut Pose2, &mut PlanarVelocity, &mut PersonRng, &mut Walk)>,
+    mut people: Query<(
+        &Person,
+        &mut Pose2,
+        &mut PlanarVelocity,
+        &mut PersonRng,
+        &mut Walk,
+    )>,
 ) {
     let cfg = &scenario.0.people;
     let dt = clock.control_period;
@@ -229,7 +243,10 @@ pub fn random_walk(
         if walk.path.is_empty() {
             for _ in 0..20 {
                 let goal = sample_free_position(cfg, &map, &mut rng.0, &[]);
-                if let Some(path) = grid.0.plan(pose.position(), goal, person.radius + 0.05, 0.3) {
+                if let Some(path) = grid
+                    .0
+                    .plan(pose.position(), goal, person.radius + 0.05, 0.3)
+                {
                     walk.path = path;
                     walk.speed = draw(&mut rng.0, cfg.speed);
                     break;
@@ -260,7 +277,13 @@ pub fn worker(
     map: Res<FloorMap>,
     grid: Res<PeopleGrid>,
     clock: Res<SimClock>,
-    mut people: Query<(&Person, &mut Pose2, &mut PlanarVelocity, &mut PersonRng, &mut Walk)>,
+    mut people: Query<(
+        &Person,
+        &mut Pose2,
+        &mut PlanarVelocity,
+        &mut PersonRng,
+        &mut Walk,
+    )>,
 ) {
     let cfg = &scenario.0.people;
     let dt = clock.control_period;
@@ -291,7 +314,10 @@ pub fn worker(
                 _ => choice,
             };
             let goal = work_spot(&map, station, person.radius);
-            if let Some(path) = grid.0.plan(pose.position(), goal, person.radius + 0.05, 0.3) {
+            if let Some(path) = grid
+                .0
+                .plan(pose.position(), goal, person.radius + 0.05, 0.3)
+            {
                 walk.path = path;
                 walk.speed = draw(&mut rng.0, cfg.speed);
                 walk.station = Some(station);

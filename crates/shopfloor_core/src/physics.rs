@@ -13,7 +13,7 @@ use bevy_ecs::prelude::*;
 use rapier3d::prelude::*;
 
 use crate::components::{
-    BodyVelocity, Collision, CollisionKind, DriveCommand, ContactSide, EpisodeMetrics, Person,
+    BodyVelocity, Collision, CollisionKind, ContactSide, DriveCommand, EpisodeMetrics, Person,
     PlanarVelocity, Pose2, Robot, ScenarioConfig, SimClock, TickPath, Wheels,
 };
 use crate::diff_drive::{DiffDrive, integrate_arc};

@@ -63,8 +63,12 @@ impl ClearanceGrid {
 
     /// The cell containing `p`, clamped to the grid.
     pub fn cell(&self, p: Vec2) -> (usize, usize) {
-        let i = (p.x / self.resolution).floor().clamp(0.0, (self.width - 1) as f64) as usize;
-        let j = (p.y / self.resolution).floor().clamp(0.0, (self.height - 1) as f64) as usize;
+        let i = (p.x / self.resolution)
+            .floor()
+            .clamp(0.0, (self.width - 1) as f64) as usize;
+        let j = (p.y / self.resolution)
+            .floor()
+            .clamp(0.0, (self.height - 1) as f64) as usize;
         (i, j)
     }
 
@@ -279,7 +283,10 @@ mod tests {
         assert!((path.last().unwrap() - Vec2::new(9.0, 3.0)).norm() < 1e-9);
         let mut prev = Vec2::new(1.0, 3.0);
         for p in &path {
-            assert!(grid.segment_free(prev, *p, 0.3 - 0.08), "segment {prev} -> {p} is blocked");
+            assert!(
+                grid.segment_free(prev, *p, 0.3 - 0.08),
+                "segment {prev} -> {p} is blocked"
+            );
             prev = *p;
         }
         assert!(path.len() >= 2, "must go around the obstacle: {path:?}");

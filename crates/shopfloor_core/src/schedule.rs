@@ -214,7 +214,8 @@ impl SimBuilder {
         make: impl Fn() -> S,
     ) -> &mut Self {
         self.tick.add_systems(make().in_set(SimSystems::Perceive));
-        self.reset.add_systems(make().in_set(ResetSystems::Perceive));
+        self.reset
+            .add_systems(make().in_set(ResetSystems::Perceive));
         self
     }
 

@@ -93,9 +93,9 @@ pub fn line_chart(
         if !l.label.is_empty() {
             any_label = true;
             let c = l.colour;
-            series
-                .label(l.label.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3)));
+            series.label(l.label.clone()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3))
+            });
         }
     }
     if any_label {
@@ -306,10 +306,16 @@ pub fn floor_plot(
         } else {
             RGBColor(90, 90, 90)
         };
-        chart.draw_series(std::iter::once(Polygon::new(outline.clone(), colour.filled())))?;
+        chart.draw_series(std::iter::once(Polygon::new(
+            outline.clone(),
+            colour.filled(),
+        )))?;
         let mut closed = outline;
         closed.push(closed[0]);
-        chart.draw_series(std::iter::once(PathElement::new(closed, border.stroke_width(1))))?;
+        chart.draw_series(std::iter::once(PathElement::new(
+            closed,
+            border.stroke_width(1),
+        )))?;
     }
     for (g, gate) in map.gates.iter().enumerate() {
         let label_at = gate.mid - gate.forward * 0.6;
@@ -350,6 +356,9 @@ mod tests {
 
     #[test]
     fn moving_average_window() {
-        assert_eq!(moving_average(&[1.0, 3.0, 5.0, 7.0], 2), vec![1.0, 2.0, 4.0, 6.0]);
+        assert_eq!(
+            moving_average(&[1.0, 3.0, 5.0, 7.0], 2),
+            vec![1.0, 2.0, 4.0, 6.0]
+        );
     }
 }

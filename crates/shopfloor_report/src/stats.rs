@@ -58,8 +58,16 @@ pub fn wilson(successes: u64, n: u64) -> Interval {
     let half = Z95 * (p * (1.0 - p) / n_f + z2 / (4.0 * n_f * n_f)).sqrt() / denom;
     Interval {
         value: p,
-        lo: if successes == 0 { 0.0 } else { (centre - half).max(0.0) },
-        hi: if successes >= n { 1.0 } else { (centre + half).min(1.0) },
+        lo: if successes == 0 {
+            0.0
+        } else {
+            (centre - half).max(0.0)
+        },
+        hi: if successes >= n {
+            1.0
+        } else {
+            (centre + half).min(1.0)
+        },
     }
 }
 
@@ -78,9 +86,9 @@ pub fn rate_difference(a: (u64, u64), b: (u64, u64)) -> Interval {
 /// Two-sided 95% Student-t quantile for `df` degrees of freedom.
 pub fn t95(df: f64) -> f64 {
     const TABLE: [f64; 30] = [
-        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
-        2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
-        2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
     ];
     if df < 1.0 {
         return f64::INFINITY;
@@ -167,7 +175,10 @@ mod tests {
     fn wilson_matches_reference() {
         // Reference: statsmodels proportion_confint(8, 10, method="wilson") = (0.4902, 0.9433).
         let w = wilson(8, 10);
-        assert!((w.lo - 0.4902).abs() < 1e-3 && (w.hi - 0.9433).abs() < 1e-3, "{w:?}");
+        assert!(
+            (w.lo - 0.4902).abs() < 1e-3 && (w.hi - 0.9433).abs() < 1e-3,
+            "{w:?}"
+        );
         let all = wilson(10, 10);
         assert_eq!(all.hi, 1.0);
         assert!(all.lo > 0.69 && all.lo < 0.73);

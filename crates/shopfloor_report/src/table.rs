@@ -48,7 +48,11 @@ impl Table {
     /// Renders as a Markdown table with padded columns.
     pub fn to_markdown(&self) -> String {
         let n = self.header.len();
-        let mut width: Vec<usize> = self.header.iter().map(|h| h.chars().count().max(3)).collect();
+        let mut width: Vec<usize> = self
+            .header
+            .iter()
+            .map(|h| h.chars().count().max(3))
+            .collect();
         for r in &self.rows {
             for (i, c) in r.iter().enumerate() {
                 width[i] = width[i].max(c.chars().count());
@@ -87,7 +91,10 @@ impl Table {
 
 fn looks_numeric(s: &str) -> bool {
     let t = s.trim().trim_end_matches('%');
-    !t.is_empty() && t.split_whitespace().next().is_some_and(|w| w.parse::<f64>().is_ok())
+    !t.is_empty()
+        && t.split_whitespace()
+            .next()
+            .is_some_and(|w| w.parse::<f64>().is_ok())
 }
 
 impl std::fmt::Display for Table {

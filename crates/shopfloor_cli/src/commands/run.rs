@@ -93,12 +93,23 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         mean_gates_passed: results.iter().map(|r| r.gates_passed as f64).sum::<f64>()
             / n.max(1) as f64,
         collisions: count(&|r| r.collision.is_some()),
-        misses: count(&|r| matches!(r.outcome, shopfloor_core::mission::Outcome::MissedGate { .. })),
+        misses: count(&|r| {
+            matches!(
+                r.outcome,
+                shopfloor_core::mission::Outcome::MissedGate { .. }
+            )
+        }),
         timeouts: count(&|r| r.outcome == shopfloor_core::mission::Outcome::TimeLimit),
     };
     let mut out = std::io::stdout().lock();
     if args.json {
-        serde_json::to_writer_pretty(&mut out, &Report { summary, episodes: results })?;
+        serde_json::to_writer_pretty(
+            &mut out,
+            &Report {
+                summary,
+                episodes: results,
+            },
+        )?;
         writeln!(out)?;
         return Ok(());
     }
@@ -122,7 +133,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         .row(["success rate (95% CI)", &sr.fmt_percent()])
         .row(["mean reward (95% CI)", &rw.fmt(2)])
         .row(["mean steps", &format!("{:.1}", summary.mean_steps)])
-        .row(["mean gates passed", &format!("{:.2}", summary.mean_gates_passed)])
+        .row([
+            "mean gates passed",
+            &format!("{:.2}", summary.mean_gates_passed),
+        ])
         .row(["collisions", &summary.collisions.to_string()])
         .row(["missed gates", &summary.misses.to_string()])
         .row(["timeouts", &summary.timeouts.to_string()]);

@@ -103,14 +103,15 @@ fn bundled_names() -> String {
 impl Scenario {
     /// Parses and validates scenario text; `origin` names it in errors.
     pub fn from_ron_str(text: &str, origin: &str) -> Result<Self, ScenarioError> {
-        let scenario: Scenario = ron::Options::default()
-            .from_str(text)
-            .map_err(|e| ScenarioError::Parse {
-                origin: origin.to_string(),
-                line: e.span.start.line,
-                col: e.span.start.col,
-                message: e.code.to_string(),
-            })?;
+        let scenario: Scenario =
+            ron::Options::default()
+                .from_str(text)
+                .map_err(|e| ScenarioError::Parse {
+                    origin: origin.to_string(),
+                    line: e.span.start.line,
+                    col: e.span.start.col,
+                    message: e.code.to_string(),
+                })?;
         let issues = validate(&scenario);
         if issues.is_empty() {
             Ok(scenario)

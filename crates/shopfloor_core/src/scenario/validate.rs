@@ -116,7 +116,10 @@ pub fn validate(s: &Scenario) -> Vec<Issue> {
         geometry_ok &= c.positive(&format!("{f}.thickness"), w.thickness, 10.0);
         geometry_ok &= c.positive(&format!("{f}.height"), w.height, 100.0);
         if w.from == w.to {
-            c.push(&f, "wall has zero length: `from` and `to` are the same point");
+            c.push(
+                &f,
+                "wall has zero length: `from` and `to` are the same point",
+            );
             geometry_ok = false;
         }
     }
@@ -157,7 +160,10 @@ pub fn validate(s: &Scenario) -> Vec<Issue> {
 
     // Gates.
     if s.gates.is_empty() {
-        c.push("gates", "the gate list is empty: a mission needs at least one gate");
+        c.push(
+            "gates",
+            "the gate list is empty: a mission needs at least one gate",
+        );
     }
     for (i, g) in s.gates.iter().enumerate() {
         let f = format!("gates[{i}]");
@@ -199,12 +205,18 @@ pub fn validate(s: &Scenario) -> Vec<Issue> {
         );
     }
     if s.timing.max_steps == 0 {
-        c.push("timing.max_steps", "0 is out of range: allowed [1, 4294967295]");
+        c.push(
+            "timing.max_steps",
+            "0 is out of range: allowed [1, 4294967295]",
+        );
     }
 
     // Actions must be reachable by the wheels.
     if s.actions.is_empty() {
-        c.push("actions", "the action table is empty: at least one action is needed");
+        c.push(
+            "actions",
+            "the action table is empty: at least one action is needed",
+        );
     }
     for (i, a) in s.actions.iter().enumerate() {
         let f = format!("actions[{i}]");
@@ -313,7 +325,10 @@ pub fn validate(s: &Scenario) -> Vec<Issue> {
                 & c.ordered("robot.start.heading_deg", *heading_deg, -3600.0, 3600.0);
             if ok {
                 if min.0 > max.0 || min.1 > max.1 {
-                    c.push("robot.start", "region is reversed: min must be <= max on both axes");
+                    c.push(
+                        "robot.start",
+                        "region is reversed: min must be <= max on both axes",
+                    );
                 } else if free_fraction(&map, v2(*min), v2(*max), r.footprint_radius) == 0.0 {
                     let centre = (v2(*min) + v2(*max)) * 0.5;
                     let what = map
@@ -376,7 +391,12 @@ fn validate_sensors(c: &mut Checker, s: &Scenario) {
     c.range("sensors.imu.gyro_noise_std", imu.gyro_noise_std, 0.0, 100.0);
     c.range("sensors.imu.gyro_bias", imu.gyro_bias, -100.0, 100.0);
     c.range("sensors.imu.gyro_bias_walk", imu.gyro_bias_walk, 0.0, 100.0);
-    c.range("sensors.imu.accel_noise_std", imu.accel_noise_std, 0.0, 1000.0);
+    c.range(
+        "sensors.imu.accel_noise_std",
+        imu.accel_noise_std,
+        0.0,
+        1000.0,
+    );
     let e = &s.sensors.encoders;
     if !(1..=1_000_000).contains(&e.ticks_per_rev) {
         c.push(
@@ -395,10 +415,7 @@ fn validate_sensors(c: &mut Checker, s: &Scenario) {
         }
     }
     c.range("sensors.camera.hfov_deg", cam.hfov_deg, 1.0, 170.0);
-    c.point(
-        "sensors.camera.mount",
-        (cam.mount.0, cam.mount.1),
-    );
+    c.point("sensors.camera.mount", (cam.mount.0, cam.mount.1));
     c.positive("sensors.camera.mount.2", cam.mount.2, 100.0);
     c.positive("sensors.camera.max_range", cam.max_range, 10_000.0);
     if !(1..=16).contains(&cam.stack) {
@@ -414,9 +431,23 @@ fn validate_sensors(c: &mut Checker, s: &Scenario) {
         );
     }
     let est = &s.sensors.estimator;
-    c.range("sensors.estimator.odometry_noise", est.odometry_noise, 0.0, 10.0);
-    c.range("sensors.estimator.heading_noise", est.heading_noise, 0.0, 10.0);
-    c.positive("sensors.estimator.outlier_gate_sigma", est.outlier_gate_sigma, 1e6);
+    c.range(
+        "sensors.estimator.odometry_noise",
+        est.odometry_noise,
+        0.0,
+        10.0,
+    );
+    c.range(
+        "sensors.estimator.heading_noise",
+        est.heading_noise,
+        0.0,
+        10.0,
+    );
+    c.positive(
+        "sensors.estimator.outlier_gate_sigma",
+        est.outlier_gate_sigma,
+        1e6,
+    );
 
     let o = &s.observation;
     if !o.image && o.vector.is_empty() {
