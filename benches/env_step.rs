@@ -1,1 +1,3 @@
+//! Placeholder until the env-step benchmark lands.
+
 fn main() {}

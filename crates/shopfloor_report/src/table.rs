@@ -74,11 +74,11 @@ impl Table {
         let mut out = String::new();
         line(&self.header, &mut out);
         out.push('|');
-        for i in 0..n {
-            if self.right_align[i] {
-                out.push_str(&format!(" {}: |", "-".repeat(width[i] - 1)));
+        for (w, right) in width.iter().zip(&self.right_align) {
+            if *right {
+                out.push_str(&format!(" {}: |", "-".repeat(w - 1)));
             } else {
-                out.push_str(&format!(" {} |", "-".repeat(width[i])));
+                out.push_str(&format!(" {} |", "-".repeat(*w)));
             }
         }
         out.push('\n');
