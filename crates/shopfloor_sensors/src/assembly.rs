@@ -1,0 +1,108 @@
+//! Observation assembly: the image stack and the vector the scenario's observation spec asks
+//! for, normalised by core's `assemble_vector`, from the noisy readings.
+//!
+//! Pose-derived fields (`Position`, `Heading`, `GateRange`) take the pose from
+//! `observation.pose_source`: `Gps` = the held GPS fix and the gyro-integrated heading,
+//! `Estimate` = the EKF, `Truth` = ground truth. `YawRate` is the gyro's measured rate,
+//! `WheelSpeeds` the encoders' rim speeds, `NextGate` the mission's progress.
+
+use bevy_ecs::prelude::*;
+use shopfloor_core::floor_map::FloorMap;
+use shopfloor_core::mission::MissionState;
+use shopfloor_core::observation::{VectorReadings, assemble_vector};
+use shopfloor_core::prelude::*;
+use shopfloor_core::scenario::PoseSource;
+
+use crate::camera::CameraFrame;
+use crate::estimator::PoseEstimate;
+use crate::sets::SensorSystems;
+use crate::stack::FrameStack;
+use crate::{SensorReadings, ensure_robot_component};
+
+/// Assembles the [`Observation`] in [`SensorSystems::Assemble`] and declares its
+/// [`ObservationLayout`]: `image` `[stack, height, width]` when `observation.image` is true,
+/// and the vector fields of `observation.vector`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ObservationAssemblyPlugin;
+
+impl Plugin for ObservationAssemblyPlugin {
+    fn build(&self, sim: &mut SimBuilder) {
+        let s = sim.scenario_arc();
+        let cam = &s.sensors.camera;
+        let shape = s
+            .observation
+            .image
+            .then(|| [cam.stack as usize, cam.height as usize, cam.width as usize]);
+        sim.insert_resource(ObservationLayout::for_scenario(&s, shape))
+            .init_resource::<Observation>();
+        ensure_robot_component(sim, SensorReadings::default());
+        if let Some([stack, h, w]) = shape {
+            ensure_robot_component(sim, FrameStack::new(stack, cam.skip as usize, h * w));
+        }
+        sim.add_reset_systems(ResetSystems::Init, reset_stack)
+            .add_perceive_systems(|| SensorSystems::Assemble.configure(assemble_observation));
+    }
+}
+
+fn reset_stack(mut q: Query<&mut FrameStack, With<Robot>>) {
+    for mut s in &mut q {
+        s.clear();
+    }
+}
+
+/// The pose the observation's pose-derived fields use.
+pub fn observed_pose(
+    source: PoseSource,
+    truth: Pose2,
+    readings: &SensorReadings,
+    estimate: Option<&PoseEstimate>,
+) -> Pose2 {
+    let gps = Pose2 {
+        x: readings.gps.x,
+        y: readings.gps.y,
+        theta: readings.imu.heading,
+    };
+    match source {
+        PoseSource::Truth => truth,
+        PoseSource::Gps => gps,
+        PoseSource::Estimate => estimate.map_or(gps, PoseEstimate::pose),
+    }
+}
+
+fn assemble_observation(
+    scenario: Res<ScenarioConfig>,
+    map: Res<FloorMap>,
+    mission: Res<MissionState>,
+    mut obs: ResMut<Observation>,
+    mut q: Query<
+        (
+            &Pose2,
+            &SensorReadings,
+            Option<&PoseEstimate>,
+            Option<&CameraFrame>,
+            Option<&mut FrameStack>,
+        ),
+        With<Robot>,
+    >,
+) {
+    let Ok((truth, readings, estimate, frame, stack)) = q.single_mut() else {
+        return;
+    };
+    let s = &scenario.0;
+    let r = VectorReadings {
+        pose: observed_pose(s.observation.pose_source, *truth, readings, estimate),
+        yaw_rate: readings.imu.yaw_rate,
+        wheel_speeds: readings.encoders.wheel_speeds,
+        next_gate: mission.next_gate,
+    };
+    let obs = obs.as_mut();
+    obs.vector.clear();
+    assemble_vector(s, &map, &r, &mut obs.vector);
+    match (stack, frame) {
+        (Some(mut stack), Some(frame)) => {
+            stack.push(frame);
+            stack.write_to(&mut obs.image);
+        }
+        _ => obs.image.clear(),
+    }
+}

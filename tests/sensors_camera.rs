@@ -1,0 +1,146 @@
+//! The RGB-D camera: the column renderer against the per-pixel reference on random poses,
+//! exact depth of a wall straight ahead, and a post of a known colour in the expected columns.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use shopfloor::core::geometry::Vec2;
+use shopfloor::core::physics::Physics;
+use shopfloor::core::prelude::*;
+use shopfloor_sensors::camera::{CameraFrame, ColumnCamera, PixelLabel, SceneColours, render_reference};
+use shopfloor::core::people::Person;
+use shopfloor_sensors::SensorsPlugin;
+
+fn env_for(s: Scenario) -> Env {
+    let mut sim = SimBuilder::new(s);
+    sim.add_plugin(SensorsPlugin);
+    sim.build().unwrap()
+}
+
+/// How far two frames of one view differ.
+#[derive(Debug, Default)]
+struct Diff {
+    pixels: usize,
+    both_hit: usize,
+    max_rel_depth: f64,
+    label_mismatch: usize,
+    rgb_off: usize,
+    max_rgb: u8,
+    /// Pixel index, column depth, reference depth, label of the largest depth difference.
+    worst: (usize, f32, f32, u8),
+    worst_pose: Pose2,
+}
+
+fn compare(a: &CameraFrame, b: &CameraFrame, d: &mut Diff, pose: Pose2) {
+    for i in 0..a.len() {
+        d.pixels += 1;
+        if a.label[i] != b.label[i] {
+            d.label_mismatch += 1;
+            continue;
+        }
+        if a.depth[i] > 0.0 && b.depth[i] > 0.0 {
+            d.both_hit += 1;
+            let rel = ((a.depth[i] - b.depth[i]).abs() / b.depth[i]) as f64;
+            if rel > d.max_rel_depth {
+                d.max_rel_depth = rel;
+                d.worst = (i, a.depth[i], b.depth[i], a.label[i]);
+                d.worst_pose = pose;
+            }
+        }
+        let m = (0..3)
+            .map(|c| a.rgb[3 * i + c].abs_diff(b.rgb[3 * i + c]))
+            .max()
+            .unwrap();
+        d.max_rgb = d.max_rgb.max(m);
+        if m > 2 {
+            d.rgb_off += 1;
+        }
+    }
+}
+
+/// Renders both ways at `n` random free poses and returns the accumulated difference.
+fn column_vs_reference(s: Scenario, n: usize, seed: u64) -> Diff {
+    let mut env = env_for(s.clone());
+    env.reset(Some(seed));
+    let colours = SceneColours::new(&s, env.floor_map());
+    let people: Vec<(Vec2, f64)> = env
+        .world_mut()
+        .query::<(&Person, &Pose2)>()
+        .iter(env.world())
+        .map(|(p, pose)| (pose.position(), p.radius))
+        .collect();
+    let world = env.world();
+    let physics = world.resource::<Physics>();
+    let map = world.resource::<FloorMap>();
+    let camera = ColumnCamera::from_scenario(&s);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let (mut a, mut b) = (camera.new_frame(), camera.new_frame());
+    let mut d = Diff::default();
+    let mut done = 0;
+    while done < n {
+        let p = Vec2::new(
+            rng.random_range(0.0..map.size.x),
+            rng.random_range(0.0..map.size.y),
+        );
+        // A pose the robot could be in: clear of solids and people.
+        let r = s.robot.footprint_radius;
+        if !map.is_free(p, r) || people.iter().any(|&(c, pr)| (c - p).norm() < r + pr) {
+            continue;
+        }
+        let pose = Pose2 {
+            x: p.x,
+            y: p.y,
+            theta: rng.random_range(-std::f64::consts::PI..std::f64::consts::PI),
+        };
+        camera.render(physics, &|k| colours.colour(k), pose, &mut a);
+        render_reference(&camera, physics, &|k| colours.colour(k), pose, &mut b);
+        compare(&a, &b, &mut d, pose);
+        done += 1;
+    }
+    d
+}
+
+fn assert_equal_images(d: &Diff) {
+    let mismatch = d.label_mismatch as f64 / d.pixels as f64;
+    assert!(mismatch <= 0.001, "labels differ on {:.4}% of pixels: {d:?}", 100.0 * mismatch);
+    assert!(d.max_rel_depth <= 1e-4, "depth differs by {:.2e} relative: {d:?}", d.max_rel_depth);
+    assert!(
+        (d.rgb_off as f64) <= 0.001 * d.pixels as f64,
+        "colours differ by more than 2 levels on {} pixels: {d:?}",
+        d.rgb_off
+    );
+    assert!(d.both_hit > d.pixels / 2, "most pixels should see something: {d:?}");
+}
+
+#[test]
+fn column_renderer_equals_reference_in_factory() {
+    let d = column_vs_reference(Scenario::bundled("factory_people").unwrap(), 50, 3);
+    eprintln!("factory: {d:?}");
+    assert_equal_images(&d);
+}
+
+/// Short and tall boxes and cylinders (tops seen from above), a turned box, people, and a
+/// camera mounted high so many tops are in view.
+const SHORT_AND_TALL: &str = r#"(
+    floor: (size: (12.0, 10.0), colour: (0.5, 0.5, 0.45), perimeter: Some((thickness: 0.2, height: 2.0))),
+    walls: [(from: (6.0, 0.0), to: (6.0, 3.0), height: 1.0)],
+    obstacles: [
+        (shape: Box(center: (3.0, 3.0), size: (1.0, 0.6)), height: 0.2),
+        (shape: Box(center: (8.0, 7.0), size: (1.5, 0.8), yaw_deg: 35.0), height: 0.6, colour: (0.7, 0.2, 0.2)),
+        (shape: Box(center: (9.5, 3.0), size: (0.5, 0.5), yaw_deg: -15.0), height: 2.5),
+        (shape: Cylinder(center: (4.0, 7.5), radius: 0.4), height: 0.35, colour: (0.2, 0.7, 0.3)),
+        (shape: Cylinder(center: (2.0, 5.5), radius: 0.25), height: 1.9),
+        (shape: Box(center: (7.0, 5.0), size: (0.3, 2.0), yaw_deg: 60.0), height: 0.9),
+    ],
+    gates: [(posts: ((10.5, 8.0), (10.5, 6.5)), post_height: 0.7, colour: (0.9, 0.1, 0.1))],
+    robot: (start: Pose(position: (1.0, 1.0), heading_deg: 0.0)),
+    sensors: (camera: (mount: (0.1, 0.05, 1.1), hfov_deg: 90.0)),
+    people: (count: 4, height: 1.7),
+)"#;
+
+#[test]
+fn column_renderer_equals_reference_with_short_and_tall_objects() {
+    let s = Scenario::from_ron_str(SHORT_AND_TALL, "short_and_tall").unwrap();
+    let d = column_vs_reference(s, 60, 5);
+    eprintln!("short and tall: {d:?}");
+    assert_equal_images(&d);
+}
