@@ -6,7 +6,9 @@ use rand_chacha::ChaCha8Rng;
 use shopfloor::core::geometry::Vec2;
 use shopfloor::core::physics::Physics;
 use shopfloor::core::prelude::*;
-use shopfloor_sensors::camera::{CameraFrame, ColumnCamera, PixelLabel, SceneColours, render_reference};
+use shopfloor_sensors::camera::{
+    CameraFrame, ColumnCamera, PixelLabel, SceneColours, render_reference,
+};
 use shopfloor::core::people::Person;
 use shopfloor_sensors::SensorsPlugin;
 
@@ -143,4 +145,82 @@ fn column_renderer_equals_reference_with_short_and_tall_objects() {
     let d = column_vs_reference(s, 60, 5);
     eprintln!("short and tall: {d:?}");
     assert_equal_images(&d);
+}
+
+fn single_view(text: &str) -> (Env, CameraFrame) {
+    let mut env = env_for(Scenario::from_ron_str(text, "view").unwrap());
+    env.reset(Some(0));
+    let f = env
+        .world_mut()
+        .query_filtered::<&CameraFrame, bevy_ecs::prelude::With<Robot>>()
+        .single(env.world())
+        .unwrap()
+        .clone();
+    (env, f)
+}
+
+#[test]
+fn a_wall_straight_ahead_has_exact_depth() {
+    // Wall face at x = 5.9; camera at x = 2 + 0.15, height 0.5: depth 3.75 on every wall pixel.
+    let (env, f) = single_view(
+        r#"(
+        floor: (size: (10.0, 6.0)),
+        walls: [(from: (6.0, 0.0), to: (6.0, 6.0), thickness: 0.2, height: 2.5)],
+        gates: [(posts: ((1.0, 5.5), (1.0, 4.0)), colour: (0.0, 1.0, 0.0))],
+        robot: (start: Pose(position: (2.0, 3.0), heading_deg: 0.0)),
+    )"#,
+    );
+    let cam = ColumnCamera::from_scenario(env.scenario());
+    let fx = cam.focal_length();
+    let (w, h) = (f.width as usize, f.height as usize);
+    for v in 0..h {
+        let s = (h as f64 * 0.5 - 0.5 - v as f64) / fx;
+        let z = 0.5 + s * 3.75;
+        for u in 0..w {
+            let (label, depth) = (f.label_at(u, v), f.depth[f.index(u, v)] as f64);
+            if (0.0..=2.5).contains(&z) {
+                assert_eq!(label, PixelLabel::Wall, "({u}, {v})");
+                assert!((depth - 3.75).abs() < 1e-6, "({u}, {v}): {depth}");
+            } else if z < 0.0 {
+                assert_eq!(label, PixelLabel::Floor, "({u}, {v})");
+                assert!((depth - 0.5 / -s).abs() < 1e-5 * depth, "({u}, {v}): {depth}");
+            } else {
+                assert_eq!(label, PixelLabel::Nothing, "({u}, {v})");
+                assert_eq!((depth, f.rgb_at(u, v)), (0.0, [0, 0, 0]));
+            }
+        }
+    }
+}
+
+#[test]
+fn a_red_post_appears_in_the_expected_columns() {
+    let (env, f) = single_view(
+        r#"(
+        floor: (size: (10.0, 6.0)),
+        gates: [(posts: ((5.0, 3.8), (5.0, 2.2)), post_radius: 0.1, colour: (0.9, 0.1, 0.1))],
+        robot: (start: Pose(position: (2.0, 3.0), heading_deg: 0.0)),
+    )"#,
+    );
+    let cam = ColumnCamera::from_scenario(env.scenario());
+    let fx = cam.focal_length();
+    let w = f.width as usize;
+    let row = f.height as usize / 2;
+    let mut seen = 0;
+    for u in 0..w {
+        // Column u looks along (1, -x) in (forward, left) coordinates from (2.15, 3).
+        let x = (u as f64 + 0.5 - w as f64 * 0.5) / fx;
+        let dist = |left: f64| (2.85 * x + left).abs() / (1.0 + x * x).sqrt();
+        let d = dist(0.8).min(dist(-0.8));
+        let label = f.label_at(u, row);
+        if d < 0.1 - 1e-3 {
+            assert_eq!(label, PixelLabel::Post(0), "column {u}");
+            let [r, g, b] = f.rgb_at(u, row);
+            assert!(r > 3 * g && r > 3 * b, "column {u} is red: {:?}", [r, g, b]);
+            seen += 1;
+        } else if d > 0.1 + 1e-3 {
+            assert_ne!(label, PixelLabel::Post(0), "column {u}");
+        }
+    }
+    assert!(seen >= 4, "both posts are a few columns wide ({seen})");
+    assert_eq!(PixelLabel::Post(0).to_u8(), 16);
 }

@@ -5,5 +5,5 @@ use shopfloor_core::PluginSet;
 /// Sensors (GPS, IMU, encoders, camera, EKF, observation assembly), the safety arbiter and
 /// the social-force pedestrians, on top of the core (physics, mission, people).
 pub fn standard_plugins() -> PluginSet {
-    PluginSet::new().with(shopfloor_core::TruthObservationPlugin)
+    PluginSet::new().with(shopfloor_sensors::SensorsPlugin)
 }

@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 mod run;
+mod snapshot;
 
 use clap::Subcommand;
 
@@ -9,12 +10,15 @@ use clap::Subcommand;
 pub enum Command {
     /// Run a seeded batch of episodes of a policy and print a table and a summary.
     Run(run::RunArgs),
+    /// Write what the robot sees along the scripted route: camera PNGs and sensor readings.
+    Snapshot(snapshot::SnapshotArgs),
 }
 
 /// Runs a subcommand.
 pub fn dispatch(cmd: Command) -> anyhow::Result<()> {
     match cmd {
         Command::Run(a) => run::run(a),
+        Command::Snapshot(a) => snapshot::run(a),
     }
 }
 
