@@ -1,17 +1,21 @@
-//! The column renderer: one horizontal ray per image column through rapier's query pipeline,
-//! and every pixel of the column filled from the prisms along it.
+//! The column renderer: one horizontal ray per image column, and every pixel of the column
+//! filled from the prisms along it.
 //!
 //! The camera has no pitch or roll, so all pixels of column `u` look along one horizontal
-//! direction `h_u` and differ only in their slope `s_v` (rise per metre of depth). The ray
-//! `o + t h_u` (with `h_u`'s forward component 1, so `t` is the depth) is traced through the
-//! broad phase's BVH with a footprint test that ignores height, which finds every collider
-//! whose prism the column can see; each collider's footprint (upright cylinder or box turned
-//! about z) gives the exact interval `[t_in, t_out]` the ray spends above it. Pixel `v` then
-//! hits prism `[z_lo, z_hi]` on its side at `t_in` when `z_lo <= cz + s_v t_in <= z_hi`,
-//! or its top (bottom) face where `cz + s_v t = z_hi` (`z_lo`) before `t_out`; the floor
-//! `z = 0` at `t = cz / -s_v`. Prisms are visited nearest first with a per-column depth
-//! buffer, so the result is the nearest hit for every pixel, exact for this world, at the cost
-//! of one BVH walk per column and a few operations per pixel.
+//! direction `h_u` and differ only in their slope `s_v` (rise per metre of depth). With `h_u`'s
+//! forward component 1, the ray `o + t h_u` reaches depth `t`.
+//!
+//! 1. **Cull** (once per frame, rapier): the broad phase's BVH gives the colliders whose boxes
+//!    meet the box of the view wedge (camera to `max_range`); each one that is an upright
+//!    cylinder or a box turned about z becomes a prism, and its footprint's projection gives
+//!    the columns it can cover.
+//! 2. **Cast** (once per column): the column's ray crosses each prism that may cover it,
+//!    giving the exact interval `[t_in, t_out]` the ray spends over its footprint.
+//! 3. **Fill**: pixel `v` hits prism `[z_lo, z_hi]` on its side at `t_in` when
+//!    `z_lo <= cz + s_v t_in <= z_hi`, or its top (bottom) face where `cz + s_v t = z_hi`
+//!    (`z_lo`) before `t_out`; the floor `z = 0` at `t = cz / -s_v`. Prisms are visited nearest
+//!    first with a per-column depth buffer, so every pixel gets its nearest hit: exact for this
+//!    world, for the cost of one BVH query per frame and a few operations per pixel.
 
 use std::cell::RefCell;
 
@@ -22,7 +26,7 @@ use shopfloor_core::physics::Physics;
 use shopfloor_core::scenario::{CameraConfig, Rgb, Scenario};
 
 use super::label::PixelLabel;
-use super::prism::Prism;
+use super::prism::{Footprint2, Prism};
 use super::shading::{lighting, shade};
 use super::CameraFrame;
 
@@ -43,6 +47,10 @@ pub struct ColumnCamera {
     /// Depth of the floor in each row; infinite when the row misses it within range.
     floor_depth: Vec<f64>,
     floor_rgb: Vec<[u8; 3]>,
+    /// `FLOOR` or `NONE` per row, the column's start.
+    floor_src: Vec<u16>,
+    /// Rows that miss the floor within range.
+    sky_rows: usize,
 }
 
 /// Where a pixel's nearest hit came from.
@@ -63,9 +71,21 @@ struct Span {
     side_rgb: [u8; 3],
 }
 
+/// A prism that may be in view, and the columns it can cover.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    prism: Prism,
+    label: u8,
+    colour: Rgb,
+    u0: usize,
+    u1: usize,
+}
+
+/// Buffers reused from frame to frame (per thread), so rendering does not allocate.
 #[derive(Default)]
 struct Scratch {
-    spans: Vec<Span>,
+    candidates: Vec<Candidate>,
+    columns: Vec<Vec<Span>>,
     depth: Vec<f64>,
     src: Vec<u16>,
 }
@@ -108,6 +128,11 @@ impl ColumnCamera {
                 }
             })
             .collect();
+        let floor_src: Vec<u16> = floor_depth
+            .iter()
+            .map(|t| if t.is_finite() { FLOOR } else { NONE })
+            .collect();
+        let sky_rows = floor_src.iter().filter(|&&s| s == NONE).count();
         Self {
             width,
             height,
@@ -119,6 +144,8 @@ impl ColumnCamera {
             rows,
             floor_depth,
             floor_rgb,
+            floor_src,
+            sky_rows,
         }
     }
 
@@ -187,91 +214,157 @@ impl ColumnCamera {
         out: &mut CameraFrame,
     ) {
         out.resize(self.width as u32, self.height as u32);
-        let (o, fwd, right) = self.frame(pose);
-        let filter = QueryFilter::default().exclude_collider(physics.robot);
-        let qp = physics.world.query_pipeline_with_filter(filter);
         SCRATCH.with(|s| {
             let s = &mut *s.borrow_mut();
-            for (u, &x) in self.cols.iter().enumerate() {
-                let h = [fwd[0] + x * right[0], fwd[1] + x * right[1]];
-                self.column(&qp, colours, o, h, u, s, out);
+            self.cull(physics, colours, pose, s);
+            self.cast(pose, s);
+            let cz = self.mount.2;
+            for u in 0..self.width {
+                let mut spans = std::mem::take(&mut s.columns[u]);
+                self.fill(u, cz, &mut spans, &mut s.depth, &mut s.src, out);
+                s.columns[u] = spans;
             }
         });
     }
 
-    fn gather(
+    /// Step 1: the prisms that may be in view, with the columns each can cover.
+    fn cull(
         &self,
-        qp: &QueryPipeline<'_>,
+        physics: &Physics,
         colours: &impl Fn(SolidKind) -> Rgb,
-        o: [f64; 3],
-        h: [f64; 2],
-        spans: &mut Vec<Span>,
+        pose: Pose2,
+        s: &mut Scratch,
     ) {
-        spans.clear();
-        let max_t = self.max_range;
-        let (ox, oy) = (o[0] as f32, o[1] as f32);
-        let (hx, hy) = (h[0] as f32, h[1] as f32);
-        let (ix, iy) = (1.0 / hx, 1.0 / hy);
-        let mt = max_t as f32;
-        // Slack for f32 rounding: the BVH boxes are conservative, this keeps the test so.
-        const EPS: f32 = 1e-3;
-        let hits_box = move |node: &rapier3d::parry::partitioning::BvhNode| {
-            let (lo, hi) = (node.mins(), node.maxs());
-            let mut t0 = 0.0f32;
-            let mut t1 = mt;
-            for (p, d, inv, lo, hi) in [(ox, hx, ix, lo.x, hi.x), (oy, hy, iy, lo.y, hi.y)] {
-                if d == 0.0 {
-                    if p < lo - EPS || p > hi + EPS {
-                        return false;
-                    }
-                } else {
-                    let ta = (lo - EPS - p) * inv;
-                    let tb = (hi + EPS - p) * inv;
-                    t0 = t0.max(ta.min(tb));
-                    t1 = t1.min(ta.max(tb));
-                }
-            }
-            t0 <= t1
-        };
-        let o2 = [o[0], o[1]];
-        for leaf in qp.bvh.leaves(hits_box) {
-            let Some((co, handle)) = qp.colliders.get_unknown_gen(leaf) else {
-                continue;
-            };
-            if !qp.filter.test(qp.bodies, handle, co) {
-                continue;
-            }
+        let (o, fwd, right) = self.frame(pose);
+        let r = self.max_range;
+        let (xl, xr) = (self.cols[0], self.cols[self.width - 1]);
+        let far = |x: f64| [o[0] + r * (fwd[0] + x * right[0]), o[1] + r * (fwd[1] + x * right[1])];
+        let (a, b) = (far(xl), far(xr));
+        let lo = Vector::new(
+            o[0].min(a[0]).min(b[0]) as f32 - 1e-3,
+            o[1].min(a[1]).min(b[1]) as f32 - 1e-3,
+            f32::MIN,
+        );
+        let hi = Vector::new(
+            o[0].max(a[0]).max(b[0]) as f32 + 1e-3,
+            o[1].max(a[1]).max(b[1]) as f32 + 1e-3,
+            f32::MAX,
+        );
+        let filter = QueryFilter::default().exclude_collider(physics.robot);
+        let qp = physics.world.query_pipeline_with_filter(filter);
+        s.candidates.clear();
+        for (_, co) in qp.intersect_aabb_conservative(Aabb::new(lo, hi)) {
             let Some(prism) = Prism::of(co) else {
                 continue;
             };
-            let Some(x) = prism.crossing(o2, h) else {
+            let Some((u0, u1)) = self.columns_of(&prism, o, fwd, right) else {
                 continue;
             };
-            if x.t_in > max_t {
-                continue;
-            }
-            let kind = SolidKind::from_user_data(co.user_data);
-            let (label, colour) = match kind {
+            let (label, colour) = match SolidKind::from_user_data(co.user_data) {
                 Some(k) => (PixelLabel::of(k).to_u8(), colours(k)),
                 None => (PixelLabel::Obstacle.to_u8(), UNKNOWN_COLOUR),
             };
-            let k = lighting([x.normal[0] as f32, x.normal[1] as f32, 0.0]);
-            spans.push(Span {
-                t_in: x.t_in,
-                t_out: x.t_out,
-                z_lo: prism.z_lo,
-                z_hi: prism.z_hi,
+            s.candidates.push(Candidate {
+                prism,
                 label,
                 colour,
-                side_rgb: shade(colour, k, x.t_in as f32, self.max_range as f32),
+                u0,
+                u1,
             });
         }
-        // Nearest first (insertion sort: a handful of spans, often nearly sorted).
-        for i in 1..spans.len() {
-            let mut j = i;
-            while j > 0 && spans[j - 1].t_in > spans[j].t_in {
-                spans.swap(j - 1, j);
-                j -= 1;
+    }
+
+    /// The columns a prism's footprint can cover (a conservative range), `None` when it is
+    /// entirely behind the camera.
+    fn columns_of(
+        &self,
+        prism: &Prism,
+        o: [f64; 3],
+        fwd: [f64; 2],
+        right: [f64; 2],
+    ) -> Option<(usize, usize)> {
+        let all = Some((0, self.width - 1));
+        let to_cam = |p: [f64; 2]| {
+            let d = [p[0] - o[0], p[1] - o[1]];
+            (d[0] * fwd[0] + d[1] * fwd[1], d[0] * right[0] + d[1] * right[1])
+        };
+        const NEAR: f64 = 1e-6;
+        let (x0, x1) = match prism.fp {
+            Footprint2::Circle { c, r } => {
+                let (f, l) = to_cam(c);
+                if f + r <= NEAR {
+                    return None;
+                }
+                let d = (f * f + l * l).sqrt();
+                if f - r <= NEAR || d <= r * (1.0 + 1e-9) {
+                    return all;
+                }
+                let centre = l.atan2(f);
+                let half = (r / d).asin();
+                ((centre - half).tan(), (centre + half).tan())
+            }
+            Footprint2::Rect { c, ux, uy, hx, hy } => {
+                let mut x0 = f64::INFINITY;
+                let mut x1 = f64::NEG_INFINITY;
+                let mut behind = 0;
+                for (sx, sy) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+                    let p = [
+                        c[0] + sx * hx * ux[0] + sy * hy * uy[0],
+                        c[1] + sx * hx * ux[1] + sy * hy * uy[1],
+                    ];
+                    let (f, l) = to_cam(p);
+                    if f <= NEAR {
+                        behind += 1;
+                    } else {
+                        x0 = x0.min(l / f);
+                        x1 = x1.max(l / f);
+                    }
+                }
+                match behind {
+                    0 => (x0, x1),
+                    4 => return None,
+                    _ => return all,
+                }
+            }
+        };
+        // Column u looks along x = (u + 0.5 - W / 2) / fx; widen by a column for rounding.
+        let centre = self.width as f64 * 0.5 - 0.5;
+        let u0 = (x0 * self.fx + centre).floor() - 1.0;
+        let u1 = (x1 * self.fx + centre).ceil() + 1.0;
+        if u1 < 0.0 || u0 > (self.width - 1) as f64 {
+            return None;
+        }
+        Some((u0.max(0.0) as usize, u1.min((self.width - 1) as f64) as usize))
+    }
+
+    /// Step 2: each column's ray against the prisms that may cover it.
+    fn cast(&self, pose: Pose2, s: &mut Scratch) {
+        let (o, fwd, right) = self.frame(pose);
+        let o2 = [o[0], o[1]];
+        s.columns.resize_with(self.width, Vec::new);
+        for col in &mut s.columns {
+            col.clear();
+        }
+        for c in &s.candidates {
+            for u in c.u0..=c.u1 {
+                let x = self.cols[u];
+                let h = [fwd[0] + x * right[0], fwd[1] + x * right[1]];
+                let Some(cross) = c.prism.crossing(o2, h) else {
+                    continue;
+                };
+                if cross.t_in > self.max_range {
+                    continue;
+                }
+                let k = lighting([cross.normal[0] as f32, cross.normal[1] as f32, 0.0]);
+                s.columns[u].push(Span {
+                    t_in: cross.t_in,
+                    t_out: cross.t_out,
+                    z_lo: c.prism.z_lo,
+                    z_hi: c.prism.z_hi,
+                    label: c.label,
+                    colour: c.colour,
+                    side_rgb: shade(c.colour, k, cross.t_in as f32, self.max_range as f32),
+                });
             }
         }
     }
@@ -295,31 +388,32 @@ impl ColumnCamera {
         (clamp(v0), clamp(v1))
     }
 
-    #[allow(clippy::needless_range_loop)]
-    fn column(
+    /// Step 3: the nearest hit of every pixel of column `u`.
+    fn fill(
         &self,
-        qp: &QueryPipeline<'_>,
-        colours: &impl Fn(SolidKind) -> Rgb,
-        o: [f64; 3],
-        h: [f64; 2],
         u: usize,
-        s: &mut Scratch,
+        cz: f64,
+        spans: &mut [Span],
+        depth: &mut Vec<f64>,
+        src: &mut Vec<u16>,
         out: &mut CameraFrame,
     ) {
-        self.gather(qp, colours, o, h, &mut s.spans);
-        let hgt = self.height;
-        let cz = o[2];
-        s.depth.clear();
-        s.depth.extend_from_slice(&self.floor_depth);
-        s.src.clear();
-        s.src.extend(
-            self.floor_depth
-                .iter()
-                .map(|t| if t.is_finite() { FLOOR } else { NONE }),
-        );
-        let mut far = s.depth.iter().copied().fold(0.0, f64::max);
-        for (i, sp) in s.spans.iter().enumerate() {
-            if sp.t_in >= far {
+        // Nearest first (insertion sort: a handful of spans, often nearly sorted).
+        for i in 1..spans.len() {
+            let mut j = i;
+            while j > 0 && spans[j - 1].t_in > spans[j].t_in {
+                spans.swap(j - 1, j);
+                j -= 1;
+            }
+        }
+        depth.clear();
+        depth.extend_from_slice(&self.floor_depth);
+        src.clear();
+        src.extend_from_slice(&self.floor_src);
+        // Rows that see nothing yet; while there are some, no prism can be skipped.
+        let mut open = self.sky_rows;
+        for (i, sp) in spans.iter().enumerate() {
+            if open == 0 && sp.t_in >= depth.iter().copied().fold(0.0, f64::max) {
                 break;
             }
             let (v0, v1) = self.rows_of(sp, cz);
@@ -335,19 +429,22 @@ impl ColumnCamera {
                 } else {
                     continue;
                 };
-                if t <= sp.t_out && t < s.depth[v] && t <= self.max_range {
-                    s.depth[v] = t;
-                    s.src[v] = (i as u16) << 1 | cap;
+                if t <= sp.t_out && t < depth[v] && t <= self.max_range {
+                    if src[v] == NONE {
+                        open -= 1;
+                    }
+                    depth[v] = t;
+                    src[v] = ((i as u16) << 1) | cap;
                 }
             }
-            far = s.depth.iter().copied().fold(0.0, f64::max);
         }
         let w = self.width;
         let up = lighting([0.0, 0.0, 1.0]);
         let down = lighting([0.0, 0.0, -1.0]);
-        for v in 0..hgt {
+        let max_range = self.max_range as f32;
+        for v in 0..self.height {
             let idx = v * w + u;
-            let (depth, rgb, label) = match s.src[v] {
+            let (d, rgb, label) = match src[v] {
                 NONE => (0.0, [0, 0, 0], PixelLabel::Nothing.to_u8()),
                 FLOOR => (
                     self.floor_depth[v] as f32,
@@ -355,18 +452,20 @@ impl ColumnCamera {
                     PixelLabel::Floor.to_u8(),
                 ),
                 code => {
-                    let sp = &s.spans[(code >> 1) as usize];
+                    let sp = &spans[(code >> 1) as usize];
                     if code & CAP == 0 {
                         (sp.t_in as f32, sp.side_rgb, sp.label)
                     } else {
-                        let d = s.depth[v] as f32;
+                        let d = depth[v] as f32;
                         let k = if self.rows[v] < 0.0 { up } else { down };
-                        (d, shade(sp.colour, k, d, self.max_range as f32), sp.label)
+                        (d, shade(sp.colour, k, d, max_range), sp.label)
                     }
                 }
             };
-            out.depth[idx] = depth;
-            out.rgb[idx * 3..idx * 3 + 3].copy_from_slice(&rgb);
+            out.depth[idx] = d;
+            out.rgb[3 * idx] = rgb[0];
+            out.rgb[3 * idx + 1] = rgb[1];
+            out.rgb[3 * idx + 2] = rgb[2];
             out.label[idx] = label;
         }
     }
