@@ -21,7 +21,11 @@ use crate::schedule::{Plugin, ResetSystems, SimBuilder, SimSystems};
 /// 2. [`SimSystems::Actuate`]: the proposal, or an arbiter's `CommandOverride`, becomes `DriveCommand`.
 /// 3. [`SimSystems::Physics`]: [`physics_step`].
 /// 4. [`SimSystems::Mission`]: [`mission_system`].
-/// 5. [`SimSystems::Record`]: collision messages are rotated.
+/// 5. [`SimSystems::Record`]: collision messages are rotated (after the safety and social
+///    metrics of [`SocialMetricsPlugin`](crate::social::SocialMetricsPlugin) read them).
+///
+/// It also adds the [`PeoplePlugin`](crate::people::PeoplePlugin) and the
+/// [`SocialMetricsPlugin`](crate::social::SocialMetricsPlugin).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct CorePlugin;
 
@@ -82,8 +86,12 @@ impl Plugin for CorePlugin {
             .add_systems(SimSystems::Actuate, commit_command)
             .add_systems(SimSystems::Physics, physics_step)
             .add_systems(SimSystems::Mission, mission_system)
-            .add_systems(SimSystems::Record, rotate_messages);
-        sim.add_plugin(crate::people::PeoplePlugin);
+            .add_systems(
+                SimSystems::Record,
+                rotate_messages.after(crate::social::SocialSystems::Metrics),
+            );
+        sim.add_plugin(crate::people::PeoplePlugin)
+            .add_plugin(crate::social::SocialMetricsPlugin);
     }
 }
 

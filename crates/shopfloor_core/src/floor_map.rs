@@ -195,13 +195,14 @@ impl FloorMap {
         self.solids.iter().find(|s| s.footprint.overlaps_circle(p, r))
     }
 
+    /// Whether a disc of radius `r` at `p` lies inside the floor's extent.
+    pub fn contains_disc(&self, p: Vec2, r: f64) -> bool {
+        p.x - r >= 0.0 && p.y - r >= 0.0 && p.x + r <= self.size.x && p.y + r <= self.size.y
+    }
+
     /// Whether a disc of radius `r` at `p` is inside the floor and touches no solid.
     pub fn is_free(&self, p: Vec2, r: f64) -> bool {
-        p.x - r >= 0.0
-            && p.y - r >= 0.0
-            && p.x + r <= self.size.x
-            && p.y + r <= self.size.y
-            && self.first_overlap(p, r).is_none()
+        self.contains_disc(p, r) && self.first_overlap(p, r).is_none()
     }
 
     /// The floor diagonal, used to normalise distances.

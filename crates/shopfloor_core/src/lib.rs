@@ -3,7 +3,8 @@
 //! The foundation of shopfloor: the ECS vocabulary, the tick schedule ([`SimSystems`]), the
 //! [`Plugin`] trait and [`SimBuilder`], scenario files ([`scenario`]), the rapier3d physics
 //! bridge ([`physics`]), differential-drive kinematics ([`diff_drive`]), the mission and reward
-//! ([`mission`]), people ([`people`]), seeded random streams ([`rng`]), typed spaces
+//! ([`mission`]), people ([`people`]) and the safety and social metrics around them
+//! ([`social`]), seeded random streams ([`rng`]), typed spaces
 //! ([`spaces`]), the Gymnasium-style [`Env`] and its checker ([`checker`]), and the baseline
 //! policies ([`policy`]).
 //!
@@ -38,6 +39,7 @@ pub mod policy;
 pub mod rng;
 pub mod scenario;
 pub mod schedule;
+pub mod social;
 pub mod spaces;
 
 pub use core_plugin::{CorePlugin, sample_start};

@@ -1,16 +1,20 @@
 //! People on the floor: upright cylinders moved kinematically through rapier (the physics step
-//! never moves one into a wall or obstacle), spawned in free space from their own seeded
-//! streams, and two built-in motion models selected by `people.model`:
+//! never moves one into a wall, obstacle or post, nor off the floor), spawned in free space from
+//! their own seeded streams, and two built-in motion models selected by `people.model`:
 //!
-//! - `random_walk` (the paper's): random waypoints in free space reached along planned paths,
-//!   a speed drawn per leg from `people.speed`, a pause from `people.pause_s` at each waypoint,
-//!   and re-planning when blocked for `replan_after_s` (param, default 1 s).
-//! - `worker`: walks between workstations and dwells beside a station's left post for a time
-//!   drawn from `dwell_s_min`..`dwell_s_max` (params, defaults 5 and 20 s), as operators do.
+//! - `random_walk` (the paper's): random waypoints in free space (inside `people.spawn_regions`
+//!   when there are any) reached along planned paths, a speed drawn per leg from `people.speed`,
+//!   a pause from `people.pause_s` at each waypoint, and re-planning to a new waypoint when
+//!   blocked for `replan_after_s` (param, default 1 s).
+//! - `worker`: walks between workstations and dwells beside a station's left post (outside the
+//!   opening the robot drives through) for a time drawn from `dwell_s_min`..`dwell_s_max`
+//!   (params, defaults 5 and 20 s), as operators do; re-plans when blocked like `random_walk`.
 //!
+//! A parameter the model does not know is a build error naming `people.params.<name>`.
 //! Outside plugins add more models by registering a name with
 //! [`SimBuilder::register_pedestrian_model`] and setting `PlanarVelocity` in `SimSystems::Move`
-//! for people whose scenario model is theirs (see `shopfloor_social_force`).
+//! for people whose scenario model is theirs (see `shopfloor_social_force`); they reuse
+//! [`sample_free_position`], [`PeopleGrid`], [`check_params`] and [`draw_range`].
 
 use std::sync::Arc;
 
@@ -62,6 +66,14 @@ impl Plugin for PeoplePlugin {
         if cfg.count == 0 {
             return;
         }
+        let problems = match cfg.model.as_str() {
+            "random_walk" => check_random_walk(&cfg),
+            "worker" => check_worker(&cfg),
+            _ => Vec::new(),
+        };
+        for p in problems {
+            sim.fail(p);
+        }
         let map = sim.world().resource::<FloorMap>().clone();
         sim.insert_resource(PeopleGrid(Arc::new(ClearanceGrid::new(&map, 0.1))));
         for index in 0..cfg.count as usize {
@@ -95,7 +107,63 @@ pub fn param(cfg: &PeopleConfig, name: &str, default: f64) -> f64 {
     cfg.params.get(name).copied().unwrap_or(default)
 }
 
-fn draw(rng: &mut SimRng, range: (f64, f64)) -> f64 {
+/// Checks `people.params` against the parameter names a model knows: one message per unknown
+/// name, naming `people.params.<name>`, the model and the names it knows.
+pub fn check_params(cfg: &PeopleConfig, known: &[&str]) -> Vec<String> {
+    cfg.params
+        .keys()
+        .filter(|k| !known.contains(&k.as_str()))
+        .map(|k| {
+            format!(
+                "people.params.{k}: unknown parameter of pedestrian model `{}` (known: {})",
+                cfg.model,
+                known.join(", ")
+            )
+        })
+        .collect()
+}
+
+/// Parameters of `random_walk`.
+pub const RANDOM_WALK_PARAMS: &[&str] = &["replan_after_s"];
+/// Parameters of `worker`.
+pub const WORKER_PARAMS: &[&str] = &["replan_after_s", "dwell_s_min", "dwell_s_max"];
+
+fn check_replan(cfg: &PeopleConfig, out: &mut Vec<String>) {
+    let r = param(cfg, "replan_after_s", 1.0);
+    if r <= 0.0 {
+        out.push(format!(
+            "people.params.replan_after_s: {r} is out of range: must be above 0 seconds"
+        ));
+    }
+}
+
+fn check_random_walk(cfg: &PeopleConfig) -> Vec<String> {
+    let mut out = check_params(cfg, RANDOM_WALK_PARAMS);
+    check_replan(cfg, &mut out);
+    out
+}
+
+fn check_worker(cfg: &PeopleConfig) -> Vec<String> {
+    let mut out = check_params(cfg, WORKER_PARAMS);
+    check_replan(cfg, &mut out);
+    let (lo, hi) = (
+        param(cfg, "dwell_s_min", 5.0),
+        param(cfg, "dwell_s_max", 20.0),
+    );
+    if lo < 0.0 {
+        out.push(format!(
+            "people.params.dwell_s_min: {lo} is out of range: must be 0 seconds or more"
+        ));
+    } else if hi < lo {
+        out.push(format!(
+            "people.params.dwell_s_max: {hi} is below people.params.dwell_s_min = {lo}"
+        ));
+    }
+    out
+}
+
+/// A uniform draw from `range` (its lower end when the range is empty).
+pub fn draw_range(rng: &mut SimRng, range: (f64, f64)) -> f64 {
     if range.1 > range.0 {
         rng.random_range(range.0..range.1)
     } else {
@@ -122,7 +190,7 @@ pub fn sample_free_position(
     let mut fallback = None;
     for attempt in 0..20_000 {
         let (lo, hi) = regions[rng.random_range(0..regions.len())];
-        let p = Vec2::new(draw(rng, (lo.x, hi.x)), draw(rng, (lo.y, hi.y)));
+        let p = Vec2::new(draw_range(rng, (lo.x, hi.x)), draw_range(rng, (lo.y, hi.y)));
         if !map.is_free(p, margin) {
             continue;
         }
@@ -231,28 +299,33 @@ pub fn random_walk(
                 let goal = sample_free_position(cfg, &map, &mut rng.0, &[]);
                 if let Some(path) = grid.0.plan(pose.position(), goal, person.radius + 0.05, 0.3) {
                     walk.path = path;
-                    walk.speed = draw(&mut rng.0, cfg.speed);
+                    walk.speed = draw_range(&mut rng.0, cfg.speed);
                     break;
                 }
             }
         }
         if follow(&mut walk, &mut pose, &mut vel, dt) && was_moving {
-            walk.pause_left = draw(&mut rng.0, cfg.pause_s);
+            walk.pause_left = draw_range(&mut rng.0, cfg.pause_s);
         }
     }
 }
 
-/// A free spot beside gate `g`'s left post, where an operator works.
-pub fn work_spot(map: &FloorMap, g: usize, radius: f64) -> Vec2 {
+/// A free spot beside gate `g`'s left post, on the side away from the opening, where an
+/// operator works; `along` shifts it along the gate's forward axis (metres), so that several
+/// workers at one station stand side by side rather than in one place.
+pub fn work_spot(map: &FloorMap, g: usize, radius: f64, along: f64) -> Vec2 {
     let gate = &map.gates[g];
     let out = -gate.across();
-    let base = gate.left + out * (gate.post_radius + radius + 0.35);
+    let base = gate.left + out * (gate.post_radius + radius + 0.35) + gate.forward * along;
     // Step outward until the spot is free.
     (0..20)
         .map(|k| base + out * (0.1 * k as f64))
         .find(|p| map.is_free(*p, radius + 0.05))
         .unwrap_or(base)
 }
+
+/// How far along a gate's forward axis workers spread around their work spot, metres.
+pub const WORK_SPOT_SPREAD: f64 = 0.6;
 
 /// `worker`: walks to a random workstation's work spot, dwells there, moves on.
 pub fn worker(
@@ -290,15 +363,19 @@ pub fn worker(
                 Some(s) if s == choice && n > 1 => (choice + 1) % n,
                 _ => choice,
             };
-            let goal = work_spot(&map, station, person.radius);
-            if let Some(path) = grid.0.plan(pose.position(), goal, person.radius + 0.05, 0.3) {
+            let along = rng.0.random_range(-WORK_SPOT_SPREAD..=WORK_SPOT_SPREAD);
+            let goal = work_spot(&map, station, person.radius, along);
+            if let Some(path) = grid
+                .0
+                .plan(pose.position(), goal, person.radius + 0.05, 0.3)
+            {
                 walk.path = path;
-                walk.speed = draw(&mut rng.0, cfg.speed);
+                walk.speed = draw_range(&mut rng.0, cfg.speed);
                 walk.station = Some(station);
             }
         }
         if follow(&mut walk, &mut pose, &mut vel, dt) && was_moving {
-            walk.pause_left = draw(&mut rng.0, dwell);
+            walk.pause_left = draw_range(&mut rng.0, dwell);
         }
     }
 }

@@ -27,6 +27,11 @@ pub const GROUP_ROBOT: Group = Group::GROUP_2;
 /// Collision group of people.
 pub const GROUP_PEOPLE: Group = Group::GROUP_3;
 
+/// The gap people keep from static solids, metres: rapier's queries run in `f32`, and this
+/// margin keeps a person that stops against a wall clear of it in the exact `f64` floor geometry
+/// too (`FloorMap::first_overlap`).
+pub const PERSON_SKIN: f64 = 1e-3;
+
 /// Collects rapier's collision events during a sub-step.
 #[derive(Default)]
 struct EventSink(Mutex<Vec<CollisionEvent>>);
@@ -306,7 +311,9 @@ pub fn physics_step(
 
         for (person, ppose, pvel) in walkers.iter_mut() {
             let to = Vec2::new(ppose.x + pvel.x * dt, ppose.y + pvel.y * dt);
-            if physics.blocked_by_static(to, person.radius) {
+            if !map.contains_disc(to, person.radius)
+                || physics.blocked_by_static(to, person.radius + PERSON_SKIN)
+            {
                 pvel.x = 0.0;
                 pvel.y = 0.0;
             } else {

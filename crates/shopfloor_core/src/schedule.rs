@@ -116,6 +116,7 @@ pub struct SimBuilder {
     scenario: Arc<Scenario>,
     pedestrian_models: BTreeSet<String>,
     plugins: Vec<String>,
+    errors: Vec<String>,
 }
 
 impl SimBuilder {
@@ -153,6 +154,7 @@ impl SimBuilder {
             scenario: Arc::new(scenario),
             pedestrian_models: BTreeSet::new(),
             plugins: Vec::new(),
+            errors: Vec::new(),
         };
         b.add_plugin(crate::CorePlugin);
         b
@@ -251,8 +253,19 @@ impl SimBuilder {
         &self.pedestrian_models
     }
 
+    /// Records a configuration problem a plugin found while building (an unknown model
+    /// parameter, a value out of range): [`SimBuilder::build`] then fails with every message
+    /// recorded, in order. `Plugin::build` cannot return an error, so this is how it reports one.
+    pub fn fail(&mut self, message: impl Into<String>) -> &mut Self {
+        self.errors.push(message.into());
+        self
+    }
+
     /// Checks the assembly and builds the environment.
     pub fn build(mut self) -> Result<Env, EnvError> {
+        if !self.errors.is_empty() {
+            return Err(EnvError::Build(self.errors.join("; ")));
+        }
         let people = &self.scenario.people;
         if people.count > 0 && !self.pedestrian_models.contains(&people.model) {
             return Err(EnvError::Build(format!(
