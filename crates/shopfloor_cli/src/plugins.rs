@@ -6,4 +6,5 @@ use shopfloor_core::PluginSet;
 /// the social-force pedestrians, on top of the core (physics, mission, people).
 pub fn standard_plugins() -> PluginSet {
     PluginSet::new().with(shopfloor_core::TruthObservationPlugin)
+        .with(shopfloor_social_force::SocialForcePlugin::default())
 }
