@@ -19,8 +19,8 @@ use crate::schedule::{Plugin, ResetSystems, SimBuilder, SimSystems};
 /// Tick systems:
 /// 1. [`SimSystems::Decide`]: the Env API's action becomes the robot's `ProposedCommand`.
 /// 2. [`SimSystems::Actuate`]: the proposal, or an arbiter's `CommandOverride`, becomes `DriveCommand`.
-/// 3. [`SimSystems::Physics`]: [`physics_step`].
-/// 4. [`SimSystems::Mission`]: [`mission_system`].
+/// 3. [`SimSystems::Physics`]: the physics step, [`physics_step`].
+/// 4. [`SimSystems::Mission`]: gates, reward and the episode's end, [`mission_system`].
 /// 5. [`SimSystems::Record`]: collision messages are rotated (after the safety and social
 ///    metrics of [`SocialMetricsPlugin`](crate::social::SocialMetricsPlugin) read them).
 ///

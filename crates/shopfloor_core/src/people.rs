@@ -312,14 +312,23 @@ pub fn random_walk(
 
 /// A free spot beside gate `g`'s left post, on the side away from the opening, where an
 /// operator works; `along` shifts it along the gate's forward axis (metres), so that several
-/// workers at one station stand side by side rather than in one place.
+/// workers at one station stand side by side rather than in one place. When a machine stands
+/// right outside the post, the spot turns toward the front or back of the post (never past
+/// the post's side, so never into the opening) before it moves farther out.
 pub fn work_spot(map: &FloorMap, g: usize, radius: f64, along: f64) -> Vec2 {
     let gate = &map.gates[g];
     let out = -gate.across();
-    let base = gate.left + out * (gate.post_radius + radius + 0.35) + gate.forward * along;
-    // Step outward until the spot is free.
+    let near = gate.post_radius + radius + 0.35;
+    let base = gate.left + out * near + gate.forward * along;
+    let turned = |deg: f64| {
+        let (s, c) = deg.to_radians().sin_cos();
+        Vec2::new(c * out.x - s * out.y, s * out.x + c * out.y)
+    };
     (0..20)
-        .map(|k| base + out * (0.1 * k as f64))
+        .flat_map(|k| {
+            [0.0, 20.0, -20.0, 40.0, -40.0, 60.0, -60.0, 80.0, -80.0]
+                .map(|deg| gate.left + turned(deg) * (near + 0.1 * k as f64) + gate.forward * along)
+        })
         .find(|p| map.is_free(*p, radius + 0.05))
         .unwrap_or(base)
 }
