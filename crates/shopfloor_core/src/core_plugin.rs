@@ -19,9 +19,13 @@ use crate::schedule::{Plugin, ResetSystems, SimBuilder, SimSystems};
 /// Tick systems:
 /// 1. [`SimSystems::Decide`]: the Env API's action becomes the robot's `ProposedCommand`.
 /// 2. [`SimSystems::Actuate`]: the proposal, or an arbiter's `CommandOverride`, becomes `DriveCommand`.
-/// 3. [`SimSystems::Physics`] runs [`physics_step`].
-/// 4. [`SimSystems::Mission`] runs [`mission_system`].
-/// 5. [`SimSystems::Record`]: collision messages are rotated.
+/// 3. [`SimSystems::Physics`]: the physics step, [`physics_step`].
+/// 4. [`SimSystems::Mission`]: gates, reward and the episode's end, [`mission_system`].
+/// 5. [`SimSystems::Record`]: collision messages are rotated (after the safety and social
+///    metrics of [`SocialMetricsPlugin`](crate::social::SocialMetricsPlugin) read them).
+///
+/// It also adds the [`PeoplePlugin`](crate::people::PeoplePlugin) and the
+/// [`SocialMetricsPlugin`](crate::social::SocialMetricsPlugin).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct CorePlugin;
 
@@ -82,8 +86,12 @@ impl Plugin for CorePlugin {
             .add_systems(SimSystems::Actuate, commit_command)
             .add_systems(SimSystems::Physics, physics_step)
             .add_systems(SimSystems::Mission, mission_system)
-            .add_systems(SimSystems::Record, rotate_messages);
-        sim.add_plugin(crate::people::PeoplePlugin);
+            .add_systems(
+                SimSystems::Record,
+                rotate_messages.after(crate::social::SocialSystems::Metrics),
+            );
+        sim.add_plugin(crate::people::PeoplePlugin)
+            .add_plugin(crate::social::SocialMetricsPlugin);
     }
 }
 
