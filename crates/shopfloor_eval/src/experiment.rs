@@ -1,0 +1,490 @@
+//! Experiment files (`experiments/*.ron`): arms, each a scenario, a policy, a safety setting and
+//! optional overrides of scenario fields, run over a list or range of seeds. Loading parses with
+//! errors that name the file, line and column, then checks every arm (scenario, overrides,
+//! environment, policy, checkpoint and detector files) before any episode runs.
+//!
+//! ```ron
+//! (
+//!     name: "baselines",
+//!     seeds: Range(start: 0, end: 20),
+//!     episodes_per_seed: 1,
+//!     arms: [
+//!         (name: "scripted", scenario: "factory", policy: "scripted"),
+//!         (name: "random", scenario: "factory", policy: "random"),
+//!         (name: "people", scenario: "factory_people", policy: "scripted", safety: Oracle,
+//!          overrides: {"people.count": 5}),
+//!     ],
+//! )
+//! ```
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+use std::sync::Arc;
+
+use ron::extensions::Extensions;
+use ron::value::RawValue;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use shopfloor_core::floor_map::FloorMap;
+use shopfloor_core::scenario::{SafetyMode, Scenario};
+use shopfloor_core::{Env, PluginSet};
+
+use crate::error::EvalError;
+use crate::key::valid_arm_name;
+use crate::manifest::Manifest;
+use crate::overrides::apply_overrides;
+use crate::plan::{ArmPlan, Plan, PlotSettings};
+use crate::policies::{PolicyFactory, PolicyRequest, PolicyResolver, resolve_path};
+use crate::results::{DEFAULT_METRICS, FIXED_COLUMNS};
+
+/// Seeds of an experiment or arm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Seeds {
+    /// These seeds, in this order.
+    List(Vec<u64>),
+    /// Seeds `start..end` (end excluded).
+    Range {
+        /// First seed.
+        start: u64,
+        /// One past the last seed.
+        end: u64,
+    },
+}
+
+impl Seeds {
+    fn resolve(&self, origin: &str, field: &str) -> Result<Vec<u64>, EvalError> {
+        let invalid = |message: String| EvalError::Invalid {
+            origin: origin.to_string(),
+            field: field.to_string(),
+            message,
+        };
+        let seeds: Vec<u64> = match self {
+            Seeds::List(v) => v.clone(),
+            Seeds::Range { start, end } => {
+                if end <= start {
+                    return Err(invalid(format!("the range {start}..{end} is empty (end is excluded)")));
+                }
+                if end - start > 10_000_000 {
+                    return Err(invalid(format!("{} seeds is more than 10 million", end - start)));
+                }
+                (*start..*end).collect()
+            }
+        };
+        if seeds.is_empty() {
+            return Err(invalid("no seeds listed".into()));
+        }
+        let mut seen = BTreeSet::new();
+        if let Some(dup) = seeds.iter().find(|s| !seen.insert(**s)) {
+            return Err(invalid(format!("seed {dup} is listed twice (every episode must be unique)")));
+        }
+        Ok(seeds)
+    }
+}
+
+/// The safety setting of an arm: the scenario's own, or one that replaces its `safety.mode`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub enum SafetySetting {
+    /// Keep the scenario's `safety` section (default).
+    #[default]
+    Scenario,
+    /// No arbiter.
+    Off,
+    /// The ground-truth detector (ablation).
+    Oracle,
+    /// A trained detector checkpoint.
+    Detector(String),
+}
+
+/// An arm as written in the file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmFile {
+    /// Name: letters, digits, `_`, `-`, `.` (it appears in replay keys and file names).
+    pub name: String,
+    /// Scenario file or bundled name (default `factory`).
+    #[serde(default = "default_scenario")]
+    pub scenario: String,
+    /// Policy spec: `scripted` (default), `random`, `checkpoint:PATH`.
+    #[serde(default = "default_policy")]
+    pub policy: String,
+    /// Safety setting (default: the scenario's).
+    #[serde(default)]
+    pub safety: SafetySetting,
+    /// Scenario fields to override, by path: `{"people.count": 3}`.
+    #[serde(default)]
+    pub overrides: BTreeMap<String, Box<RawValue>>,
+    /// Seeds for this arm instead of the experiment's.
+    #[serde(default)]
+    pub seeds: Option<Seeds>,
+    /// Episodes per seed for this arm instead of the experiment's.
+    #[serde(default)]
+    pub episodes_per_seed: Option<u64>,
+}
+
+fn default_scenario() -> String {
+    "factory".into()
+}
+fn default_policy() -> String {
+    "scripted".into()
+}
+
+/// An experiment file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentFile {
+    /// Name for reports (default: the file name without `.ron`).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// Seeds every arm runs (unless the arm lists its own).
+    pub seeds: Seeds,
+    /// Episodes `0..episodes_per_seed` of each seed (default 1).
+    #[serde(default = "one")]
+    pub episodes_per_seed: u64,
+    /// The arms.
+    pub arms: Vec<ArmFile>,
+    /// The arm others are compared with (default: the first).
+    #[serde(default)]
+    pub baseline: Option<String>,
+    /// Episode metrics written as their own CSV columns (default [`DEFAULT_METRICS`]); other
+    /// metrics go to the `extra` column.
+    #[serde(default)]
+    pub metrics: Option<Vec<String>>,
+    /// Lanes per unit for policies that batch inference (default 8).
+    #[serde(default = "default_batch")]
+    pub batch_size: usize,
+    /// Plot settings.
+    #[serde(default)]
+    pub plots: PlotSettings,
+}
+
+fn one() -> u64 {
+    1
+}
+fn default_batch() -> usize {
+    8
+}
+
+/// A runtime arm: the plan's arm with its scenario, map and policy factory.
+pub struct PreparedArm {
+    /// The resolved scenario.
+    pub scenario: Scenario,
+    /// Its floor map.
+    pub map: FloorMap,
+    /// Its policy factory.
+    pub factory: Arc<dyn PolicyFactory>,
+}
+
+/// An experiment ready to run: the plan and every arm checked.
+pub struct Prepared {
+    /// The plan (what the manifest stores).
+    pub plan: Plan,
+    /// The experiment file as given.
+    pub experiment: String,
+    /// The arms, in plan order.
+    pub arms: Vec<PreparedArm>,
+}
+
+impl Prepared {
+    /// Builds an environment for arm `arm`.
+    pub fn build_env(&self, plugins: &PluginSet, arm: usize) -> Result<Env, String> {
+        plugins
+            .build(self.arms[arm].scenario.clone())
+            .map_err(|e| e.to_string())
+    }
+}
+
+/// Parses an experiment file's text; `origin` names it in errors.
+pub fn parse_experiment(text: &str, origin: &str) -> Result<ExperimentFile, EvalError> {
+    ron::Options::default()
+        .with_default_extension(Extensions::IMPLICIT_SOME)
+        .from_str(text)
+        .map_err(|e| EvalError::Parse {
+            origin: origin.to_string(),
+            line: e.span.start.line,
+            col: e.span.start.col,
+            message: e.code.to_string(),
+        })
+}
+
+fn sha256_file(path: &Path) -> Result<String, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    Ok(hex::encode(Sha256::digest(&bytes)))
+}
+
+fn safety_label(mode: &SafetyMode) -> String {
+    match mode {
+        SafetyMode::Off => "off".into(),
+        SafetyMode::Oracle => "oracle".into(),
+        SafetyMode::Detector(p) => format!("detector:{p}"),
+    }
+}
+
+/// Builds an arm's environment, policy factory and file digests (shared by experiment files and
+/// manifests).
+fn finish_arm(
+    scenario: Scenario,
+    spec: &str,
+    base_dir: &Path,
+    plugins: &PluginSet,
+    policies: &dyn PolicyResolver,
+    invalid: &dyn Fn(&str, String) -> EvalError,
+) -> Result<(PreparedArm, BTreeMap<String, String>), EvalError> {
+    let env = plugins
+        .build(scenario.clone())
+        .map_err(|e| invalid("", e.to_string()))?;
+    let map = env.floor_map().clone();
+    let factory = policies
+        .resolve(&PolicyRequest {
+            spec,
+            scenario: &scenario,
+            map: &map,
+            base_dir,
+        })
+        .map_err(|m| invalid(".policy", m))?;
+    factory.check(&env).map_err(|m| invalid(".policy", m))?;
+    let mut files = BTreeMap::new();
+    for f in factory.files() {
+        let digest = sha256_file(&f).map_err(|m| invalid(".policy", m))?;
+        files.insert(f.display().to_string(), digest);
+    }
+    if let SafetyMode::Detector(p) = &scenario.safety.mode {
+        let digest = sha256_file(Path::new(p)).map_err(|m| invalid(".safety", m))?;
+        files.insert(p.clone(), digest);
+    }
+    Ok((
+        PreparedArm {
+            scenario,
+            map,
+            factory,
+        },
+        files,
+    ))
+}
+
+/// Loads an experiment file and checks every arm; nothing runs yet.
+pub fn load_experiment(
+    path: &Path,
+    plugins: &PluginSet,
+    policies: &dyn PolicyResolver,
+) -> Result<Prepared, EvalError> {
+    let origin = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| EvalError::io(path, "cannot read experiment", e))?;
+    let file = parse_experiment(&text, &origin)?;
+    let base_dir = path.parent().unwrap_or(Path::new("."));
+    let name = file.name.clone().unwrap_or_else(|| {
+        path.file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_else(|| "experiment".into())
+    });
+    prepare(&file, name, &origin, base_dir, plugins, policies)
+}
+
+/// Checks a parsed experiment and resolves its arms.
+pub fn prepare(
+    file: &ExperimentFile,
+    name: String,
+    origin: &str,
+    base_dir: &Path,
+    plugins: &PluginSet,
+    policies: &dyn PolicyResolver,
+) -> Result<Prepared, EvalError> {
+    let invalid_at = |field: String, message: String| EvalError::Invalid {
+        origin: origin.to_string(),
+        field,
+        message,
+    };
+    if file.arms.is_empty() {
+        return Err(invalid_at("arms".into(), "at least one arm is required".into()));
+    }
+    if file.episodes_per_seed == 0 {
+        return Err(invalid_at("episodes_per_seed".into(), "must be at least 1".into()));
+    }
+    if !(1..=1024).contains(&file.batch_size) {
+        return Err(invalid_at("batch_size".into(), format!("{} is outside 1..=1024", file.batch_size)));
+    }
+    let seeds = file.seeds.resolve(origin, "seeds")?;
+    let metrics: Vec<String> = match &file.metrics {
+        Some(m) => m.clone(),
+        None => DEFAULT_METRICS.iter().map(|s| s.to_string()).collect(),
+    };
+    let mut seen = BTreeSet::new();
+    for (i, m) in metrics.iter().enumerate() {
+        let field = format!("metrics[{i}]");
+        if m.is_empty() || m.contains([',', '"', '\n', '=', ';']) {
+            return Err(invalid_at(field, format!("`{m}` is not a metric name")));
+        }
+        if FIXED_COLUMNS.contains(&m.as_str()) || m == "extra" {
+            return Err(invalid_at(field, format!("`{m}` is already a column")));
+        }
+        if !seen.insert(m) {
+            return Err(invalid_at(field, format!("`{m}` is listed twice")));
+        }
+    }
+    let mut names = BTreeSet::new();
+    let mut arms = Vec::new();
+    let mut plans = Vec::new();
+    for (i, a) in file.arms.iter().enumerate() {
+        let at = |f: &str| format!("arms[{i}]{f}");
+        let shown = format!("arms[{i}] (`{}`)", a.name);
+        let invalid = |f: &str, message: String| EvalError::Invalid {
+            origin: origin.to_string(),
+            field: if f.is_empty() { shown.clone() } else { format!("{shown}{f}") },
+            message,
+        };
+        if !valid_arm_name(&a.name) {
+            return Err(invalid_at(
+                at(".name"),
+                format!("`{}` is not an arm name: use letters, digits, `_`, `-` or `.`", a.name),
+            ));
+        }
+        if !names.insert(a.name.clone()) {
+            return Err(invalid_at(at(".name"), format!("two arms are named `{}`", a.name)));
+        }
+        let arm_seeds = match &a.seeds {
+            Some(s) => s.resolve(origin, &at(".seeds"))?,
+            None => seeds.clone(),
+        };
+        let per_seed = a.episodes_per_seed.unwrap_or(file.episodes_per_seed);
+        if per_seed == 0 {
+            return Err(invalid(".episodes_per_seed", "must be at least 1".into()));
+        }
+        // Scenario: relative to the experiment's folder first, then as given (path or bundled).
+        let candidate = base_dir.join(&a.scenario);
+        let base = if Path::new(&a.scenario).is_relative() && candidate.is_file() {
+            Scenario::from_path(&candidate)
+        } else {
+            Scenario::resolve(&a.scenario)
+        }
+        .map_err(|e| invalid(".scenario", e.to_string()))?;
+        let overrides: Vec<(String, String)> = a
+            .overrides
+            .iter()
+            .map(|(k, v)| (k.clone(), v.get_ron().trim().to_string()))
+            .collect();
+        let mut scenario = apply_overrides(&base, &overrides)
+            .map_err(|e| invalid(&format!(".overrides.\"{}\"", e.path), e.message))?;
+        let mode = match &a.safety {
+            SafetySetting::Scenario => None,
+            SafetySetting::Off => Some(SafetyMode::Off),
+            SafetySetting::Oracle => Some(SafetyMode::Oracle),
+            SafetySetting::Detector(p) => {
+                let resolved = resolve_path(base_dir, p);
+                if !resolved.is_file() {
+                    return Err(invalid(".safety", format!("detector file {p} does not exist")));
+                }
+                Some(SafetyMode::Detector(resolved.display().to_string()))
+            }
+        };
+        if let Some(mode) = mode {
+            if a.overrides.contains_key("safety.mode") || a.overrides.contains_key("safety") {
+                return Err(invalid(".safety", "conflicts with the override of safety.mode; set one".into()));
+            }
+            scenario.safety.mode = mode;
+        }
+        let issues = shopfloor_core::scenario::validate(&scenario);
+        if !issues.is_empty() {
+            let listed: Vec<String> = issues.iter().map(|i| format!("  - {i}")).collect();
+            let what = if overrides.is_empty() {
+                "the scenario is invalid".to_string()
+            } else {
+                let names: Vec<&str> = overrides.iter().map(|(p, _)| p.as_str()).collect();
+                format!("with the overrides ({}) the scenario is invalid", names.join(", "))
+            };
+            return Err(invalid(".overrides", format!("{what}:\n{}", listed.join("\n"))));
+        }
+        let (prepared, files) =
+            finish_arm(scenario, &a.policy, base_dir, plugins, policies, &invalid)?;
+        let lanes = if prepared.factory.batched() { file.batch_size } else { 1 };
+        plans.push(ArmPlan {
+            name: a.name.clone(),
+            scenario: a.scenario.clone(),
+            scenario_name: prepared.scenario.name.clone(),
+            scenario_hash: prepared.scenario.content_hash(),
+            scenario_ron: prepared.scenario.to_ron(),
+            policy: a.policy.clone(),
+            safety: safety_label(&prepared.scenario.safety.mode),
+            overrides: overrides.into_iter().collect(),
+            seeds: arm_seeds,
+            episodes_per_seed: per_seed,
+            lanes,
+            files,
+        });
+        arms.push(prepared);
+    }
+    let baseline = match &file.baseline {
+        None => 0,
+        Some(b) => plans.iter().position(|a| &a.name == b).ok_or_else(|| {
+            invalid_at("baseline".into(), format!("no arm is named `{b}`"))
+        })?,
+    };
+    Ok(Prepared {
+        plan: Plan {
+            name,
+            description: file.description.clone(),
+            version: shopfloor_core::VERSION.to_string(),
+            arms: plans,
+            baseline,
+            metrics,
+            plots: file.plots.clone(),
+        },
+        experiment: origin.to_string(),
+        arms,
+    })
+}
+
+/// Rebuilds the runtime arms of a results folder's manifest (for replay and merge), checking
+/// that each scenario still hashes as recorded and that the files it read are unchanged.
+pub fn prepare_manifest(
+    manifest: &Manifest,
+    dir: &Path,
+    plugins: &PluginSet,
+    policies: &dyn PolicyResolver,
+) -> Result<Prepared, EvalError> {
+    let origin = dir.join("manifest.json").display().to_string();
+    let base_dir = Path::new(&manifest.experiment)
+        .parent()
+        .unwrap_or(Path::new("."))
+        .to_path_buf();
+    let mut arms = Vec::new();
+    for (i, a) in manifest.plan.arms.iter().enumerate() {
+        let shown = format!("arms[{i}] (`{}`)", a.name);
+        let invalid = |f: &str, message: String| EvalError::Invalid {
+            origin: origin.clone(),
+            field: format!("{shown}{f}"),
+            message,
+        };
+        let scenario = Scenario::from_ron_str(&a.scenario_ron, &format!("{origin} {shown}"))
+            .map_err(|e| invalid(".scenario_ron", e.to_string()))?;
+        if scenario.content_hash() != a.scenario_hash {
+            return Err(invalid(
+                ".scenario_hash",
+                format!(
+                    "the stored scenario now hashes to {} instead of {}: the scenario schema changed since this run, so its episodes cannot be replayed exactly",
+                    scenario.content_hash(),
+                    a.scenario_hash
+                ),
+            ));
+        }
+        let (prepared, files) =
+            finish_arm(scenario, &a.policy, &base_dir, plugins, policies, &invalid)?;
+        if files != a.files {
+            return Err(invalid(
+                ".files",
+                format!(
+                    "the files this arm reads differ from the recorded ones (recorded {:?}, now {:?})",
+                    a.files, files
+                ),
+            ));
+        }
+        arms.push(prepared);
+    }
+    Ok(Prepared {
+        plan: manifest.plan.clone(),
+        experiment: manifest.experiment.clone(),
+        arms,
+    })
+}

@@ -1,0 +1,183 @@
+//! How an arm's policy is made: a [`PolicyFactory`] builds fresh policies for the evaluator
+//! (one per episode, so no state leaks between episodes), a [`PolicyResolver`] turns an
+//! experiment's policy spec (`scripted`, `random`, `checkpoint:PATH`) into a factory, and the
+//! [`BatchPolicy`] hook lets a policy choose actions for several environments stepped in
+//! lockstep with one call (batched network inference).
+//!
+//! # Batched inference
+//!
+//! The evaluator runs an arm's episodes in *units* of `lanes` episodes. All lanes of a unit are
+//! stepped in lockstep: at every step the active lanes' observations go to one
+//! [`BatchPolicy::act_batch`] call. A factory opts in by returning `true` from
+//! [`PolicyFactory::batched`] and a real implementation from [`PolicyFactory::make_batch`];
+//! every other factory gets the blanket per-environment fallback [`PerEnv`], which simply calls
+//! each lane's own [`Policy`]. Units are fixed by the plan (never by the thread count), so a
+//! batched policy gives the same rows whatever `--jobs` is, and a replay re-runs the whole unit.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use shopfloor_core::floor_map::FloorMap;
+use shopfloor_core::observation::Observation;
+use shopfloor_core::policy::{GateGrids, Policy, PolicyContext, RandomPolicy, ScriptedPolicy};
+use shopfloor_core::scenario::Scenario;
+use shopfloor_core::Env;
+
+/// Chooses actions for several environments at once.
+///
+/// Lanes are numbered `0..lanes` within one unit; `reset` is called when a lane starts its
+/// episode, then `act_batch` at every step with the lanes still running (ascending).
+pub trait BatchPolicy: Send {
+    /// Lane `lane` starts an episode (after `Env::reset_episode`).
+    fn reset(&mut self, lane: usize, ctx: &PolicyContext);
+    /// Appends one action per entry of `lanes` to `actions` (cleared by the caller).
+    fn act_batch(
+        &mut self,
+        lanes: &[usize],
+        observations: &[&Observation],
+        contexts: &[PolicyContext],
+        actions: &mut Vec<usize>,
+    );
+}
+
+/// The blanket fallback: one [`Policy`] per lane, each acting on its own observation.
+pub struct PerEnv(pub Vec<Box<dyn Policy>>);
+
+impl BatchPolicy for PerEnv {
+    fn reset(&mut self, lane: usize, ctx: &PolicyContext) {
+        self.0[lane].reset(ctx);
+    }
+
+    fn act_batch(
+        &mut self,
+        lanes: &[usize],
+        observations: &[&Observation],
+        contexts: &[PolicyContext],
+        actions: &mut Vec<usize>,
+    ) {
+        for ((&lane, obs), ctx) in lanes.iter().zip(observations).zip(contexts) {
+            actions.push(self.0[lane].act(obs, ctx));
+        }
+    }
+}
+
+/// Builds an arm's policies.
+pub trait PolicyFactory: Send + Sync {
+    /// A fresh policy for one environment.
+    fn make(&self) -> Result<Box<dyn Policy>, String>;
+
+    /// Whether [`make_batch`](Self::make_batch) batches inference (then the arm runs units of
+    /// the experiment's `batch_size` lanes; otherwise one lane per unit).
+    fn batched(&self) -> bool {
+        false
+    }
+
+    /// A policy for `lanes` environments stepped in lockstep; by default one
+    /// [`make`](Self::make) per lane.
+    fn make_batch(&self, lanes: usize) -> Result<Box<dyn BatchPolicy>, String> {
+        let policies = (0..lanes).map(|_| self.make()).collect::<Result<Vec<_>, _>>()?;
+        Ok(Box::new(PerEnv(policies)))
+    }
+
+    /// Checks that the policy fits an environment of its arm (observation shape, action count),
+    /// before any episode runs.
+    fn check(&self, _env: &Env) -> Result<(), String> {
+        Ok(())
+    }
+
+    /// Files the policy reads (checkpoints); their digests go into the manifest, so a replay
+    /// notices when one changed.
+    fn files(&self) -> Vec<PathBuf> {
+        Vec::new()
+    }
+}
+
+/// A factory from a closure, for policies that need nothing more.
+pub struct FnFactory<F>(pub F);
+
+impl<F> PolicyFactory for FnFactory<F>
+where
+    F: Fn() -> Result<Box<dyn Policy>, String> + Send + Sync,
+{
+    fn make(&self) -> Result<Box<dyn Policy>, String> {
+        (self.0)()
+    }
+}
+
+/// What a resolver gets to build an arm's factory.
+#[derive(Debug, Clone, Copy)]
+pub struct PolicyRequest<'a> {
+    /// The spec as written in the experiment (`scripted`, `checkpoint:runs/late/checkpoint.safetensors`).
+    pub spec: &'a str,
+    /// The arm's resolved scenario.
+    pub scenario: &'a Scenario,
+    /// Its floor map.
+    pub map: &'a FloorMap,
+    /// The experiment file's folder: relative paths are looked up here first, then in the
+    /// current directory.
+    pub base_dir: &'a Path,
+}
+
+/// Turns policy specs into factories.
+pub trait PolicyResolver: Send + Sync {
+    /// The factory for a spec, or why there is none.
+    fn resolve(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, String>;
+}
+
+/// A path relative to `base_dir` if the file exists there, else as given.
+pub fn resolve_path(base_dir: &Path, path: &str) -> PathBuf {
+    let p = Path::new(path);
+    if p.is_relative() {
+        let candidate = base_dir.join(p);
+        if candidate.exists() {
+            return candidate;
+        }
+    }
+    p.to_path_buf()
+}
+
+/// The scripted gate follower, sharing one set of planning grids across all its policies.
+pub struct ScriptedFactory {
+    grids: Arc<GateGrids>,
+}
+
+impl ScriptedFactory {
+    /// Precomputes the grids for a scenario.
+    pub fn new(map: &FloorMap, scenario: &Scenario) -> Self {
+        Self {
+            grids: Arc::new(GateGrids::new(map, scenario)),
+        }
+    }
+}
+
+impl PolicyFactory for ScriptedFactory {
+    fn make(&self) -> Result<Box<dyn Policy>, String> {
+        Ok(Box::new(ScriptedPolicy::with_grids(self.grids.clone())))
+    }
+}
+
+/// The built-in specs: `scripted`, `random`, and `checkpoint:PATH` (a trained network, loaded
+/// once per arm and shared).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct BuiltinPolicies;
+
+/// The specs [`BuiltinPolicies`] knows, for error messages.
+pub const BUILTIN_SPECS: &str = "scripted, random or checkpoint:PATH";
+
+impl PolicyResolver for BuiltinPolicies {
+    fn resolve(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, String> {
+        match request.spec {
+            "scripted" => Ok(Arc::new(ScriptedFactory::new(request.map, request.scenario))),
+            "random" => Ok(Arc::new(FnFactory(|| {
+                Ok(Box::new(RandomPolicy::default()) as Box<dyn Policy>)
+            }))),
+            spec => match spec.strip_prefix("checkpoint:") {
+                Some(path) if !path.is_empty() => {
+                    let path = resolve_path(request.base_dir, path);
+                    crate::checkpoint::factory(&path)
+                }
+                _ => Err(format!("unknown policy `{spec}`: expected {BUILTIN_SPECS}")),
+            },
+        }
+    }
+}
