@@ -154,20 +154,31 @@ pub(crate) fn run_units_collect(
     let episodes = prepared.plan.episodes();
     let mut out: Vec<Option<Vec<EpisodeResult>>> = vec![None; units.len()];
     let mut first_error = None;
-    stream_units(prepared, plugins, units, &episodes, jobs, record_trajectories, |i, r| {
-        match r {
-            Ok(v) => out[i] = Some(v),
-            Err(e) => {
-                first_error.get_or_insert(e);
-                return false;
+    stream_units(
+        prepared,
+        plugins,
+        units,
+        &episodes,
+        jobs,
+        record_trajectories,
+        |i, r| {
+            match r {
+                Ok(v) => out[i] = Some(v),
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                    return false;
+                }
             }
-        }
-        true
-    });
+            true
+        },
+    );
     if let Some(e) = first_error {
         return Err(e);
     }
-    Ok(out.into_iter().map(|v| v.expect("every unit ran")).collect())
+    Ok(out
+        .into_iter()
+        .map(|v| v.expect("every unit ran"))
+        .collect())
 }
 
 /// Runs `units` on `jobs` workers that take them in order; `sink(i, result)` is called on the
@@ -298,13 +309,20 @@ pub fn run(
         .filter(|u| opts.shard.is_none_or(|s| s.contains(u)))
         .collect();
     // Rows of this slice, in the order they are written.
-    let order: Vec<usize> = units.iter().flat_map(|u| u.start..u.start + u.len).collect();
+    let order: Vec<usize> = units
+        .iter()
+        .flat_map(|u| u.start..u.start + u.len)
+        .collect();
     let csv_path = out.join(EPISODES_CSV);
     let (existing, mut appender) = open_append(&csv_path, &plan.metrics)?;
     if existing.len() > order.len() {
         return Err(EvalError::results(
             &csv_path,
-            format!("has {} rows but the plan has {} episodes", existing.len(), order.len()),
+            format!(
+                "has {} rows but the plan has {} episodes",
+                existing.len(),
+                order.len()
+            ),
         ));
     }
     for (i, row) in existing.iter().enumerate() {
@@ -312,7 +330,11 @@ pub fn run(
         if row.key != expected {
             return Err(EvalError::results(
                 &csv_path,
-                format!("line {}: found {} where the plan has {expected}", i + 2, row.key),
+                format!(
+                    "line {}: found {} where the plan has {expected}",
+                    i + 2,
+                    row.key
+                ),
             ));
         }
     }
@@ -339,53 +361,61 @@ pub fn run(
     let (mut ran, mut steps) = (0usize, 0u64);
     let mut failure: Option<EvalError> = None;
     let todo_units: Vec<Unit> = todo.iter().map(|(u, _)| *u).collect();
-    stream_units(prepared, plugins, &todo_units, &episodes, opts.jobs, false, |i, r| {
-        if failure.is_some() {
-            return false;
-        }
-        match r {
-            Ok(results) => {
-                pending.insert(i, results);
-            }
-            Err(e) => {
-                failure = Some(e);
+    stream_units(
+        prepared,
+        plugins,
+        &todo_units,
+        &episodes,
+        opts.jobs,
+        false,
+        |i, r| {
+            if failure.is_some() {
                 return false;
             }
-        }
-        while let Some(results) = pending.remove(&next_to_write) {
-            let (unit, skip) = todo[next_to_write];
-            for (lane, result) in results.iter().enumerate() {
-                let e = &episodes[unit.start + lane];
-                let row = Row::from_result(plan.key(e), result);
-                if lane < skip {
-                    // Already on file from the interrupted run: it must come out the same.
-                    let had = &existing[written - skip + lane];
-                    if had.to_record(&plan.metrics) != row.to_record(&plan.metrics) {
-                        failure = Some(EvalError::results(
-                            &csv_path,
-                            format!(
-                                "re-running {} gave a different row than the one on file: the code, a scenario or a checkpoint changed since the interrupted run",
-                                row.key
-                            ),
-                        ));
-                        return false;
-                    }
-                    continue;
+            match r {
+                Ok(results) => {
+                    pending.insert(i, results);
                 }
-                if let Err(err) = appender.append(&row) {
-                    failure = Some(EvalError::io(&csv_path, "writing", err));
+                Err(e) => {
+                    failure = Some(e);
                     return false;
                 }
-                written += 1;
-                ran += 1;
-                steps += u64::from(result.steps);
-                pb.set_message(format!("last: {}", result.outcome.label()));
-                pb.inc(1);
             }
-            next_to_write += 1;
-        }
-        true
-    });
+            while let Some(results) = pending.remove(&next_to_write) {
+                let (unit, skip) = todo[next_to_write];
+                for (lane, result) in results.iter().enumerate() {
+                    let e = &episodes[unit.start + lane];
+                    let row = Row::from_result(plan.key(e), result);
+                    if lane < skip {
+                        // Already on file from the interrupted run: it must come out the same.
+                        let had = &existing[written - skip + lane];
+                        if had.to_record(&plan.metrics) != row.to_record(&plan.metrics) {
+                            failure = Some(EvalError::results(
+                                &csv_path,
+                                format!(
+                                    "re-running {} gave a different row than the one on file: the code, a scenario or a checkpoint changed since the interrupted run",
+                                    row.key
+                                ),
+                            ));
+                            return false;
+                        }
+                        continue;
+                    }
+                    if let Err(err) = appender.append(&row) {
+                        failure = Some(EvalError::io(&csv_path, "writing", err));
+                        return false;
+                    }
+                    written += 1;
+                    ran += 1;
+                    steps += u64::from(result.steps);
+                    pb.set_message(format!("last: {}", result.outcome.label()));
+                    pb.inc(1);
+                }
+                next_to_write += 1;
+            }
+            true
+        },
+    );
     let seconds = started.elapsed().as_secs_f64();
     pb.finish_and_clear();
     drop(appender);

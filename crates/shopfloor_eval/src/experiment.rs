@@ -62,10 +62,15 @@ impl Seeds {
             Seeds::List(v) => v.clone(),
             Seeds::Range { start, end } => {
                 if end <= start {
-                    return Err(invalid(format!("the range {start}..{end} is empty (end is excluded)")));
+                    return Err(invalid(format!(
+                        "the range {start}..{end} is empty (end is excluded)"
+                    )));
                 }
                 if end - start > 10_000_000 {
-                    return Err(invalid(format!("{} seeds is more than 10 million", end - start)));
+                    return Err(invalid(format!(
+                        "{} seeds is more than 10 million",
+                        end - start
+                    )));
                 }
                 (*start..*end).collect()
             }
@@ -75,7 +80,9 @@ impl Seeds {
         }
         let mut seen = BTreeSet::new();
         if let Some(dup) = seeds.iter().find(|s| !seen.insert(**s)) {
-            return Err(invalid(format!("seed {dup} is listed twice (every episode must be unique)")));
+            return Err(invalid(format!(
+                "seed {dup} is listed twice (every episode must be unique)"
+            )));
         }
         Ok(seeds)
     }
@@ -298,13 +305,22 @@ pub fn prepare(
         message,
     };
     if file.arms.is_empty() {
-        return Err(invalid_at("arms".into(), "at least one arm is required".into()));
+        return Err(invalid_at(
+            "arms".into(),
+            "at least one arm is required".into(),
+        ));
     }
     if file.episodes_per_seed == 0 {
-        return Err(invalid_at("episodes_per_seed".into(), "must be at least 1".into()));
+        return Err(invalid_at(
+            "episodes_per_seed".into(),
+            "must be at least 1".into(),
+        ));
     }
     if !(1..=1024).contains(&file.batch_size) {
-        return Err(invalid_at("batch_size".into(), format!("{} is outside 1..=1024", file.batch_size)));
+        return Err(invalid_at(
+            "batch_size".into(),
+            format!("{} is outside 1..=1024", file.batch_size),
+        ));
     }
     let seeds = file.seeds.resolve(origin, "seeds")?;
     let metrics: Vec<String> = match &file.metrics {
@@ -332,17 +348,27 @@ pub fn prepare(
         let shown = format!("arms[{i}] (`{}`)", a.name);
         let invalid = |f: &str, message: String| EvalError::Invalid {
             origin: origin.to_string(),
-            field: if f.is_empty() { shown.clone() } else { format!("{shown}{f}") },
+            field: if f.is_empty() {
+                shown.clone()
+            } else {
+                format!("{shown}{f}")
+            },
             message,
         };
         if !valid_arm_name(&a.name) {
             return Err(invalid_at(
                 at(".name"),
-                format!("`{}` is not an arm name: use letters, digits, `_`, `-` or `.`", a.name),
+                format!(
+                    "`{}` is not an arm name: use letters, digits, `_`, `-` or `.`",
+                    a.name
+                ),
             ));
         }
         if !names.insert(a.name.clone()) {
-            return Err(invalid_at(at(".name"), format!("two arms are named `{}`", a.name)));
+            return Err(invalid_at(
+                at(".name"),
+                format!("two arms are named `{}`", a.name),
+            ));
         }
         let arm_seeds = match &a.seeds {
             Some(s) => s.resolve(origin, &at(".seeds"))?,
@@ -374,14 +400,20 @@ pub fn prepare(
             SafetySetting::Detector(p) => {
                 let resolved = resolve_path(base_dir, p);
                 if !resolved.is_file() {
-                    return Err(invalid(".safety", format!("detector file {p} does not exist")));
+                    return Err(invalid(
+                        ".safety",
+                        format!("detector file {p} does not exist"),
+                    ));
                 }
                 Some(SafetyMode::Detector(resolved.display().to_string()))
             }
         };
         if let Some(mode) = mode {
             if a.overrides.contains_key("safety.mode") || a.overrides.contains_key("safety") {
-                return Err(invalid(".safety", "conflicts with the override of safety.mode; set one".into()));
+                return Err(invalid(
+                    ".safety",
+                    "conflicts with the override of safety.mode; set one".into(),
+                ));
             }
             scenario.safety.mode = mode;
         }
@@ -392,13 +424,23 @@ pub fn prepare(
                 "the scenario is invalid".to_string()
             } else {
                 let names: Vec<&str> = overrides.iter().map(|(p, _)| p.as_str()).collect();
-                format!("with the overrides ({}) the scenario is invalid", names.join(", "))
+                format!(
+                    "with the overrides ({}) the scenario is invalid",
+                    names.join(", ")
+                )
             };
-            return Err(invalid(".overrides", format!("{what}:\n{}", listed.join("\n"))));
+            return Err(invalid(
+                ".overrides",
+                format!("{what}:\n{}", listed.join("\n")),
+            ));
         }
         let (prepared, files) =
             finish_arm(scenario, &a.policy, base_dir, plugins, policies, &invalid)?;
-        let lanes = if prepared.factory.batched() { file.batch_size } else { 1 };
+        let lanes = if prepared.factory.batched() {
+            file.batch_size
+        } else {
+            1
+        };
         plans.push(ArmPlan {
             name: a.name.clone(),
             scenario: a.scenario.clone(),
@@ -417,9 +459,10 @@ pub fn prepare(
     }
     let baseline = match &file.baseline {
         None => 0,
-        Some(b) => plans.iter().position(|a| &a.name == b).ok_or_else(|| {
-            invalid_at("baseline".into(), format!("no arm is named `{b}`"))
-        })?,
+        Some(b) => plans
+            .iter()
+            .position(|a| &a.name == b)
+            .ok_or_else(|| invalid_at("baseline".into(), format!("no arm is named `{b}`")))?,
     };
     Ok(Prepared {
         plan: Plan {

@@ -79,9 +79,7 @@ impl FromStr for ReplayKey {
             return Err(bad("the scenario hash must be 16 hex digits"));
         }
         if !valid_arm_name(parts[2]) {
-            return Err(bad(
-                "the arm name must be letters, digits, `_`, `-` or `.`",
-            ));
+            return Err(bad("the arm name must be letters, digits, `_`, `-` or `.`"));
         }
         let seed = parts[3]
             .parse()

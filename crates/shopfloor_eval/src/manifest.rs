@@ -37,13 +37,15 @@ impl Manifest {
         let path = dir.join(MANIFEST);
         let text = std::fs::read_to_string(&path)
             .map_err(|e| EvalError::io(&path, "cannot read results manifest", e))?;
-        let m: Manifest = serde_json::from_str(&text).map_err(|e| {
-            EvalError::results(&path, format!("not a shopfloor manifest: {e}"))
-        })?;
+        let m: Manifest = serde_json::from_str(&text)
+            .map_err(|e| EvalError::results(&path, format!("not a shopfloor manifest: {e}")))?;
         if m.format != MANIFEST_FORMAT {
             return Err(EvalError::results(
                 &path,
-                format!("manifest format {} is not the {MANIFEST_FORMAT} this shopfloor reads", m.format),
+                format!(
+                    "manifest format {} is not the {MANIFEST_FORMAT} this shopfloor reads",
+                    m.format
+                ),
             ));
         }
         Ok(m)

@@ -35,11 +35,17 @@ pub fn merge(
     opts: &MergeOptions,
 ) -> Result<Summary, EvalError> {
     let Some(first_dir) = dirs.first() else {
-        return Err(EvalError::results(Path::new("."), "no results folders to merge"));
+        return Err(EvalError::results(
+            Path::new("."),
+            "no results folders to merge",
+        ));
     };
     let out = &opts.out;
     if out.join(MANIFEST).exists() || out.join(EPISODES_CSV).exists() {
-        return Err(EvalError::results(out, "already holds results; choose another --out"));
+        return Err(EvalError::results(
+            out,
+            "already holds results; choose another --out",
+        ));
     }
     let first = Manifest::read(first_dir)?;
     let plan = &first.plan;
@@ -48,7 +54,10 @@ pub fn merge(
     let mut shards = Vec::new();
     for dir in dirs {
         if dir.canonicalize().ok() == out.canonicalize().ok() {
-            return Err(EvalError::results(out, "--out must not be one of the folders merged"));
+            return Err(EvalError::results(
+                out,
+                "--out must not be one of the folders merged",
+            ));
         }
         let m = Manifest::read(dir)?;
         if let Some(diff) = first.plan_difference(&m) {
@@ -64,11 +73,17 @@ pub fn merge(
                 .arm_index(&row.key.arm)
                 .and_then(|a| plan.position(a, row.key.seed, row.key.episode))
                 .filter(|&p| plan.key(&episodes[p]) == row.key)
-                .ok_or_else(|| EvalError::results(&csv, format!("{} is not an episode of the plan", row.key)))?;
+                .ok_or_else(|| {
+                    EvalError::results(&csv, format!("{} is not an episode of the plan", row.key))
+                })?;
             if let Some((_, other)) = &slots[pos] {
                 return Err(EvalError::results(
                     &csv,
-                    format!("{} is also in {} (was a shard given twice?)", row.key, other.display()),
+                    format!(
+                        "{} is also in {} (was a shard given twice?)",
+                        row.key,
+                        other.display()
+                    ),
                 ));
             }
             slots[pos] = Some((row, dir.as_path()));
@@ -87,7 +102,10 @@ pub fn merge(
             ),
         ));
     }
-    let rows: Vec<Row> = slots.into_iter().map(|s| s.expect("checked above").0).collect();
+    let rows: Vec<Row> = slots
+        .into_iter()
+        .map(|s| s.expect("checked above").0)
+        .collect();
     std::fs::create_dir_all(out).map_err(|e| EvalError::io(out, "creating", e))?;
     let merged = Manifest {
         shard: None,

@@ -124,10 +124,16 @@ fn check_exists(root: &Value, segs: &[Seg]) -> Result<(), String> {
                 ));
             }
             (Seg::Field(name), other) => {
-                return Err(format!("{shown} is {}, so it has no field `{name}`", describe(other)));
+                return Err(format!(
+                    "{shown} is {}, so it has no field `{name}`",
+                    describe(other)
+                ));
             }
             (Seg::Index(i), other) => {
-                return Err(format!("{shown} is {}, not a list, so `[{i}]` does not apply", describe(other)));
+                return Err(format!(
+                    "{shown} is {}, not a list, so `[{i}]` does not apply",
+                    describe(other)
+                ));
             }
         };
         match seg {
@@ -149,7 +155,12 @@ enum Patch<'a> {
     Node(BTreeMap<Seg, Patch<'a>>),
 }
 
-fn insert<'a>(node: &mut BTreeMap<Seg, Patch<'a>>, segs: &[Seg], path: &'a str, ron: &'a str) -> Result<(), String> {
+fn insert<'a>(
+    node: &mut BTreeMap<Seg, Patch<'a>>,
+    segs: &[Seg],
+    path: &'a str,
+    ron: &'a str,
+) -> Result<(), String> {
     let (first, rest) = segs.split_first().expect("paths are never empty");
     if rest.is_empty() {
         if node.contains_key(first) {
@@ -163,12 +174,17 @@ fn insert<'a>(node: &mut BTreeMap<Seg, Patch<'a>>, segs: &[Seg], path: &'a str, 
         .or_insert_with(|| Patch::Node(BTreeMap::new()))
     {
         Patch::Node(children) => insert(children, rest, path, ron),
-        Patch::Leaf { path: other, .. } => Err(format!("`{other}` already overrides a field containing this one")),
+        Patch::Leaf { path: other, .. } => Err(format!(
+            "`{other}` already overrides a field containing this one"
+        )),
     }
 }
 
 /// Applies `overrides` (path, RON text) to a scenario. The result is not validated.
-pub fn apply_overrides(scenario: &Scenario, overrides: &[(String, String)]) -> Result<Scenario, OverrideError> {
+pub fn apply_overrides(
+    scenario: &Scenario,
+    overrides: &[(String, String)],
+) -> Result<Scenario, OverrideError> {
     if overrides.is_empty() {
         return Ok(scenario.clone());
     }
@@ -191,7 +207,11 @@ pub fn apply_overrides(scenario: &Scenario, overrides: &[(String, String)]) -> R
     .map_err(|e| match e {
         PatchError::Override { path, message } => OverrideError { path, message },
         PatchError::Other(message) => OverrideError {
-            path: overrides.iter().map(|(p, _)| p.as_str()).collect::<Vec<_>>().join(", "),
+            path: overrides
+                .iter()
+                .map(|(p, _)| p.as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
             message,
         },
     })
@@ -300,32 +320,58 @@ impl<'de> Deserializer<'de> for PatchDe<'de> {
     fn deserialize_option<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, PatchError> {
         match self.patch {
             None => self.json.deserialize_option(visitor).map_err(json_err),
-            Some(Patch::Leaf { path, ron }) => ron_leaf(path, ron, |de| de.deserialize_option(visitor)),
+            Some(Patch::Leaf { path, ron }) => {
+                ron_leaf(path, ron, |de| de.deserialize_option(visitor))
+            }
             // Paths were checked to exist, so a patched option is `Some`.
             Some(Patch::Node(_)) => visitor.visit_some(self),
         }
     }
 
-    fn deserialize_unit_struct<V: Visitor<'de>>(self, name: &'static str, visitor: V) -> Result<V::Value, PatchError> {
+    fn deserialize_unit_struct<V: Visitor<'de>>(
+        self,
+        name: &'static str,
+        visitor: V,
+    ) -> Result<V::Value, PatchError> {
         match self.patch {
-            None => self.json.deserialize_unit_struct(name, visitor).map_err(json_err),
-            Some(Patch::Leaf { path, ron }) => ron_leaf(path, ron, |de| de.deserialize_unit_struct(name, visitor)),
+            None => self
+                .json
+                .deserialize_unit_struct(name, visitor)
+                .map_err(json_err),
+            Some(Patch::Leaf { path, ron }) => {
+                ron_leaf(path, ron, |de| de.deserialize_unit_struct(name, visitor))
+            }
             Some(Patch::Node(_)) => self.node(visitor),
         }
     }
 
-    fn deserialize_newtype_struct<V: Visitor<'de>>(self, name: &'static str, visitor: V) -> Result<V::Value, PatchError> {
+    fn deserialize_newtype_struct<V: Visitor<'de>>(
+        self,
+        name: &'static str,
+        visitor: V,
+    ) -> Result<V::Value, PatchError> {
         match self.patch {
-            None => self.json.deserialize_newtype_struct(name, visitor).map_err(json_err),
-            Some(Patch::Leaf { path, ron }) => ron_leaf(path, ron, |de| de.deserialize_newtype_struct(name, visitor)),
+            None => self
+                .json
+                .deserialize_newtype_struct(name, visitor)
+                .map_err(json_err),
+            Some(Patch::Leaf { path, ron }) => {
+                ron_leaf(path, ron, |de| de.deserialize_newtype_struct(name, visitor))
+            }
             Some(Patch::Node(_)) => visitor.visit_newtype_struct(self),
         }
     }
 
-    fn deserialize_tuple<V: Visitor<'de>>(self, len: usize, visitor: V) -> Result<V::Value, PatchError> {
+    fn deserialize_tuple<V: Visitor<'de>>(
+        self,
+        len: usize,
+        visitor: V,
+    ) -> Result<V::Value, PatchError> {
         match self.patch {
             None => self.json.deserialize_tuple(len, visitor).map_err(json_err),
-            Some(Patch::Leaf { path, ron }) => ron_leaf(path, ron, |de| de.deserialize_tuple(len, visitor)),
+            Some(Patch::Leaf { path, ron }) => {
+                ron_leaf(path, ron, |de| de.deserialize_tuple(len, visitor))
+            }
             Some(Patch::Node(_)) => self.node(visitor),
         }
     }
@@ -337,8 +383,13 @@ impl<'de> Deserializer<'de> for PatchDe<'de> {
         visitor: V,
     ) -> Result<V::Value, PatchError> {
         match self.patch {
-            None => self.json.deserialize_tuple_struct(name, len, visitor).map_err(json_err),
-            Some(Patch::Leaf { path, ron }) => ron_leaf(path, ron, |de| de.deserialize_tuple_struct(name, len, visitor)),
+            None => self
+                .json
+                .deserialize_tuple_struct(name, len, visitor)
+                .map_err(json_err),
+            Some(Patch::Leaf { path, ron }) => ron_leaf(path, ron, |de| {
+                de.deserialize_tuple_struct(name, len, visitor)
+            }),
             Some(Patch::Node(_)) => self.node(visitor),
         }
     }
@@ -350,8 +401,13 @@ impl<'de> Deserializer<'de> for PatchDe<'de> {
         visitor: V,
     ) -> Result<V::Value, PatchError> {
         match self.patch {
-            None => self.json.deserialize_struct(name, fields, visitor).map_err(json_err),
-            Some(Patch::Leaf { path, ron }) => ron_leaf(path, ron, |de| de.deserialize_struct(name, fields, visitor)),
+            None => self
+                .json
+                .deserialize_struct(name, fields, visitor)
+                .map_err(json_err),
+            Some(Patch::Leaf { path, ron }) => {
+                ron_leaf(path, ron, |de| de.deserialize_struct(name, fields, visitor))
+            }
             Some(Patch::Node(_)) => self.node(visitor),
         }
     }
@@ -363,8 +419,13 @@ impl<'de> Deserializer<'de> for PatchDe<'de> {
         visitor: V,
     ) -> Result<V::Value, PatchError> {
         match self.patch {
-            None => self.json.deserialize_enum(name, variants, visitor).map_err(json_err),
-            Some(Patch::Leaf { path, ron }) => ron_leaf(path, ron, |de| de.deserialize_enum(name, variants, visitor)),
+            None => self
+                .json
+                .deserialize_enum(name, variants, visitor)
+                .map_err(json_err),
+            Some(Patch::Leaf { path, ron }) => {
+                ron_leaf(path, ron, |de| de.deserialize_enum(name, variants, visitor))
+            }
             Some(Patch::Node(children)) => {
                 let inner: Vec<String> = children.keys().map(Seg::to_string).collect();
                 Err(PatchError::Other(format!(
@@ -385,7 +446,10 @@ struct NodeMap<'de> {
 impl<'de> MapAccess<'de> for NodeMap<'de> {
     type Error = PatchError;
 
-    fn next_key_seed<K: DeserializeSeed<'de>>(&mut self, seed: K) -> Result<Option<K::Value>, PatchError> {
+    fn next_key_seed<K: DeserializeSeed<'de>>(
+        &mut self,
+        seed: K,
+    ) -> Result<Option<K::Value>, PatchError> {
         match self.iter.next() {
             Some((key, value)) => {
                 self.value = Some((value, self.children.get(&Seg::Field(key.clone()))));
@@ -396,7 +460,10 @@ impl<'de> MapAccess<'de> for NodeMap<'de> {
         }
     }
 
-    fn next_value_seed<V: DeserializeSeed<'de>>(&mut self, seed: V) -> Result<V::Value, PatchError> {
+    fn next_value_seed<V: DeserializeSeed<'de>>(
+        &mut self,
+        seed: V,
+    ) -> Result<V::Value, PatchError> {
         let (json, patch) = self
             .value
             .take()
@@ -413,7 +480,10 @@ struct NodeSeq<'de> {
 impl<'de> SeqAccess<'de> for NodeSeq<'de> {
     type Error = PatchError;
 
-    fn next_element_seed<T: DeserializeSeed<'de>>(&mut self, seed: T) -> Result<Option<T::Value>, PatchError> {
+    fn next_element_seed<T: DeserializeSeed<'de>>(
+        &mut self,
+        seed: T,
+    ) -> Result<Option<T::Value>, PatchError> {
         match self.iter.next() {
             Some((i, json)) => seed
                 .deserialize(PatchDe {
@@ -436,7 +506,10 @@ mod tests {
     }
 
     fn ov(pairs: &[(&str, &str)]) -> Vec<(String, String)> {
-        pairs.iter().map(|(p, v)| (p.to_string(), v.to_string())).collect()
+        pairs
+            .iter()
+            .map(|(p, v)| (p.to_string(), v.to_string()))
+            .collect()
     }
 
     #[test]
@@ -457,7 +530,10 @@ mod tests {
                 ("sensors.gps.noise_std", "0.5"),
                 ("gates[1].colour", "(1.0, 0.0, 0.0)"),
                 ("observation.vector", "[Heading, GateRange]"),
-                ("robot.start", "Pose(position: (2.0, 2.0), heading_deg: 10.0)"),
+                (
+                    "robot.start",
+                    "Pose(position: (2.0, 2.0), heading_deg: 10.0)",
+                ),
                 ("safety.mode", "Detector(\"d.safetensors\")"),
                 ("safety.release_threshold", "Some(0.3)"),
             ]),
@@ -467,7 +543,10 @@ mod tests {
         assert_eq!(o.sensors.gps.noise_std, 0.5);
         assert_eq!(o.gates[1].colour.to_array(), [1.0, 0.0, 0.0]);
         assert_eq!(o.gates[0], s.gates[0]);
-        assert_eq!(o.observation.vector, vec![VectorField::Heading, VectorField::GateRange]);
+        assert_eq!(
+            o.observation.vector,
+            vec![VectorField::Heading, VectorField::GateRange]
+        );
         assert!(matches!(o.robot.start, Start::Pose { heading_deg, .. } if heading_deg == 10.0));
         assert_eq!(o.safety.mode, SafetyMode::Detector("d.safetensors".into()));
         assert_eq!(o.safety.release_threshold, Some(0.3));
@@ -495,19 +574,28 @@ mod tests {
             assert!(e.to_string().contains(needle), "{path}: {e}");
         }
         let corridor = Scenario::bundled("corridor").unwrap();
-        let e = apply_overrides(&corridor, &ov(&[("robot.start.Region.min", "(0.0, 0.0)")])).unwrap_err();
+        let e = apply_overrides(&corridor, &ov(&[("robot.start.Region.min", "(0.0, 0.0)")]))
+            .unwrap_err();
         assert!(e.message.contains("inside the `Start` value"), "{e}");
     }
 
     #[test]
     fn overlapping_overrides_are_rejected() {
-        let e = apply_overrides(&factory(), &ov(&[("people", "(count: 2)"), ("people.count", "3")])).unwrap_err();
+        let e = apply_overrides(
+            &factory(),
+            &ov(&[("people", "(count: 2)"), ("people.count", "3")]),
+        )
+        .unwrap_err();
         assert!(e.message.contains("already overrides"), "{e}");
     }
 
     #[test]
     fn a_whole_section_takes_its_defaults() {
-        let o = apply_overrides(&factory(), &ov(&[("people", "(count: 2, model: \"worker\")")])).unwrap();
+        let o = apply_overrides(
+            &factory(),
+            &ov(&[("people", "(count: 2, model: \"worker\")")]),
+        )
+        .unwrap();
         assert_eq!(o.people.count, 2);
         assert_eq!(o.people.model, "worker");
         assert_eq!(o.people.radius, 0.25);

@@ -204,7 +204,11 @@ impl FromStr for Shard {
     type Err = String;
 
     fn from_str(s: &str) -> Result<Self, String> {
-        let usage = || format!("bad shard `{s}`: expected I/N with 0 <= I < N, e.g. 0/4 (the index is 0-based, as Slurm array and Kubernetes job indices are)");
+        let usage = || {
+            format!(
+                "bad shard `{s}`: expected I/N with 0 <= I < N, e.g. 0/4 (the index is 0-based, as Slurm array and Kubernetes job indices are)"
+            )
+        };
         let (i, n) = s.split_once('/').ok_or_else(usage)?;
         let index: usize = i.trim().parse().map_err(|_| usage())?;
         let count: usize = n.trim().parse().map_err(|_| usage())?;
@@ -255,7 +259,15 @@ mod tests {
         let ids: Vec<(usize, u64, u64)> = eps.iter().map(|e| (e.arm, e.seed, e.episode)).collect();
         assert_eq!(
             ids,
-            vec![(0, 5, 0), (0, 5, 1), (0, 1, 0), (0, 1, 1), (1, 3, 0), (1, 4, 0), (1, 9, 0)]
+            vec![
+                (0, 5, 0),
+                (0, 5, 1),
+                (0, 1, 0),
+                (0, 1, 1),
+                (1, 3, 0),
+                (1, 4, 0),
+                (1, 9, 0)
+            ]
         );
         for (i, e) in eps.iter().enumerate() {
             assert_eq!(p.position(e.arm, e.seed, e.episode), Some(i));
@@ -268,12 +280,26 @@ mod tests {
     fn units_cover_every_episode_once_within_an_arm() {
         let p = plan();
         let units = p.units();
-        let spans: Vec<(usize, usize, usize)> = units.iter().map(|u| (u.arm, u.start, u.len)).collect();
-        assert_eq!(spans, vec![(0, 0, 1), (0, 1, 1), (0, 2, 1), (0, 3, 1), (1, 4, 2), (1, 6, 1)]);
+        let spans: Vec<(usize, usize, usize)> =
+            units.iter().map(|u| (u.arm, u.start, u.len)).collect();
+        assert_eq!(
+            spans,
+            vec![
+                (0, 0, 1),
+                (0, 1, 1),
+                (0, 2, 1),
+                (0, 3, 1),
+                (1, 4, 2),
+                (1, 6, 1)
+            ]
+        );
         for shards in 1..5 {
             let mut seen = vec![0; units.len()];
             for i in 0..shards {
-                let s = Shard { index: i, count: shards };
+                let s = Shard {
+                    index: i,
+                    count: shards,
+                };
                 for u in units.iter().filter(|u| s.contains(u)) {
                     seen[u.index] += 1;
                 }
@@ -284,7 +310,10 @@ mod tests {
 
     #[test]
     fn shard_syntax() {
-        assert_eq!("1/4".parse::<Shard>().unwrap(), Shard { index: 1, count: 4 });
+        assert_eq!(
+            "1/4".parse::<Shard>().unwrap(),
+            Shard { index: 1, count: 4 }
+        );
         for bad in ["4/4", "1", "a/2", "0/0", "-1/2"] {
             assert!(bad.parse::<Shard>().unwrap_err().contains("I/N"), "{bad}");
         }

@@ -17,11 +17,11 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use shopfloor_core::Env;
 use shopfloor_core::floor_map::FloorMap;
 use shopfloor_core::observation::Observation;
 use shopfloor_core::policy::{GateGrids, Policy, PolicyContext, RandomPolicy, ScriptedPolicy};
 use shopfloor_core::scenario::Scenario;
-use shopfloor_core::Env;
 
 /// Chooses actions for several environments at once.
 ///
@@ -75,7 +75,9 @@ pub trait PolicyFactory: Send + Sync {
     /// A policy for `lanes` environments stepped in lockstep; by default one
     /// [`make`](Self::make) per lane.
     fn make_batch(&self, lanes: usize) -> Result<Box<dyn BatchPolicy>, String> {
-        let policies = (0..lanes).map(|_| self.make()).collect::<Result<Vec<_>, _>>()?;
+        let policies = (0..lanes)
+            .map(|_| self.make())
+            .collect::<Result<Vec<_>, _>>()?;
         Ok(Box::new(PerEnv(policies)))
     }
 
@@ -167,7 +169,10 @@ pub const BUILTIN_SPECS: &str = "scripted, random or checkpoint:PATH";
 impl PolicyResolver for BuiltinPolicies {
     fn resolve(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, String> {
         match request.spec {
-            "scripted" => Ok(Arc::new(ScriptedFactory::new(request.map, request.scenario))),
+            "scripted" => Ok(Arc::new(ScriptedFactory::new(
+                request.map,
+                request.scenario,
+            ))),
             "random" => Ok(Arc::new(FnFactory(|| {
                 Ok(Box::new(RandomPolicy::default()) as Box<dyn Policy>)
             }))),

@@ -47,7 +47,10 @@ impl Replay {
             return Vec::new();
         };
         let cols = crate::results::columns(&self.metrics);
-        let (a, b) = (rec.to_record(&self.metrics), self.row.to_record(&self.metrics));
+        let (a, b) = (
+            rec.to_record(&self.metrics),
+            self.row.to_record(&self.metrics),
+        );
         cols.into_iter()
             .zip(a.into_iter().zip(b))
             .filter(|(_, (x, y))| x != y)
@@ -70,10 +73,14 @@ pub fn replay(
         key: key.to_string(),
         message,
     };
-    let arm = manifest
-        .plan
-        .arm_index(&key.arm)
-        .ok_or_else(|| bad(format!("{} has no arm `{}` (arms: {})", dir.display(), key.arm, names.join(", "))))?;
+    let arm = manifest.plan.arm_index(&key.arm).ok_or_else(|| {
+        bad(format!(
+            "{} has no arm `{}` (arms: {})",
+            dir.display(),
+            key.arm,
+            names.join(", ")
+        ))
+    })?;
     let a = &manifest.plan.arms[arm];
     if a.scenario_hash != key.scenario_hash {
         return Err(bad(format!(
@@ -114,7 +121,15 @@ pub fn replay(
     let episodes = plan.episodes();
     let lane = pos - unit.start;
     let watch = observer.map(|observer| LaneObserver { lane, observer });
-    let mut results = run_unit(&prepared, plugins, &mut EnvCache::default(), unit, &episodes, true, watch)?;
+    let mut results = run_unit(
+        &prepared,
+        plugins,
+        &mut EnvCache::default(),
+        unit,
+        &episodes,
+        true,
+        watch,
+    )?;
     let result = results.swap_remove(lane);
     let row = Row::from_result(plan.key(&episodes[pos]), &result);
     let csv = dir.join(EPISODES_CSV);

@@ -53,15 +53,27 @@ pub fn finalize(
         Some(ctx) => write_plots(ctx.prepared, ctx.plugins, rows, out, &summary, ctx.jobs)?,
         None => Vec::new(),
     };
-    write(&out.join("summary.md"), markdown(plan, &summary, &pngs).as_bytes())?;
+    write(
+        &out.join("summary.md"),
+        markdown(plan, &summary, &pngs).as_bytes(),
+    )?;
     Ok(summary)
 }
 
 fn write_failures(path: &Path, rows: &[Row]) -> Result<(), EvalError> {
     let mut w = csv::Writer::from_writer(Vec::new());
     let err = |e: csv::Error| EvalError::results(path, e.to_string());
-    w.write_record(["key", "arm", "seed", "episode", "outcome", "gates_passed", "steps", "reward"])
-        .map_err(err)?;
+    w.write_record([
+        "key",
+        "arm",
+        "seed",
+        "episode",
+        "outcome",
+        "gates_passed",
+        "steps",
+        "reward",
+    ])
+    .map_err(err)?;
     for r in rows.iter().filter(|r| r.failed()) {
         w.write_record([
             r.key.to_string(),
@@ -75,7 +87,9 @@ fn write_failures(path: &Path, rows: &[Row]) -> Result<(), EvalError> {
         ])
         .map_err(err)?;
     }
-    let bytes = w.into_inner().map_err(|e| EvalError::results(path, e.to_string()))?;
+    let bytes = w
+        .into_inner()
+        .map_err(|e| EvalError::results(path, e.to_string()))?;
     write(path, &bytes)
 }
 
@@ -90,7 +104,11 @@ pub fn markdown(plan: &Plan, s: &Summary, pngs: &[String]) -> String {
     if !s.description.is_empty() {
         let _ = writeln!(md, "{}\n", s.description);
     }
-    let shard = s.shard.as_ref().map(|x| format!(", shard {x}")).unwrap_or_default();
+    let shard = s
+        .shard
+        .as_ref()
+        .map(|x| format!(", shard {x}"))
+        .unwrap_or_default();
     let _ = writeln!(
         md,
         "{} episodes ({} failed), shopfloor {}{shard}. Intervals are 95%: Wilson for rates, Student-t for means.\n",
@@ -98,8 +116,17 @@ pub fn markdown(plan: &Plan, s: &Summary, pngs: &[String]) -> String {
     );
     let _ = writeln!(md, "## Arms\n");
     let mut t = Table::new([
-        "arm", "scenario", "policy", "safety", "episodes", "success", "collisions", "misses",
-        "timeouts", "reward", "steps",
+        "arm",
+        "scenario",
+        "policy",
+        "safety",
+        "episodes",
+        "success",
+        "collisions",
+        "misses",
+        "timeouts",
+        "reward",
+        "steps",
     ]);
     for a in &s.arms {
         t.row([
@@ -117,11 +144,19 @@ pub fn markdown(plan: &Plan, s: &Summary, pngs: &[String]) -> String {
         ]);
     }
     let _ = writeln!(md, "{t}");
-    let with_overrides: Vec<_> = plan.arms.iter().filter(|a| !a.overrides.is_empty()).collect();
+    let with_overrides: Vec<_> = plan
+        .arms
+        .iter()
+        .filter(|a| !a.overrides.is_empty())
+        .collect();
     if !with_overrides.is_empty() {
         let _ = writeln!(md, "Overrides:\n");
         for a in with_overrides {
-            let list: Vec<String> = a.overrides.iter().map(|(k, v)| format!("`{k}` = `{v}`")).collect();
+            let list: Vec<String> = a
+                .overrides
+                .iter()
+                .map(|(k, v)| format!("`{k}` = `{v}`"))
+                .collect();
             let _ = writeln!(md, "- {}: {}", a.name, list.join(", "));
         }
         let _ = writeln!(md);
@@ -129,39 +164,76 @@ pub fn markdown(plan: &Plan, s: &Summary, pngs: &[String]) -> String {
     let labels: BTreeSet<&String> = s.arms.iter().flat_map(|a| a.outcomes.keys()).collect();
     if !labels.is_empty() {
         let _ = writeln!(md, "## Outcomes\n");
-        let mut t = Table::new(std::iter::once("arm".to_string()).chain(labels.iter().map(|l| l.to_string())));
+        let mut t = Table::new(
+            std::iter::once("arm".to_string()).chain(labels.iter().map(|l| l.to_string())),
+        );
         for a in &s.arms {
             t.row(
-                std::iter::once(a.name.clone())
-                    .chain(labels.iter().map(|l| a.outcomes.get(*l).copied().unwrap_or(0).to_string())),
+                std::iter::once(a.name.clone()).chain(
+                    labels
+                        .iter()
+                        .map(|l| a.outcomes.get(*l).copied().unwrap_or(0).to_string()),
+                ),
             );
         }
         let _ = writeln!(md, "{t}");
     }
-    let mut t = Table::new(std::iter::once("metric".to_string()).chain(s.arms.iter().map(|a| a.name.clone())));
-    t.row(std::iter::once("gates passed".to_string()).chain(s.arms.iter().map(|a| a.gates_passed.fmt(2))));
-    t.row(std::iter::once("path length (m)".to_string()).chain(s.arms.iter().map(|a| a.path_length.fmt(1))));
+    let mut t = Table::new(
+        std::iter::once("metric".to_string()).chain(s.arms.iter().map(|a| a.name.clone())),
+    );
+    t.row(
+        std::iter::once("gates passed".to_string())
+            .chain(s.arms.iter().map(|a| a.gates_passed.fmt(2))),
+    );
+    t.row(
+        std::iter::once("path length (m)".to_string())
+            .chain(s.arms.iter().map(|a| a.path_length.fmt(1))),
+    );
     let names: BTreeSet<&String> = s.arms.iter().flat_map(|a| a.metrics.keys()).collect();
     for name in names {
-        t.row(std::iter::once(name.clone()).chain(s.arms.iter().map(|a| match a.metrics.get(name) {
-            Some(m) if m.episodes > 0 => format!("{} (n={})", m.mean.fmt(3), m.episodes),
-            _ => "-".into(),
-        })));
+        t.row(std::iter::once(name.clone()).chain(s.arms.iter().map(
+            |a| match a.metrics.get(name) {
+                Some(m) if m.episodes > 0 => format!("{} (n={})", m.mean.fmt(3), m.episodes),
+                _ => "-".into(),
+            },
+        )));
     }
     let _ = writeln!(md, "## Metrics (mean [95% CI])\n\n{t}");
     if !s.comparisons.is_empty() {
         let _ = writeln!(md, "## Differences (a - b, 95% CI)\n");
-        let mut t = Table::new(["a", "b", "success rate", "collision rate", "reward", "steps"]);
+        let mut t = Table::new([
+            "a",
+            "b",
+            "success rate",
+            "collision rate",
+            "reward",
+            "steps",
+        ]);
         for c in &s.comparisons {
             let pp = |i: &Interval| {
-                format!("{:+.1} pp [{:+.1}, {:+.1}]", i.value * 100.0, i.lo * 100.0, i.hi * 100.0)
+                format!(
+                    "{:+.1} pp [{:+.1}, {:+.1}]",
+                    i.value * 100.0,
+                    i.lo * 100.0,
+                    i.hi * 100.0
+                )
             };
-            t.row([c.a.clone(), c.b.clone(), pp(&c.success_rate), pp(&c.collision_rate), c.reward.fmt(2), c.steps.fmt(1)]);
+            t.row([
+                c.a.clone(),
+                c.b.clone(),
+                pp(&c.success_rate),
+                pp(&c.collision_rate),
+                c.reward.fmt(2),
+                c.steps.fmt(1),
+            ]);
         }
         let _ = writeln!(md, "{t}");
     }
     let _ = writeln!(md, "## Files\n");
-    let _ = writeln!(md, "- `episodes.csv`: one row per episode, with its replay key");
+    let _ = writeln!(
+        md,
+        "- `episodes.csv`: one row per episode, with its replay key"
+    );
     let _ = writeln!(
         md,
         "- `failures.csv`: the {} failed episodes; re-run one with `shopfloor replay KEY --from <this folder>`",
@@ -201,8 +273,13 @@ fn write_plots(
             hi: a.success_rate.hi * 100.0,
         })
         .collect();
-    bar_chart(&path, &format!("{}: success rate (95% Wilson CI)", plan.name), "success (%)", &bars)
-        .map_err(|e| report(&path, e))?;
+    bar_chart(
+        &path,
+        &format!("{}: success rate (95% Wilson CI)", plan.name),
+        "success (%)",
+        &bars,
+    )
+    .map_err(|e| report(&path, e))?;
     written.push("success.png".to_string());
     let path = out.join("reward.png");
     let bars: Vec<Bar> = arms
@@ -214,8 +291,13 @@ fn write_plots(
             hi: a.reward.hi,
         })
         .collect();
-    bar_chart(&path, &format!("{}: mean episode reward (95% CI)", plan.name), "reward", &bars)
-        .map_err(|e| report(&path, e))?;
+    bar_chart(
+        &path,
+        &format!("{}: mean episode reward (95% CI)", plan.name),
+        "reward",
+        &bars,
+    )
+    .map_err(|e| report(&path, e))?;
     written.push("reward.png".to_string());
 
     // Trajectories: re-run the first episodes of each arm (among these rows) with positions on.
@@ -286,7 +368,8 @@ fn write_plots(
             a.scenario_name,
             trajectories.len()
         );
-        floor_plot(&path, &title, &prepared.arms[arm].map, &trajectories).map_err(|e| report(&path, e))?;
+        floor_plot(&path, &title, &prepared.arms[arm].map, &trajectories)
+            .map_err(|e| report(&path, e))?;
         written.push(name);
     }
     Ok(written)

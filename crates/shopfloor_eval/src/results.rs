@@ -162,10 +162,14 @@ impl Row {
         }
         let cell = |i: usize| cells.get(i).unwrap_or("");
         fn parse<T: std::str::FromStr>(s: &str, what: &str) -> Result<T, String> {
-            s.parse().map_err(|_| format!("{what}: `{s}` is not a valid value"))
+            s.parse()
+                .map_err(|_| format!("{what}: `{s}` is not a valid value"))
         }
         let key: ReplayKey = cell(0).parse().map_err(|e: EvalError| e.to_string())?;
-        if cell(1) != key.arm || cell(2) != key.seed.to_string() || cell(3) != key.episode.to_string() {
+        if cell(1) != key.arm
+            || cell(2) != key.seed.to_string()
+            || cell(3) != key.episode.to_string()
+        {
             return Err(format!("arm, seed and episode do not match the key {key}"));
         }
         let flag = |i: usize, what: &str| match cell(i) {
@@ -225,7 +229,9 @@ pub fn read_rows(path: &Path, metrics: &[String]) -> Result<Vec<Row>, EvalError>
 
 fn parse_rows(reader: impl Read, path: &Path, metrics: &[String]) -> Result<Vec<Row>, EvalError> {
     let header = columns(metrics);
-    let mut r = csv::ReaderBuilder::new().has_headers(true).from_reader(reader);
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .from_reader(reader);
     let got: Vec<String> = r
         .headers()
         .map_err(|e| EvalError::results(path, format!("cannot read the header: {e}")))?
@@ -275,7 +281,9 @@ pub fn write_rows(path: &Path, metrics: &[String], rows: &[Row]) -> Result<(), E
     for row in rows {
         w.write_record(row.to_record(metrics)).map_err(io)?;
     }
-    let bytes = w.into_inner().map_err(|e| EvalError::results(path, e.to_string()))?;
+    let bytes = w
+        .into_inner()
+        .map_err(|e| EvalError::results(path, e.to_string()))?;
     shopfloor_core::io::write_atomic(path, &bytes).map_err(|e| EvalError::io(path, "writing", e))
 }
 
@@ -304,7 +312,9 @@ pub fn open_append(path: &Path, metrics: &[String]) -> Result<(Vec<Row>, CsvAppe
     }
     file.seek(SeekFrom::End(0))
         .map_err(|e| EvalError::io(path, "seeking", e))?;
-    let mut writer = csv::WriterBuilder::new().has_headers(false).from_writer(file);
+    let mut writer = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(file);
     let rows = if bytes.is_empty() {
         writer
             .write_record(columns(metrics))
@@ -353,7 +363,11 @@ mod tests {
     }
 
     fn metric_cols() -> Vec<String> {
-        vec!["people.min_distance".into(), "people.min_ttc_s".into(), "safety.interventions".into()]
+        vec![
+            "people.min_distance".into(),
+            "people.min_ttc_s".into(),
+            "safety.interventions".into(),
+        ]
     }
 
     #[test]
@@ -363,7 +377,10 @@ mod tests {
         let back = Row::from_record(&cells, &metric_cols()).unwrap();
         assert_eq!(back, r);
         assert_eq!(back.to_record(&metric_cols()), r.to_record(&metric_cols()));
-        assert_eq!(cells.get(cells.len() - 1), Some("custom.thing=-0.0000000015"));
+        assert_eq!(
+            cells.get(cells.len() - 1),
+            Some("custom.thing=-0.0000000015")
+        );
     }
 
     #[test]
@@ -389,7 +406,10 @@ mod tests {
         // The same rows written in one go give the same bytes.
         let whole = dir.path().join("whole.csv");
         write_rows(&whole, &m, &[row(0), row(1), row(2)]).unwrap();
-        assert_eq!(std::fs::read(&whole).unwrap(), std::fs::read(&path).unwrap());
+        assert_eq!(
+            std::fs::read(&whole).unwrap(),
+            std::fs::read(&path).unwrap()
+        );
     }
 
     #[test]
@@ -397,9 +417,16 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("episodes.csv");
         std::fs::write(&path, "a,b\n1,2\n").unwrap();
-        let e = open_append(&path, &metric_cols()).err().unwrap().to_string();
+        let e = open_append(&path, &metric_cols())
+            .err()
+            .unwrap()
+            .to_string();
         assert!(e.contains("header does not match"), "{e}");
-        std::fs::write(&path, format!("{}\nnot,a,row\n", columns(&metric_cols()).join(","))).unwrap();
+        std::fs::write(
+            &path,
+            format!("{}\nnot,a,row\n", columns(&metric_cols()).join(",")),
+        )
+        .unwrap();
         let e = read_rows(&path, &metric_cols()).unwrap_err().to_string();
         assert!(e.contains("line 2"), "{e}");
     }

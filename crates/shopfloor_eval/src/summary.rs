@@ -105,7 +105,10 @@ pub struct Summary {
 }
 
 fn rate(rows: &[&Row], f: impl Fn(&Row) -> bool) -> (u64, u64) {
-    (rows.iter().filter(|r| f(r)).count() as u64, rows.len() as u64)
+    (
+        rows.iter().filter(|r| f(r)).count() as u64,
+        rows.len() as u64,
+    )
 }
 
 fn values(rows: &[&Row], f: impl Fn(&Row) -> f64) -> Vec<f64> {

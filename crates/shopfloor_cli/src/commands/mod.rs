@@ -1,5 +1,8 @@
 //! One module per subcommand.
 
+mod eval;
+mod merge;
+mod replay;
 mod run;
 
 use clap::Subcommand;
@@ -9,12 +12,21 @@ use clap::Subcommand;
 pub enum Command {
     /// Run a seeded batch of episodes of a policy and print a table and a summary.
     Run(run::RunArgs),
+    /// Run every arm x seed episode of an experiment file in parallel into a results folder.
+    Eval(eval::EvalArgs),
+    /// Re-run exactly the episode a replay key names (optionally recording it with rerun).
+    Replay(replay::ReplayArgs),
+    /// Combine the results folders of an experiment's shards.
+    Merge(merge::MergeArgs),
 }
 
 /// Runs a subcommand.
 pub fn dispatch(cmd: Command) -> anyhow::Result<()> {
     match cmd {
         Command::Run(a) => run::run(a),
+        Command::Eval(a) => eval::run(a),
+        Command::Replay(a) => replay::run(a),
+        Command::Merge(a) => merge::run(a),
     }
 }
 
@@ -22,4 +34,13 @@ pub fn dispatch(cmd: Command) -> anyhow::Result<()> {
 pub fn load_scenario(arg: Option<&str>) -> anyhow::Result<shopfloor_core::scenario::Scenario> {
     let name = arg.unwrap_or("factory");
     Ok(shopfloor_core::scenario::Scenario::resolve(name)?)
+}
+
+/// An evaluator error as a CLI error: bad input (exit code 2) or a failed run (1).
+fn eval_error(e: shopfloor_eval::EvalError) -> anyhow::Error {
+    if e.is_bad_input() {
+        crate::BadInput(e.to_string()).into()
+    } else {
+        e.into()
+    }
 }

@@ -1,0 +1,675 @@
+//! The evaluator's promises: `--jobs 1` and `--jobs 2` write identical files, two shards merged
+//! equal the single run, a killed run resumed loses and duplicates nothing, a replayed episode
+//! reproduces its row exactly (batched units included), and bad experiments fail before any
+//! episode runs with errors that say where.
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+use shopfloor::core::PluginSet;
+use shopfloor::core::episode::run_episode;
+use shopfloor::core::observation::Observation;
+use shopfloor::core::policy::{Policy, PolicyContext, RandomPolicy, ScriptedPolicy};
+use shopfloor::core::scenario::Scenario;
+use shopfloor_eval::policies::{PolicyRequest, ScriptedFactory};
+use shopfloor_eval::runner::run_lanes;
+use shopfloor_eval::{
+    BatchPolicy, BuiltinPolicies, EvalError, MergeOptions, PerEnv, PolicyFactory, PolicyResolver,
+    RunOptions, Shard, load_experiment, merge, replay,
+};
+
+fn plugins() -> PluginSet {
+    shopfloor::default_plugins()
+}
+
+fn write_experiment(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(format!("{name}.ron"));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// Scripted and random on the factory, scripted among people, random on the corridor.
+const MIXED: &str = r#"(
+    name: "mixed",
+    seeds: List([4, 0, 9, 2, 7, 1]),
+    episodes_per_seed: 2,
+    arms: [
+        (name: "scripted", scenario: "factory", policy: "scripted"),
+        (name: "random", scenario: "factory", policy: "random"),
+        (name: "people", scenario: "factory_people", policy: "scripted", overrides: {"people.count": 4}),
+        (name: "corridor", scenario: "corridor", policy: "random", seeds: Range(start: 10, end: 20), episodes_per_seed: 1),
+    ],
+    plots: (trajectories: 3),
+)"#;
+
+fn opts(out: &Path, jobs: usize) -> RunOptions {
+    RunOptions {
+        jobs,
+        out: out.to_path_buf(),
+        resume: false,
+        shard: None,
+        plots: false,
+        progress: false,
+    }
+}
+
+fn read(p: impl AsRef<Path>) -> Vec<u8> {
+    std::fs::read(p.as_ref()).unwrap_or_else(|e| panic!("{}: {e}", p.as_ref().display()))
+}
+
+#[test]
+fn jobs_do_not_change_the_results_and_shards_merge_to_the_single_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = write_experiment(dir.path(), "mixed", MIXED);
+    let plugins = plugins();
+    let prepared = load_experiment(&exp, &plugins, &BuiltinPolicies).unwrap();
+    let one = dir.path().join("one");
+    let two = dir.path().join("two");
+    let r1 = shopfloor_eval::run(
+        &prepared,
+        &plugins,
+        &RunOptions {
+            plots: true,
+            ..opts(&one, 1)
+        },
+    )
+    .unwrap();
+    shopfloor_eval::run(
+        &prepared,
+        &plugins,
+        &RunOptions {
+            plots: true,
+            ..opts(&two, 2)
+        },
+    )
+    .unwrap();
+    assert_eq!(r1.ran, 3 * 12 + 10);
+    for f in [
+        "episodes.csv",
+        "summary.json",
+        "summary.md",
+        "failures.csv",
+        "manifest.json",
+        "success.png",
+        "trajectories_people.png",
+    ] {
+        assert_eq!(
+            read(one.join(f)),
+            read(two.join(f)),
+            "{f} differs between --jobs 1 and 2"
+        );
+    }
+    // The rows are in plan order: arm, then seed as listed, then episode.
+    let csv = String::from_utf8(read(one.join("episodes.csv"))).unwrap();
+    let keys: Vec<&str> = csv
+        .lines()
+        .skip(1)
+        .take(4)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert!(
+        keys[0].contains(":scripted:4:0:")
+            && keys[1].contains(":scripted:4:1:")
+            && keys[2].contains(":scripted:0:0:"),
+        "{keys:?}"
+    );
+
+    let shards: Vec<PathBuf> = (0..3)
+        .map(|i| {
+            let out = dir.path().join(format!("shard{i}"));
+            let r = shopfloor_eval::run(
+                &prepared,
+                &plugins,
+                &RunOptions {
+                    shard: Some(Shard { index: i, count: 3 }),
+                    ..opts(&out, 2)
+                },
+            )
+            .unwrap();
+            assert!(r.ran > 0 && r.ran < r1.ran);
+            out
+        })
+        .collect();
+    let merged = dir.path().join("merged");
+    let mo = MergeOptions {
+        out: merged.clone(),
+        plots: true,
+        jobs: 2,
+    };
+    // Order of the folders does not matter.
+    merge(
+        &[shards[2].clone(), shards[0].clone(), shards[1].clone()],
+        &plugins,
+        &BuiltinPolicies,
+        &mo,
+    )
+    .unwrap();
+    for f in [
+        "episodes.csv",
+        "summary.json",
+        "summary.md",
+        "failures.csv",
+        "manifest.json",
+        "trajectories_scripted.png",
+    ] {
+        assert_eq!(
+            read(one.join(f)),
+            read(merged.join(f)),
+            "{f}: merged shards differ from the single run"
+        );
+    }
+    // A missing shard or a shard given twice is an error that says so.
+    let e = merge(
+        &shards[..2],
+        &plugins,
+        &BuiltinPolicies,
+        &MergeOptions {
+            out: dir.path().join("m2"),
+            ..mo.clone()
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("missing") && e.contains("shards found: 0/3, 1/3"),
+        "{e}"
+    );
+    let e = merge(
+        &[shards[0].clone(), shards[0].clone()],
+        &plugins,
+        &BuiltinPolicies,
+        &MergeOptions {
+            out: dir.path().join("m3"),
+            ..mo
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("given twice"), "{e}");
+}
+
+#[test]
+fn replayed_episodes_reproduce_their_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = write_experiment(dir.path(), "mixed", MIXED);
+    let plugins = plugins();
+    let prepared = load_experiment(&exp, &plugins, &BuiltinPolicies).unwrap();
+    let out = dir.path().join("out");
+    shopfloor_eval::run(&prepared, &plugins, &opts(&out, 2)).unwrap();
+    let rows =
+        shopfloor_eval::results::read_rows(&out.join("episodes.csv"), &prepared.plan.metrics)
+            .unwrap();
+    let failures = std::fs::read_to_string(out.join("failures.csv")).unwrap();
+    assert_eq!(
+        failures.lines().count() - 1,
+        rows.iter().filter(|r| r.failed()).count()
+    );
+    // Replay a failure of every arm that has one, and a success.
+    let mut keys: Vec<_> = Vec::new();
+    for arm in ["random", "people", "corridor"] {
+        if let Some(r) = rows.iter().find(|r| r.key.arm == arm && r.failed()) {
+            keys.push(r.key.clone());
+        }
+    }
+    keys.push(rows.iter().find(|r| r.success).unwrap().key.clone());
+    assert!(keys.len() >= 3);
+    for key in keys {
+        let parsed: shopfloor_eval::ReplayKey = key.to_string().parse().unwrap();
+        let r = replay(&parsed, &out, &plugins, &BuiltinPolicies, None).unwrap();
+        assert_eq!(r.matches(), Some(true), "{key}: {:?}", r.differences());
+        let traj = r.result.trajectory.unwrap();
+        assert_eq!(traj.len(), r.row.steps as usize + 1);
+    }
+    // A key from another run is refused with a reason.
+    let mut wrong = rows[0].key.clone();
+    wrong.scenario_hash = "0000000000000000".into();
+    let e = replay(&wrong, &out, &plugins, &BuiltinPolicies, None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("another run"), "{e}");
+    wrong = rows[0].key.clone();
+    wrong.seed = 1234;
+    let e = replay(&wrong, &out, &plugins, &BuiltinPolicies, None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not among"), "{e}");
+}
+
+#[test]
+fn a_killed_run_resumes_without_losing_or_duplicating_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = write_experiment(
+        dir.path(),
+        "long",
+        r#"(name: "long", seeds: Range(start: 0, end: 1500), arms: [
+            (name: "a", scenario: "corridor", policy: "random"),
+            (name: "b", scenario: "corridor", policy: "scripted"),
+        ])"#,
+    );
+    let out = dir.path().join("out");
+    let bin = env!("CARGO_BIN_EXE_shopfloor");
+    let mut child = std::process::Command::new(bin)
+        .args([
+            "eval",
+            exp.to_str().unwrap(),
+            "--jobs",
+            "2",
+            "--no-plots",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .env("SHOPFLOOR_NO_PROGRESS", "1")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let csv = out.join("episodes.csv");
+    let started = std::time::Instant::now();
+    loop {
+        let lines = std::fs::read(&csv)
+            .map(|b| b.iter().filter(|&&c| c == b'\n').count())
+            .unwrap_or(0);
+        if lines > 100 || started.elapsed().as_secs() > 60 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    child.kill().unwrap(); // SIGKILL: no chance to clean up
+    child.wait().unwrap();
+    let cut = std::fs::read(&csv).unwrap();
+    let rows_at_kill = cut.iter().filter(|&&c| c == b'\n').count() - 1;
+    assert!(
+        rows_at_kill > 0 && rows_at_kill < 3000,
+        "killed after {rows_at_kill} of 3000 rows"
+    );
+    assert!(!out.join("summary.json").exists());
+
+    // Without --resume the folder is refused; with it the run completes.
+    let status = std::process::Command::new(bin)
+        .args([
+            "eval",
+            exp.to_str().unwrap(),
+            "--no-plots",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .env("SHOPFLOOR_NO_PROGRESS", "1")
+        .output()
+        .unwrap();
+    assert_eq!(status.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&status.stderr).contains("--resume"));
+    let status = std::process::Command::new(bin)
+        .args([
+            "eval",
+            exp.to_str().unwrap(),
+            "--jobs",
+            "2",
+            "--no-plots",
+            "--resume",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .env("SHOPFLOOR_NO_PROGRESS", "1")
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let stderr = String::from_utf8_lossy(&status.stderr);
+    assert!(stderr.contains("were already done"), "{stderr}");
+
+    let plugins = plugins();
+    let prepared = load_experiment(&exp, &plugins, &BuiltinPolicies).unwrap();
+    let whole = dir.path().join("whole");
+    shopfloor_eval::run(&prepared, &plugins, &opts(&whole, 1)).unwrap();
+    assert_eq!(
+        read(out.join("episodes.csv")),
+        read(whole.join("episodes.csv"))
+    );
+    assert_eq!(
+        read(out.join("summary.json")),
+        read(whole.join("summary.json"))
+    );
+}
+
+/// A scripted policy behind the batch hook, recording the batch sizes it was called with.
+struct CountingFactory {
+    inner: ScriptedFactory,
+    sizes: Arc<Mutex<Vec<usize>>>,
+}
+
+struct CountingBatch {
+    inner: PerEnv,
+    sizes: Arc<Mutex<Vec<usize>>>,
+}
+
+impl BatchPolicy for CountingBatch {
+    fn reset(&mut self, lane: usize, ctx: &PolicyContext) {
+        self.inner.reset(lane, ctx);
+    }
+    fn act_batch(
+        &mut self,
+        lanes: &[usize],
+        obs: &[&Observation],
+        ctx: &[PolicyContext],
+        actions: &mut Vec<usize>,
+    ) {
+        self.sizes.lock().unwrap().push(lanes.len());
+        self.inner.act_batch(lanes, obs, ctx, actions);
+    }
+}
+
+impl PolicyFactory for CountingFactory {
+    fn make(&self) -> Result<Box<dyn Policy>, String> {
+        self.inner.make()
+    }
+    fn batched(&self) -> bool {
+        true
+    }
+    fn make_batch(&self, lanes: usize) -> Result<Box<dyn BatchPolicy>, String> {
+        let policies = (0..lanes)
+            .map(|_| self.inner.make())
+            .collect::<Result<_, _>>()?;
+        Ok(Box::new(CountingBatch {
+            inner: PerEnv(policies),
+            sizes: self.sizes.clone(),
+        }))
+    }
+}
+
+struct Counting(Arc<Mutex<Vec<usize>>>);
+
+impl PolicyResolver for Counting {
+    fn resolve(&self, r: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, String> {
+        match r.spec {
+            "batched" => Ok(Arc::new(CountingFactory {
+                inner: ScriptedFactory::new(r.map, r.scenario),
+                sizes: self.0.clone(),
+            })),
+            _ => BuiltinPolicies.resolve(r),
+        }
+    }
+}
+
+#[test]
+fn the_batch_hook_steps_lanes_in_lockstep_and_stays_exact() {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = write_experiment(
+        dir.path(),
+        "batched",
+        r#"(name: "batched", seeds: Range(start: 0, end: 7), batch_size: 3, arms: [
+            (name: "one", scenario: "factory_people", policy: "scripted"),
+            (name: "lanes", scenario: "factory_people", policy: "batched"),
+        ])"#,
+    );
+    let plugins = plugins();
+    let sizes = Arc::new(Mutex::new(Vec::new()));
+    let resolver = Counting(sizes.clone());
+    let prepared = load_experiment(&exp, &plugins, &resolver).unwrap();
+    assert_eq!(prepared.plan.arms[0].lanes, 1);
+    assert_eq!(prepared.plan.arms[1].lanes, 3);
+    let units: Vec<usize> = prepared.plan.units().iter().map(|u| u.len).collect();
+    assert_eq!(units, vec![1, 1, 1, 1, 1, 1, 1, 3, 3, 1]);
+    let a = dir.path().join("a");
+    let b = dir.path().join("b");
+    shopfloor_eval::run(&prepared, &plugins, &opts(&a, 1)).unwrap();
+    assert!(
+        sizes.lock().unwrap().iter().any(|&n| n == 3),
+        "lanes were batched"
+    );
+    shopfloor_eval::run(&prepared, &plugins, &opts(&b, 2)).unwrap();
+    assert_eq!(read(a.join("episodes.csv")), read(b.join("episodes.csv")));
+    let rows = shopfloor_eval::results::read_rows(&a.join("episodes.csv"), &prepared.plan.metrics)
+        .unwrap();
+    // A per-environment policy gives the same episodes whether batched or not.
+    for seed in 0..7 {
+        let one = rows
+            .iter()
+            .find(|r| r.key.arm == "one" && r.key.seed == seed)
+            .unwrap();
+        let lanes = rows
+            .iter()
+            .find(|r| r.key.arm == "lanes" && r.key.seed == seed)
+            .unwrap();
+        assert_eq!(one.outcome, lanes.outcome);
+        assert_eq!(one.reward, lanes.reward);
+        assert_eq!(one.steps, lanes.steps);
+    }
+    // Replaying a lane in the middle of a unit re-runs its unit.
+    let key = rows
+        .iter()
+        .find(|r| r.key.arm == "lanes" && r.key.seed == 4)
+        .unwrap()
+        .key
+        .clone();
+    let r = replay(&key, &a, &plugins, &resolver, None).unwrap();
+    assert_eq!(r.matches(), Some(true), "{:?}", r.differences());
+
+    // A run killed inside a unit (some of its rows on file, the rest lost) resumes exactly.
+    let csv = std::fs::read_to_string(a.join("episodes.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    let c = dir.path().join("c");
+    std::fs::create_dir_all(&c).unwrap();
+    std::fs::copy(a.join("manifest.json"), c.join("manifest.json")).unwrap();
+    // Header, the 7 single-lane rows, one row of the first 3-lane unit, half a row.
+    let cut = format!("{}\n{}", lines[..9].join("\n"), &lines[9][..20]);
+    std::fs::write(c.join("episodes.csv"), cut).unwrap();
+    let r = shopfloor_eval::run(
+        &prepared,
+        &plugins,
+        &RunOptions {
+            resume: true,
+            ..opts(&c, 2)
+        },
+    )
+    .unwrap();
+    assert_eq!((r.resumed, r.ran), (8, 6));
+    assert_eq!(read(a.join("episodes.csv")), read(c.join("episodes.csv")));
+    assert_eq!(read(a.join("summary.json")), read(c.join("summary.json")));
+}
+
+#[test]
+fn one_lane_is_run_episode_and_lanes_are_independent() {
+    let scenario = Scenario::bundled("factory_people").unwrap();
+    let plugins = plugins();
+    let mut env = plugins.build(scenario.clone()).unwrap();
+    let ids = [(3u64, 0u64), (3, 1), (8, 0)];
+    let reference: Vec<_> = ids
+        .iter()
+        .map(|&(s, e)| run_episode(&mut env, &mut RandomPolicy::default(), s, e, true, &mut ()))
+        .collect();
+    // The same environment reused after other episodes gives the same episode.
+    let again = run_episode(&mut env, &mut RandomPolicy::default(), 3, 0, true, &mut ());
+    assert_eq!(again, reference[0]);
+    let mut envs: Vec<_> = (0..3)
+        .map(|_| plugins.build(scenario.clone()).unwrap())
+        .collect();
+    let mut batch = PerEnv(
+        (0..3)
+            .map(|_| Box::new(RandomPolicy::default()) as Box<dyn Policy>)
+            .collect(),
+    );
+    let lanes = run_lanes(&mut envs, &mut batch, &ids, true, None).unwrap();
+    assert_eq!(lanes, reference);
+    let mut single = PerEnv(vec![Box::new(ScriptedPolicy::default())]);
+    let one = run_lanes(&mut envs[..1], &mut single, &ids[..1], false, None).unwrap();
+    let plain = run_episode(
+        &mut plugins.build(scenario).unwrap(),
+        &mut ScriptedPolicy::default(),
+        3,
+        0,
+        false,
+        &mut (),
+    );
+    assert_eq!(one[0], plain);
+}
+
+fn load_err(text: &str) -> (EvalError, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = write_experiment(dir.path(), "bad", text);
+    let e = load_experiment(&exp, &plugins(), &BuiltinPolicies)
+        .err()
+        .expect("the experiment is refused");
+    let msg = e.to_string();
+    (e, msg)
+}
+
+#[test]
+fn malformed_experiments_fail_with_their_location() {
+    let (e, msg) = load_err(
+        "(\n  seeds: Range(start: 0, end: 3),\n  arms: [(name: \"a\", polcy: \"random\")],\n)",
+    );
+    assert!(matches!(e, EvalError::Parse { line: 3, .. }), "{msg}");
+    assert!(msg.contains("bad.ron:3:") && msg.contains("polcy"), "{msg}");
+    let (_, msg) = load_err("(seeds: Range(start: 0, end: 3), arms: [(name: \"a\")]");
+    assert!(msg.contains("bad.ron:1:"), "{msg}");
+    let cases = [
+        (
+            r#"(seeds: Range(start: 5, end: 5), arms: [(name: "a")])"#,
+            "seeds: the range 5..5 is empty",
+        ),
+        (
+            r#"(seeds: List([1, 2, 1]), arms: [(name: "a")])"#,
+            "seed 1 is listed twice",
+        ),
+        (r#"(seeds: List([1]), arms: [])"#, "arms: at least one arm"),
+        (
+            r#"(seeds: List([1]), arms: [(name: "a b")])"#,
+            "arms[0].name",
+        ),
+        (
+            r#"(seeds: List([1]), arms: [(name: "a"), (name: "a")])"#,
+            "two arms are named `a`",
+        ),
+        (
+            r#"(seeds: List([1]), arms: [(name: "a", policy: "greedy")])"#,
+            "arms[0] (`a`).policy: unknown policy `greedy`",
+        ),
+        (
+            r#"(seeds: List([1]), arms: [(name: "a", scenario: "nowhere.ron")])"#,
+            "arms[0] (`a`).scenario",
+        ),
+        (
+            r#"(seeds: List([1]), arms: [(name: "a", overrides: {"people.cont": 3})])"#,
+            "arms[0] (`a`).overrides.\"people.cont\": `people` has no field `cont`",
+        ),
+        (
+            r#"(seeds: List([1]), arms: [(name: "a", overrides: {"people.count": "three"})])"#,
+            "overrides.\"people.count\"",
+        ),
+        (
+            r#"(seeds: List([1]), arms: [(name: "a", overrides: {"timing.physics_substeps": 0})])"#,
+            "timing.physics_substeps",
+        ),
+        (
+            r#"(seeds: List([1]), arms: [(name: "a", overrides: {"people.count": 2, "people.model": "flying"})])"#,
+            "unknown pedestrian model `flying`",
+        ),
+        (
+            r#"(seeds: List([1]), arms: [(name: "a", safety: Detector("missing.safetensors"))])"#,
+            "arms[0] (`a`).safety: detector file missing.safetensors does not exist",
+        ),
+        (
+            r#"(seeds: List([1]), baseline: "b", arms: [(name: "a")])"#,
+            "baseline: no arm is named `b`",
+        ),
+        (
+            r#"(seeds: List([1]), metrics: ["reward"], arms: [(name: "a")])"#,
+            "metrics[0]: `reward` is already a column",
+        ),
+    ];
+    for (text, needle) in cases {
+        let (e, msg) = load_err(text);
+        assert!(msg.contains(needle), "expected `{needle}` in: {msg}");
+        assert!(e.is_bad_input());
+    }
+}
+
+#[test]
+fn an_arm_with_a_missing_checkpoint_fails_before_any_episode_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = write_experiment(
+        dir.path(),
+        "ckpt",
+        r#"(seeds: Range(start: 0, end: 50), arms: [
+            (name: "scripted", policy: "scripted"),
+            (name: "trained", policy: "checkpoint:runs/none/checkpoint.safetensors"),
+        ])"#,
+    );
+    let out = dir.path().join("out");
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_shopfloor"))
+        .args([
+            "eval",
+            exp.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("arms[1] (`trained`).policy")
+            && stderr.contains("runs/none/checkpoint.safetensors does not exist"),
+        "{stderr}"
+    );
+    assert!(!out.exists(), "nothing ran, nothing was written");
+}
+
+#[test]
+fn a_folder_of_another_plan_is_not_resumed() {
+    let dir = tempfile::tempdir().unwrap();
+    let plugins = plugins();
+    let a = write_experiment(
+        dir.path(),
+        "a",
+        r#"(seeds: Range(start: 0, end: 3), arms: [(name: "x", scenario: "corridor")])"#,
+    );
+    let b = write_experiment(
+        dir.path(),
+        "b",
+        r#"(seeds: Range(start: 0, end: 4), arms: [(name: "x", scenario: "corridor")])"#,
+    );
+    let out = dir.path().join("out");
+    let pa = load_experiment(&a, &plugins, &BuiltinPolicies).unwrap();
+    shopfloor_eval::run(&pa, &plugins, &opts(&out, 1)).unwrap();
+    let pb = load_experiment(&b, &plugins, &BuiltinPolicies).unwrap();
+    let e = shopfloor_eval::run(
+        &pb,
+        &plugins,
+        &RunOptions {
+            resume: true,
+            ..opts(&out, 1)
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("another plan") && e.contains("seeds"), "{e}");
+    let e = shopfloor_eval::run(
+        &pa,
+        &plugins,
+        &RunOptions {
+            resume: true,
+            shard: Some(Shard { index: 0, count: 2 }),
+            ..opts(&out, 1)
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("holds shard all"), "{e}");
+    // Resuming a finished run runs nothing and changes nothing.
+    let before = read(out.join("episodes.csv"));
+    let r = shopfloor_eval::run(
+        &pa,
+        &plugins,
+        &RunOptions {
+            resume: true,
+            ..opts(&out, 2)
+        },
+    )
+    .unwrap();
+    assert_eq!((r.resumed, r.ran), (3, 0));
+    assert_eq!(read(out.join("episodes.csv")), before);
+}
