@@ -416,7 +416,7 @@ fn the_batch_hook_steps_lanes_in_lockstep_and_stays_exact() {
     let b = dir.path().join("b");
     shopfloor_eval::run(&prepared, &plugins, &opts(&a, 1)).unwrap();
     assert!(
-        sizes.lock().unwrap().iter().any(|&n| n == 3),
+        sizes.lock().unwrap().contains(&3),
         "lanes were batched"
     );
     shopfloor_eval::run(&prepared, &plugins, &opts(&b, 2)).unwrap();

@@ -142,10 +142,10 @@ impl RerunRecorder {
     }
 
     fn keep(&mut self, r: Result<(), rerun::RecordingStreamError>, what: &str) {
-        if let Err(e) = r {
-            if self.error.is_none() {
-                self.error = Some(anyhow::Error::new(e).context(format!("logging {what}")));
-            }
+        if let Err(e) = r
+            && self.error.is_none()
+        {
+            self.error = Some(anyhow::Error::new(e).context(format!("logging {what}")));
         }
     }
 
@@ -339,7 +339,7 @@ impl StepObserver for RerunRecorder {
             ),
             "the heading",
         ));
-        if clock.step % TRAJECTORY_EVERY == 0 || env.is_done() {
+        if clock.step.is_multiple_of(TRAJECTORY_EVERY) || env.is_done() {
             results.push((
                 rec.log(
                     paths::TRAJECTORY,
@@ -389,16 +389,16 @@ impl StepObserver for RerunRecorder {
             ),
             "the episode reward",
         ));
-        if let Some(mut q) = world.try_query_filtered::<&DriveCommand, With<Robot>>() {
-            if let Some(cmd) = q.iter(world).next() {
-                results.push((
-                    rec.log(
-                        paths::INTERVENTION,
-                        &Scalars::single(f64::from(u8::from(cmd.overridden))),
-                    ),
-                    "interventions",
-                ));
-            }
+        if let Some(mut q) = world.try_query_filtered::<&DriveCommand, With<Robot>>()
+            && let Some(cmd) = q.iter(world).next()
+        {
+            results.push((
+                rec.log(
+                    paths::INTERVENTION,
+                    &Scalars::single(f64::from(u8::from(cmd.overridden))),
+                ),
+                "interventions",
+            ));
         }
         results.extend(camera::log(rec, env));
         for (r, what) in results {
