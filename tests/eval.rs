@@ -415,10 +415,7 @@ fn the_batch_hook_steps_lanes_in_lockstep_and_stays_exact() {
     let a = dir.path().join("a");
     let b = dir.path().join("b");
     shopfloor_eval::run(&prepared, &plugins, &opts(&a, 1)).unwrap();
-    assert!(
-        sizes.lock().unwrap().contains(&3),
-        "lanes were batched"
-    );
+    assert!(sizes.lock().unwrap().contains(&3), "lanes were batched");
     shopfloor_eval::run(&prepared, &plugins, &opts(&b, 2)).unwrap();
     assert_eq!(read(a.join("episodes.csv")), read(b.join("episodes.csv")));
     let rows = shopfloor_eval::results::read_rows(&a.join("episodes.csv"), &prepared.plan.metrics)

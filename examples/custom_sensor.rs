@@ -1,0 +1,108 @@
+//! A new sensor as a plugin: a noisy proximity sensor that reports the distance from the robot
+//! to the nearest wall, obstacle or post, draws its noise from its own seeded stream (so turning
+//! it on changes nothing else in the episode), keeps its reading in a component on the robot and
+//! reports the episode's closest approach as a metric.
+//!
+//! Run it with `cargo run --example custom_sensor`.
+
+use rand::RngExt;
+use shopfloor::core::external::bevy_ecs::prelude::*;
+use shopfloor::core::prelude::*;
+use shopfloor::core::rng::SimRng;
+
+/// The sensor's settings.
+#[derive(Debug, Clone, Copy)]
+struct ProximityPlugin {
+    /// Standard deviation of the reading's noise, metres.
+    noise_std: f64,
+}
+
+/// The latest reading, on the robot entity.
+#[derive(Debug, Clone, Copy, Default, Component)]
+struct Proximity {
+    /// Measured distance to the nearest solid's surface, metres.
+    distance: f64,
+}
+
+/// The sensor's own random stream, reseeded every episode.
+#[derive(Resource)]
+struct ProximityRng(SimRng);
+
+impl Plugin for ProximityPlugin {
+    fn build(&self, sim: &mut SimBuilder) {
+        // Resources first: the noise stream (reseeded at every reset) and the component.
+        sim.insert_resource(ProximityRng(shopfloor::core::rng::derive_rng(
+            0, 0, "unseeded",
+        )));
+        let robot = sim
+            .world_mut()
+            .query_filtered::<Entity, With<Robot>>()
+            .single(sim.world())
+            .expect("the core plugin spawns the robot");
+        sim.world_mut()
+            .entity_mut(robot)
+            .insert(Proximity::default());
+        // Then systems: reseed in `Init`, read in both `Perceive` phases (reset and tick).
+        sim.add_reset_systems(ResetSystems::Init, reseed);
+        let std = self.noise_std;
+        sim.add_perceive_systems(move || {
+            move |map: Res<FloorMap>,
+                  mut rng: ResMut<ProximityRng>,
+                  mut metrics: ResMut<EpisodeMetrics>,
+                  mut robot: Query<(&Pose2, &mut Proximity), With<Robot>>| {
+                for (pose, mut reading) in &mut robot {
+                    // Box-Muller from the sensor's own stream.
+                    let (u1, u2): (f64, f64) = (rng.0.random::<f64>().max(1e-12), rng.0.random());
+                    let noise = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos() * std;
+                    reading.distance = (map.clearance(pose.position()) + noise).max(0.0);
+                    metrics.min("proximity.min_m", reading.distance);
+                }
+            }
+        });
+    }
+
+    fn name(&self) -> &str {
+        "proximity"
+    }
+}
+
+fn reseed(streams: Res<RngStreams>, mut rng: ResMut<ProximityRng>) {
+    rng.0 = streams.stream("sensors.proximity");
+}
+
+fn main() {
+    let scenario = Scenario::bundled("factory").expect("bundled");
+    let plugins = PluginSet::new()
+        .with(TruthObservationPlugin)
+        .with(ProximityPlugin { noise_std: 0.02 });
+    let mut env = plugins
+        .build(scenario.clone())
+        .expect("the plugins make a world");
+    let mut policy = ScriptedPolicy::default();
+    let with = shopfloor::core::episode::run_episode(&mut env, &mut policy, 7, 0, false, &mut ());
+    let robot = env
+        .world_mut()
+        .query_filtered::<&Proximity, With<Robot>>()
+        .single(env.world())
+        .copied()
+        .expect("one robot");
+    println!(
+        "outcome {}, closest approach {:.3} m, last reading {:.3} m",
+        with.outcome.label(),
+        with.metrics["proximity.min_m"],
+        robot.distance
+    );
+
+    // The sensor's noise has its own stream: the episode is the same without the sensor.
+    let mut plain = PluginSet::new()
+        .with(TruthObservationPlugin)
+        .build(scenario)
+        .expect("a world");
+    let without =
+        shopfloor::core::episode::run_episode(&mut plain, &mut policy, 7, 0, false, &mut ());
+    assert_eq!((with.steps, with.reward), (without.steps, without.reward));
+    println!(
+        "same episode without the sensor: {} steps, reward {:.3}",
+        without.steps, without.reward
+    );
+}
