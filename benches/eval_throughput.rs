@@ -1,0 +1,74 @@
+//! Evaluation throughput (episodes per second) with 1 and 2 jobs, through the whole
+//! `shopfloor eval` pipeline (plan, workers, ordered CSV writer, summary), on factory.ron with
+//! the scripted follower and with random actions.
+//!
+//! Run it with `cargo bench --bench eval_throughput`; criterion reports "elements/s" =
+//! episodes per second. Scaling from 1 to 2 jobs needs two idle cores.
+
+use std::time::Duration;
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use shopfloor_eval::experiment::{parse_experiment, prepare};
+use shopfloor_eval::{BuiltinPolicies, RunOptions};
+
+const EPISODES: u64 = 32;
+
+fn experiment(policy: &str) -> String {
+    format!(
+        r#"(name: "bench", seeds: Range(start: 0, end: {EPISODES}), arms: [(name: "arm", scenario: "factory", policy: "{policy}")])"#
+    )
+}
+
+fn bench(c: &mut Criterion) {
+    let plugins = shopfloor::default_plugins();
+    let mut group = c.benchmark_group("eval_throughput");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(12))
+        .throughput(Throughput::Elements(EPISODES));
+    for policy in ["scripted", "random"] {
+        let file = parse_experiment(&experiment(policy), "<bench>").expect("experiment");
+        let prepared = prepare(
+            &file,
+            "bench".into(),
+            "<bench>",
+            ".".as_ref(),
+            &plugins,
+            &BuiltinPolicies,
+        )
+        .expect("prepared");
+        for jobs in [1, 2] {
+            group.bench_with_input(
+                BenchmarkId::new(policy, format!("{jobs}_jobs")),
+                &jobs,
+                |b, &jobs| {
+                    b.iter_batched(
+                        || tempfile::tempdir().expect("tempdir"),
+                        |dir| {
+                            let report = shopfloor_eval::run(
+                                &prepared,
+                                &plugins,
+                                &RunOptions {
+                                    jobs,
+                                    out: dir.path().join("out"),
+                                    resume: false,
+                                    shard: None,
+                                    plots: false,
+                                    progress: false,
+                                },
+                            )
+                            .expect("run");
+                            assert_eq!(report.ran as u64, EPISODES);
+                            dir
+                        },
+                        criterion::BatchSize::PerIteration,
+                    );
+                },
+            );
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
