@@ -53,7 +53,9 @@ pub fn merge(
     let mut slots: Vec<Option<(Row, &Path)>> = vec![None; episodes.len()];
     let mut shards = Vec::new();
     for dir in dirs {
-        if dir.canonicalize().ok() == out.canonicalize().ok() {
+        if let (Ok(a), Ok(b)) = (dir.canonicalize(), out.canonicalize())
+            && a == b
+        {
             return Err(EvalError::results(
                 out,
                 "--out must not be one of the folders merged",
