@@ -670,3 +670,85 @@ fn a_folder_of_another_plan_is_not_resumed() {
     assert_eq!((r.resumed, r.ran), (3, 0));
     assert_eq!(read(out.join("episodes.csv")), before);
 }
+
+#[test]
+fn replay_on_the_command_line_is_a_regression_check() {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = write_experiment(
+        dir.path(),
+        "small",
+        r#"(seeds: Range(start: 0, end: 4), arms: [(name: "random", scenario: "factory", policy: "random")])"#,
+    );
+    let out = dir.path().join("out");
+    let bin = env!("CARGO_BIN_EXE_shopfloor");
+    let run = |args: &[&str]| {
+        std::process::Command::new(bin)
+            .args(args)
+            .env("SHOPFLOOR_NO_PROGRESS", "1")
+            .output()
+            .unwrap()
+    };
+    let o = run(&[
+        "eval",
+        exp.to_str().unwrap(),
+        "--jobs",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let failures = std::fs::read_to_string(out.join("failures.csv")).unwrap();
+    let key = failures
+        .lines()
+        .nth(1)
+        .expect("random fails")
+        .split(',')
+        .next()
+        .unwrap()
+        .to_string();
+    let o = run(&["replay", &key, "--from", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("reproduces its row"));
+    assert!(String::from_utf8_lossy(&o.stdout).contains(&key));
+
+    // Change the recorded row: the replay now fails and names the column.
+    let csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
+    let tampered: Vec<String> = csv
+        .lines()
+        .map(|l| {
+            if l.starts_with(&key) {
+                let mut cells: Vec<&str> = l.split(',').collect();
+                cells[7] = "99999";
+                cells.join(",")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    std::fs::write(out.join("episodes.csv"), tampered.join("\n") + "\n").unwrap();
+    let o = run(&["replay", &key, "--from", out.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("no longer reproduces") && stderr.contains("steps: recorded `99999`"),
+        "{stderr}"
+    );
+
+    // Malformed keys and unknown folders are bad input.
+    let o = run(&[
+        "replay",
+        "sf1:nothex:random:0:0:0.1.0",
+        "--from",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("16 hex digits"));
+    let o = run(&[
+        "replay",
+        &key,
+        "--from",
+        dir.path().join("nowhere").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("manifest.json"));
+}
