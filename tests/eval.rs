@@ -355,9 +355,9 @@ impl BatchPolicy for CountingBatch {
         obs: &[&Observation],
         ctx: &[PolicyContext],
         actions: &mut Vec<usize>,
-    ) {
+    ) -> Result<(), String> {
         self.sizes.lock().unwrap().push(lanes.len());
-        self.inner.act_batch(lanes, obs, ctx, actions);
+        self.inner.act_batch(lanes, obs, ctx, actions)
     }
 }
 

@@ -30,14 +30,15 @@ use shopfloor_core::scenario::Scenario;
 pub trait BatchPolicy: Send {
     /// Lane `lane` starts an episode (after `Env::reset_episode`).
     fn reset(&mut self, lane: usize, ctx: &PolicyContext);
-    /// Appends one action per entry of `lanes` to `actions` (cleared by the caller).
+    /// Appends one action per entry of `lanes` to `actions` (cleared by the caller), or says
+    /// why it cannot (the episode then fails with that message).
     fn act_batch(
         &mut self,
         lanes: &[usize],
         observations: &[&Observation],
         contexts: &[PolicyContext],
         actions: &mut Vec<usize>,
-    );
+    ) -> Result<(), String>;
 }
 
 /// The blanket fallback: one [`Policy`] per lane, each acting on its own observation.
@@ -54,10 +55,11 @@ impl BatchPolicy for PerEnv {
         observations: &[&Observation],
         contexts: &[PolicyContext],
         actions: &mut Vec<usize>,
-    ) {
+    ) -> Result<(), String> {
         for ((&lane, obs), ctx) in lanes.iter().zip(observations).zip(contexts) {
             actions.push(self.0[lane].act(obs, ctx));
         }
+        Ok(())
     }
 }
 

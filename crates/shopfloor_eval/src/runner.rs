@@ -57,7 +57,7 @@ pub fn run_lanes(
         {
             let observations: Vec<_> = active.iter().map(|&l| envs[l].observation()).collect();
             let contexts: Vec<_> = active.iter().map(|&l| context(&envs[l])).collect();
-            policy.act_batch(&active, &observations, &contexts, &mut actions);
+            policy.act_batch(&active, &observations, &contexts, &mut actions)?;
         }
         if actions.len() != active.len() {
             return Err(format!(
