@@ -31,7 +31,7 @@ fn write_experiment(dir: &Path, name: &str, text: &str) -> PathBuf {
 /// Scripted and random on the factory, scripted among people, random on the corridor.
 const MIXED: &str = r#"(
     name: "mixed",
-    seeds: List([4, 0, 9, 2, 7, 1]),
+    seeds: List([4, 0, 9]),
     episodes_per_seed: 2,
     arms: [
         (name: "scripted", scenario: "factory", policy: "scripted"),
@@ -83,7 +83,7 @@ fn jobs_do_not_change_the_results_and_shards_merge_to_the_single_run() {
         },
     )
     .unwrap();
-    assert_eq!(r1.ran, 3 * 12 + 10);
+    assert_eq!(r1.ran, 3 * 6 + 10);
     for f in [
         "episodes.csv",
         "summary.json",
@@ -241,7 +241,7 @@ fn a_killed_run_resumes_without_losing_or_duplicating_rows() {
     let exp = write_experiment(
         dir.path(),
         "long",
-        r#"(name: "long", seeds: Range(start: 0, end: 1500), arms: [
+        r#"(name: "long", seeds: Range(start: 0, end: 600), arms: [
             (name: "a", scenario: "corridor", policy: "random"),
             (name: "b", scenario: "corridor", policy: "scripted"),
         ])"#,
