@@ -4,11 +4,42 @@
 //!
 //! - [`net`]: the shared CNN of paper Table 1 and the fusion strategies (`pure`, `late`,
 //!   `interactive`) in a [`net::FusionRegistry`] that users extend;
-//! - [`ops`]: the custom ops that make an update as fast as PyTorch's;
-//! - [`encode`]: observation images as quantised conv1 patches;
-//! - [`params`]: named parameters initialised from a seeded ChaCha stream.
+//! - [`agent`]: DQN and Double DQN updates; [`replay`]: the uniform replay buffer;
+//! - [`train`]: the training loop over the Env API, with checkpoints, CSV, plots and resume;
+//! - [`evaluate`]: batched greedy evaluation; [`policy`]: a checkpoint as a
+//!   [`shopfloor_core::policy::Policy`];
+//! - [`config`]: the training config RON; [`checkpoint`]: the checkpoint format;
+//! - [`ops`]: the custom ops that make an update as fast as PyTorch's; [`encode`]: observation
+//!   images as quantised conv1 patches; [`params`]: parameters from a seeded ChaCha stream;
+//!   [`runtime`]: process settings for CPU training.
+//!
+//! ```no_run
+//! use shopfloor_learn::{FusionRegistry, TrainConfig, TrainOptions, train};
+//! let scenario = shopfloor_core::scenario::Scenario::bundled("corridor").unwrap();
+//! let plugins = shopfloor_core::PluginSet::new().with(shopfloor_core::TruthObservationPlugin);
+//! let cfg = TrainConfig { total_steps: 20_000, ..TrainConfig::default() };
+//! let summary = train(&scenario, &plugins, &cfg, &FusionRegistry::builtin(), &TrainOptions::new("runs/corridor")).unwrap();
+//! println!("greedy success {:?}", summary.final_eval.map(|e| e.success_rate));
+//! ```
 
+pub mod agent;
+pub mod checkpoint;
+pub mod config;
 pub mod encode;
+pub mod evaluate;
+pub mod metrics;
 pub mod net;
 pub mod ops;
 pub mod params;
+pub mod policy;
+pub mod replay;
+pub mod rng_state;
+pub mod runtime;
+pub mod train;
+
+pub use agent::{Agent, AgentOptions, td_targets};
+pub use checkpoint::{CheckpointError, CheckpointMeta};
+pub use config::{Algo, TrainConfig};
+pub use net::{FusionRegistry, NetSpec, QNet};
+pub use policy::CheckpointPolicy;
+pub use train::{TrainError, TrainOptions, TrainSummary, train};

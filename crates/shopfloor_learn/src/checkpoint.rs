@@ -1,0 +1,385 @@
+//! Checkpoints: the weights in safetensors with a JSON description of everything else.
+//!
+//! A run folder holds `checkpoint.safetensors` and its sidecar `checkpoint.json`. The JSON
+//! ([`CheckpointMeta`]) has the network spec, the observation layout it was trained on, the
+//! training config, the scenario's name and content hash, the step counts, and for a training
+//! checkpoint the RNG, optimiser and collector state needed for an exact resume. The same JSON
+//! is embedded in the safetensors header (`__metadata__["shopfloor"]`), so one atomic rename
+//! commits tensors and state together; the sidecar is a readable copy written just after, and
+//! loaders read the embedded copy. Tensors are `online.*` (the policy), and for training
+//! checkpoints `target.*`, `adam.m.*` and `adam.v.*`. The replay buffer, when saved, lives in
+//! `replay-<steps>.bin` beside them, named and hashed in the JSON; the previous one is removed
+//! only after the new checkpoint is committed.
+//!
+//! A policy checkpoint (`shopfloor train --export PATH`, and `assets/policy_late.safetensors`)
+//! has only the `online.*` tensors and no training state.
+
+use std::borrow::Cow;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use safetensors::tensor::{Dtype, SafeTensors, View};
+use serde::{Deserialize, Serialize};
+use shopfloor_core::{Env, ObservationLayout};
+
+use crate::config::TrainConfig;
+use crate::net::{NetError, NetSpec};
+use crate::rng_state::RngState;
+
+/// `format` of every shopfloor checkpoint.
+pub const FORMAT: &str = "shopfloor-checkpoint";
+/// The version of the layout described here.
+pub const FORMAT_VERSION: u32 = 1;
+/// The safetensors metadata key holding the JSON.
+pub const METADATA_KEY: &str = "shopfloor";
+/// File name of a run folder's checkpoint.
+pub const CHECKPOINT_FILE: &str = "checkpoint.safetensors";
+
+/// Why a checkpoint could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    /// No file there.
+    #[error("{path}: no checkpoint there (expected a .safetensors file or a run folder with {CHECKPOINT_FILE})")]
+    Missing {
+        /// The path tried.
+        path: PathBuf,
+    },
+    /// Reading or writing failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// Not a valid shopfloor checkpoint.
+    #[error("{path}: corrupt or not a shopfloor checkpoint: {reason}")]
+    Corrupt {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// Valid, but not for this environment or run.
+    #[error("{path}: checkpoint does not match: {reason}")]
+    Mismatch {
+        /// The file.
+        path: PathBuf,
+        /// What differs.
+        reason: String,
+    },
+    /// The network could not be rebuilt.
+    #[error("{path}: {source}")]
+    Net {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: NetError,
+    },
+}
+
+/// The observation a network was trained on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObservationMeta {
+    /// Image stack shape, if any.
+    pub image_shape: Option<[usize; 3]>,
+    /// Names of the vector elements, in order.
+    pub vector_names: Vec<String>,
+    /// Names of the actions, in order.
+    pub actions: Vec<String>,
+}
+
+impl ObservationMeta {
+    /// The observation of an environment.
+    pub fn of_env(env: &Env) -> Self {
+        let layout = env.world().resource::<ObservationLayout>();
+        Self {
+            image_shape: layout.image_shape,
+            vector_names: layout.vector_names.clone(),
+            actions: env.scenario().actions.iter().map(|a| a.name.clone()).collect(),
+        }
+    }
+
+    /// Why `other` (an environment's) differs in a way the network cannot accept.
+    pub fn incompatibility(&self, env: &ObservationMeta) -> Option<String> {
+        if self.image_shape != env.image_shape {
+            let f = |s: Option<[usize; 3]>| {
+                s.map_or("no image".to_string(), |[c, h, w]| format!("a {c}x{h}x{w} image"))
+            };
+            return Some(format!(
+                "the network was trained on {} but the environment gives {}",
+                f(self.image_shape),
+                f(env.image_shape)
+            ));
+        }
+        if self.vector_names != env.vector_names {
+            return Some(format!(
+                "the network was trained on the vector [{}] but the environment gives [{}]",
+                self.vector_names.join(", "),
+                env.vector_names.join(", ")
+            ));
+        }
+        if self.actions.len() != env.actions.len() {
+            return Some(format!(
+                "the network has {} actions but the environment has {}",
+                self.actions.len(),
+                env.actions.len()
+            ));
+        }
+        None
+    }
+}
+
+/// The scenario a checkpoint was trained on.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioMeta {
+    /// Scenario name.
+    pub name: String,
+    /// `Scenario::content_hash()`.
+    pub hash: String,
+}
+
+/// What a checkpoint is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum CheckpointKind {
+    /// A run's full state, for `--resume`.
+    Training,
+    /// Only the policy network.
+    Policy,
+}
+
+/// Counters at the moment of the checkpoint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Progress {
+    /// Environment steps, all environments together.
+    pub env_steps: u64,
+    /// Gradient updates.
+    pub updates: u64,
+    /// Finished training episodes (= rows of `episodes.csv`).
+    pub episodes: u64,
+    /// Rows of `eval.csv`.
+    pub eval_rows: u64,
+}
+
+/// One collecting environment's unfinished episode.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SlotState {
+    /// Episode index within the training seed.
+    pub episode: u64,
+    /// Replay id of the current observation.
+    pub obs_id: u64,
+    /// Actions taken so far; resuming replays them to rebuild the environment exactly.
+    pub actions: Vec<u8>,
+    /// Reward so far.
+    pub reward: f64,
+    /// Sum of update losses during the episode.
+    pub loss_sum: f64,
+    /// Number of those updates.
+    pub loss_n: u64,
+}
+
+/// The replay file of a checkpoint.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReplayFile {
+    /// File name in the run folder.
+    pub file: String,
+    /// SHA-256 of its bytes, hex.
+    pub sha256: String,
+    /// Its size.
+    pub bytes: u64,
+}
+
+/// State for an exact resume.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainingState {
+    /// The exploration stream.
+    pub rng_explore: RngState,
+    /// The replay-sampling stream.
+    pub rng_replay: RngState,
+    /// Environment step count of the next update round.
+    pub next_train_at: u64,
+    /// Environment step count of the next periodic evaluation.
+    pub next_eval_at: u64,
+    /// Environment step count of the next checkpoint.
+    pub next_checkpoint_at: u64,
+    /// Next episode index to hand to a collecting environment.
+    pub next_episode: u64,
+    /// Adam's step count.
+    pub adam_step: u64,
+    /// The collecting environments, in order.
+    pub slots: Vec<SlotState>,
+    /// The replay buffer, if saved.
+    pub replay: Option<ReplayFile>,
+}
+
+/// The JSON part of a checkpoint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CheckpointMeta {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// [`FORMAT_VERSION`] when written.
+    pub format_version: u32,
+    /// shopfloor's version when written.
+    pub shopfloor_version: String,
+    /// Training or policy.
+    pub kind: CheckpointKind,
+    /// The network.
+    pub network: NetSpec,
+    /// The observation it reads.
+    pub observation: ObservationMeta,
+    /// The training scenario.
+    pub scenario: ScenarioMeta,
+    /// The training config.
+    pub config: TrainConfig,
+    /// Counters.
+    pub progress: Progress,
+    /// Resume state (training checkpoints only).
+    pub training: Option<TrainingState>,
+}
+
+/// A loaded checkpoint: its JSON and its tensors (`name -> (shape, values)`).
+#[derive(Debug, Clone)]
+pub struct Checkpoint {
+    /// The JSON.
+    pub meta: CheckpointMeta,
+    /// The tensors.
+    pub tensors: HashMap<String, (Vec<usize>, Vec<f32>)>,
+}
+
+struct F32View<'a> {
+    shape: &'a [usize],
+    data: &'a [f32],
+}
+
+impl View for F32View<'_> {
+    fn dtype(&self) -> Dtype {
+        Dtype::F32
+    }
+    fn shape(&self) -> &[usize] {
+        self.shape
+    }
+    fn data(&self) -> Cow<'_, [u8]> {
+        let mut b = Vec::with_capacity(self.data.len() * 4);
+        for x in self.data {
+            b.extend_from_slice(&x.to_le_bytes());
+        }
+        Cow::Owned(b)
+    }
+    fn data_len(&self) -> usize {
+        self.data.len() * 4
+    }
+}
+
+/// The checkpoint file for a path: a run folder means its `checkpoint.safetensors`.
+pub fn resolve(path: &Path) -> PathBuf {
+    if path.is_dir() {
+        path.join(CHECKPOINT_FILE)
+    } else {
+        path.to_path_buf()
+    }
+}
+
+/// The sidecar of a checkpoint file (`x.safetensors` → `x.json`).
+pub fn sidecar(path: &Path) -> PathBuf {
+    path.with_extension("json")
+}
+
+/// Serialises a checkpoint to safetensors bytes (JSON embedded).
+pub fn to_bytes(
+    meta: &CheckpointMeta,
+    tensors: &[(String, Vec<usize>, Vec<f32>)],
+) -> Result<Vec<u8>, String> {
+    let json = serde_json::to_string(meta).map_err(|e| e.to_string())?;
+    let views: Vec<(String, F32View)> = tensors
+        .iter()
+        .map(|(n, s, d)| (n.clone(), F32View { shape: s, data: d }))
+        .collect();
+    let info = HashMap::from([(METADATA_KEY.to_string(), json)]);
+    safetensors::serialize(views, Some(info)).map_err(|e| e.to_string())
+}
+
+/// Writes `path` (atomically) and its sidecar.
+pub fn write(
+    path: &Path,
+    meta: &CheckpointMeta,
+    tensors: &[(String, Vec<usize>, Vec<f32>)],
+) -> Result<(), CheckpointError> {
+    let bytes = to_bytes(meta, tensors).map_err(|reason| CheckpointError::Corrupt {
+        path: path.to_path_buf(),
+        reason,
+    })?;
+    let io = |p: &Path| {
+        let p = p.to_path_buf();
+        move |source| CheckpointError::Io { path: p, source }
+    };
+    shopfloor_core::io::write_atomic(path, &bytes).map_err(io(path))?;
+    let side = sidecar(path);
+    let mut json = serde_json::to_string_pretty(meta).expect("checkpoint metadata serialises");
+    json.push('\n');
+    shopfloor_core::io::write_atomic(&side, json.as_bytes()).map_err(io(&side))?;
+    Ok(())
+}
+
+/// Reads a checkpoint (a file, or a run folder's `checkpoint.safetensors`).
+pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
+    let file = resolve(path);
+    let bytes = match std::fs::read(&file) {
+        Ok(b) => b,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(CheckpointError::Missing { path: file });
+        }
+        Err(source) => return Err(CheckpointError::Io { path: file, source }),
+    };
+    from_bytes(&bytes).map_err(|reason| CheckpointError::Corrupt { path: file, reason })
+}
+
+/// Parses safetensors bytes written by [`to_bytes`].
+pub fn from_bytes(bytes: &[u8]) -> Result<Checkpoint, String> {
+    let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| format!("safetensors header: {e}"))?;
+    let json = header
+        .metadata()
+        .as_ref()
+        .and_then(|m| m.get(METADATA_KEY))
+        .ok_or("the safetensors header has no shopfloor metadata")?;
+    let probe: serde_json::Value = serde_json::from_str(json).map_err(|e| format!("metadata JSON: {e}"))?;
+    if probe.get("format").and_then(|f| f.as_str()) != Some(FORMAT) {
+        return Err(format!("metadata `format` is not `{FORMAT}`"));
+    }
+    let version = probe.get("format_version").and_then(|v| v.as_u64());
+    if version != Some(FORMAT_VERSION as u64) {
+        return Err(format!(
+            "format_version {:?} is not supported (this build reads {FORMAT_VERSION})",
+            version
+        ));
+    }
+    let meta: CheckpointMeta = serde_json::from_str(json).map_err(|e| format!("metadata: {e}"))?;
+    let st = SafeTensors::deserialize(bytes).map_err(|e| format!("safetensors: {e}"))?;
+    let mut tensors = HashMap::new();
+    for (name, view) in st.tensors() {
+        if view.dtype() != Dtype::F32 {
+            return Err(format!("tensor `{name}` is {:?}, expected F32", view.dtype()));
+        }
+        let data: Vec<f32> = view
+            .data()
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect();
+        tensors.insert(name, (view.shape().to_vec(), data));
+    }
+    Ok(Checkpoint { meta, tensors })
+}
+
+impl Checkpoint {
+    /// A tensor as a candle tensor.
+    pub fn tensor(&self, name: &str) -> Option<candle_core::Tensor> {
+        let (shape, data) = self.tensors.get(name)?;
+        candle_core::Tensor::from_slice(data, shape.as_slice(), &candle_core::Device::Cpu).ok()
+    }
+}
