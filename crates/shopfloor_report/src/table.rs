@@ -48,7 +48,11 @@ impl Table {
     /// Renders as a Markdown table with padded columns.
     pub fn to_markdown(&self) -> String {
         let n = self.header.len();
-        let mut width: Vec<usize> = self.header.iter().map(|h| h.chars().count().max(3)).collect();
+        let mut width: Vec<usize> = self
+            .header
+            .iter()
+            .map(|h| h.chars().count().max(3))
+            .collect();
         for r in &self.rows {
             for (i, c) in r.iter().enumerate() {
                 width[i] = width[i].max(c.chars().count());
@@ -70,11 +74,11 @@ impl Table {
         let mut out = String::new();
         line(&self.header, &mut out);
         out.push('|');
-        for i in 0..n {
-            if self.right_align[i] {
-                out.push_str(&format!(" {}: |", "-".repeat(width[i] - 1)));
+        for (w, right) in width.iter().zip(&self.right_align) {
+            if *right {
+                out.push_str(&format!(" {}: |", "-".repeat(w - 1)));
             } else {
-                out.push_str(&format!(" {} |", "-".repeat(width[i])));
+                out.push_str(&format!(" {} |", "-".repeat(*w)));
             }
         }
         out.push('\n');
@@ -87,7 +91,10 @@ impl Table {
 
 fn looks_numeric(s: &str) -> bool {
     let t = s.trim().trim_end_matches('%');
-    !t.is_empty() && t.split_whitespace().next().is_some_and(|w| w.parse::<f64>().is_ok())
+    !t.is_empty()
+        && t.split_whitespace()
+            .next()
+            .is_some_and(|w| w.parse::<f64>().is_ok())
 }
 
 impl std::fmt::Display for Table {
