@@ -1,6 +1,8 @@
 //! Parsing `--policy` specs: `scripted`, `random`, `checkpoint:PATH`.
 
+use shopfloor_core::Env;
 use shopfloor_core::policy::{Policy, RandomPolicy, ScriptedPolicy};
+use shopfloor_learn::CheckpointPolicy;
 
 use crate::BadInput;
 
@@ -37,11 +39,22 @@ impl PolicySpec {
         Ok(match self {
             PolicySpec::Scripted => Box::new(ScriptedPolicy::default()),
             PolicySpec::Random => Box::new(RandomPolicy::default()),
-            PolicySpec::Checkpoint(p) => {
-                return Err(
-                    BadInput(format!("checkpoint policies are not available yet: {p}")).into(),
-                );
-            }
+            PolicySpec::Checkpoint(p) => Box::new(
+                CheckpointPolicy::load(p).map_err(|e| BadInput(e.to_string()))?,
+            ),
         })
+    }
+
+    /// A fresh policy instance for `env`; a checkpoint must have been trained on `env`'s
+    /// observation (image shape, vector fields, action count).
+    pub fn instantiate_for(&self, env: &Env) -> anyhow::Result<Box<dyn Policy>> {
+        if let PolicySpec::Checkpoint(p) = self {
+            let policy = CheckpointPolicy::load(p).map_err(|e| BadInput(e.to_string()))?;
+            policy
+                .check_compatible(env)
+                .map_err(|e| BadInput(e.to_string()))?;
+            return Ok(Box::new(policy));
+        }
+        self.instantiate()
     }
 }

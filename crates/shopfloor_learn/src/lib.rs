@@ -6,7 +6,7 @@
 //!   `interactive`) in a [`net::FusionRegistry`] that users extend;
 //! - [`agent`]: DQN and Double DQN updates; [`replay`]: the uniform replay buffer;
 //! - [`train`]: the training loop over the Env API, with checkpoints, CSV, plots and resume;
-//! - [`evaluate`]: batched greedy evaluation; [`policy`]: a checkpoint as a
+//! - [`evaluate`]: batched greedy evaluation; [`experiment`]: Table-2 style experiments; [`policy`]: a checkpoint as a
 //!   [`shopfloor_core::policy::Policy`];
 //! - [`config`]: the training config RON; [`checkpoint`]: the checkpoint format;
 //! - [`ops`]: the custom ops that make an update as fast as PyTorch's; [`encode`]: observation
@@ -27,6 +27,7 @@ pub mod checkpoint;
 pub mod config;
 pub mod encode;
 pub mod evaluate;
+pub mod experiment;
 pub mod metrics;
 pub mod net;
 pub mod ops;

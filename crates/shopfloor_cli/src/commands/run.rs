@@ -63,7 +63,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let mut env = crate::standard_plugins()
         .build(scenario)
         .context("building the environment")?;
-    let mut policy = args.policy.instantiate()?;
+    let mut policy = args.policy.instantiate_for(&env)?;
     let pb = bar(args.episodes, "episodes");
     let mut results = Vec::new();
     for e in 0..args.episodes {

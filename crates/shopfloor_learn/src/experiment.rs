@@ -1,0 +1,422 @@
+//! Learning experiments: several arms (fusion strategy × algorithm) trained with the same seeds
+//! and budget on one scenario, summarised like the paper's Table 2 (success rate during
+//! training, global reward average) plus greedy success over seeded evaluation episodes after
+//! training, as Markdown, JSON and one PNG of the learning curves.
+//!
+//! A finished arm (its run folder has `summary.json` and a checkpoint with the same config) is
+//! reused, and an unfinished one is resumed, so an interrupted experiment picks up where it
+//! stopped.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use shopfloor_core::PluginSet;
+use shopfloor_core::scenario::Scenario;
+use shopfloor_report::Table;
+use shopfloor_report::stats::mean_interval;
+
+use crate::checkpoint;
+use crate::config::{Algo, ConfigError, TrainConfig};
+use crate::evaluate::EvalSummary;
+use crate::metrics::EpisodeRow;
+use crate::net::FusionRegistry;
+use crate::train::{TrainError, TrainOptions, TrainSummary, train};
+
+/// One arm of an experiment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Arm {
+    /// Row label (`Late Fusion DDQN`).
+    pub label: String,
+    /// Fusion strategy.
+    pub fusion: String,
+    /// Algorithm (default Ddqn).
+    #[serde(default = "ddqn")]
+    pub algo: Algo,
+}
+
+fn ddqn() -> Algo {
+    Algo::Ddqn
+}
+
+/// An experiment file (`experiments/table2.ron`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Experiment {
+    /// Name, used for output file names.
+    pub name: String,
+    /// Scenario path or bundled name.
+    pub scenario: String,
+    /// Training seeds; every arm trains once per seed.
+    pub seeds: Vec<u64>,
+    /// The arms.
+    pub arms: Vec<Arm>,
+    /// The training config every arm shares (its `fusion`, `algo` and `seed` are set per run).
+    #[serde(default)]
+    pub train: TrainConfig,
+    /// Runs trained at the same time (each on one math thread).
+    #[serde(default = "one")]
+    pub jobs: usize,
+}
+
+fn one() -> usize {
+    1
+}
+
+impl Experiment {
+    /// Reads and validates an experiment file.
+    pub fn from_path(path: &Path) -> Result<Self, ConfigError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+            origin: origin.clone(),
+            source,
+        })?;
+        Self::from_ron_str(&text, &origin)
+    }
+
+    /// Parses and validates experiment text.
+    pub fn from_ron_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let e: Experiment = ron::Options::default()
+            .from_str(text)
+            .map_err(|e| ConfigError::Parse {
+                origin: origin.to_string(),
+                line: e.span.start.line,
+                col: e.span.start.col,
+                message: e.code.to_string(),
+            })?;
+        let mut issues: Vec<String> = e.train.issues().into_iter().map(|i| format!("train.{i}")).collect();
+        if e.seeds.is_empty() {
+            issues.push("seeds: give at least one".into());
+        }
+        if e.arms.is_empty() {
+            issues.push("arms: give at least one".into());
+        }
+        if e.jobs == 0 {
+            issues.push("jobs: must be at least 1".into());
+        }
+        for (i, a) in e.arms.iter().enumerate() {
+            if e.arms[..i].iter().any(|b| b.label == a.label) {
+                issues.push(format!("arms[{i}].label: `{}` is used twice", a.label));
+            }
+        }
+        if issues.is_empty() {
+            Ok(e)
+        } else {
+            Err(ConfigError::Invalid {
+                origin: origin.to_string(),
+                issues,
+            })
+        }
+    }
+
+    /// The config of one run.
+    pub fn run_config(&self, arm: &Arm, seed: u64) -> TrainConfig {
+        TrainConfig {
+            fusion: arm.fusion.clone(),
+            algo: arm.algo,
+            seed,
+            ..self.train.clone()
+        }
+    }
+}
+
+/// One finished run of an arm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunResult {
+    /// The arm's label.
+    pub label: String,
+    /// The seed.
+    pub seed: u64,
+    /// Its run folder.
+    pub dir: PathBuf,
+    /// The training summary.
+    pub summary: TrainSummary,
+}
+
+/// An arm over its seeds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ArmResult {
+    /// The arm.
+    pub arm: Arm,
+    /// Success rate during training, mean over seeds (paper Table 2).
+    pub training_success_rate: f64,
+    /// Global reward average during training, mean over seeds (paper Table 2).
+    pub global_reward_average: f64,
+    /// Greedy evaluation successes / episodes after training, pooled over seeds.
+    pub eval_success_rate: Option<f64>,
+    /// Pooled greedy successes.
+    pub eval_successes: u64,
+    /// Pooled greedy episodes.
+    pub eval_episodes: u64,
+    /// Wilson 95% interval of the pooled greedy success rate.
+    pub eval_success_ci: Option<(f64, f64)>,
+    /// Mean greedy reward, mean over seeds.
+    pub eval_mean_reward: Option<f64>,
+    /// Environment steps per run.
+    pub env_steps: u64,
+    /// Gradient updates per run (mean over seeds).
+    pub updates: f64,
+    /// Training wall time per run, seconds (mean over seeds; 0 for reused runs).
+    pub wall_seconds: f64,
+    /// The runs.
+    pub runs: Vec<RunResult>,
+}
+
+/// The report of an experiment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExperimentReport {
+    /// Experiment name.
+    pub name: String,
+    /// Scenario name and hash.
+    pub scenario: (String, String),
+    /// Seeds.
+    pub seeds: Vec<u64>,
+    /// The shared training config.
+    pub train: TrainConfig,
+    /// One entry per arm, in file order.
+    pub arms: Vec<ArmResult>,
+}
+
+impl ExperimentReport {
+    /// The Markdown table.
+    pub fn to_markdown(&self) -> String {
+        let mut t = Table::new([
+            "Proposal",
+            "Success Rate (%)",
+            "Global Reward Average",
+            "Greedy success after training (95% CI)",
+            "Greedy mean reward",
+            "Env steps",
+            "Updates",
+        ]);
+        for a in &self.arms {
+            let greedy = match (a.eval_success_rate, a.eval_success_ci) {
+                (Some(r), Some((lo, hi))) => format!(
+                    "{:.0}% ({}/{}, {:.0}-{:.0}%)",
+                    r * 100.0,
+                    a.eval_successes,
+                    a.eval_episodes,
+                    lo * 100.0,
+                    hi * 100.0
+                ),
+                _ => "-".into(),
+            };
+            t.row([
+                a.arm.label.clone(),
+                format!("{:.1}", a.training_success_rate * 100.0),
+                format!("{:.2}", a.global_reward_average),
+                greedy,
+                a.eval_mean_reward.map_or("-".into(), |r| format!("{r:.2}")),
+                a.env_steps.to_string(),
+                format!("{:.0}", a.updates),
+            ]);
+        }
+        format!(
+            "# {} on {} (seeds {:?})\n\nSuccess rate and global reward average are over all training \
+             episodes (exploration included), as in the paper's Table 2; greedy success is over {} \
+             evaluation episodes per seed after training.\n\n{}\n",
+            self.name,
+            self.scenario.0,
+            self.seeds,
+            self.train.eval.final_episodes,
+            t.to_markdown()
+        )
+    }
+}
+
+/// Why an experiment failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ExperimentError {
+    /// A run failed.
+    #[error("run `{label}` seed {seed}: {source}")]
+    Run {
+        /// The arm.
+        label: String,
+        /// The seed.
+        seed: u64,
+        /// The cause.
+        source: TrainError,
+    },
+    /// An output file could not be written.
+    #[error("{0}")]
+    Output(String),
+}
+
+fn slug(s: &str) -> String {
+    s.chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '-' })
+        .collect::<String>()
+        .split('-')
+        .filter(|p| !p.is_empty())
+        .collect::<Vec<_>>()
+        .join("-")
+}
+
+/// A finished run in `dir` trained with exactly `cfg`, if there is one.
+fn finished_run(dir: &Path, cfg: &TrainConfig) -> Option<TrainSummary> {
+    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+    let mut summary: TrainSummary = serde_json::from_str(&text).ok()?;
+    let ck = checkpoint::read(dir).ok()?;
+    if &ck.meta.config != cfg || summary.env_steps != cfg.total_steps || summary.interrupted {
+        return None;
+    }
+    summary.episode_rewards = read_rewards(dir).ok()?;
+    summary.wall_seconds = 0.0;
+    Some(summary)
+}
+
+fn read_rewards(dir: &Path) -> Result<Vec<f64>, String> {
+    let mut rdr = csv::Reader::from_path(dir.join("episodes.csv")).map_err(|e| e.to_string())?;
+    rdr.deserialize::<EpisodeRow>()
+        .map(|r| r.map(|r| r.reward).map_err(|e| e.to_string()))
+        .collect()
+}
+
+/// Runs (or reuses) every arm × seed under `out` and writes `NAME.md`, `NAME.json` and
+/// `NAME_learning_curves.png` there.
+pub fn run_experiment(
+    exp: &Experiment,
+    scenario: &Scenario,
+    plugins: &PluginSet,
+    registry: &FusionRegistry,
+    out: &Path,
+    progress: bool,
+) -> Result<ExperimentReport, ExperimentError> {
+    let jobs: Vec<(usize, u64)> = (0..exp.arms.len())
+        .flat_map(|a| exp.seeds.iter().map(move |&s| (a, s)))
+        .collect();
+    let run_one = |&(a, seed): &(usize, u64)| -> Result<RunResult, ExperimentError> {
+        let arm = &exp.arms[a];
+        let cfg = exp.run_config(arm, seed);
+        let dir = out.join(format!("{}-s{seed}", slug(&arm.label)));
+        let summary = match finished_run(&dir, &cfg) {
+            Some(s) => {
+                tracing::info!("{}: reusing the finished run in {}", arm.label, dir.display());
+                s
+            }
+            None => {
+                let opts = TrainOptions {
+                    out_dir: dir.clone(),
+                    resume: dir.join(checkpoint::CHECKPOINT_FILE).exists(),
+                    progress: progress && exp.jobs == 1,
+                    label: format!("{} s{seed}", arm.label),
+                    interrupt_at: None,
+                };
+                train(scenario, plugins, &cfg, registry, &opts).map_err(|source| ExperimentError::Run {
+                    label: arm.label.clone(),
+                    seed,
+                    source,
+                })?
+            }
+        };
+        Ok(RunResult {
+            label: arm.label.clone(),
+            seed,
+            dir,
+            summary,
+        })
+    };
+    let results: Vec<Result<RunResult, ExperimentError>> = if exp.jobs > 1 && jobs.len() > 1 {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(exp.jobs)
+            .build()
+            .map_err(|e| ExperimentError::Output(format!("cannot start {} jobs: {e}", exp.jobs)))?;
+        use rayon::prelude::*;
+        pool.install(|| jobs.par_iter().map(run_one).collect())
+    } else {
+        jobs.iter().map(run_one).collect()
+    };
+    let mut runs = Vec::with_capacity(results.len());
+    for r in results {
+        runs.push(r?);
+    }
+
+    let arms: Vec<ArmResult> = exp
+        .arms
+        .iter()
+        .map(|arm| {
+            let rs: Vec<RunResult> = runs.iter().filter(|r| r.label == arm.label).cloned().collect();
+            let n = rs.len().max(1) as f64;
+            let evals: Vec<&EvalSummary> = rs.iter().filter_map(|r| r.summary.final_eval.as_ref()).collect();
+            let (succ, eps) = evals
+                .iter()
+                .fold((0, 0), |(s, e), x| (s + x.successes, e + x.episodes));
+            let ci = (eps > 0).then(|| {
+                let w = shopfloor_report::stats::wilson(succ, eps);
+                (w.lo, w.hi)
+            });
+            ArmResult {
+                arm: arm.clone(),
+                training_success_rate: rs.iter().map(|r| r.summary.training_success_rate).sum::<f64>() / n,
+                global_reward_average: rs.iter().map(|r| r.summary.training_mean_reward).sum::<f64>() / n,
+                eval_success_rate: (eps > 0).then(|| succ as f64 / eps as f64),
+                eval_successes: succ,
+                eval_episodes: eps,
+                eval_success_ci: ci,
+                eval_mean_reward: (!evals.is_empty())
+                    .then(|| mean_interval(&evals.iter().map(|e| e.mean_reward).collect::<Vec<_>>()).value),
+                env_steps: exp.train.total_steps,
+                updates: rs.iter().map(|r| r.summary.updates as f64).sum::<f64>() / n,
+                wall_seconds: rs.iter().map(|r| r.summary.wall_seconds).sum::<f64>() / n,
+                runs: rs,
+            }
+        })
+        .collect();
+    let report = ExperimentReport {
+        name: exp.name.clone(),
+        scenario: (scenario.name.clone(), scenario.content_hash()),
+        seeds: exp.seeds.clone(),
+        train: exp.train.clone(),
+        arms,
+    };
+    let write = |name: String, bytes: &[u8]| {
+        let p = out.join(name);
+        shopfloor_core::io::write_atomic(&p, bytes)
+            .map_err(|e| ExperimentError::Output(format!("{}: {e}", p.display())))
+    };
+    write(format!("{}.md", exp.name), report.to_markdown().as_bytes())?;
+    let mut json = serde_json::to_string_pretty(&report).expect("reports serialise");
+    json.push('\n');
+    write(format!("{}.json", exp.name), json.as_bytes())?;
+    let curves: Vec<(String, Vec<f64>)> = report
+        .arms
+        .iter()
+        .filter_map(|a| {
+            let r = a.runs.first()?;
+            Some((format!("{} (seed {})", a.arm.label, r.seed), r.summary.episode_rewards.clone()))
+        })
+        .collect();
+    let png = out.join(format!("{}_learning_curves.png", exp.name));
+    shopfloor_report::plot::learning_curves(
+        &png,
+        &format!("{}: rewards per training episode", exp.name),
+        &curves,
+        exp.train.log_window,
+    )
+    .map_err(|e| ExperimentError::Output(format!("{}: {e:#}", png.display())))?;
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_and_checks() {
+        let e = Experiment::from_ron_str(
+            "(name: \"t\", scenario: \"corridor\", seeds: [0, 1], arms: [(label: \"L\", fusion: \"late\")], train: (total_steps: 100))",
+            "t.ron",
+        )
+        .unwrap();
+        assert_eq!(e.arms[0].algo, Algo::Ddqn);
+        assert_eq!(e.run_config(&e.arms[0], 1).seed, 1);
+        let err = Experiment::from_ron_str(
+            "(name: \"t\", scenario: \"c\", seeds: [], arms: [(label: \"L\", fusion: \"late\"), (label: \"L\", fusion: \"pure\")])",
+            "t.ron",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("seeds") && err.contains("arms[1].label"), "{err}");
+        assert_eq!(slug("Late Fusion DDQN"), "late-fusion-ddqn");
+    }
+}
