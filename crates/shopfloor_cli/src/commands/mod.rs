@@ -1,10 +1,12 @@
 //! One module per subcommand.
 
 mod eval;
+mod experiment;
 mod merge;
 mod replay;
 mod run;
 mod snapshot;
+mod train;
 
 use clap::Subcommand;
 
@@ -21,6 +23,10 @@ pub enum Command {
     Replay(replay::ReplayArgs),
     /// Combine the results folders of an experiment's shards.
     Merge(merge::MergeArgs),
+    /// Train a fusion strategy with DQN or Double DQN; write a run folder with checkpoints.
+    Train(train::TrainArgs),
+    /// Train every arm of a learning experiment and print the paper's Table 2.
+    Experiment(experiment::ExperimentArgs),
 }
 
 /// Runs a subcommand.
@@ -31,6 +37,8 @@ pub fn dispatch(cmd: Command) -> anyhow::Result<()> {
         Command::Eval(a) => eval::run(a),
         Command::Replay(a) => replay::run(a),
         Command::Merge(a) => merge::run(a),
+        Command::Train(a) => train::run(a),
+        Command::Experiment(a) => experiment::run(a),
     }
 }
 
