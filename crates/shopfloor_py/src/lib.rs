@@ -1,0 +1,40 @@
+//! # shopfloor_py
+//!
+//! The native module `shopfloor._native` behind the `shopfloor` Python package (`python/`):
+//! [`env::PyEnv`] (one Rust `Env`), [`vector::PyVecEnv`] (many, stepped in parallel), scenario
+//! [`overrides`], and the conversions to NumPy arrays and dicts. The Gymnasium classes, the
+//! registration and the spaces are Python code in `python/shopfloor/` on top of this module.
+//!
+//! Build the wheel with `maturin build --release -m python/pyproject.toml` (see
+//! `docs/python.md`); `cargo build --workspace` also builds this library, which
+//! `python/ci.sh` loads as the extension module.
+
+pub mod convert;
+pub mod env;
+pub mod errors;
+pub mod overrides;
+pub mod vector;
+pub mod world;
+
+use pyo3::prelude::*;
+
+/// shopfloor's native module: `Env`, `VecEnv`, `rollout`, `time_rust_steps`, `ScenarioError`.
+#[pymodule(name = "_native")]
+fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<env::PyEnv>()?;
+    m.add_class::<vector::PyVecEnv>()?;
+    m.add_function(wrap_pyfunction!(env::rollout, m)?)?;
+    m.add_function(wrap_pyfunction!(env::time_rust_steps, m)?)?;
+    m.add("ScenarioError", m.py().get_type::<errors::ScenarioError>())?;
+    m.add("__version__", shopfloor_core::VERSION)?;
+    m.add("bundled_scenarios", bundled_scenarios())?;
+    Ok(())
+}
+
+/// Names of the scenarios shipped inside the library.
+fn bundled_scenarios() -> Vec<&'static str> {
+    shopfloor_core::scenario::BUNDLED
+        .iter()
+        .map(|(n, _)| *n)
+        .collect()
+}

@@ -1,0 +1,443 @@
+//! `shopfloor._native.VecEnv`: many Rust [`Env`]s stepped in parallel on a rayon pool with the
+//! GIL released, returning batched NumPy arrays (each environment writes its observation
+//! straight into its row of the batch buffer, which NumPy then owns without another copy).
+//!
+//! Autoreset follows Gymnasium's `NEXT_STEP` mode: the step that ends a sub-environment's
+//! episode returns its last observation with `terminated`/`truncated` set; the next `step` call
+//! ignores that sub-environment's action, resets it to the next episode of its seed and returns
+//! the reset observation with reward 0 and both flags false.
+
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use rayon::prelude::*;
+use shopfloor_core::Env;
+use shopfloor_core::mission::Outcome;
+
+use crate::convert::{image_shape, space_to_py};
+use crate::env::checked_action;
+use crate::errors::{catch, env_error};
+use crate::world::{build_scenario, load_scenario};
+
+/// One sub-environment and whether its next step is an autoreset.
+struct Slot {
+    env: Env,
+    autoreset: bool,
+}
+
+/// What one sub-environment reports for a reset or step.
+#[derive(Debug, Clone, Copy, Default)]
+struct Out {
+    reward: f64,
+    terminated: bool,
+    truncated: bool,
+    step: u32,
+    gates_passed: usize,
+    path_length: f64,
+    episode_reward: f64,
+    outcome: Option<Outcome>,
+    seed: u64,
+    episode: u64,
+}
+
+impl Out {
+    /// Copies `env`'s observation into its rows and reads its info.
+    fn record(env: &Env, image: &mut [f32], vector: &mut [f32]) -> Result<Self, String> {
+        let obs = env.observation();
+        if obs.image.len() != image.len() || obs.vector.len() != vector.len() {
+            return Err(format!(
+                "observation has {} image and {} vector values, the space {} and {}",
+                obs.image.len(),
+                obs.vector.len(),
+                image.len(),
+                vector.len()
+            ));
+        }
+        image.copy_from_slice(&obs.image);
+        vector.copy_from_slice(&obs.vector);
+        let info = env.info();
+        let (seed, episode) = env.episode_id();
+        Ok(Self {
+            step: info.step,
+            gates_passed: info.gates_passed,
+            path_length: info.path_length,
+            episode_reward: info.episode_reward,
+            outcome: info.outcome,
+            seed,
+            episode,
+            ..Self::default()
+        })
+    }
+}
+
+/// What to do with one sub-environment in a `reset` call.
+#[derive(Debug, Clone, Copy)]
+enum ResetKind {
+    /// Leave it as it is (masked out).
+    Keep,
+    /// Episode `episode` of `seed`.
+    Episode(u64, u64),
+    /// The next episode of its current seed.
+    Next,
+}
+
+/// `n` rows of `len` values of `buf` (empty rows when `len` is 0).
+fn rows(buf: &mut [f32], len: usize, n: usize) -> Vec<&mut [f32]> {
+    if len == 0 {
+        (0..n).map(|_| <&mut [f32]>::default()).collect()
+    } else {
+        buf.chunks_mut(len).collect()
+    }
+}
+
+/// Many shopfloor environments stepped in parallel (the native half of
+/// `shopfloor.ShopfloorVecEnv`).
+#[pyclass(name = "VecEnv", module = "shopfloor._native")]
+pub struct PyVecEnv {
+    slots: Vec<Slot>,
+    pool: rayon::ThreadPool,
+    image_shape: Option<[usize; 3]>,
+    image_len: usize,
+    vector_len: usize,
+    n_actions: usize,
+    base_seed: u64,
+    started: bool,
+}
+
+impl PyVecEnv {
+    /// Runs `f` on every slot in parallel (GIL released), each with its rows of fresh batch
+    /// buffers; returns the buffers and each slot's report.
+    fn run(
+        &mut self,
+        py: Python<'_>,
+        what: &'static str,
+        f: impl Fn(usize, &mut Slot, &mut [f32], &mut [f32]) -> Result<Out, String> + Sync,
+    ) -> PyResult<(Vec<f32>, Vec<f32>, Vec<Out>)> {
+        let n = self.slots.len();
+        let (il, vl) = (self.image_len, self.vector_len);
+        let mut images = vec![0.0f32; n * il];
+        let mut vectors = vec![0.0f32; n * vl];
+        let slots = &mut self.slots;
+        let pool = &self.pool;
+        let outs: Vec<Result<Out, String>> = py.detach(|| {
+            pool.install(|| {
+                slots
+                    .par_iter_mut()
+                    .zip(rows(&mut images, il, n))
+                    .zip(rows(&mut vectors, vl, n))
+                    .enumerate()
+                    .map(|(i, ((slot, img), vec))| {
+                        catch(what, || f(i, slot, img, vec))
+                            .map_err(|e| {
+                                // The world may be half-stepped: reset it before its next step.
+                                slot.autoreset = true;
+                                e
+                            })
+                            .and_then(|r| r)
+                            .map_err(|e| format!("sub-environment {i}: {e}"))
+                    })
+                    .collect()
+            })
+        });
+        let outs = outs
+            .into_iter()
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(PyRuntimeError::new_err)?;
+        Ok((images, vectors, outs))
+    }
+
+    fn observation<'py>(
+        &self,
+        py: Python<'py>,
+        images: Vec<f32>,
+        vectors: Vec<f32>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let n = self.slots.len();
+        let d = PyDict::new(py);
+        if let Some([c, h, w]) = self.image_shape {
+            d.set_item(
+                "image",
+                PyArray1::from_vec(py, images).reshape([n, c, h, w])?,
+            )?;
+        }
+        d.set_item(
+            "vector",
+            PyArray1::from_vec(py, vectors).reshape([n, self.vector_len])?,
+        )?;
+        Ok(d)
+    }
+}
+
+/// Gymnasium's vector info: each key an array over the sub-environments and `_key` a mask of
+/// the sub-environments that have it.
+fn info_dict<'py>(py: Python<'py>, outs: &[Out]) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let all = || PyArray1::from_vec(py, vec![true; outs.len()]);
+    macro_rules! column {
+        ($key:literal, $mask:literal, $f:expr) => {{
+            let v: Vec<_> = outs.iter().map($f).collect();
+            d.set_item($key, PyArray1::from_vec(py, v))?;
+            d.set_item($mask, all())?;
+        }};
+    }
+    column!("step", "_step", |o: &Out| o.step as i64);
+    column!("gates_passed", "_gates_passed", |o: &Out| o.gates_passed
+        as i64);
+    column!("path_length", "_path_length", |o: &Out| o.path_length);
+    column!("episode_reward", "_episode_reward", |o: &Out| o
+        .episode_reward);
+    column!("episode_seed", "_episode_seed", |o: &Out| o.seed);
+    column!("episode_index", "_episode_index", |o: &Out| o.episode);
+    if outs.iter().any(|o| o.outcome.is_some()) {
+        let mask: Vec<bool> = outs.iter().map(|o| o.outcome.is_some()).collect();
+        let labels: Vec<Py<PyAny>> = outs
+            .iter()
+            .map(|o| match o.outcome {
+                Some(x) => pyo3::types::PyString::new(py, &x.label())
+                    .into_any()
+                    .unbind(),
+                None => py.None(),
+            })
+            .collect();
+        let success: Vec<bool> = outs
+            .iter()
+            .map(|o| o.outcome == Some(Outcome::Success))
+            .collect();
+        d.set_item("outcome", PyArray1::from_vec(py, labels))?;
+        d.set_item("_outcome", PyArray1::from_slice(py, &mask))?;
+        d.set_item("is_success", PyArray1::from_vec(py, success))?;
+        d.set_item("_is_success", PyArray1::from_vec(py, mask))?;
+    }
+    Ok(d)
+}
+
+#[pymethods]
+impl PyVecEnv {
+    /// Builds `num_envs` environments of `scenario` (path or bundled name, `overrides` as JSON
+    /// text) and a pool of `num_threads` threads (0: one per core).
+    #[new]
+    #[pyo3(signature = (scenario, num_envs, overrides=None, num_threads=0))]
+    fn new(
+        py: Python<'_>,
+        scenario: &str,
+        num_envs: usize,
+        overrides: Option<&str>,
+        num_threads: usize,
+    ) -> PyResult<Self> {
+        if num_envs == 0 {
+            return Err(PyValueError::new_err("num_envs must be at least 1"));
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(num_threads)
+            .thread_name(|i| format!("shopfloor-vec-{i}"))
+            .build()
+            .map_err(|e| PyRuntimeError::new_err(format!("cannot start the thread pool: {e}")))?;
+        let origin = scenario;
+        let scenario = py.detach(|| load_scenario(origin, overrides))?;
+        let base_seed = scenario.seed;
+        let envs: Vec<Env> = py.detach(|| {
+            pool.install(|| {
+                (0..num_envs)
+                    .into_par_iter()
+                    .map(|_| build_scenario(scenario.clone(), origin))
+                    .collect::<PyResult<Vec<_>>>()
+            })
+        })?;
+        let space = envs[0].observation_space().clone();
+        let image_shape = image_shape(&space);
+        let vector_len = space.get("vector").map_or(0, |s| s.flat_len());
+        Ok(Self {
+            n_actions: envs[0].scenario().num_actions(),
+            slots: envs
+                .into_iter()
+                .map(|env| Slot {
+                    env,
+                    autoreset: false,
+                })
+                .collect(),
+            pool,
+            image_shape,
+            image_len: image_shape.map_or(0, |s| s.iter().product()),
+            vector_len,
+            base_seed,
+            started: false,
+        })
+    }
+
+    /// Resets sub-environments and returns `(observation, info)` for all of them.
+    /// `seeds[i]` starts episode 0 of that seed in sub-environment `i`; without a seed (no list,
+    /// or `None` in it) a sub-environment starts its next episode (the first reset uses the scenario's seed plus `i`). With
+    /// `mask`, only the sub-environments where it is true are reset; the others keep their
+    /// current state and report it.
+    #[pyo3(signature = (seeds=None, mask=None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seeds: Option<Vec<Option<u64>>>,
+        mask: Option<Vec<bool>>,
+    ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>)> {
+        let n = self.slots.len();
+        for (name, len) in [
+            ("seeds", seeds.as_ref().map(Vec::len)),
+            ("reset_mask", mask.as_ref().map(Vec::len)),
+        ] {
+            if let Some(len) = len
+                && len != n
+            {
+                return Err(PyValueError::new_err(format!(
+                    "{name} has {len} entries, the vector env has {n} sub-environments"
+                )));
+            }
+        }
+        let mask = mask.unwrap_or_else(|| vec![true; n]);
+        if !self.started && mask.iter().any(|m| !m) {
+            return Err(PyRuntimeError::new_err(
+                "the first reset must reset every sub-environment (no reset_mask)",
+            ));
+        }
+        let kinds: Vec<ResetKind> = (0..n)
+            .map(|i| {
+                let seed = seeds.as_ref().and_then(|s| s[i]);
+                match (mask[i], seed, self.started) {
+                    (false, _, _) => ResetKind::Keep,
+                    (true, Some(s), _) => ResetKind::Episode(s, 0),
+                    (true, None, false) => {
+                        ResetKind::Episode(self.base_seed.wrapping_add(i as u64), 0)
+                    }
+                    (true, None, true) => ResetKind::Next,
+                }
+            })
+            .collect();
+        let (images, vectors, outs) = self.run(py, "reset", |i, slot, img, vec| {
+            match kinds[i] {
+                ResetKind::Keep => {}
+                ResetKind::Episode(seed, episode) => {
+                    slot.env.reset_episode(seed, episode);
+                    slot.autoreset = false;
+                }
+                ResetKind::Next => {
+                    slot.env.reset(None);
+                    slot.autoreset = false;
+                }
+            }
+            Out::record(&slot.env, img, vec)
+        })?;
+        self.started = true;
+        Ok((
+            self.observation(py, images, vectors)?,
+            info_dict(py, &outs)?,
+        ))
+    }
+
+    /// Steps every sub-environment with its action (an int64 array of length `num_envs`);
+    /// returns `(observation, rewards, terminated, truncated, info)` as batched arrays.
+    #[allow(clippy::type_complexity)]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray1<'py, i64>,
+    ) -> PyResult<(
+        Bound<'py, PyDict>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyDict>,
+    )> {
+        if !self.started {
+            return Err(env_error(&shopfloor_core::EnvError::NotReset));
+        }
+        let n = self.slots.len();
+        let raw = actions.as_slice().map_err(|e| {
+            PyValueError::new_err(format!("actions must be a contiguous int64 array: {e}"))
+        })?;
+        if raw.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "expected {n} actions (one per sub-environment), got {}",
+                raw.len()
+            )));
+        }
+        let na = self.n_actions;
+        let acts: Vec<usize> = raw
+            .iter()
+            .map(|&a| checked_action(a, na))
+            .collect::<PyResult<_>>()?;
+        let (images, vectors, outs) = self.run(py, "step", |i, slot, img, vec| {
+            if slot.autoreset {
+                slot.env.reset(None);
+                slot.autoreset = false;
+                return Out::record(&slot.env, img, vec);
+            }
+            let s = slot.env.step(acts[i]).map_err(|e| e.to_string())?;
+            let (reward, terminated, truncated) = (s.reward, s.terminated, s.truncated);
+            slot.autoreset = terminated || truncated;
+            Ok(Out {
+                reward,
+                terminated,
+                truncated,
+                ..Out::record(&slot.env, img, vec)?
+            })
+        })?;
+        let rewards = PyArray1::from_vec(py, outs.iter().map(|o| o.reward).collect());
+        let terminated = PyArray1::from_vec(py, outs.iter().map(|o| o.terminated).collect());
+        let truncated = PyArray1::from_vec(py, outs.iter().map(|o| o.truncated).collect());
+        Ok((
+            self.observation(py, images, vectors)?,
+            rewards,
+            terminated,
+            truncated,
+            info_dict(py, &outs)?,
+        ))
+    }
+
+    /// Number of sub-environments.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// Threads in the stepping pool.
+    #[getter]
+    fn num_threads(&self) -> usize {
+        self.pool.current_num_threads()
+    }
+
+    /// Number of discrete actions of each sub-environment.
+    #[getter]
+    fn n_actions(&self) -> usize {
+        self.n_actions
+    }
+
+    /// One sub-environment's observation space as plain data.
+    #[getter]
+    fn observation_space<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        space_to_py(py, self.slots[0].env.observation_space())
+    }
+
+    /// One sub-environment's action space as plain data.
+    #[getter]
+    fn action_space<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        space_to_py(py, self.slots[0].env.action_space())
+    }
+
+    /// The scenario's name.
+    #[getter]
+    fn scenario_name(&self) -> String {
+        self.slots[0].env.scenario().name.clone()
+    }
+
+    /// Episode limit in control steps.
+    #[getter]
+    fn max_steps(&self) -> u32 {
+        self.slots[0].env.scenario().timing.max_steps
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "<shopfloor VecEnv scenario={:?} num_envs={} threads={}>",
+            self.slots[0].env.scenario().name,
+            self.slots.len(),
+            self.pool.current_num_threads()
+        )
+    }
+}

@@ -1,0 +1,34 @@
+//! Building worlds for Python: a scenario by path or bundled name, with overrides applied and
+//! validated, into an [`Env`] of the standard plugins (what `shopfloor run` builds).
+
+use pyo3::PyErr;
+use pyo3::exceptions::PyValueError;
+use shopfloor_core::Env;
+use shopfloor_core::scenario::Scenario;
+
+use crate::errors::{override_error, scenario_error};
+use crate::overrides;
+
+/// Loads `name_or_path` and applies `overrides` (JSON text of a mapping), if any.
+pub fn load_scenario(name_or_path: &str, overrides: Option<&str>) -> Result<Scenario, PyErr> {
+    let base = Scenario::resolve(name_or_path).map_err(|e| scenario_error(&e))?;
+    let Some(text) = overrides else {
+        return Ok(base);
+    };
+    let value: serde_json::Value = serde_json::from_str(text)
+        .map_err(|e| PyValueError::new_err(format!("overrides are not valid JSON: {e}")))?;
+    overrides::apply(&base, &value, name_or_path).map_err(|e| override_error(&e))
+}
+
+/// Builds the standard-plugin environment of a scenario; `origin` names it in errors.
+pub fn build_scenario(scenario: Scenario, origin: &str) -> Result<Env, PyErr> {
+    shopfloor_cli::standard_plugins()
+        .build(scenario)
+        .map_err(|e| PyValueError::new_err(format!("{origin}: {e}")))
+}
+
+/// Loads, patches and builds in one go (no Python objects: callers run it with the GIL
+/// released).
+pub fn build_env(name_or_path: &str, overrides: Option<&str>) -> Result<Env, PyErr> {
+    build_scenario(load_scenario(name_or_path, overrides)?, name_or_path)
+}

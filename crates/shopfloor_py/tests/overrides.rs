@@ -1,0 +1,96 @@
+//! Scenario overrides (`shopfloor.make(name, **overrides)`): the three key forms agree, enums
+//! take serde's external tagging, every bundled scenario survives the JSON round trip, and bad
+//! keys, types and values are errors that name them.
+
+use serde_json::json;
+use shopfloor_core::scenario::Scenario;
+use shopfloor_native::overrides::{OverrideError, apply};
+
+fn factory() -> Scenario {
+    Scenario::bundled("factory").unwrap()
+}
+
+#[test]
+fn no_overrides_round_trip_every_bundled_scenario() {
+    for (name, _) in shopfloor_core::scenario::BUNDLED {
+        let s = Scenario::bundled(name).unwrap();
+        let back = apply(&s, &json!({"seed": s.seed}), name).unwrap();
+        assert_eq!(back, s, "{name}");
+        assert_eq!(back.content_hash(), s.content_hash());
+    }
+}
+
+#[test]
+fn dotted_dunder_and_section_forms_agree() {
+    let s = factory();
+    let a = apply(&s, &json!({"timing.max_steps": 77}), "f").unwrap();
+    let b = apply(&s, &json!({"timing__max_steps": 77}), "f").unwrap();
+    let c = apply(&s, &json!({"timing": {"max_steps": 77}}), "f").unwrap();
+    assert_eq!(a.timing.max_steps, 77);
+    assert_eq!(a, b);
+    assert_eq!(a, c);
+    // Merging a section keeps the fields it does not name.
+    assert_eq!(c.timing.control_period, s.timing.control_period);
+}
+
+#[test]
+fn enums_use_external_tagging() {
+    let s = factory();
+    let o = apply(&s, &json!({"safety": {"mode": "Oracle"}}), "f").unwrap();
+    assert_eq!(o.safety.mode, shopfloor_core::scenario::SafetyMode::Oracle);
+    let d = apply(
+        &s,
+        &json!({"safety.mode": {"Detector": "d.safetensors"}}),
+        "f",
+    )
+    .unwrap();
+    assert_eq!(
+        d.safety.mode,
+        shopfloor_core::scenario::SafetyMode::Detector("d.safetensors".into())
+    );
+}
+
+#[test]
+fn errors_name_the_key_and_the_fields() {
+    let s = factory();
+    let e = apply(&s, &json!({"timing.max_stpes": 5}), "f").unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.contains("`timing.max_stpes`") && msg.contains("max_steps"),
+        "{msg}"
+    );
+    let e = apply(&s, &json!({"nope": 1}), "f").unwrap_err().to_string();
+    assert!(e.contains("no field `nope` in the scenario"), "{e}");
+    let e = apply(&s, &json!({"timing": {"bogus": 1}}), "f")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no field `bogus` in `timing`"), "{e}");
+    let e = apply(&s, &json!({"seed.x": 1}), "f")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("`seed` is a number"), "{e}");
+    let e = apply(&s, &json!({"timing.": 1}), "f")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("empty field name"), "{e}");
+    let e = apply(&s, &json!([1]), "f").unwrap_err().to_string();
+    assert!(e.contains("mapping"), "{e}");
+}
+
+#[test]
+fn schema_and_semantic_errors_are_reported() {
+    let s = factory();
+    let e = apply(&s, &json!({"timing.max_steps": "many"}), "factory").unwrap_err();
+    assert!(matches!(e, OverrideError::Schema { .. }), "{e}");
+    assert!(e.to_string().starts_with("factory with overrides: "), "{e}");
+    let e = apply(&s, &json!({"timing.physics_substeps": 0}), "factory").unwrap_err();
+    match &e {
+        OverrideError::Invalid { issues, .. } => {
+            assert!(
+                issues.iter().any(|i| i.field.contains("physics_substeps")),
+                "{e}"
+            )
+        }
+        other => panic!("expected Invalid, got {other:?}"),
+    }
+}

@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# The Python checks, run by .ci/run after `cargo test --workspace` (whose dev build of
+# crates/shopfloor_py is the extension module loaded here, so nothing is compiled again).
+#
+# 1. a virtual environment with python/requirements-ci.txt, reused while that file is unchanged
+#    ($SHOPFLOOR_PYENV, default ~/.cache/shopfloor-pyenv);
+# 2. the package staged under $CARGO_TARGET_DIR/python-ci: python/shopfloor plus the built
+#    library as shopfloor/_native<EXT_SUFFIX>;
+# 3. pytest over python/tests.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$PWD/target}"
+PYTHON="${SHOPFLOOR_PYTHON:-python3.11}"
+VENV="${SHOPFLOOR_PYENV:-$HOME/.cache/shopfloor-pyenv}"
+REQ=python/requirements-ci.txt
+STAMP="$VENV/.requirements.sha256"
+want="$(sha256sum "$REQ" | cut -d' ' -f1)"
+
+if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$STAMP" 2>/dev/null)" != "$want" ]; then
+    echo "== python: creating $VENV from $REQ"
+    rm -rf "$VENV"
+    "$PYTHON" -m venv "$VENV"
+    start=$(date +%s)
+    "$VENV/bin/pip" install --quiet --no-input -r "$REQ"
+    echo "   installed in $(( $(date +%s) - start )) s"
+    echo "$want" > "$STAMP"
+fi
+
+# `cargo test` leaves the cdylib in deps/ (only `cargo build` copies it up to debug/).
+lib="$CARGO_TARGET_DIR/debug/deps/libshopfloor_native.so"
+if [ ! -f "$lib" ] || [ -n "$(find crates/shopfloor_py/src -newer "$lib" -print -quit)" ]; then
+    echo "== python: building crates/shopfloor_py (dev profile)"
+    cargo test --workspace --no-run --quiet
+fi
+
+stage="$CARGO_TARGET_DIR/python-ci"
+ext="$("$VENV/bin/python" -c 'import sysconfig; print(sysconfig.get_config_var("EXT_SUFFIX"))')"
+rm -rf "$stage"
+mkdir -p "$stage"
+cp -r python/shopfloor "$stage/shopfloor"
+cp "$lib" "$stage/shopfloor/_native$ext"
+
+echo "== python: pytest"
+export PYTHONPATH="$stage" OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
+"$VENV/bin/python" -m pytest python/tests -q -p no:cacheprovider "$@"
