@@ -1,1 +1,3 @@
-fn main(){}
+//! Placeholder until the env-step benchmark lands.
+
+fn main() {}
