@@ -129,10 +129,9 @@ impl PyVecEnv {
                     .enumerate()
                     .map(|(i, ((slot, img), vec))| {
                         catch(what, || f(i, slot, img, vec))
-                            .map_err(|e| {
+                            .inspect_err(|_| {
                                 // The world may be half-stepped: reset it before its next step.
                                 slot.autoreset = true;
-                                e
                             })
                             .and_then(|r| r)
                             .map_err(|e| format!("sub-environment {i}: {e}"))
