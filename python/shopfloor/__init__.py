@@ -18,7 +18,7 @@ from typing import Any
 
 import gymnasium
 
-from . import _native
+from . import _native, policies
 from ._native import ScenarioError
 from .env import ShopfloorEnv
 from .vector import ShopfloorVecEnv
@@ -43,6 +43,7 @@ __all__ = [
     "ShopfloorVecEnv",
     "make",
     "make_vec",
+    "policies",
 ]
 
 

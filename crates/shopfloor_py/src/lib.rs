@@ -13,16 +13,19 @@ pub mod convert;
 pub mod env;
 pub mod errors;
 pub mod overrides;
+pub mod policies;
 pub mod vector;
 pub mod world;
 
 use pyo3::prelude::*;
 
-/// shopfloor's native module: `Env`, `VecEnv`, `rollout`, `time_rust_steps`, `ScenarioError`.
+/// shopfloor's native module: `Env`, `VecEnv`, `Policy`, `rollout`, `time_rust_steps`,
+/// `ScenarioError`.
 #[pymodule(name = "_native")]
 fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::PyEnv>()?;
     m.add_class::<vector::PyVecEnv>()?;
+    m.add_class::<policies::PyPolicy>()?;
     m.add_function(wrap_pyfunction!(env::rollout, m)?)?;
     m.add_function(wrap_pyfunction!(env::time_rust_steps, m)?)?;
     m.add("ScenarioError", m.py().get_type::<errors::ScenarioError>())?;
