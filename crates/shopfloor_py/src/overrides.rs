@@ -2,7 +2,8 @@
 //! loaded scenario, then validated like a scenario file.
 //!
 //! Keys name a field by its path in the scenario schema, with `.` or `__` between the parts
-//! (`timing.max_steps`, `timing__max_steps`); a top-level key such as `seed` names that field.
+//! (`timing.max_steps`, `timing__max_steps`) and list elements by index (`gates[1].colour`,
+//! `gates__1__colour`); a top-level key such as `seed` names that field.
 //! Values are JSON (the Python layer serialises them): an object merged into an object field
 //! keeps the fields it does not name (`timing={"max_steps": 50}`), anything else replaces the
 //! field. Enums use serde's external tagging, as in the JSON form of the RON file:
@@ -41,6 +42,18 @@ pub enum OverrideError {
         /// What the field holds.
         kind: &'static str,
     },
+    /// A list index that is not a number or past the end (`gates.9.colour`).
+    #[error("override `{key}`: `{list}` is a list of {len}; `{part}` is not an index into it")]
+    BadIndex {
+        /// The key as given.
+        key: String,
+        /// The part that is not an index.
+        part: String,
+        /// The list.
+        list: String,
+        /// Its length.
+        len: usize,
+    },
     /// An empty key or an empty part (`timing.`).
     #[error("override `{0}`: empty field name")]
     EmptyPart(String),
@@ -62,9 +75,14 @@ pub enum OverrideError {
     },
 }
 
-/// Splits `timing.max_steps` or `timing__max_steps` into its parts.
-fn split_key(key: &str) -> Result<Vec<&str>, OverrideError> {
-    let parts: Vec<&str> = key.split(['.']).flat_map(|p| p.split("__")).collect();
+/// Splits `timing.max_steps`, `timing__max_steps` or `gates[1].colour` into its parts.
+fn split_key(key: &str) -> Result<Vec<String>, OverrideError> {
+    let dotted = key.replace('[', ".").replace(']', "");
+    let parts: Vec<String> = dotted
+        .split('.')
+        .flat_map(|p| p.split("__"))
+        .map(str::to_string)
+        .collect();
     if parts.iter().any(|p| p.is_empty()) {
         return Err(OverrideError::EmptyPart(key.to_string()));
     }
@@ -138,8 +156,32 @@ pub fn apply(
             } else {
                 format!("`{path}`")
             };
-            let map = match node {
-                Value::Object(m) => m,
+            node = match node {
+                Value::Object(map) => {
+                    if !map.contains_key(part.as_str()) {
+                        return Err(OverrideError::UnknownField {
+                            key: key.clone(),
+                            part: part.to_string(),
+                            section,
+                            fields: field_list(map),
+                        });
+                    }
+                    map.get_mut(part.as_str()).expect("checked above")
+                }
+                Value::Array(items) => {
+                    let len = items.len();
+                    match part.parse::<usize>() {
+                        Ok(index) if index < len => &mut items[index],
+                        _ => {
+                            return Err(OverrideError::BadIndex {
+                                key: key.clone(),
+                                part: part.to_string(),
+                                list: path.clone(),
+                                len,
+                            });
+                        }
+                    }
+                }
                 other => {
                     return Err(OverrideError::NotASection {
                         key: key.clone(),
@@ -148,19 +190,10 @@ pub fn apply(
                     });
                 }
             };
-            if !map.contains_key(*part) {
-                return Err(OverrideError::UnknownField {
-                    key: key.clone(),
-                    part: part.to_string(),
-                    section,
-                    fields: field_list(map),
-                });
-            }
             if !path.is_empty() {
                 path.push('.');
             }
             path.push_str(part);
-            node = map.get_mut(*part).expect("checked above");
             if i + 1 == parts.len() {
                 merge(node, value.clone(), key, &path)?;
             }

@@ -94,3 +94,25 @@ fn schema_and_semantic_errors_are_reported() {
         other => panic!("expected Invalid, got {other:?}"),
     }
 }
+
+#[test]
+fn list_elements_are_addressed_by_index() {
+    let s = factory();
+    let a = apply(&s, &json!({"gates[1].colour": [1.0, 0.0, 0.0]}), "f").unwrap();
+    let b = apply(&s, &json!({"gates__1__colour": [1.0, 0.0, 0.0]}), "f").unwrap();
+    let c = apply(&s, &json!({"gates.1": {"colour": [1.0, 0.0, 0.0]}}), "f").unwrap();
+    assert_eq!(a.gates[1].colour.to_array(), [1.0, 0.0, 0.0]);
+    assert_eq!(a.gates[0], s.gates[0]);
+    assert_eq!(a, b);
+    assert_eq!(a, c);
+    let n = s.gates.len();
+    let e = apply(&s, &json!({"gates[9].colour": [1, 1, 1]}), "f").unwrap_err();
+    assert!(
+        matches!(e, OverrideError::BadIndex { len, .. } if len == n),
+        "{e}"
+    );
+    let e = apply(&s, &json!({"gates.x": 1}), "f")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains(&format!("`gates` is a list of {n}")), "{e}");
+}
