@@ -19,13 +19,19 @@ import argparse
 import json
 import os
 import platform
+import sys
 import time
 
-import gymnasium
-import numpy as np
+# Running this file puts python/ first on sys.path, where the source package has no built
+# module: import the installed (or PYTHONPATH-staged) package instead.
+_here = os.path.dirname(os.path.abspath(__file__))
+sys.path = [p for p in sys.path if os.path.abspath(p or ".") != _here]
 
-import shopfloor
-from shopfloor import _native
+import gymnasium  # noqa: E402
+import numpy as np  # noqa: E402
+
+import shopfloor  # noqa: E402
+from shopfloor import _native  # noqa: E402
 
 
 def timed(step, seconds: float, repeats: int) -> float:

@@ -62,9 +62,10 @@ def test_reset_and_step_return_gymnasium_types():
     assert type(reward) is float and type(terminated) is bool and type(truncated) is bool
     assert obs in env.observation_space
     for key in ("step", "time", "outcome", "gates_passed", "gates_total", "path_length",
-                "episode_reward", "collision", "metrics", "episode_seed", "episode_index"):
+                "episode_reward", "metrics", "episode_seed", "episode_index"):
         assert key in info, key
-    assert info["step"] == 1 and info["outcome"] is None and "is_success" not in info
+    assert info["step"] == 1 and info["outcome"] is None
+    assert "is_success" not in info and "collision" not in info
 
 
 def test_observations_are_fresh_arrays():
@@ -100,6 +101,8 @@ def test_terminated_means_the_task_ended():
     assert info["outcome"] != "timeout" and info["outcome"] is not None
     assert info["is_success"] == (info["outcome"] == "success")
     assert info["step"] < env.max_steps
+    if info["outcome"].startswith("collision_"):
+        assert info["collision"]["kind"] in ("Wall", "Obstacle", "Post", "Person")
 
 
 @pytest.mark.parametrize("name", ["corridor", "factory", "factory_people"])

@@ -66,6 +66,19 @@ def test_matches_sync_vector_env_through_autoresets(name):
     assert sum(bool(t[3].any()) for t in a[1:]) >= 3
 
 
+def test_matches_sync_vector_env_through_collisions():
+    # Driving straight ahead ends corridor episodes by collisions and gate passes or misses:
+    # their infos (with a `collision` entry in some sub-environments only) batch in both.
+    n = 4
+    native = shopfloor.make_vec("corridor", n)
+    sync = gymnasium.vector.SyncVectorEnv([lambda: shopfloor.make("corridor") for _ in range(n)])
+    actions = np.zeros((150, n), dtype=np.int64)
+    a = rollout(native, actions, seed=0)
+    b = rollout(sync, actions, seed=0)
+    assert_same(a, b)
+    assert sum(int(t[2].sum()) for t in a[1:]) >= 2 * n
+
+
 def test_next_step_autoreset_semantics():
     n = 4
     envs = shopfloor.make_vec("corridor", n, **SHORT)

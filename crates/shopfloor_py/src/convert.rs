@@ -28,7 +28,8 @@ pub fn observation_dict<'py>(
 
 /// `Info` as a dict: `step`, `time`, `outcome` (label such as `success`, `collision_wall`,
 /// `timeout`; `None` while running), `is_success` (once ended), `gates_passed`, `gates_total`,
-/// `path_length`, `episode_reward`, `collision` (a dict or `None`), `metrics`, and the episode's
+/// `path_length`, `episode_reward`, `collision` (a dict, only after one), `metrics`, and the
+/// episode's
 /// `episode_seed` and `episode_index` (not `episode`: Gymnasium's and SB3's episode statistics
 /// use that key).
 pub fn info_dict<'py>(
@@ -47,12 +48,13 @@ pub fn info_dict<'py>(
     d.set_item("gates_total", info.gates_total)?;
     d.set_item("path_length", info.path_length)?;
     d.set_item("episode_reward", info.episode_reward)?;
-    match &info.collision {
-        Some(c) => d.set_item(
+    // Present only once there was one: a key that is `None` in one step and a dict in another
+    // breaks the info batching of Gymnasium's vector envs.
+    if let Some(c) = &info.collision {
+        d.set_item(
             "collision",
             json_to_py(py, &serde_json::to_value(c).expect("collisions serialise"))?,
-        )?,
-        None => d.set_item("collision", py.None())?,
+        )?;
     }
     let metrics = PyDict::new(py);
     for (k, v) in &info.metrics {
