@@ -2,7 +2,9 @@
 //! buffers), `Info` as a dict, spaces as plain dicts the Python layer turns into
 //! `gymnasium.spaces`, and JSON values (collisions, summaries) as Python objects.
 
-use numpy::{PyArray1, PyArrayMethods};
+use numpy::{PyArray1, PyArray3, PyArrayMethods};
+use pyo3::exceptions::PyRuntimeError;
+use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use shopfloor_core::spaces::Space;
@@ -17,12 +19,20 @@ pub fn observation_dict<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     if let Some(shape) = image_shape {
-        d.set_item(
-            "image",
-            PyArray1::from_slice(py, &obs.image).reshape(shape)?,
-        )?;
+        // SAFETY: the array is new and not yet shared; every element is written before it is.
+        let image = unsafe { PyArray3::<f32>::new(py, shape, false) };
+        let out = unsafe { image.as_slice_mut() }.expect("new arrays are contiguous");
+        if out.len() != obs.image.len() {
+            return Err(PyRuntimeError::new_err(format!(
+                "the observation image has {} values, the space {}",
+                obs.image.len(),
+                out.len()
+            )));
+        }
+        out.copy_from_slice(&obs.image);
+        d.set_item(intern!(py, "image"), image)?;
     }
-    d.set_item("vector", PyArray1::from_slice(py, &obs.vector))?;
+    d.set_item(intern!(py, "vector"), PyArray1::from_slice(py, &obs.vector))?;
     Ok(d)
 }
 
@@ -38,21 +48,24 @@ pub fn info_dict<'py>(
     id: (u64, u64),
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("step", info.step)?;
-    d.set_item("time", info.time)?;
-    d.set_item("outcome", info.outcome.map(|o| o.label()))?;
+    d.set_item(intern!(py, "step"), info.step)?;
+    d.set_item(intern!(py, "time"), info.time)?;
+    d.set_item(intern!(py, "outcome"), info.outcome.map(|o| o.label()))?;
     if let Some(o) = info.outcome {
-        d.set_item("is_success", o == shopfloor_core::mission::Outcome::Success)?;
+        d.set_item(
+            intern!(py, "is_success"),
+            o == shopfloor_core::mission::Outcome::Success,
+        )?;
     }
-    d.set_item("gates_passed", info.gates_passed)?;
-    d.set_item("gates_total", info.gates_total)?;
-    d.set_item("path_length", info.path_length)?;
-    d.set_item("episode_reward", info.episode_reward)?;
+    d.set_item(intern!(py, "gates_passed"), info.gates_passed)?;
+    d.set_item(intern!(py, "gates_total"), info.gates_total)?;
+    d.set_item(intern!(py, "path_length"), info.path_length)?;
+    d.set_item(intern!(py, "episode_reward"), info.episode_reward)?;
     // Present only once there was one: a key that is `None` in one step and a dict in another
     // breaks the info batching of Gymnasium's vector envs.
     if let Some(c) = &info.collision {
         d.set_item(
-            "collision",
+            intern!(py, "collision"),
             json_to_py(py, &serde_json::to_value(c).expect("collisions serialise"))?,
         )?;
     }
@@ -60,9 +73,9 @@ pub fn info_dict<'py>(
     for (k, v) in &info.metrics {
         metrics.set_item(k, v)?;
     }
-    d.set_item("metrics", metrics)?;
-    d.set_item("episode_seed", id.0)?;
-    d.set_item("episode_index", id.1)?;
+    d.set_item(intern!(py, "metrics"), metrics)?;
+    d.set_item(intern!(py, "episode_seed"), id.0)?;
+    d.set_item(intern!(py, "episode_index"), id.1)?;
     Ok(d)
 }
 

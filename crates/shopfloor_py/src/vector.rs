@@ -1,14 +1,15 @@
 //! `shopfloor._native.VecEnv`: many Rust [`Env`]s stepped in parallel on a rayon pool with the
-//! GIL released, returning batched NumPy arrays (each environment writes its observation
-//! straight into its row of the batch buffer, which NumPy then owns without another copy).
+//! GIL released, returning batched NumPy arrays (each environment copies its observation
+//! straight into its row of a new NumPy array: one copy, no per-environment Python).
 //!
 //! Autoreset follows Gymnasium's `NEXT_STEP` mode: the step that ends a sub-environment's
 //! episode returns its last observation with `terminated`/`truncated` set; the next `step` call
 //! ignores that sub-environment's action, resets it to the next episode of its seed and returns
 //! the reset observation with reward 0 and both flags false.
 
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
+use numpy::{PyArray1, PyArray2, PyArray4, PyArrayMethods, PyReadonlyArray1};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
@@ -106,26 +107,35 @@ pub struct PyVecEnv {
 }
 
 impl PyVecEnv {
-    /// Runs `f` on every slot in parallel (GIL released), each with its rows of fresh batch
-    /// buffers; returns the buffers and each slot's report.
-    fn run(
+    /// Runs `f` on every slot in parallel (GIL released), each writing its observation into its
+    /// rows of new NumPy arrays; returns the observation dict and each slot's report.
+    fn run<'py>(
         &mut self,
-        py: Python<'_>,
+        py: Python<'py>,
         what: &'static str,
         f: impl Fn(usize, &mut Slot, &mut [f32], &mut [f32]) -> Result<Out, String> + Sync,
-    ) -> PyResult<(Vec<f32>, Vec<f32>, Vec<Out>)> {
+    ) -> PyResult<(Bound<'py, PyDict>, Vec<Out>)> {
         let n = self.slots.len();
         let (il, vl) = (self.image_len, self.vector_len);
-        let mut images = vec![0.0f32; n * il];
-        let mut vectors = vec![0.0f32; n * vl];
+        // SAFETY: the arrays are new and not shared with Python until this returns; `f` fills
+        // every row (`Out::record` checks the lengths) or the call fails and they are dropped.
+        let images = self
+            .image_shape
+            .map(|[c, h, w]| unsafe { PyArray4::<f32>::new(py, [n, c, h, w], false) });
+        let vectors = unsafe { PyArray2::<f32>::new(py, [n, vl], false) };
+        let image_buf: &mut [f32] = match &images {
+            Some(a) => unsafe { a.as_slice_mut() }.expect("new arrays are contiguous"),
+            None => &mut [],
+        };
+        let vector_buf = unsafe { vectors.as_slice_mut() }.expect("new arrays are contiguous");
         let slots = &mut self.slots;
         let pool = &self.pool;
         let outs: Vec<Result<Out, String>> = py.detach(|| {
             pool.install(|| {
                 slots
                     .par_iter_mut()
-                    .zip(rows(&mut images, il, n))
-                    .zip(rows(&mut vectors, vl, n))
+                    .zip(rows(image_buf, il, n))
+                    .zip(rows(vector_buf, vl, n))
                     .enumerate()
                     .map(|(i, ((slot, img), vec))| {
                         catch(what, || f(i, slot, img, vec))
@@ -143,41 +153,25 @@ impl PyVecEnv {
             .into_iter()
             .collect::<Result<Vec<_>, _>>()
             .map_err(PyRuntimeError::new_err)?;
-        Ok((images, vectors, outs))
-    }
-
-    fn observation<'py>(
-        &self,
-        py: Python<'py>,
-        images: Vec<f32>,
-        vectors: Vec<f32>,
-    ) -> PyResult<Bound<'py, PyDict>> {
-        let n = self.slots.len();
         let d = PyDict::new(py);
-        if let Some([c, h, w]) = self.image_shape {
-            d.set_item(
-                "image",
-                PyArray1::from_vec(py, images).reshape([n, c, h, w])?,
-            )?;
+        if let Some(images) = images {
+            d.set_item(intern!(py, "image"), images)?;
         }
-        d.set_item(
-            "vector",
-            PyArray1::from_vec(py, vectors).reshape([n, self.vector_len])?,
-        )?;
-        Ok(d)
+        d.set_item(intern!(py, "vector"), vectors)?;
+        Ok((d, outs))
     }
 }
 
 /// Gymnasium's vector info: each key an array over the sub-environments and `_key` a mask of
-/// the sub-environments that have it.
+/// the sub-environments that have it (the always-present keys share one all-true mask).
 fn info_dict<'py>(py: Python<'py>, outs: &[Out]) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    let all = || PyArray1::from_vec(py, vec![true; outs.len()]);
+    let all = PyArray1::from_vec(py, vec![true; outs.len()]);
     macro_rules! column {
         ($key:literal, $mask:literal, $f:expr) => {{
             let v: Vec<_> = outs.iter().map($f).collect();
-            d.set_item($key, PyArray1::from_vec(py, v))?;
-            d.set_item($mask, all())?;
+            d.set_item(intern!(py, $key), PyArray1::from_slice(py, &v))?;
+            d.set_item(intern!(py, $mask), &all)?;
         }};
     }
     column!("step", "_step", |o: &Out| o.step as i64);
@@ -203,10 +197,13 @@ fn info_dict<'py>(py: Python<'py>, outs: &[Out]) -> PyResult<Bound<'py, PyDict>>
             .iter()
             .map(|o| o.outcome == Some(Outcome::Success))
             .collect();
-        d.set_item("outcome", PyArray1::from_vec(py, labels))?;
-        d.set_item("_outcome", PyArray1::from_slice(py, &mask))?;
-        d.set_item("is_success", PyArray1::from_vec(py, success))?;
-        d.set_item("_is_success", PyArray1::from_vec(py, mask))?;
+        d.set_item(intern!(py, "outcome"), PyArray1::from_vec(py, labels))?;
+        d.set_item(intern!(py, "_outcome"), PyArray1::from_slice(py, &mask))?;
+        d.set_item(
+            intern!(py, "is_success"),
+            PyArray1::from_slice(py, &success),
+        )?;
+        d.set_item(intern!(py, "_is_success"), PyArray1::from_slice(py, &mask))?;
     }
     Ok(d)
 }
@@ -308,7 +305,7 @@ impl PyVecEnv {
                 }
             })
             .collect();
-        let (images, vectors, outs) = self.run(py, "reset", |i, slot, img, vec| {
+        let (obs, outs) = self.run(py, "reset", |i, slot, img, vec| {
             match kinds[i] {
                 ResetKind::Keep => {}
                 ResetKind::Episode(seed, episode) => {
@@ -323,10 +320,7 @@ impl PyVecEnv {
             Out::record(&slot.env, img, vec)
         })?;
         self.started = true;
-        Ok((
-            self.observation(py, images, vectors)?,
-            info_dict(py, &outs)?,
-        ))
+        Ok((obs, info_dict(py, &outs)?))
     }
 
     /// Steps every sub-environment with its action (an int64 array of length `num_envs`);
@@ -361,7 +355,7 @@ impl PyVecEnv {
             .iter()
             .map(|&a| checked_action(a, na))
             .collect::<PyResult<_>>()?;
-        let (images, vectors, outs) = self.run(py, "step", |i, slot, img, vec| {
+        let (obs, outs) = self.run(py, "step", |i, slot, img, vec| {
             if slot.autoreset {
                 slot.env.reset(None);
                 slot.autoreset = false;
@@ -377,16 +371,15 @@ impl PyVecEnv {
                 ..Out::record(&slot.env, img, vec)?
             })
         })?;
-        let rewards = PyArray1::from_vec(py, outs.iter().map(|o| o.reward).collect());
-        let terminated = PyArray1::from_vec(py, outs.iter().map(|o| o.terminated).collect());
-        let truncated = PyArray1::from_vec(py, outs.iter().map(|o| o.truncated).collect());
-        Ok((
-            self.observation(py, images, vectors)?,
-            rewards,
-            terminated,
-            truncated,
-            info_dict(py, &outs)?,
-        ))
+        let column = |f: fn(&Out) -> bool| {
+            let v: Vec<bool> = outs.iter().map(f).collect();
+            PyArray1::from_slice(py, &v)
+        };
+        let rewards: Vec<f64> = outs.iter().map(|o| o.reward).collect();
+        let rewards = PyArray1::from_slice(py, &rewards);
+        let terminated = column(|o| o.terminated);
+        let truncated = column(|o| o.truncated);
+        Ok((obs, rewards, terminated, truncated, info_dict(py, &outs)?))
     }
 
     /// Number of sub-environments.
