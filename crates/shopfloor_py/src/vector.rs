@@ -1,6 +1,7 @@
-//! `shopfloor._native.VecEnv`: many Rust [`Env`]s stepped in parallel on a rayon pool with the
-//! GIL released, returning batched NumPy arrays (each environment copies its observation
-//! straight into its row of a new NumPy array: one copy, no per-environment Python).
+//! `shopfloor._native.VecEnv`: many Rust [`Env`]s stepped in parallel with the GIL released (the
+//! calling thread and a rayon pool of helpers, one chunk of sub-environments each), returning
+//! batched NumPy arrays: each environment copies its observation straight into its row of a new
+//! NumPy array (one copy, no per-environment Python).
 //!
 //! Autoreset follows Gymnasium's `NEXT_STEP` mode: the step that ends a sub-environment's
 //! episode returns its last observation with `terminated`/`truncated` set; the next `step` call
@@ -97,7 +98,9 @@ fn rows(buf: &mut [f32], len: usize, n: usize) -> Vec<&mut [f32]> {
 #[pyclass(name = "VecEnv", module = "shopfloor._native")]
 pub struct PyVecEnv {
     slots: Vec<Slot>,
-    pool: rayon::ThreadPool,
+    /// Helpers beside the calling thread (`None` when stepping on it alone).
+    pool: Option<rayon::ThreadPool>,
+    threads: usize,
     image_shape: Option<[usize; 3]>,
     image_len: usize,
     vector_len: usize,
@@ -128,27 +131,49 @@ impl PyVecEnv {
             None => &mut [],
         };
         let vector_buf = unsafe { vectors.as_slice_mut() }.expect("new arrays are contiguous");
-        let slots = &mut self.slots;
-        let pool = &self.pool;
-        let outs: Vec<Result<Out, String>> = py.detach(|| {
-            pool.install(|| {
-                slots
-                    .par_iter_mut()
-                    .zip(rows(image_buf, il, n))
-                    .zip(rows(vector_buf, vl, n))
-                    .enumerate()
-                    .map(|(i, ((slot, img), vec))| {
-                        catch(what, || f(i, slot, img, vec))
-                            .inspect_err(|_| {
-                                // The world may be half-stepped: reset it before its next step.
-                                slot.autoreset = true;
-                            })
-                            .and_then(|r| r)
-                            .map_err(|e| format!("sub-environment {i}: {e}"))
+        let pool = self.pool.as_ref();
+        let threads = self.threads.min(n);
+        let mut outs: Vec<Result<Out, String>> = vec![Err(String::new()); n];
+        let mut work: Vec<_> = self
+            .slots
+            .iter_mut()
+            .zip(rows(image_buf, il, n))
+            .zip(rows(vector_buf, vl, n))
+            .zip(outs.iter_mut())
+            .enumerate()
+            .collect();
+        let run_chunk = |chunk: &mut [(
+            usize,
+            (
+                ((&mut Slot, &mut [f32]), &mut [f32]),
+                &mut Result<Out, String>,
+            ),
+        )]| {
+            for (i, (((slot, img), vec), out)) in chunk.iter_mut() {
+                let i = *i;
+                **out = catch(what, || f(i, slot, img, vec))
+                    .inspect_err(|_| {
+                        // The world may be half-stepped: reset it before its next step.
+                        slot.autoreset = true;
                     })
-                    .collect()
-            })
+                    .and_then(|r| r)
+                    .map_err(|e| format!("sub-environment {i}: {e}"));
+            }
+        };
+        py.detach(|| match pool {
+            // The calling thread steps the first chunk itself while the helpers take the others:
+            // no hand-off to the pool and back for the caller's share.
+            Some(pool) if threads > 1 => pool.in_place_scope(|scope| {
+                let mut chunks = work.chunks_mut(n.div_ceil(threads));
+                let first = chunks.next().expect("n >= 1");
+                for chunk in chunks {
+                    scope.spawn(|_| run_chunk(chunk));
+                }
+                run_chunk(first);
+            }),
+            _ => run_chunk(&mut work),
         });
+        drop(work);
         let outs = outs
             .into_iter()
             .collect::<Result<Vec<_>, _>>()
@@ -224,21 +249,31 @@ impl PyVecEnv {
         if num_envs == 0 {
             return Err(PyValueError::new_err("num_envs must be at least 1"));
         }
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(num_threads)
-            .thread_name(|i| format!("shopfloor-vec-{i}"))
-            .build()
-            .map_err(|e| PyRuntimeError::new_err(format!("cannot start the thread pool: {e}")))?;
+        let threads = if num_threads == 0 {
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        } else {
+            num_threads
+        };
+        let pool = if threads > 1 {
+            Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads - 1)
+                    .thread_name(|i| format!("shopfloor-vec-{i}"))
+                    .build()
+                    .map_err(|e| {
+                        PyRuntimeError::new_err(format!("cannot start the thread pool: {e}"))
+                    })?,
+            )
+        } else {
+            None
+        };
         let origin = scenario;
         let scenario = py.detach(|| load_scenario(origin, overrides))?;
         let base_seed = scenario.seed;
-        let envs: Vec<Env> = py.detach(|| {
-            pool.install(|| {
-                (0..num_envs)
-                    .into_par_iter()
-                    .map(|_| build_scenario(scenario.clone(), origin))
-                    .collect::<PyResult<Vec<_>>>()
-            })
+        let build = |_| build_scenario(scenario.clone(), origin);
+        let envs: Vec<Env> = py.detach(|| match &pool {
+            Some(pool) => pool.install(|| (0..num_envs).into_par_iter().map(build).collect()),
+            None => (0..num_envs).map(build).collect::<PyResult<Vec<_>>>(),
         })?;
         let space = envs[0].observation_space().clone();
         let image_shape = image_shape(&space);
@@ -253,6 +288,7 @@ impl PyVecEnv {
                 })
                 .collect(),
             pool,
+            threads,
             image_shape,
             image_len: image_shape.map_or(0, |s| s.iter().product()),
             vector_len,
@@ -388,10 +424,10 @@ impl PyVecEnv {
         self.slots.len()
     }
 
-    /// Threads in the stepping pool.
+    /// Threads stepping the sub-environments (the calling thread and its helpers).
     #[getter]
     fn num_threads(&self) -> usize {
-        self.pool.current_num_threads()
+        self.threads
     }
 
     /// Number of discrete actions of each sub-environment.
@@ -429,7 +465,7 @@ impl PyVecEnv {
             "<shopfloor VecEnv scenario={:?} num_envs={} threads={}>",
             self.slots[0].env.scenario().name,
             self.slots.len(),
-            self.pool.current_num_threads()
+            self.threads
         )
     }
 }
