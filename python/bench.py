@@ -6,7 +6,8 @@ envs, on this machine.
 Figures (each the best of --repeats timed windows of --seconds, after a warm-up):
 - rust: `Env::step` in a Rust loop (no Python), the baseline;
 - single: `env.step` of a `shopfloor.make` env in a Python loop;
-- native N: `shopfloor.make_vec(scenario, N)`, steps of all N envs per second;
+- native N: `shopfloor.make_vec(scenario, N)`, steps of all N envs per second (one thread per
+  core); native N 1t: the same on one thread (batching without parallelism);
 - sync N / async N: `gymnasium.vector.SyncVectorEnv` / `AsyncVectorEnv` over N single envs;
 - the overhead of one Python `step` over the Rust step, in microseconds.
 Actions are uniform from a seeded generator; episodes reset as they end (autoreset for the
@@ -98,8 +99,12 @@ def main() -> None:
     single = single_rate(a.scenario, a.seconds, a.repeats)
     rows = {"rust": 1.0 / rust_s, "single": single}
     make = lambda: shopfloor.make(a.scenario)  # noqa: E731
+    load_before = os.getloadavg()[0]
     for n in a.envs:
         rows[f"native {n}"] = vector_rate(shopfloor.make_vec(a.scenario, n), a.seconds, a.repeats)
+        rows[f"native {n} 1t"] = vector_rate(
+            shopfloor.make_vec(a.scenario, n, num_threads=1), a.seconds, a.repeats
+        )
         rows[f"sync {n}"] = vector_rate(gymnasium.vector.SyncVectorEnv([make] * n), a.seconds, a.repeats)
         if not a.skip_async:
             rows[f"async {n}"] = vector_rate(
@@ -108,7 +113,8 @@ def main() -> None:
     overhead_us = (1.0 / single - rust_s) * 1e6
 
     print(f"scenario {a.scenario}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-          f"gymnasium {gymnasium.__version__}, numpy {np.__version__}")
+          f"gymnasium {gymnasium.__version__}, numpy {np.__version__}, "
+          f"load average {load_before:.1f} -> {os.getloadavg()[0]:.1f}")
     print(f"{'env':<12} {'steps/s':>12}")
     for k, v in rows.items():
         print(f"{k:<12} {v:>12,.0f}")
@@ -116,7 +122,8 @@ def main() -> None:
           f"overhead {overhead_us:.2f} us per step")
     if a.json:
         with open(a.json, "w") as f:
-            json.dump({"scenario": a.scenario, "steps_per_s": rows, "rust_step_us": rust_s * 1e6,
+            json.dump({"scenario": a.scenario, "cores": os.cpu_count(), "load_average": load_before,
+                       "steps_per_s": rows, "rust_step_us": rust_s * 1e6,
                        "python_step_us": 1e6 / single, "overhead_us": overhead_us}, f, indent=2)
 
 

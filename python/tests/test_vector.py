@@ -141,3 +141,16 @@ def test_gymnasium_make_vec_uses_the_native_env():
     assert isinstance(envs, shopfloor.ShopfloorVecEnv)
     obs, _ = envs.reset(seed=0)
     assert obs["vector"].shape[0] == 2
+
+
+def test_matches_async_vector_env():
+    n = 2
+    native = shopfloor.make_vec("corridor", n, **SHORT)
+    asyncenv = gymnasium.vector.AsyncVectorEnv(
+        [lambda: shopfloor.make("corridor", **SHORT) for _ in range(n)], context="fork"
+    )
+    try:
+        actions = np.array(seeded_actions(3, 12 * n, seed=6)).reshape(12, n)
+        assert_same(rollout(native, actions, seed=4), rollout(asyncenv, actions, seed=4))
+    finally:
+        asyncenv.close()
