@@ -1,17 +1,84 @@
-//! `checkpoint:PATH` policies: a trained network from `shopfloor_learn`, loaded once per arm.
+//! `checkpoint:PATH` policies: a trained network from `shopfloor_learn`, loaded once per arm,
+//! shared by every lane and acting for a whole unit with one batched forward pass.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use crate::policies::PolicyFactory;
+use shopfloor_core::Env;
+use shopfloor_core::observation::Observation;
+use shopfloor_core::policy::{Policy, PolicyContext};
+use shopfloor_learn::CheckpointPolicy;
+
+use crate::policies::{BatchPolicy, PolicyFactory};
 
 /// The factory for a checkpoint file; fails at once when the file is missing or unreadable.
 pub(crate) fn factory(path: &Path) -> Result<Arc<dyn PolicyFactory>, String> {
     if !path.is_file() {
         return Err(format!("checkpoint file {} does not exist", path.display()));
     }
-    Err(format!(
-        "{}: checkpoint policies need shopfloor_learn's CheckpointPolicy, which this build does not have yet",
-        path.display()
-    ))
+    let policy = CheckpointPolicy::load(path).map_err(|e| e.to_string())?;
+    Ok(Arc::new(CheckpointFactory {
+        policy: Arc::new(policy),
+        path: path.to_path_buf(),
+    }))
+}
+
+struct CheckpointFactory {
+    policy: Arc<CheckpointPolicy>,
+    path: PathBuf,
+}
+
+impl PolicyFactory for CheckpointFactory {
+    fn make(&self) -> Result<Box<dyn Policy>, String> {
+        Ok(Box::new(Shared(self.policy.clone())))
+    }
+
+    fn batched(&self) -> bool {
+        true
+    }
+
+    fn make_batch(&self, _lanes: usize) -> Result<Box<dyn BatchPolicy>, String> {
+        Ok(Box::new(Shared(self.policy.clone())))
+    }
+
+    fn check(&self, env: &Env) -> Result<(), String> {
+        self.policy.check_compatible(env).map_err(|e| e.to_string())
+    }
+
+    fn files(&self) -> Vec<PathBuf> {
+        vec![self.path.clone()]
+    }
+}
+
+/// One loaded network acting for one environment or for a unit's lanes (greedy, stateless).
+struct Shared(Arc<CheckpointPolicy>);
+
+impl Policy for Shared {
+    fn name(&self) -> String {
+        self.0.name()
+    }
+
+    fn act(&mut self, observation: &Observation, _ctx: &PolicyContext) -> usize {
+        // `check` rules errors out before any episode runs; the batched path reports them.
+        self.0.act_batch(&[observation]).map_or(0, |a| a[0])
+    }
+}
+
+impl BatchPolicy for Shared {
+    fn reset(&mut self, _lane: usize, _ctx: &PolicyContext) {}
+
+    fn act_batch(
+        &mut self,
+        _lanes: &[usize],
+        observations: &[&Observation],
+        _contexts: &[PolicyContext],
+        actions: &mut Vec<usize>,
+    ) -> Result<(), String> {
+        let chosen = self
+            .0
+            .act_batch(observations)
+            .map_err(|e| format!("{}: {e}", self.0.path().display()))?;
+        actions.extend(chosen);
+        Ok(())
+    }
 }
