@@ -6,7 +6,8 @@
 #    ($SHOPFLOOR_PYENV, default ~/.cache/shopfloor-pyenv);
 # 2. the package staged under $CARGO_TARGET_DIR/python-ci: python/shopfloor plus the built
 #    library as shopfloor/_native<EXT_SUFFIX>;
-# 3. pytest over python/tests.
+# 3. pytest over python/tests (the checkpoint tests train a tiny one with the `shopfloor` binary
+#    that `cargo test --workspace` built).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -41,6 +42,9 @@ mkdir -p "$stage"
 cp -r python/shopfloor "$stage/shopfloor"
 cp "$lib" "$stage/shopfloor/_native$ext"
 
+bin="$CARGO_TARGET_DIR/debug/shopfloor"
+[ -x "$bin" ] || cargo build --workspace --quiet
+
 echo "== python: pytest"
-export PYTHONPATH="$stage" OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
+export PYTHONPATH="$stage" SHOPFLOOR_BIN="$bin" OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 "$VENV/bin/python" -m pytest python/tests -q -p no:cacheprovider "$@"

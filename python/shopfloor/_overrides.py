@@ -2,7 +2,7 @@
 
 ``make("factory", timing__max_steps=300)``, ``make("factory", **{"timing.max_steps": 300})`` and
 ``make("factory", timing={"max_steps": 300})`` all set ``timing.max_steps``; ``safety`` also takes
-a string: ``"off"``, ``"oracle"`` or the path of a detector checkpoint.
+a string: ``"off"``, ``"oracle"``, ``"detector:PATH"`` or the path of a detector checkpoint.
 """
 
 from __future__ import annotations
@@ -32,7 +32,12 @@ def _safety(value: Any) -> Any:
         value = os.fspath(value)
     if isinstance(value, str):
         mode = _SAFETY_MODES.get(value.lower())
-        return {"mode": mode if mode is not None else {"Detector": value}}
+        if mode is not None:
+            return {"mode": mode}
+        path = value[len("detector:") :] if value.startswith("detector:") else value
+        if not path:
+            raise ValueError('safety="detector:PATH" needs the path of a detector checkpoint')
+        return {"mode": {"Detector": path}}
     return value
 
 

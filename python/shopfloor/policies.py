@@ -6,15 +6,18 @@ episodes in Rust (``run_episode``).
 >>> policy = shopfloor.policies.scripted()
 >>> policy.run_episode(env, seed=0)["outcome"]
 'success'
+>>> trained = shopfloor.policies.load("assets/policy_late.safetensors", env=env)
 """
 
 from __future__ import annotations
 
+import os
+import pathlib
 from typing import Any
 
 from . import _native
 
-__all__ = ["Policy", "random", "scripted"]
+__all__ = ["Policy", "load", "random", "scripted"]
 
 
 def native_env(env: Any) -> Any:
@@ -38,6 +41,17 @@ class Policy:
     def name(self) -> str:
         """Name for reports (``scripted``, ``random``, ``checkpoint:late``, ...)."""
         return self.native.name
+
+    @property
+    def path(self) -> pathlib.Path | None:
+        """The checkpoint file of a checkpoint policy, ``None`` for the others."""
+        return self.native.path
+
+    @property
+    def checkpoint_meta(self) -> dict[str, Any] | None:
+        """A checkpoint policy's metadata (``network``, ``observation``, ``scenario``,
+        ``config``, ``progress``, ...), ``None`` for the others."""
+        return self.native.checkpoint_meta
 
     def reset(self, env: Any) -> None:
         """Tells the policy a new episode of ``env`` started (call after ``env.reset``)."""
@@ -66,3 +80,17 @@ def scripted() -> Policy:
 def random() -> Policy:
     """Uniformly random actions from the episode's ``policy.random`` stream."""
     return Policy(_native.Policy.random())
+
+
+def load(path: str | os.PathLike, env: Any = None) -> Policy:
+    """The greedy policy of a trained checkpoint: a ``.safetensors`` file (such as
+    ``assets/policy_late.safetensors``) or a run folder of ``shopfloor train``.
+
+    With ``env``, checks at once that the network was trained on that environment's observation
+    (image shape, vector fields) and actions; the check is repeated whenever the policy acts on
+    an environment. Raises ``FileNotFoundError`` when there is no checkpoint at ``path``, and
+    ``shopfloor.CheckpointError`` (a ``ValueError``) for a corrupt file or a mismatch, with the
+    Rust message.
+    """
+    native = native_env(env) if env is not None else None
+    return Policy(_native.Policy.checkpoint(os.fspath(path), native))

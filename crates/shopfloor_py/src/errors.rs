@@ -7,9 +7,11 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use pyo3::PyErr;
 use pyo3::create_exception;
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyValueError};
 use shopfloor_core::EnvError;
 use shopfloor_core::scenario::ScenarioError as CoreScenarioError;
+use shopfloor_eval::EvalError;
+use shopfloor_learn::CheckpointError as LearnCheckpointError;
 
 use crate::overrides::OverrideError;
 
@@ -19,6 +21,41 @@ create_exception!(
     PyValueError,
     "A scenario (file, bundled name or overrides) could not be loaded; the message names the file, line, column or field."
 );
+
+create_exception!(
+    _native,
+    CheckpointError,
+    PyValueError,
+    "A checkpoint is corrupt, not a shopfloor checkpoint, or does not fit the environment (observation or actions)."
+);
+
+create_exception!(
+    _native,
+    ExperimentError,
+    PyValueError,
+    "An experiment file (or its results folder) is wrong; the message names the file, line and column or the field."
+);
+
+/// The Python exception for a checkpoint that cannot be used: `FileNotFoundError` when there is
+/// none, `OSError` when it cannot be read, `CheckpointError` otherwise.
+pub fn checkpoint_error(e: &LearnCheckpointError) -> PyErr {
+    match e {
+        LearnCheckpointError::Missing { .. } => PyFileNotFoundError::new_err(e.to_string()),
+        LearnCheckpointError::Io { .. } => PyOSError::new_err(e.to_string()),
+        _ => CheckpointError::new_err(e.to_string()),
+    }
+}
+
+/// The Python exception for an evaluation that cannot run: `ExperimentError` for bad input (the
+/// experiment, its arms, a results folder that does not fit), `OSError` for files that cannot be
+/// written, `RuntimeError` for an episode or report that failed.
+pub fn eval_error(e: &EvalError) -> PyErr {
+    match e {
+        _ if e.is_bad_input() => ExperimentError::new_err(e.to_string()),
+        EvalError::Io { .. } => PyOSError::new_err(e.to_string()),
+        _ => PyRuntimeError::new_err(e.to_string()),
+    }
+}
 
 /// The Python exception for a scenario that cannot be loaded.
 pub fn scenario_error(e: &CoreScenarioError) -> PyErr {

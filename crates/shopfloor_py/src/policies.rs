@@ -1,7 +1,10 @@
 //! `shopfloor._native.Policy`: shopfloor's policies for Python: the scripted gate follower and
-//! the random baseline from the core, driving a `shopfloor._native.Env` step by step (`act`) or
-//! for whole episodes in Rust (`run_episode`, GIL released).
+//! the random baseline from the core, and trained checkpoints from `shopfloor_learn`, driving a
+//! `shopfloor._native.Env` step by step (`act`) or for whole episodes in Rust (`run_episode`,
+//! GIL released). A checkpoint is checked against the environment's observation and actions
+//! before it acts, so a mismatch is a clear error rather than a silent forward drive.
 
+use std::path::PathBuf;
 use std::sync::Mutex;
 
 use pyo3::exceptions::PyRuntimeError;
@@ -10,16 +13,26 @@ use pyo3::types::PyDict;
 use shopfloor_core::Env;
 use shopfloor_core::episode::{EpisodeResult, run_episode};
 use shopfloor_core::policy::{Policy, PolicyContext, RandomPolicy, ScriptedPolicy};
+use shopfloor_learn::CheckpointPolicy;
+use shopfloor_learn::checkpoint::{CheckpointError, ObservationMeta};
 
 use crate::convert::json_to_py;
 use crate::env::PyEnv;
-use crate::errors::no_panic;
+use crate::errors::{checkpoint_error, no_panic};
 
 /// A policy usable from Python.
 #[pyclass(name = "Policy", module = "shopfloor._native")]
 pub struct PyPolicy {
     inner: Mutex<Box<dyn Policy>>,
     name: String,
+    checkpoint: Option<Trained>,
+}
+
+/// What a checkpoint policy was trained on, to check environments against.
+struct Trained {
+    path: PathBuf,
+    observation: ObservationMeta,
+    meta: serde_json::Value,
 }
 
 impl PyPolicy {
@@ -28,6 +41,35 @@ impl PyPolicy {
         Self {
             name: policy.name(),
             inner: Mutex::new(policy),
+            checkpoint: None,
+        }
+    }
+
+    /// Wraps a loaded checkpoint.
+    pub fn from_checkpoint(policy: CheckpointPolicy) -> Self {
+        let checkpoint = Trained {
+            path: policy.path().to_path_buf(),
+            observation: policy.meta().observation.clone(),
+            meta: serde_json::to_value(policy.meta()).expect("checkpoint metadata serialises"),
+        };
+        Self {
+            checkpoint: Some(checkpoint),
+            ..Self::new(Box::new(policy))
+        }
+    }
+
+    /// A `CheckpointError` (a `ValueError`) if `env` is not the kind of environment the
+    /// checkpoint was trained on; always fine for the scripted and random policies.
+    fn check(&self, env: &Env) -> PyResult<()> {
+        let Some(t) = &self.checkpoint else {
+            return Ok(());
+        };
+        match t.observation.incompatibility(&ObservationMeta::of_env(env)) {
+            None => Ok(()),
+            Some(reason) => Err(checkpoint_error(&CheckpointError::Mismatch {
+                path: t.path.clone(),
+                reason,
+            })),
         }
     }
 
@@ -72,6 +114,39 @@ impl PyPolicy {
         Self::new(Box::new(RandomPolicy::default()))
     }
 
+    /// The greedy policy of a trained checkpoint: a `.safetensors` file or a run folder (its
+    /// `checkpoint.safetensors`). With `env`, also checks that the network fits that
+    /// environment's observation and actions. A missing path raises `FileNotFoundError`, a
+    /// corrupt file or a mismatch `shopfloor.CheckpointError` (a `ValueError`).
+    #[staticmethod]
+    #[pyo3(signature = (path, env=None))]
+    fn checkpoint(py: Python<'_>, path: PathBuf, env: Option<PyRef<'_, PyEnv>>) -> PyResult<Self> {
+        let loaded = py
+            .detach(|| no_panic("loading a checkpoint", || CheckpointPolicy::load(&path)))?
+            .map_err(|e| checkpoint_error(&e))?;
+        let policy = Self::from_checkpoint(loaded);
+        if let Some(env) = env {
+            policy.check(&env.env)?;
+        }
+        Ok(policy)
+    }
+
+    /// The checkpoint file behind a checkpoint policy (`None` for the others).
+    #[getter]
+    fn path(&self) -> Option<PathBuf> {
+        self.checkpoint.as_ref().map(|t| t.path.clone())
+    }
+
+    /// A checkpoint policy's metadata (network, observation, scenario, progress) as a dict;
+    /// `None` for the others.
+    #[getter]
+    fn checkpoint_meta<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.checkpoint
+            .as_ref()
+            .map(|t| json_to_py(py, &t.meta))
+            .transpose()
+    }
+
     /// Name for reports (`scripted`, `random`, `checkpoint:late`, ...).
     #[getter]
     fn name(&self) -> String {
@@ -85,6 +160,7 @@ impl PyPolicy {
                 "the environment has not been reset: call env.reset(seed) first",
             ));
         }
+        self.check(&env.env)?;
         self.with(|p| p.reset(&context(&env.env)))
     }
 
@@ -95,6 +171,7 @@ impl PyPolicy {
                 "no episode is running: call env.reset(seed) first",
             ));
         }
+        self.check(&env.env)?;
         let e = &env.env;
         py.detach(|| no_panic("act", || self.with(|p| p.act(e.observation(), &context(e)))))?
     }
@@ -111,6 +188,7 @@ impl PyPolicy {
         episode: u64,
         trajectory: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
+        self.check(&env.env)?;
         let e = &mut env.env;
         let result = py.detach(|| {
             no_panic("run_episode", || {

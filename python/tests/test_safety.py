@@ -1,0 +1,74 @@
+"""The safety arbiter from Python: `safety="oracle"` brakes the scripted follower among people
+(the arbiter's metrics appear in `info`), `safety="off"` leaves the policy's command final, and
+a detector checkpoint that is not there is a clear error."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+import shopfloor
+from shopfloor._overrides import overrides_json
+
+# The arbiter (crates/shopfloor_safety) is built by another branch; until it is in the standard
+# plugins the `safety` section is parsed but nothing reads it.
+needs_arbiter = pytest.mark.skip(reason="the safety arbiter (crates/shopfloor_safety) is not on main yet")
+
+PEOPLE = {"people__count": 6}
+
+
+def _episode(safety, seed):
+    env = shopfloor.make("factory_people", safety=safety, **PEOPLE)
+    result = shopfloor.policies.scripted().run_episode(env, seed=seed)
+    env.reset(seed=seed)
+    _, _, _, _, info = env.step(0)
+    return result, info
+
+
+@pytest.mark.parametrize(
+    "value, mode",
+    [
+        ("off", "Off"),
+        ("Oracle", "Oracle"),
+        ("detector:runs/det/detector.safetensors", {"Detector": "runs/det/detector.safetensors"}),
+        ("runs/det/detector.safetensors", {"Detector": "runs/det/detector.safetensors"}),
+    ],
+)
+def test_safety_strings_map_to_the_scenario_section(value, mode):
+    assert json.loads(overrides_json({"safety": value})) == {"safety": {"mode": mode}}
+
+
+@needs_arbiter
+def test_oracle_brakes_near_people():
+    interventions = 0.0
+    for seed in range(4):
+        oracle, info = _episode("oracle", seed)
+        off, off_info = _episode("off", seed)
+        assert "safety.interventions" in info["metrics"]
+        assert not any(k.startswith("safety.") for k in off_info["metrics"])
+        interventions += oracle["metrics"]["safety.interventions"]
+        if oracle["metrics"]["safety.interventions"] > 0:
+            assert oracle["metrics"]["safety.braking_time_s"] > 0
+    assert interventions > 0, "the oracle never braked among six people in four episodes"
+
+
+@needs_arbiter
+def test_oracle_in_the_vector_env():
+    envs = shopfloor.make_vec("factory_people", num_envs=2, safety="oracle", **PEOPLE)
+    envs.reset(seed=0)
+    envs.step([0, 0])
+    envs.close()
+
+
+@needs_arbiter
+def test_missing_detector_checkpoint():
+    with pytest.raises(ValueError, match="safety.mode"):
+        env = shopfloor.make("factory_people", safety="detector:nowhere/detector.safetensors")
+        env.reset(seed=0)
+        env.step(0)
+
+
+def test_detector_needs_a_path():
+    with pytest.raises(ValueError, match="detector:PATH"):
+        shopfloor.make("factory_people", safety="detector:")
