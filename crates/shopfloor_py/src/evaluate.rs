@@ -30,7 +30,8 @@ pub fn evaluate<'py>(
     let summary = py.detach(|| {
         no_panic("evaluate", || {
             let plugins = shopfloor_cli::standard_plugins();
-            let prepared = shopfloor_eval::load_experiment(&experiment, &plugins, &BuiltinPolicies)?;
+            let prepared =
+                shopfloor_eval::load_experiment(&experiment, &plugins, &BuiltinPolicies)?;
             let options = RunOptions {
                 jobs,
                 out,
@@ -39,9 +40,8 @@ pub fn evaluate<'py>(
                 plots,
                 progress: false,
             };
-            shopfloor_eval::run(&prepared, &plugins, &options).map(|report| {
-                serde_json::to_value(&report.summary).expect("summaries serialise")
-            })
+            shopfloor_eval::run(&prepared, &plugins, &options)
+                .map(|report| serde_json::to_value(&report.summary).expect("summaries serialise"))
         })
     })?;
     json_to_py(py, &summary.map_err(|e| eval_error(&e))?)

@@ -32,8 +32,14 @@ fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(env::time_rust_steps, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate::evaluate, m)?)?;
     m.add("ScenarioError", m.py().get_type::<errors::ScenarioError>())?;
-    m.add("CheckpointError", m.py().get_type::<errors::CheckpointError>())?;
-    m.add("ExperimentError", m.py().get_type::<errors::ExperimentError>())?;
+    m.add(
+        "CheckpointError",
+        m.py().get_type::<errors::CheckpointError>(),
+    )?;
+    m.add(
+        "ExperimentError",
+        m.py().get_type::<errors::ExperimentError>(),
+    )?;
     m.add("__version__", shopfloor_core::VERSION)?;
     m.add("bundled_scenarios", bundled_scenarios())?;
     Ok(())
