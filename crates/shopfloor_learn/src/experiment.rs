@@ -76,15 +76,21 @@ impl Experiment {
 
     /// Parses and validates experiment text.
     pub fn from_ron_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let e: Experiment = ron::Options::default()
-            .from_str(text)
-            .map_err(|e| ConfigError::Parse {
-                origin: origin.to_string(),
-                line: e.span.start.line,
-                col: e.span.start.col,
-                message: e.code.to_string(),
-            })?;
-        let mut issues: Vec<String> = e.train.issues().into_iter().map(|i| format!("train.{i}")).collect();
+        let e: Experiment =
+            ron::Options::default()
+                .from_str(text)
+                .map_err(|e| ConfigError::Parse {
+                    origin: origin.to_string(),
+                    line: e.span.start.line,
+                    col: e.span.start.col,
+                    message: e.code.to_string(),
+                })?;
+        let mut issues: Vec<String> = e
+            .train
+            .issues()
+            .into_iter()
+            .map(|i| format!("train.{i}"))
+            .collect();
         if e.seeds.is_empty() {
             issues.push("seeds: give at least one".into());
         }
@@ -140,8 +146,13 @@ pub struct ArmResult {
     pub arm: Arm,
     /// Success rate during training, mean over seeds (paper Table 2).
     pub training_success_rate: f64,
+    /// Student-t 95% interval of the training success rate across seeds (the mean itself
+    /// with one seed).
+    pub training_success_ci: (f64, f64),
     /// Global reward average during training, mean over seeds (paper Table 2).
     pub global_reward_average: f64,
+    /// Student-t 95% interval of the global reward average across seeds.
+    pub global_reward_ci: (f64, f64),
     /// Greedy evaluation successes / episodes after training, pooled over seeds.
     pub eval_success_rate: Option<f64>,
     /// Pooled greedy successes.
@@ -189,6 +200,7 @@ impl ExperimentReport {
             "Env steps",
             "Updates",
         ]);
+        let seeds = self.seeds.len();
         for a in &self.arms {
             let greedy = match (a.eval_success_rate, a.eval_success_ci) {
                 (Some(r), Some((lo, hi))) => format!(
@@ -203,8 +215,14 @@ impl ExperimentReport {
             };
             t.row([
                 a.arm.label.clone(),
-                format!("{:.1}", a.training_success_rate * 100.0),
-                format!("{:.2}", a.global_reward_average),
+                with_ci(
+                    a.training_success_rate,
+                    a.training_success_ci,
+                    100.0,
+                    1,
+                    seeds,
+                ),
+                with_ci(a.global_reward_average, a.global_reward_ci, 1.0, 2, seeds),
                 greedy,
                 a.eval_mean_reward.map_or("-".into(), |r| format!("{r:.2}")),
                 a.env_steps.to_string(),
@@ -213,14 +231,30 @@ impl ExperimentReport {
         }
         format!(
             "# {} on {} (seeds {:?})\n\nSuccess rate and global reward average are over all training \
-             episodes (exploration included), as in the paper's Table 2; greedy success is over {} \
-             evaluation episodes per seed after training.\n\n{}\n",
+             episodes (exploration included), as in the paper's Table 2, as the mean over seeds with \
+             its Student-t 95% interval across seeds when there are several; greedy success is over \
+             {} evaluation episodes per seed after training.\n\n{}\n",
             self.name,
             self.scenario.0,
             self.seeds,
             self.train.eval.final_episodes,
             t.to_markdown()
         )
+    }
+}
+
+/// `value` (scaled), with `[lo, hi]` across seeds when there are several.
+fn with_ci(value: f64, (lo, hi): (f64, f64), scale: f64, digits: usize, seeds: usize) -> String {
+    if seeds > 1 {
+        format!(
+            "{:.d$} [{:.d$}, {:.d$}]",
+            value * scale,
+            lo * scale,
+            hi * scale,
+            d = digits
+        )
+    } else {
+        format!("{:.d$}", value * scale, d = digits)
     }
 }
 
@@ -240,11 +274,53 @@ pub enum ExperimentError {
     /// An output file could not be written.
     #[error("{0}")]
     Output(String),
+    /// `run_cell` was given an index past the last cell.
+    #[error("cell {index} does not exist: the experiment has {count} cells (0..{count})")]
+    NoCell {
+        /// The index asked for.
+        index: usize,
+        /// How many cells there are.
+        count: usize,
+    },
+    /// `collect_experiment` found cells without a finished run.
+    #[error("{}", missing_message(out, cells))]
+    Missing {
+        /// The experiment's output folder.
+        out: PathBuf,
+        /// The cells without a finished run.
+        cells: Vec<Cell>,
+    },
+}
+
+fn missing_message(out: &Path, cells: &[Cell]) -> String {
+    let list: Vec<String> = cells
+        .iter()
+        .map(|c| {
+            format!(
+                "cell {} ({} seed {}: {})",
+                c.index,
+                c.label,
+                c.seed,
+                out.join(&c.dir_name).display()
+            )
+        })
+        .collect();
+    format!(
+        "{} of the experiment's runs have not finished: {}",
+        cells.len(),
+        list.join(", ")
+    )
 }
 
 fn slug(s: &str) -> String {
     s.chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '-' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '-'
+            }
+        })
         .collect::<String>()
         .split('-')
         .filter(|p| !p.is_empty())
@@ -272,6 +348,108 @@ fn read_rewards(dir: &Path) -> Result<Vec<f64>, String> {
         .collect()
 }
 
+/// One (arm, seed) run of an experiment: the unit a cluster job array runs per task.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Cell {
+    /// Position in [`Experiment::cells`] (arm-major: arm `a`, seed `s` is `a * seeds + s`).
+    pub index: usize,
+    /// Index of the arm in the file.
+    pub arm: usize,
+    /// The arm's label.
+    pub label: String,
+    /// The training seed.
+    pub seed: u64,
+    /// The run folder's name under the experiment's output folder (`late-fusion-ddqn-s0`).
+    pub dir_name: String,
+}
+
+impl Experiment {
+    /// Every arm × seed run, arm-major, in the order the report lists them.
+    pub fn cells(&self) -> Vec<Cell> {
+        self.arms
+            .iter()
+            .enumerate()
+            .flat_map(|(a, arm)| self.seeds.iter().map(move |&seed| (a, arm, seed)))
+            .enumerate()
+            .map(|(index, (arm, a, seed))| Cell {
+                index,
+                arm,
+                label: a.label.clone(),
+                seed,
+                dir_name: format!("{}-s{seed}", slug(&a.label)),
+            })
+            .collect()
+    }
+}
+
+/// Trains (or reuses) one run; an unfinished run folder is resumed.
+fn run_cell_in(
+    exp: &Experiment,
+    cell: &Cell,
+    scenario: &Scenario,
+    plugins: &PluginSet,
+    registry: &FusionRegistry,
+    out: &Path,
+    progress: bool,
+) -> Result<RunResult, ExperimentError> {
+    let arm = &exp.arms[cell.arm];
+    let seed = cell.seed;
+    let cfg = exp.run_config(arm, seed);
+    let dir = out.join(&cell.dir_name);
+    let summary = match finished_run(&dir, &cfg) {
+        Some(s) => {
+            tracing::info!(
+                "{}: reusing the finished run in {}",
+                arm.label,
+                dir.display()
+            );
+            s
+        }
+        None => {
+            let opts = TrainOptions {
+                out_dir: dir.clone(),
+                resume: dir.join(checkpoint::CHECKPOINT_FILE).exists(),
+                progress,
+                label: format!("{} s{seed}", arm.label),
+                interrupt_at: None,
+            };
+            train(scenario, plugins, &cfg, registry, &opts).map_err(|source| {
+                ExperimentError::Run {
+                    label: arm.label.clone(),
+                    seed,
+                    source,
+                }
+            })?
+        }
+    };
+    Ok(RunResult {
+        label: arm.label.clone(),
+        seed,
+        dir,
+        summary,
+    })
+}
+
+/// Trains (or reuses) only run `index` of [`Experiment::cells`] into `out/<cell dir_name>`:
+/// what one task of a cluster job array does. [`collect_experiment`] builds the report once
+/// every cell has finished.
+pub fn run_cell(
+    exp: &Experiment,
+    index: usize,
+    scenario: &Scenario,
+    plugins: &PluginSet,
+    registry: &FusionRegistry,
+    out: &Path,
+    progress: bool,
+) -> Result<RunResult, ExperimentError> {
+    let cells = exp.cells();
+    let cell = cells.get(index).ok_or(ExperimentError::NoCell {
+        index,
+        count: cells.len(),
+    })?;
+    run_cell_in(exp, cell, scenario, plugins, registry, out, progress)
+}
+
 /// Runs (or reuses) every arm × seed under `out` and writes `NAME.md`, `NAME.json` and
 /// `NAME_learning_curves.png` there.
 pub fn run_experiment(
@@ -282,62 +460,79 @@ pub fn run_experiment(
     out: &Path,
     progress: bool,
 ) -> Result<ExperimentReport, ExperimentError> {
-    let jobs: Vec<(usize, u64)> = (0..exp.arms.len())
-        .flat_map(|a| exp.seeds.iter().map(move |&s| (a, s)))
-        .collect();
-    let run_one = |&(a, seed): &(usize, u64)| -> Result<RunResult, ExperimentError> {
-        let arm = &exp.arms[a];
-        let cfg = exp.run_config(arm, seed);
-        let dir = out.join(format!("{}-s{seed}", slug(&arm.label)));
-        let summary = match finished_run(&dir, &cfg) {
-            Some(s) => {
-                tracing::info!("{}: reusing the finished run in {}", arm.label, dir.display());
-                s
-            }
-            None => {
-                let opts = TrainOptions {
-                    out_dir: dir.clone(),
-                    resume: dir.join(checkpoint::CHECKPOINT_FILE).exists(),
-                    progress: progress && exp.jobs == 1,
-                    label: format!("{} s{seed}", arm.label),
-                    interrupt_at: None,
-                };
-                train(scenario, plugins, &cfg, registry, &opts).map_err(|source| ExperimentError::Run {
-                    label: arm.label.clone(),
-                    seed,
-                    source,
-                })?
-            }
-        };
-        Ok(RunResult {
-            label: arm.label.clone(),
-            seed,
-            dir,
-            summary,
-        })
-    };
-    let results: Vec<Result<RunResult, ExperimentError>> = if exp.jobs > 1 && jobs.len() > 1 {
+    let cells = exp.cells();
+    let progress = progress && exp.jobs == 1;
+    let run_one = |c: &Cell| run_cell_in(exp, c, scenario, plugins, registry, out, progress);
+    let results: Vec<Result<RunResult, ExperimentError>> = if exp.jobs > 1 && cells.len() > 1 {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(exp.jobs)
             .build()
             .map_err(|e| ExperimentError::Output(format!("cannot start {} jobs: {e}", exp.jobs)))?;
         use rayon::prelude::*;
-        pool.install(|| jobs.par_iter().map(run_one).collect())
+        pool.install(|| cells.par_iter().map(run_one).collect())
     } else {
-        jobs.iter().map(run_one).collect()
+        cells.iter().map(run_one).collect()
     };
     let mut runs = Vec::with_capacity(results.len());
     for r in results {
         runs.push(r?);
     }
+    write_report(exp, scenario, runs, out)
+}
 
+/// Builds the report of an experiment whose runs were trained elsewhere (one cluster task per
+/// cell, [`run_cell`]) from their run folders under `out`, and writes `NAME.md`, `NAME.json`
+/// and `NAME_learning_curves.png` there, as [`run_experiment`] would have. Trains nothing: a
+/// cell without a finished run (same config, full budget) is an error that lists them all.
+pub fn collect_experiment(
+    exp: &Experiment,
+    scenario: &Scenario,
+    out: &Path,
+) -> Result<ExperimentReport, ExperimentError> {
+    let mut runs = Vec::new();
+    let mut missing = Vec::new();
+    for cell in exp.cells() {
+        let arm = &exp.arms[cell.arm];
+        let dir = out.join(&cell.dir_name);
+        match finished_run(&dir, &exp.run_config(arm, cell.seed)) {
+            Some(summary) => runs.push(RunResult {
+                label: cell.label.clone(),
+                seed: cell.seed,
+                dir,
+                summary,
+            }),
+            None => missing.push(cell),
+        }
+    }
+    if !missing.is_empty() {
+        return Err(ExperimentError::Missing {
+            out: out.to_path_buf(),
+            cells: missing,
+        });
+    }
+    write_report(exp, scenario, runs, out)
+}
+
+fn write_report(
+    exp: &Experiment,
+    scenario: &Scenario,
+    runs: Vec<RunResult>,
+    out: &Path,
+) -> Result<ExperimentReport, ExperimentError> {
     let arms: Vec<ArmResult> = exp
         .arms
         .iter()
         .map(|arm| {
-            let rs: Vec<RunResult> = runs.iter().filter(|r| r.label == arm.label).cloned().collect();
+            let rs: Vec<RunResult> = runs
+                .iter()
+                .filter(|r| r.label == arm.label)
+                .cloned()
+                .collect();
             let n = rs.len().max(1) as f64;
-            let evals: Vec<&EvalSummary> = rs.iter().filter_map(|r| r.summary.final_eval.as_ref()).collect();
+            let evals: Vec<&EvalSummary> = rs
+                .iter()
+                .filter_map(|r| r.summary.final_eval.as_ref())
+                .collect();
             let (succ, eps) = evals
                 .iter()
                 .fold((0, 0), |(s, e), x| (s + x.successes, e + x.episodes));
@@ -345,16 +540,31 @@ pub fn run_experiment(
                 let w = shopfloor_report::stats::wilson(succ, eps);
                 (w.lo, w.hi)
             });
+            let over_seeds = |f: fn(&TrainSummary) -> f64| {
+                let i = mean_interval(&rs.iter().map(|r| f(&r.summary)).collect::<Vec<_>>());
+                (i.lo, i.hi)
+            };
             ArmResult {
                 arm: arm.clone(),
-                training_success_rate: rs.iter().map(|r| r.summary.training_success_rate).sum::<f64>() / n,
-                global_reward_average: rs.iter().map(|r| r.summary.training_mean_reward).sum::<f64>() / n,
+                training_success_rate: rs
+                    .iter()
+                    .map(|r| r.summary.training_success_rate)
+                    .sum::<f64>()
+                    / n,
+                training_success_ci: over_seeds(|s| s.training_success_rate),
+                global_reward_average: rs
+                    .iter()
+                    .map(|r| r.summary.training_mean_reward)
+                    .sum::<f64>()
+                    / n,
+                global_reward_ci: over_seeds(|s| s.training_mean_reward),
                 eval_success_rate: (eps > 0).then(|| succ as f64 / eps as f64),
                 eval_successes: succ,
                 eval_episodes: eps,
                 eval_success_ci: ci,
-                eval_mean_reward: (!evals.is_empty())
-                    .then(|| mean_interval(&evals.iter().map(|e| e.mean_reward).collect::<Vec<_>>()).value),
+                eval_mean_reward: (!evals.is_empty()).then(|| {
+                    mean_interval(&evals.iter().map(|e| e.mean_reward).collect::<Vec<_>>()).value
+                }),
                 env_steps: exp.train.total_steps,
                 updates: rs.iter().map(|r| r.summary.updates as f64).sum::<f64>() / n,
                 wall_seconds: rs.iter().map(|r| r.summary.wall_seconds).sum::<f64>() / n,
@@ -383,7 +593,10 @@ pub fn run_experiment(
         .iter()
         .filter_map(|a| {
             let r = a.runs.first()?;
-            Some((format!("{} (seed {})", a.arm.label, r.seed), r.summary.episode_rewards.clone()))
+            Some((
+                format!("{} (seed {})", a.arm.label, r.seed),
+                r.summary.episode_rewards.clone(),
+            ))
         })
         .collect();
     let png = out.join(format!("{}_learning_curves.png", exp.name));
@@ -416,7 +629,35 @@ mod tests {
         )
         .unwrap_err()
         .to_string();
-        assert!(err.contains("seeds") && err.contains("arms[1].label"), "{err}");
+        assert!(
+            err.contains("seeds") && err.contains("arms[1].label"),
+            "{err}"
+        );
         assert_eq!(slug("Late Fusion DDQN"), "late-fusion-ddqn");
+    }
+
+    #[test]
+    fn cells_are_arm_major() {
+        let e = Experiment::from_ron_str(
+            "(name: \"t\", scenario: \"corridor\", seeds: [5, 7], arms: [(label: \"Late\", fusion: \"late\"), (label: \"Pure DQN\", fusion: \"pure\", algo: Dqn)])",
+            "t.ron",
+        )
+        .unwrap();
+        let cells = e.cells();
+        let got: Vec<(usize, usize, u64, &str)> = cells
+            .iter()
+            .map(|c| (c.index, c.arm, c.seed, c.dir_name.as_str()))
+            .collect();
+        assert_eq!(
+            got,
+            [
+                (0, 0, 5, "late-s5"),
+                (1, 0, 7, "late-s7"),
+                (2, 1, 5, "pure-dqn-s5"),
+                (3, 1, 7, "pure-dqn-s7")
+            ]
+        );
+        assert_eq!(with_ci(0.5, (0.25, 0.75), 100.0, 1, 2), "50.0 [25.0, 75.0]");
+        assert_eq!(with_ci(0.5, (0.5, 0.5), 100.0, 1, 1), "50.0");
     }
 }
