@@ -110,8 +110,8 @@ fi
 host=$(hostname -s)
 cpus=$(nproc)
 mem=$(awk '/MemTotal/ { printf "%d", $2 / 1024 * 0.9 }' /proc/meminfo)
-# MinJobAge=0 keeps finished jobs' records (status reads them) and makes `sbatch --wait` poll
-# every 2 s instead of backing off to 32 s. Private ports keep clear of a system Slurm.
+# MinJobAge=2 (the least slurmctld takes) makes `sbatch --wait` poll every 2 s instead of
+# backing off to 32 s. Private ports keep clear of a system Slurm.
 cat >"$etc/slurm.conf" <<EOF
 ClusterName=shopfloor-live
 SlurmctldHost=$host
@@ -134,7 +134,7 @@ SchedulerType=sched/builtin
 SelectType=select/cons_tres
 SelectTypeParameters=CR_Core
 ReturnToService=2
-MinJobAge=0
+MinJobAge=2
 NodeName=$host CPUs=$cpus RealMemory=$mem State=UNKNOWN
 PartitionName=debug Nodes=$host Default=YES MaxTime=INFINITE State=UP
 EOF
@@ -201,10 +201,10 @@ phase "eval: compare merged with local"
 
 echo "== evaluation: speed-up of a 2-task array over 1 task (1 CPU each)"
 cat >"$work/speed.ron" <<'EOF'
-// The speed-up workload: scripted episodes on the factory floor.
+// The speed-up workload: 64 scripted episodes on the factory floor.
 (
     name: "slurm_speed",
-    seeds: Range(start: 0, end: 8),
+    seeds: Range(start: 0, end: 64),
     arms: [(name: "scripted", scenario: "factory", policy: "scripted")],
     plots: (trajectories: 0),
 )
