@@ -93,6 +93,7 @@ cleanup() {
 # A previous run that was killed may have left its daemons behind.
 stop_daemons
 trap cleanup EXIT
+trap "exit 130" INT TERM
 rm -rf "$work"
 mkdir -p "$etc" "$run" "$work/state" "$work/spool" "$work/log"
 
