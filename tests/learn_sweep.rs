@@ -8,7 +8,9 @@ use std::path::Path;
 use shopfloor_core::PluginSet;
 use shopfloor_core::scenario::Scenario;
 use shopfloor_learn::FusionRegistry;
-use shopfloor_learn::experiment::{Experiment, ExperimentError, collect_experiment, run_cell, run_experiment};
+use shopfloor_learn::experiment::{
+    Experiment, ExperimentError, collect_experiment, run_cell, run_experiment,
+};
 
 const SWEEP: &str = r#"(
     name: "sweep",
@@ -54,7 +56,10 @@ fn cells_run_apart_and_collected_equal_one_run() {
     // Out of order, as array tasks finish; the last cell is still missing.
     for i in [2, 0, 1] {
         let run = run_cell(&exp, i, &scenario, &plugins, &registry, split.path(), false).unwrap();
-        assert_eq!((run.label.as_str(), run.seed), (cells[i].label.as_str(), cells[i].seed));
+        assert_eq!(
+            (run.label.as_str(), run.seed),
+            (cells[i].label.as_str(), cells[i].seed)
+        );
         assert_eq!(run.dir, split.path().join(&cells[i].dir_name));
     }
     match collect_experiment(&exp, &scenario, split.path()) {
@@ -75,13 +80,22 @@ fn cells_run_apart_and_collected_equal_one_run() {
     }
     for c in &cells {
         for f in ["checkpoint.safetensors", "episodes.csv", "eval.csv"] {
-            same_bytes(&whole.path().join(&c.dir_name).join(f), &split.path().join(&c.dir_name).join(f));
+            same_bytes(
+                &whole.path().join(&c.dir_name).join(f),
+                &split.path().join(&c.dir_name).join(f),
+            );
         }
     }
     // Two seeds: Table 2 shows the across-seed interval.
     let arm = &collected.arms[0];
-    assert!(arm.training_success_ci.0 <= arm.training_success_rate && arm.training_success_rate <= arm.training_success_ci.1);
-    assert!(arm.global_reward_ci.0 <= arm.global_reward_average && arm.global_reward_average <= arm.global_reward_ci.1);
+    assert!(
+        arm.training_success_ci.0 <= arm.training_success_rate
+            && arm.training_success_rate <= arm.training_success_ci.1
+    );
+    assert!(
+        arm.global_reward_ci.0 <= arm.global_reward_average
+            && arm.global_reward_average <= arm.global_reward_ci.1
+    );
     assert!(collected.to_markdown().contains(&format!(
         "{:.2} [{:.2}, {:.2}]",
         arm.global_reward_average, arm.global_reward_ci.0, arm.global_reward_ci.1
@@ -93,6 +107,9 @@ fn a_cell_past_the_end_is_an_error() {
     let (exp, scenario, plugins, registry) = setup();
     let dir = tempfile::tempdir().unwrap();
     let err = run_cell(&exp, 4, &scenario, &plugins, &registry, dir.path(), false).unwrap_err();
-    assert!(matches!(err, ExperimentError::NoCell { index: 4, count: 4 }), "{err}");
+    assert!(
+        matches!(err, ExperimentError::NoCell { index: 4, count: 4 }),
+        "{err}"
+    );
     assert!(err.to_string().contains("4 cells"), "{err}");
 }

@@ -69,12 +69,20 @@ impl Fake {
             ], plots: (trajectories: 0))"#,
         )
         .unwrap();
-        Fake { _tmp: tmp, root, bin }
+        Fake {
+            _tmp: tmp,
+            root,
+            bin,
+        }
     }
 
     fn helper(&self, args: &[&str], fail: Option<&str>) -> Output {
         let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("deploy/slurm/shopfloor-slurm");
-        let path = format!("{}:{}", self.bin.display(), std::env::var("PATH").unwrap_or_default());
+        let path = format!(
+            "{}:{}",
+            self.bin.display(),
+            std::env::var("PATH").unwrap_or_default()
+        );
         let mut cmd = Command::new("bash");
         cmd.arg(script)
             .args(args)
@@ -92,7 +100,11 @@ impl Fake {
 }
 
 fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
 }
 
 #[test]
@@ -101,7 +113,10 @@ fn a_failed_shard_is_reported_resubmitted_alone_and_the_merge_equals_one_run() {
     let out = f.root.join("array");
     let out_s = out.to_str().unwrap();
     let o = f.helper(
-        &["submit", "eval", "tiny.ron", "--shards", "4", "--cpus", "1", "--out", "array", "--wait"],
+        &[
+            "submit", "eval", "tiny.ron", "--shards", "4", "--cpus", "1", "--out", "array",
+            "--wait",
+        ],
         Some("1,3"),
     );
     let t = text(&o);
@@ -111,11 +126,19 @@ fn a_failed_shard_is_reported_resubmitted_alone_and_the_merge_equals_one_run() {
         assert!(t.contains(&log), "{t}");
     }
     assert!(t.contains("2 of 4 done, 2 failed"), "{t}");
-    assert!(std::fs::read_to_string(out.join("logs/shard-1.out")).unwrap().contains("fails on purpose"));
+    assert!(
+        std::fs::read_to_string(out.join("logs/shard-1.out"))
+            .unwrap()
+            .contains("fails on purpose")
+    );
 
     let o = f.helper(&["collect", "array", "--no-plots"], None);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
-    assert!(text(&o).contains("nothing collected") && !out.join("merged").exists(), "{}", text(&o));
+    assert!(
+        text(&o).contains("nothing collected") && !out.join("merged").exists(),
+        "{}",
+        text(&o)
+    );
 
     let o = f.helper(&["resubmit", "array", "--wait"], None);
     assert!(o.status.success(), "{}", text(&o));
@@ -124,9 +147,17 @@ fn a_failed_shard_is_reported_resubmitted_alone_and_the_merge_equals_one_run() {
     assert_eq!(arrays, "0-3\n1,3\n");
 
     let o = f.helper(&["status", "array"], None);
-    assert!(o.status.success() && text(&o).contains("4 of 4 done, 0 failed"), "{}", text(&o));
+    assert!(
+        o.status.success() && text(&o).contains("4 of 4 done, 0 failed"),
+        "{}",
+        text(&o)
+    );
     let o = f.helper(&["resubmit", "array"], None);
-    assert!(o.status.success() && text(&o).contains("nothing to resubmit"), "{}", text(&o));
+    assert!(
+        o.status.success() && text(&o).contains("nothing to resubmit"),
+        "{}",
+        text(&o)
+    );
 
     let o = f.helper(&["collect", "array", "--no-plots"], None);
     assert!(o.status.success(), "{}", text(&o));
@@ -140,8 +171,14 @@ fn a_failed_shard_is_reported_resubmitted_alone_and_the_merge_equals_one_run() {
         .unwrap();
     assert!(o.status.success(), "{}", text(&o));
     for file in ["episodes.csv", "summary.json", "failures.csv"] {
-        let (a, b) = (std::fs::read(local.join(file)).unwrap(), std::fs::read(out.join("merged").join(file)).unwrap());
-        assert!(a == b, "{file} differs between the local run and the merged array");
+        let (a, b) = (
+            std::fs::read(local.join(file)).unwrap(),
+            std::fs::read(out.join("merged").join(file)).unwrap(),
+        );
+        assert!(
+            a == b,
+            "{file} differs between the local run and the merged array"
+        );
     }
 }
 
@@ -151,16 +188,39 @@ fn bad_submissions_are_refused_with_a_reason() {
     let o = f.helper(&["submit", "eval", "tiny.ron", "--out", "x"], None);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("--shards N"), "{}", text(&o));
-    let o = f.helper(&["submit", "eval", "missing.ron", "--shards", "2", "--out", "x"], None);
+    let o = f.helper(
+        &[
+            "submit",
+            "eval",
+            "missing.ron",
+            "--shards",
+            "2",
+            "--out",
+            "x",
+        ],
+        None,
+    );
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("missing.ron not found"), "{}", text(&o));
     let o = f.helper(&["status", "nowhere"], None);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("slurm.env not found"), "{}", text(&o));
 
-    let o = f.helper(&["submit", "eval", "tiny.ron", "--shards", "2", "--out", "y", "--wait"], None);
+    let o = f.helper(
+        &[
+            "submit", "eval", "tiny.ron", "--shards", "2", "--out", "y", "--wait",
+        ],
+        None,
+    );
     assert!(o.status.success(), "{}", text(&o));
-    let o = f.helper(&["submit", "eval", "tiny.ron", "--shards", "2", "--out", "y"], None);
+    let o = f.helper(
+        &["submit", "eval", "tiny.ron", "--shards", "2", "--out", "y"],
+        None,
+    );
     assert_eq!(o.status.code(), Some(2));
-    assert!(text(&o).contains("already holds a submission"), "{}", text(&o));
+    assert!(
+        text(&o).contains("already holds a submission"),
+        "{}",
+        text(&o)
+    );
 }

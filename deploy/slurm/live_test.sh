@@ -224,6 +224,7 @@ done
 "$helper" collect "$work/speed-2" --no-plots >/dev/null
 "$helper" collect "$work/speed-1" --no-plots >/dev/null
 cmp_files "$work/speed-1/merged" "$work/speed-2/merged" episodes.csv summary.json
+echo "load average while measuring: $(cut -d' ' -f1-3 /proc/loadavg) on $(nproc) CPUs"
 echo "speed-up of 2 tasks over 1: $(awk -v a="${wall[1]}" -v b="${wall[2]}" 'BEGIN { printf "%.2f", a / b }') (submission to return), $(awk -v a="$(makespan "$work/speed-1")" -v b="$(makespan "$work/speed-2")" 'BEGIN { printf "%.2f", a / b }') (task makespan)"
 phase "eval: 1-task and 2-task arrays (speed-up)"
 

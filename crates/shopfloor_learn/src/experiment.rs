@@ -146,8 +146,8 @@ pub struct ArmResult {
     pub arm: Arm,
     /// Success rate during training, mean over seeds (paper Table 2).
     pub training_success_rate: f64,
-    /// Student-t 95% interval of the training success rate across seeds (the mean itself
-    /// with one seed).
+    /// Student-t 95% interval of the training success rate across seeds, clipped to [0, 1]
+    /// (the mean itself with one seed).
     pub training_success_ci: (f64, f64),
     /// Global reward average during training, mean over seeds (paper Table 2).
     pub global_reward_average: f64,
@@ -269,7 +269,7 @@ pub enum ExperimentError {
         /// The seed.
         seed: u64,
         /// The cause.
-        source: TrainError,
+        source: Box<TrainError>,
     },
     /// An output file could not be written.
     #[error("{0}")]
@@ -417,7 +417,7 @@ fn run_cell_in(
                 ExperimentError::Run {
                     label: arm.label.clone(),
                     seed,
-                    source,
+                    source: Box::new(source),
                 }
             })?
         }
@@ -551,7 +551,11 @@ fn write_report(
                     .map(|r| r.summary.training_success_rate)
                     .sum::<f64>()
                     / n,
-                training_success_ci: over_seeds(|s| s.training_success_rate),
+                // A rate's t interval can leave [0, 1] with few seeds; the rate cannot.
+                training_success_ci: {
+                    let (lo, hi) = over_seeds(|s| s.training_success_rate);
+                    (lo.max(0.0), hi.min(1.0))
+                },
                 global_reward_average: rs
                     .iter()
                     .map(|r| r.summary.training_mean_reward)
