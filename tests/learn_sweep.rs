@@ -1,7 +1,7 @@
 //! A learning experiment run cell by cell (as the tasks of a cluster job array do) and then
 //! collected gives the same Table 2, learning-curve plot and checkpoints, byte for byte, as
 //! the whole experiment run in one process; collecting before every cell has finished names the
-//! missing cells and writes nothing.
+//! missing cells and writes nothing; the CLI lists the cells and refuses a cell past the end.
 
 use std::path::Path;
 
@@ -112,4 +112,42 @@ fn a_cell_past_the_end_is_an_error() {
         "{err}"
     );
     assert!(err.to_string().contains("4 cells"), "{err}");
+}
+
+#[test]
+fn the_cli_lists_cells_and_refuses_bad_cells_and_early_collects() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("sweep.ron");
+    std::fs::write(&file, SWEEP).unwrap();
+    let shopfloor = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_shopfloor"))
+            .arg("experiment")
+            .arg(&file)
+            .args(args)
+            .arg("--out")
+            .arg(dir.path().join("out"))
+            .env("SHOPFLOOR_NO_PROGRESS", "1")
+            .output()
+            .unwrap()
+    };
+    let o = shopfloor(&["--list"]);
+    assert!(o.status.success());
+    assert_eq!(
+        String::from_utf8_lossy(&o.stdout),
+        "0\tlate-ddqn-s0\tLate DDQN\t0\n1\tlate-ddqn-s1\tLate DDQN\t1\n\
+         2\tlate-dqn-s0\tLate DQN\t0\n3\tlate-dqn-s1\tLate DQN\t1\n"
+    );
+    let o = shopfloor(&["--cell", "4"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr)
+            .contains("cell 4 does not exist: the experiment has 4 cells")
+    );
+    let o = shopfloor(&["--collect"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("4 of the experiment's runs have not finished: cell 0 (Late DDQN seed 0"),
+        "{err}"
+    );
 }
