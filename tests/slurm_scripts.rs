@@ -1,7 +1,7 @@
 //! The Slurm deployment scripts (`deploy/slurm/shopfloor-slurm` and its job scripts) against a
 //! stand-in `sbatch` that runs the array's tasks one after the other with the variables Slurm
-//! sets, so the failed-shard report, resubmission of only the failed shards and the merge are
-//! checked wherever `cargo test` runs. `deploy/slurm/live_test.sh` runs the same flow on a real
+//! sets, so the failed-shard report, resubmission of only the failed shards and the merge (of an
+//! evaluation and of a training sweep) are checked wherever `cargo test` runs. `deploy/slurm/live_test.sh` runs the same flow on a real
 //! Slurm.
 #![cfg(unix)]
 
@@ -223,4 +223,48 @@ fn bad_submissions_are_refused_with_a_reason() {
         "{}",
         text(&o)
     );
+}
+
+#[test]
+fn a_training_sweep_runs_one_task_per_cell_and_collects_table_2() {
+    let f = Fake::new();
+    std::fs::write(
+        f.root.join("sweep.ron"),
+        r#"(name: "sweep", scenario: "corridor", seeds: [0, 1], arms: [(label: "Late DDQN", fusion: "late")],
+            train: (total_steps: 120, network: (hidden: 16, vector_hidden: 8), learning_starts: 40,
+                    train_freq: 2, replay_capacity: 500, target_update: Hard(period: 20),
+                    exploration: (start: 1.0, end: 0.1, decay_steps: 100, shape: Linear),
+                    eval: (every_steps: 0, episodes: 1, seed: 77, final_episodes: 2), checkpoint_every: 60))"#,
+    )
+    .unwrap();
+    let o = f.helper(
+        &["submit", "train", "sweep.ron", "--out", "sweep", "--wait"],
+        Some("1"),
+    );
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    assert!(t.contains("submitted job array 101: 2 train tasks"), "{t}");
+    assert!(
+        t.contains("shard 1 (Late DDQN seed 1): FAILED (exit code 3), log "),
+        "{t}"
+    );
+    assert!(
+        f.root
+            .join("sweep/late-ddqn-s0/checkpoint.safetensors")
+            .exists()
+    );
+
+    let o = f.helper(&["resubmit", "sweep", "--wait"], None);
+    assert!(
+        o.status.success() && text(&o).contains("resubmitted tasks 1 "),
+        "{}",
+        text(&o)
+    );
+    let o = f.helper(&["collect", "sweep"], None);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("| Late DDQN "), "{t}");
+    for file in ["sweep.md", "sweep.json", "sweep_learning_curves.png"] {
+        assert!(f.root.join("sweep").join(file).exists(), "{file} missing");
+    }
 }
