@@ -5,15 +5,21 @@ a detector checkpoint that is not there is a clear error."""
 from __future__ import annotations
 
 import json
+import pathlib
 
 import pytest
 
 import shopfloor
 from shopfloor._overrides import overrides_json
 
-# The arbiter (crates/shopfloor_safety) is built by another branch; until it is in the standard
-# plugins the `safety` section is parsed but nothing reads it.
-needs_arbiter = pytest.mark.skip(reason="the safety arbiter (crates/shopfloor_safety) is not on main yet")
+# The arbiter (crates/shopfloor_safety/src/arbiter.rs) comes from another branch; before it is
+# merged the `safety` section is parsed but nothing reads it. Once the file is in the checkout
+# these tests run (and must pass).
+REPO = pathlib.Path(__file__).resolve().parents[2]
+needs_arbiter = pytest.mark.skipif(
+    not (REPO / "crates" / "shopfloor_safety" / "src" / "arbiter.rs").exists(),
+    reason="the safety arbiter (crates/shopfloor_safety) is not in this checkout yet",
+)
 
 PEOPLE = {"people__count": 6}
 
