@@ -8,6 +8,7 @@
 mod commands;
 pub mod plugins;
 pub mod policies;
+pub mod safety;
 
 use std::process::ExitCode;
 

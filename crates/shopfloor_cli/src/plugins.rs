@@ -7,5 +7,6 @@ use shopfloor_core::PluginSet;
 pub fn standard_plugins() -> PluginSet {
     PluginSet::new()
         .with(shopfloor_sensors::SensorsPlugin)
+        .with(shopfloor_safety::SafetyPlugin)
         .with(shopfloor_social_force::SocialForcePlugin::default())
 }

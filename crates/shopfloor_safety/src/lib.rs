@@ -1,1 +1,44 @@
-//! placeholder
+//! # shopfloor_safety
+//!
+//! The person detector and the safety arbiter (paper sections 5 and 6.3, Table 3).
+//!
+//! - [`arbiter`]: [`SafetyPlugin`], the arbiter in `SimSystems::Arbitrate`: it asks a
+//!   [`Detector`] for the probability that a person is near in the current camera frame,
+//!   brakes (zero command) above `safety.threshold` and releases below
+//!   `safety.release_threshold` (hysteresis), and records interventions, false brakes and
+//!   braking time into the episode metrics;
+//! - [`detector`]: the [`Detector`] trait, the ground-truth [`OracleDetector`] and the learned
+//!   [`CnnDetector`] (a checkpoint, loaded once per process and shared);
+//! - [`input`]: a camera frame as the detector reads it (`4 x H x W`: RGB and depth / range);
+//! - [`model`]: the detector networks in candle (a small CNN and a ResNet-style option);
+//! - [`checkpoint`]: the detector checkpoint (safetensors) and its JSON sidecar;
+//! - [`dataset`]: labelled RGB-D frames rendered from the simulator, in safetensors shards
+//!   with a manifest; [`train`]: supervised training with curves and test metrics.
+//!
+//! ```
+//! use shopfloor_core::prelude::*;
+//! use shopfloor_core::scenario::SafetyMode;
+//!
+//! let mut scenario = Scenario::bundled("factory_people").unwrap();
+//! scenario.safety.mode = SafetyMode::Oracle;
+//! let mut sim = SimBuilder::new(scenario);
+//! sim.add_plugin(shopfloor_sensors::SensorsPlugin);
+//! sim.add_plugin(shopfloor_safety::SafetyPlugin);
+//! let mut env = sim.build().unwrap();
+//! env.reset(Some(1));
+//! env.step(0).unwrap();
+//! assert!(env.info().metrics.contains_key("safety.interventions"));
+//! ```
+
+pub mod arbiter;
+pub mod checkpoint;
+pub mod dataset;
+pub mod detector;
+mod error;
+pub mod input;
+pub mod model;
+pub mod train;
+
+pub use arbiter::{Arbiter, SafetyPlugin, SafetyState};
+pub use detector::{CnnDetector, Detector, OracleDetector};
+pub use error::SafetyError;

@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+mod detector;
 mod eval;
 mod experiment;
 mod merge;
@@ -27,6 +28,8 @@ pub enum Command {
     Train(train::TrainArgs),
     /// Train every arm of a learning experiment and print the paper's Table 2.
     Experiment(experiment::ExperimentArgs),
+    /// The person detector: render a dataset, train, score a checkpoint.
+    Detector(detector::DetectorArgs),
 }
 
 /// Runs a subcommand.
@@ -39,6 +42,7 @@ pub fn dispatch(cmd: Command) -> anyhow::Result<()> {
         Command::Merge(a) => merge::run(a),
         Command::Train(a) => train::run(a),
         Command::Experiment(a) => experiment::run(a),
+        Command::Detector(a) => detector::run(a),
     }
 }
 

@@ -12,6 +12,7 @@ use shopfloor_report::progress::bar;
 use shopfloor_report::stats::{mean_interval, wilson};
 
 use crate::policies::PolicySpec;
+use crate::safety::SafetySpec;
 
 /// Arguments of `shopfloor run`.
 #[derive(Debug, Args)]
@@ -27,6 +28,9 @@ pub struct RunArgs {
     /// Seed; episodes 0..N of this seed are run (default: the scenario's seed).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Safety arbiter: off, oracle or detector:PATH (default: the scenario's `safety.mode`).
+    #[arg(long)]
+    pub safety: Option<SafetySpec>,
     /// Print JSON instead of tables.
     #[arg(long)]
     pub json: bool,
@@ -47,6 +51,10 @@ struct Summary {
     collisions: u64,
     misses: u64,
     timeouts: u64,
+    person_collisions: u64,
+    /// Brake onsets of the safety arbiter (absent when it is off).
+    interventions: Option<f64>,
+    safety: String,
 }
 
 #[derive(Debug, Serialize)]
@@ -57,7 +65,10 @@ struct Report {
 
 /// Runs the command.
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
-    let scenario = super::load_scenario(args.scenario.as_deref())?;
+    let mut scenario = super::load_scenario(args.scenario.as_deref())?;
+    if let Some(SafetySpec(mode)) = &args.safety {
+        scenario.safety.mode = mode.clone();
+    }
     let seed = args.seed.unwrap_or(scenario.seed);
     let name = scenario.name.clone();
     let mut env = crate::standard_plugins()
@@ -100,6 +111,19 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             )
         }),
         timeouts: count(&|r| r.outcome == shopfloor_core::mission::Outcome::TimeLimit),
+        person_collisions: count(&|r| {
+            r.collision
+                .is_some_and(|c| c.kind == shopfloor_core::components::CollisionKind::Person)
+        }),
+        interventions: results
+            .iter()
+            .map(|r| r.metrics.get("safety.interventions").copied())
+            .sum::<Option<f64>>(),
+        safety: match &env.scenario().safety.mode {
+            shopfloor_core::scenario::SafetyMode::Off => "off".into(),
+            shopfloor_core::scenario::SafetyMode::Oracle => "oracle".into(),
+            shopfloor_core::scenario::SafetyMode::Detector(p) => format!("detector:{p}"),
+        },
     };
     let mut out = std::io::stdout().lock();
     if args.json {
@@ -139,7 +163,12 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         ])
         .row(["collisions", &summary.collisions.to_string()])
         .row(["missed gates", &summary.misses.to_string()])
-        .row(["timeouts", &summary.timeouts.to_string()]);
+        .row(["timeouts", &summary.timeouts.to_string()])
+        .row(["person collisions", &summary.person_collisions.to_string()])
+        .row(["safety", &summary.safety]);
+    if let Some(i) = summary.interventions {
+        s.row(["safety interventions", &format!("{i}")]);
+    }
     writeln!(out, "{s}")?;
     Ok(())
 }

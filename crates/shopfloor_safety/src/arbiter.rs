@@ -1,0 +1,289 @@
+//! The safety arbiter: after the policy has proposed a command (`SimSystems::Decide`), it asks
+//! the scenario's detector for the probability that a person is near in the current camera
+//! frame (the one the policy saw) and, while braking, replaces the command by a stop
+//! (`CommandOverride(Some((0, 0)))`, applied by the core in `SimSystems::Actuate`).
+//!
+//! **Brake and release.** Not braking, it starts to brake when the probability is above
+//! `safety.threshold` (default 0.5); braking, it releases when the probability falls below
+//! `safety.release_threshold` (default: the threshold itself, no hysteresis). A release
+//! threshold below the brake threshold keeps the robot stopped until the detector is clearly
+//! sure the person has gone, so a probability that hovers around the threshold does not make
+//! the robot lurch.
+//!
+//! **Metrics** (per episode, in `EpisodeMetrics`; only when `safety.mode` is not `Off`):
+//!
+//! | metric | unit | meaning |
+//! |---|---|---|
+//! | `safety.interventions` | count | brake onsets |
+//! | `safety.false_brakes` | count | brake onsets while the oracle says no person is near |
+//! | `safety.braking_time_s` | s | control periods spent braking |
+//! | `safety.probability_max` | 1 | the largest probability of the episode |
+//!
+//! The current probability and state are on the robot in [`SafetyState`] (what a recorder logs
+//! as `safety/probability`). A detector that fails on a frame (it cannot once the build checks
+//! passed) is treated as probability 1: the arbiter fails safe.
+
+use bevy_ecs::prelude::*;
+use shopfloor_core::components::{CommandOverride, EpisodeMetrics, Robot, SimClock};
+use shopfloor_core::scenario::{SafetyConfig, SafetyMode};
+use shopfloor_core::schedule::{Plugin, ResetSystems, SimBuilder, SimSystems};
+use shopfloor_sensors::CameraFrame;
+
+use crate::detector::{CnnDetector, Detector, OracleDetector, person_near};
+
+/// Metric names.
+pub mod metrics {
+    /// Brake onsets.
+    pub const INTERVENTIONS: &str = "safety.interventions";
+    /// Brake onsets without a person near (by the oracle).
+    pub const FALSE_BRAKES: &str = "safety.false_brakes";
+    /// Seconds spent braking.
+    pub const BRAKING_TIME: &str = "safety.braking_time_s";
+    /// Largest probability of the episode.
+    pub const PROBABILITY_MAX: &str = "safety.probability_max";
+}
+
+/// The brake/release state machine, apart from the ECS.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Arbiter {
+    /// Brake above this probability.
+    pub threshold: f32,
+    /// Release below this probability (at most `threshold`).
+    pub release_threshold: f32,
+    braking: bool,
+}
+
+/// What one update of the [`Arbiter`] decided.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Decision {
+    /// Brake this tick.
+    pub brake: bool,
+    /// Braking started this tick (an intervention).
+    pub onset: bool,
+}
+
+impl Arbiter {
+    /// An arbiter with the scenario's thresholds, not braking.
+    pub fn new(cfg: &SafetyConfig) -> Self {
+        Self {
+            threshold: cfg.threshold,
+            release_threshold: cfg.release_threshold.unwrap_or(cfg.threshold),
+            braking: false,
+        }
+    }
+
+    /// Whether it is braking.
+    pub fn braking(&self) -> bool {
+        self.braking
+    }
+
+    /// Forgets the last episode.
+    pub fn reset(&mut self) {
+        self.braking = false;
+    }
+
+    /// Decides from this tick's probability.
+    pub fn update(&mut self, probability: f32) -> Decision {
+        let was = self.braking;
+        self.braking = if was {
+            !(probability < self.release_threshold)
+        } else {
+            probability > self.threshold
+        };
+        Decision {
+            brake: self.braking,
+            onset: self.braking && !was,
+        }
+    }
+}
+
+/// The arbiter's state on the robot, for recorders and tests.
+#[derive(Component, Debug, Clone, Copy, PartialEq, Default)]
+pub struct SafetyState {
+    /// The detector's probability this tick.
+    pub probability: f32,
+    /// Whether the arbiter brakes this tick.
+    pub braking: bool,
+    /// Whether the oracle sees a person near this tick.
+    pub person_near: bool,
+}
+
+/// The detector and arbiter of a world.
+#[derive(Resource)]
+pub struct SafetyRuntime {
+    detector: Box<dyn Detector>,
+    arbiter: Arbiter,
+    near_distance: f64,
+    failed: bool,
+}
+
+impl SafetyRuntime {
+    /// The detector's name.
+    pub fn detector_name(&self) -> String {
+        self.detector.name()
+    }
+}
+
+/// Adds the safety arbiter as the scenario's `safety` section configures it (nothing for
+/// `Off`). Needs the camera: add it after `shopfloor_sensors::SensorsPlugin`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SafetyPlugin;
+
+impl Plugin for SafetyPlugin {
+    fn build(&self, sim: &mut SimBuilder) {
+        let s = sim.scenario_arc();
+        let cfg = &s.safety;
+        let detector: Box<dyn Detector> = match &cfg.mode {
+            SafetyMode::Off => return,
+            SafetyMode::Oracle => Box::new(OracleDetector {
+                near_distance: cfg.near_distance,
+            }),
+            SafetyMode::Detector(path) => {
+                let cam = &s.sensors.camera;
+                match CnnDetector::load(std::path::Path::new(path))
+                    .and_then(|d| d.check_frame_size(cam.width, cam.height).map(|()| d))
+                {
+                    Ok(d) => Box::new(d),
+                    Err(e) => {
+                        sim.fail(format!("safety.mode: {e}"));
+                        return;
+                    }
+                }
+            }
+        };
+        if !s.sensors.camera.enabled {
+            sim.fail(
+                "safety.mode: the safety arbiter reads the camera, but sensors.camera.enabled \
+                 is false",
+            );
+            return;
+        }
+        let world = sim.world_mut();
+        let robot = world
+            .query_filtered::<Entity, (With<Robot>, With<CameraFrame>)>()
+            .iter(world)
+            .next();
+        let Some(robot) = robot else {
+            sim.fail(
+                "safety.mode: the robot has no camera frame; add shopfloor_sensors::SensorsPlugin \
+                 before SafetyPlugin",
+            );
+            return;
+        };
+        world.entity_mut(robot).insert(SafetyState::default());
+        sim.insert_resource(SafetyRuntime {
+            detector,
+            arbiter: Arbiter::new(cfg),
+            near_distance: cfg.near_distance,
+            failed: false,
+        })
+        .add_reset_systems(ResetSystems::Init, reset_safety)
+        .add_systems(SimSystems::Arbitrate, arbitrate);
+    }
+}
+
+fn reset_safety(
+    mut rt: ResMut<SafetyRuntime>,
+    mut metrics: ResMut<EpisodeMetrics>,
+    mut q: Query<&mut SafetyState, With<Robot>>,
+) {
+    rt.arbiter.reset();
+    for name in [
+        metrics::INTERVENTIONS,
+        metrics::FALSE_BRAKES,
+        metrics::BRAKING_TIME,
+        metrics::PROBABILITY_MAX,
+    ] {
+        metrics.set(name, 0.0);
+    }
+    for mut s in &mut q {
+        *s = SafetyState::default();
+    }
+}
+
+fn bump(metrics: &mut EpisodeMetrics, name: &str, by: f64) {
+    match metrics.values.get_mut(name) {
+        Some(v) => *v += by,
+        None => metrics.set(name, by),
+    }
+}
+
+/// `SimSystems::Arbitrate`: detector, brake decision, override and metrics.
+fn arbitrate(
+    mut rt: ResMut<SafetyRuntime>,
+    clock: Res<SimClock>,
+    mut metrics: ResMut<EpisodeMetrics>,
+    mut q: Query<(&CameraFrame, &mut CommandOverride, &mut SafetyState), With<Robot>>,
+) {
+    for (frame, mut over, mut state) in &mut q {
+        let p = match rt.detector.probability(frame) {
+            Ok(p) => p,
+            Err(e) => {
+                if !rt.failed {
+                    tracing::error!("the person detector failed ({e}); braking");
+                    rt.failed = true;
+                }
+                1.0
+            }
+        };
+        let near = person_near(frame, rt.near_distance);
+        let d = rt.arbiter.update(p);
+        if d.brake {
+            over.0 = Some((0.0, 0.0));
+            bump(&mut metrics, metrics::BRAKING_TIME, clock.control_period);
+        }
+        if d.onset {
+            bump(&mut metrics, metrics::INTERVENTIONS, 1.0);
+            if !near {
+                bump(&mut metrics, metrics::FALSE_BRAKES, 1.0);
+            }
+        }
+        let pmax = metrics.values.get(metrics::PROBABILITY_MAX).copied().unwrap_or(0.0);
+        if f64::from(p) > pmax {
+            metrics.set(metrics::PROBABILITY_MAX, f64::from(p));
+        }
+        *state = SafetyState {
+            probability: p,
+            braking: d.brake,
+            person_near: near,
+        };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cfg(threshold: f32, release: Option<f32>) -> SafetyConfig {
+        SafetyConfig {
+            threshold,
+            release_threshold: release,
+            ..SafetyConfig::default()
+        }
+    }
+
+    #[test]
+    fn brakes_above_threshold_and_releases_below_it() {
+        let mut a = Arbiter::new(&cfg(0.5, None));
+        assert_eq!(a.update(0.4), Decision { brake: false, onset: false });
+        assert_eq!(a.update(0.6), Decision { brake: true, onset: true });
+        assert_eq!(a.update(0.9), Decision { brake: true, onset: false });
+        assert_eq!(a.update(0.5), Decision { brake: true, onset: false });
+        assert_eq!(a.update(0.49), Decision { brake: false, onset: false });
+        assert_eq!(a.update(0.51), Decision { brake: true, onset: true });
+    }
+
+    #[test]
+    fn hysteresis_holds_the_brake_between_the_thresholds() {
+        let mut a = Arbiter::new(&cfg(0.7, Some(0.3)));
+        assert!(!a.update(0.6).brake, "below the brake threshold");
+        assert!(a.update(0.8).onset);
+        assert!(a.update(0.5).brake, "between the thresholds: keeps braking");
+        assert!(a.update(0.31).brake);
+        assert!(!a.update(0.29).brake, "below the release threshold");
+        assert!(!a.update(0.6).brake, "between the thresholds: stays released");
+        a.update(0.9);
+        a.reset();
+        assert!(!a.braking());
+    }
+}

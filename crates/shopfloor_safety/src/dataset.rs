@@ -1,0 +1,630 @@
+//! The detector dataset: RGB-D frames rendered by the simulator's camera from varied robot
+//! poses and people placements, each labelled from ground truth (positive when a person is
+//! near, see [`crate::detector`]), in safetensors shards with a `manifest.json`.
+//!
+//! **Scenes.** Every frame is drawn from its own ChaCha stream `detector.<split>` of
+//! `(seed, frame index)`: the splits' streams are disjoint, so no scene of the test split is
+//! seen in training, and a frame does not depend on how many frames come before it or on the
+//! thread count. A frame places the robot at a random free pose of the scenario's floor, a few
+//! people at random free spots, a few *look-alikes* (upright cylinders and posts of person
+//! size in random colours, none close to the person colour) and then one thing its kind asks
+//! for, in view of the camera:
+//!
+//! | kind | label | what is placed in view |
+//! |---|---|---|
+//! | `near` | 1 | a person within `near_distance` |
+//! | `near_clutter` | 1 | a person within `near_distance` and a look-alike beside it |
+//! | `empty` | 0 | nothing (people and look-alikes may still be anywhere) |
+//! | `far` | 0 | a person beyond `near_distance` (hard negative; half of them within 1.5 m of it) |
+//! | `lookalike` | 0 | a person-sized look-alike within `near_distance` (hard negative) |
+//!
+//! Even frame indices are positives and odd ones negatives, so the classes are balanced
+//! exactly. A draw whose rendered label disagrees with its kind's label is drawn again from
+//! the same stream.
+//!
+//! **Files.** `manifest.json` (counts per split and kind, seeds and streams, shapes, the label
+//! definition, the scenario's name and content hash) and `<split>-<k>.safetensors` shards with
+//! `images` (u8 `[n, 4, H, W]`, see [`crate::input`]), `labels` (u8 `[n]`), `kinds` (u8 `[n]`,
+//! index into [`KINDS`]) and `person_depth` (f32 `[n]`, the nearest visible person pixel's
+//! depth, -1 when none is in view). Generation is deterministic: the same arguments give the
+//! same bytes.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use rand::RngExt;
+use rayon::prelude::*;
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use shopfloor_core::components::Pose2;
+use shopfloor_core::floor_map::FloorMap;
+use shopfloor_core::geometry::Vec2;
+use shopfloor_core::physics::Physics;
+use shopfloor_core::rng::{SimRng, derive_rng};
+use shopfloor_core::scenario::{Obstacle, Rgb, Scenario, Shape};
+use shopfloor_sensors::camera::SceneColours;
+use shopfloor_sensors::{CameraFrame, ColumnCamera};
+
+use crate::SafetyError;
+use crate::detector::{nearest_person_depth, person_near};
+use crate::input::encode_frame;
+
+/// `format` of the manifest.
+pub const FORMAT: &str = "shopfloor-detector-dataset";
+/// The frame kinds, by code.
+pub const KINDS: [&str; 5] = ["near", "near_clutter", "empty", "far", "lookalike"];
+/// The splits, in order.
+pub const SPLITS: [&str; 3] = ["train", "val", "test"];
+/// Manifest file name.
+pub const MANIFEST: &str = "manifest.json";
+
+/// What to generate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DatasetConfig {
+    /// Frames in all splits together.
+    pub frames: usize,
+    /// Seed of every split's stream.
+    pub seed: u64,
+    /// A person is near within this depth, metres (the scenario's `safety.near_distance`).
+    pub near_distance: f64,
+    /// Fraction of the frames in the validation split.
+    pub val_fraction: f64,
+    /// Fraction of the frames in the test split.
+    pub test_fraction: f64,
+    /// Frames per shard file.
+    pub shard_frames: usize,
+    /// Up to this many people besides the one a kind places.
+    pub max_people: usize,
+    /// Up to this many look-alikes besides the one a kind places.
+    pub max_lookalikes: usize,
+}
+
+impl DatasetConfig {
+    /// Defaults for `frames` frames of `seed`: 70/15/15 split, shards of 4096, up to 3 more
+    /// people and 4 look-alikes.
+    pub fn new(frames: usize, seed: u64, near_distance: f64) -> Self {
+        Self {
+            frames,
+            seed,
+            near_distance,
+            val_fraction: 0.15,
+            test_fraction: 0.15,
+            shard_frames: 4096,
+            max_people: 3,
+            max_lookalikes: 4,
+        }
+    }
+
+    /// Frames per split (train, val, test), each even so that the classes balance.
+    pub fn split_sizes(&self) -> Result<[usize; 3], SafetyError> {
+        let even = |x: f64| ((x / 2.0).round() as usize) * 2;
+        let (vf, tf) = (self.val_fraction, self.test_fraction);
+        if !(0.0..1.0).contains(&vf) || !(0.0..1.0).contains(&tf) || vf + tf >= 1.0 {
+            return Err(SafetyError::Invalid(format!(
+                "split fractions val {vf} and test {tf} must be in [0, 1) and leave frames for training"
+            )));
+        }
+        let val = even(self.frames as f64 * vf).max(2);
+        let test = even(self.frames as f64 * tf).max(2);
+        let train = (self.frames.saturating_sub(val + test) / 2) * 2;
+        if train < 2 || self.frames < 6 {
+            return Err(SafetyError::Invalid(format!(
+                "--frames {} is too few: every split needs at least one frame per class (use 12 or more)",
+                self.frames
+            )));
+        }
+        if self.shard_frames == 0 {
+            return Err(SafetyError::Invalid("shard size must be at least 1".into()));
+        }
+        if !(self.near_distance > 0.0) {
+            return Err(SafetyError::Invalid("near distance must be positive".into()));
+        }
+        Ok([train, val, test])
+    }
+}
+
+/// One shard file of a split.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShardInfo {
+    /// File name in the dataset folder.
+    pub file: String,
+    /// Frames in it.
+    pub frames: usize,
+    /// SHA-256 of the file.
+    pub sha256: String,
+}
+
+/// One split in the manifest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SplitInfo {
+    /// `train`, `val` or `test`.
+    pub name: String,
+    /// The ChaCha stream its frames are drawn from, with `(seed, frame index)`.
+    pub stream: String,
+    /// Frames.
+    pub frames: usize,
+    /// Frames labelled 1.
+    pub positives: usize,
+    /// Frames labelled 0.
+    pub negatives: usize,
+    /// Frames per kind.
+    pub kinds: BTreeMap<String, usize>,
+    /// Shard files in order.
+    pub shards: Vec<ShardInfo>,
+}
+
+/// `manifest.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// [`FORMAT`].
+    pub format: String,
+    /// Format version (1).
+    pub format_version: u32,
+    /// shopfloor version that wrote it.
+    pub shopfloor_version: String,
+    /// The scenario's name.
+    pub scenario: String,
+    /// The scenario's content hash.
+    pub scenario_hash: String,
+    /// What was asked for.
+    pub config: DatasetConfig,
+    /// `[channels, height, width]` of a frame.
+    pub shape: [usize; 3],
+    /// Depth normalisation of the D channel, metres (the camera's `max_range`).
+    pub max_range: f64,
+    /// The label definition, in words.
+    pub label: String,
+    /// Kind codes, in order.
+    pub kinds: Vec<String>,
+    /// The splits.
+    pub splits: Vec<SplitInfo>,
+}
+
+/// A rendered, labelled frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample {
+    /// `4 x H x W` detector bytes.
+    pub image: Vec<u8>,
+    /// 1 when a person is near.
+    pub label: u8,
+    /// Index into [`KINDS`].
+    pub kind: u8,
+    /// Nearest visible person pixel's depth, -1 when none.
+    pub person_depth: f32,
+}
+
+/// A split loaded into memory.
+#[derive(Debug, Clone, Default)]
+pub struct Split {
+    /// Frames, `frame_len` bytes each, back to back.
+    pub images: Vec<u8>,
+    /// Labels.
+    pub labels: Vec<u8>,
+    /// Kinds.
+    pub kinds: Vec<u8>,
+    /// Bytes per frame.
+    pub frame_len: usize,
+}
+
+impl Split {
+    /// Number of frames.
+    pub fn len(&self) -> usize {
+        self.labels.len()
+    }
+    /// Whether it has no frames.
+    pub fn is_empty(&self) -> bool {
+        self.labels.is_empty()
+    }
+    /// Frame `i`'s bytes.
+    pub fn image(&self, i: usize) -> &[u8] {
+        &self.images[i * self.frame_len..(i + 1) * self.frame_len]
+    }
+}
+
+/// The label definition written into manifests and checkpoints.
+pub fn label_definition(near_distance: f64) -> String {
+    format!(
+        "1 when at least one pixel is labelled Person with depth <= {near_distance} m \
+         (a visible person near the camera), else 0"
+    )
+}
+
+/// Renders frames of one scenario from arbitrary scenes.
+pub struct FrameGenerator {
+    scenario: Scenario,
+    base_map: FloorMap,
+    camera: ColumnCamera,
+    cfg: DatasetConfig,
+}
+
+fn uniform(rng: &mut SimRng, lo: f64, hi: f64) -> f64 {
+    if hi > lo { rng.random_range(lo..hi) } else { lo }
+}
+
+fn colour_distance(a: Rgb, b: Rgb) -> f32 {
+    ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2) + (a.2 - b.2).powi(2)).sqrt()
+}
+
+impl FrameGenerator {
+    /// A generator for `scenario`'s floor and camera.
+    pub fn new(scenario: &Scenario, cfg: DatasetConfig) -> Result<Self, SafetyError> {
+        cfg.split_sizes()?;
+        let cam = &scenario.sensors.camera;
+        if !cam.enabled {
+            return Err(SafetyError::Invalid(format!(
+                "scenario {} has no camera (sensors.camera.enabled is false)",
+                scenario.name
+            )));
+        }
+        Ok(Self {
+            base_map: FloorMap::from_scenario(scenario),
+            camera: ColumnCamera::from_scenario(scenario),
+            scenario: scenario.clone(),
+            cfg,
+        })
+    }
+
+    /// Frame `index` of `split`.
+    pub fn sample(&self, split: &str, index: u64) -> Result<Sample, SafetyError> {
+        let mut rng = derive_rng(self.cfg.seed, index, &format!("detector.{split}"));
+        let kind = if index % 2 == 0 {
+            (index / 2 % 2) as u8
+        } else {
+            2 + (index / 2 % 3) as u8
+        };
+        let want = u8::from(kind < 2);
+        for _ in 0..200 {
+            if let Some(s) = self.attempt(&mut rng, kind)
+                && s.label == want
+            {
+                return Ok(s);
+            }
+        }
+        Err(SafetyError::Invalid(format!(
+            "could not place a `{}` frame in scenario {} after 200 draws (is the floor too crowded?)",
+            KINDS[kind as usize], self.scenario.name
+        )))
+    }
+
+    fn free_spot(&self, rng: &mut SimRng, map: &FloorMap, r: f64, avoid: &[(Vec2, f64)]) -> Option<Vec2> {
+        for _ in 0..200 {
+            let p = Vec2::new(uniform(rng, r, map.size.x - r), uniform(rng, r, map.size.y - r));
+            if map.is_free(p, r) && avoid.iter().all(|(q, d)| (p - *q).norm() >= *d) {
+                return Some(p);
+            }
+        }
+        None
+    }
+
+    /// A spot in view at distance `d` (camera centre to the body's centre), free on `map`.
+    fn in_view(
+        &self,
+        rng: &mut SimRng,
+        map: &FloorMap,
+        pose: Pose2,
+        d: (f64, f64),
+        r: f64,
+        avoid: &[(Vec2, f64)],
+    ) -> Option<Vec2> {
+        let half = (self.scenario.sensors.camera.hfov_deg.to_radians() * 0.5) * 0.95;
+        let (o, _, _) = self.camera.frame(pose);
+        for _ in 0..50 {
+            let dist = uniform(rng, d.0, d.1);
+            let b = pose.theta + uniform(rng, -half, half);
+            let p = Vec2::new(o[0] + dist * b.cos(), o[1] + dist * b.sin());
+            if map.is_free(p, r) && avoid.iter().all(|(q, m)| (p - *q).norm() >= *m) {
+                return Some(p);
+            }
+        }
+        None
+    }
+
+    fn lookalike(&self, rng: &mut SimRng, at: Vec2) -> Obstacle {
+        let person = self.scenario.people.colour;
+        let colour = loop {
+            let c = Rgb(
+                rng.random_range(0.0..1.0),
+                rng.random_range(0.0..1.0),
+                rng.random_range(0.0..1.0),
+            );
+            if colour_distance(c, person) > 0.35 {
+                break c;
+            }
+        };
+        let height = uniform(rng, 1.2, 2.0);
+        let shape = if rng.random_range(0.0..1.0) < 0.6 {
+            Shape::Cylinder {
+                center: (at.x, at.y),
+                radius: uniform(rng, 0.15, 0.35),
+            }
+        } else {
+            let s = uniform(rng, 0.25, 0.6);
+            Shape::Box {
+                center: (at.x, at.y),
+                size: (s, s),
+                yaw_deg: uniform(rng, 0.0, 90.0),
+            }
+        };
+        Obstacle {
+            name: "lookalike".into(),
+            shape,
+            height,
+            colour,
+        }
+    }
+
+    fn attempt(&self, rng: &mut SimRng, kind: u8) -> Option<Sample> {
+        let s = &self.scenario;
+        let near = self.cfg.near_distance;
+        let pr = s.people.radius;
+        let rr = s.robot.footprint_radius;
+        let max_range = s.sensors.camera.max_range;
+        let base = &self.base_map;
+        let rp = self.free_spot(rng, base, rr + 0.05, &[])?;
+        let pose = Pose2 {
+            x: rp.x,
+            y: rp.y,
+            theta: uniform(rng, -std::f64::consts::PI, std::f64::consts::PI),
+        };
+        let robot_gap = |r: f64| (rp, rr + r + 0.05);
+
+        // Look-alikes first: they become obstacles of the floor map people must avoid.
+        let mut scenario = s.clone();
+        let mut taken: Vec<(Vec2, f64)> = vec![robot_gap(0.4)];
+        let extra = rng.random_range(0..=self.cfg.max_lookalikes);
+        for _ in 0..extra {
+            if let Some(p) = self.free_spot(rng, base, 0.4, &taken) {
+                taken.push((p, 0.8));
+                scenario.obstacles.push(self.lookalike(rng, p));
+            }
+        }
+        let mut person_spot: Option<Vec2> = None;
+        match kind {
+            0 | 1 => person_spot = Some(self.in_view(rng, base, pose, (rr.max(pr) + 0.2, near + pr * 0.5), pr, &taken)?),
+            3 => {
+                let lo = near + pr + 0.2;
+                let hi = if rng.random_range(0.0..1.0) < 0.5 { near + 1.5 } else { max_range };
+                person_spot = Some(self.in_view(rng, base, pose, (lo, hi.max(lo + 0.1)), pr, &taken)?);
+            }
+            _ => {}
+        }
+        if let Some(p) = person_spot {
+            taken.push((p, pr + 0.45));
+        }
+        if kind == 1 || kind == 4 {
+            let q = match person_spot {
+                Some(p) => {
+                    let (o, _, _) = self.camera.frame(pose);
+                    let d = (p - Vec2::new(o[0], o[1])).norm();
+                    self.in_view(rng, base, pose, (d * 0.7, d * 1.3 + 0.5), 0.4, &taken)
+                }
+                None => self.in_view(rng, base, pose, (0.6, near), 0.4, &taken),
+            }?;
+            taken.push((q, 0.8));
+            scenario.obstacles.push(self.lookalike(rng, q));
+        }
+        let map = FloorMap::from_scenario(&scenario);
+        let mut people: Vec<Vec2> = person_spot.into_iter().collect();
+        if !map.is_free(rp, rr) || people.iter().any(|p| !map.is_free(*p, pr)) {
+            return None;
+        }
+        let others = rng.random_range(0..=self.cfg.max_people);
+        let mut avoid: Vec<(Vec2, f64)> = vec![robot_gap(pr)];
+        avoid.extend(people.iter().map(|p| (*p, 2.0 * pr + 0.05)));
+        for _ in 0..others {
+            if let Some(p) = self.free_spot(rng, &map, pr, &avoid) {
+                avoid.push((p, 2.0 * pr + 0.05));
+                people.push(p);
+            }
+        }
+        let frame = self.render(&scenario, &map, pose, &people);
+        let label = u8::from(person_near(&frame, near));
+        let mut image = Vec::new();
+        encode_frame(&frame, max_range, &mut image);
+        Some(Sample {
+            image,
+            label,
+            kind,
+            person_depth: nearest_person_depth(&frame).unwrap_or(-1.0),
+        })
+    }
+
+    fn render(&self, scenario: &Scenario, map: &FloorMap, pose: Pose2, people: &[Vec2]) -> CameraFrame {
+        let s = scenario;
+        let bodies: Vec<(f64, f64)> = people.iter().map(|_| (s.people.radius, s.people.height)).collect();
+        let mut physics = Physics::new(map, s.robot.footprint_radius, s.robot.height, &bodies);
+        physics.set_robot_pose(pose);
+        for (i, p) in people.iter().enumerate() {
+            physics.set_person_position(i, *p);
+        }
+        physics.refresh();
+        let colours = SceneColours::new(s, map);
+        let mut frame = self.camera.new_frame();
+        self.camera.render(&physics, &|k| colours.colour(k), pose, &mut frame);
+        frame
+    }
+}
+
+fn write_shard(path: &Path, samples: &[Sample], shape: [usize; 3]) -> Result<String, SafetyError> {
+    let n = samples.len();
+    let images: Vec<u8> = samples.iter().flat_map(|s| s.image.iter().copied()).collect();
+    let labels: Vec<u8> = samples.iter().map(|s| s.label).collect();
+    let kinds: Vec<u8> = samples.iter().map(|s| s.kind).collect();
+    let depth: Vec<u8> = samples.iter().flat_map(|s| s.person_depth.to_le_bytes()).collect();
+    let corrupt = |e: safetensors::SafeTensorError| SafetyError::Corrupt {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    };
+    let views = vec![
+        ("images", TensorView::new(Dtype::U8, vec![n, shape[0], shape[1], shape[2]], &images).map_err(corrupt)?),
+        ("labels", TensorView::new(Dtype::U8, vec![n], &labels).map_err(corrupt)?),
+        ("kinds", TensorView::new(Dtype::U8, vec![n], &kinds).map_err(corrupt)?),
+        ("person_depth", TensorView::new(Dtype::F32, vec![n], &depth).map_err(corrupt)?),
+    ];
+    let bytes = safetensors::serialize(views, None).map_err(corrupt)?;
+    shopfloor_core::io::write_atomic(path, &bytes).map_err(SafetyError::io(path))?;
+    Ok(hex::encode(Sha256::digest(&bytes)))
+}
+
+/// Generates the dataset into `out` (created; must not hold a manifest already), calling
+/// `progress(frames_done)` as frames finish. Returns the manifest.
+pub fn generate(
+    scenario: &Scenario,
+    cfg: &DatasetConfig,
+    out: &Path,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Manifest, SafetyError> {
+    let sizes = cfg.split_sizes()?;
+    let manifest_path = out.join(MANIFEST);
+    if manifest_path.exists() {
+        return Err(SafetyError::Invalid(format!(
+            "{} already holds a dataset; choose another --out or delete it",
+            out.display()
+        )));
+    }
+    std::fs::create_dir_all(out).map_err(SafetyError::io(out))?;
+    let generator = FrameGenerator::new(scenario, cfg.clone())?;
+    let cam = &scenario.sensors.camera;
+    let shape = [crate::input::CHANNELS, cam.height as usize, cam.width as usize];
+    let mut splits = Vec::new();
+    for (name, &n) in SPLITS.iter().zip(&sizes) {
+        let samples: Vec<Sample> = (0..n as u64)
+            .into_par_iter()
+            .map(|i| {
+                let s = generator.sample(name, i);
+                progress(1);
+                s
+            })
+            .collect::<Result<_, _>>()?;
+        let mut kinds = BTreeMap::new();
+        for s in &samples {
+            *kinds.entry(KINDS[s.kind as usize].to_string()).or_insert(0) += 1;
+        }
+        let positives = samples.iter().filter(|s| s.label == 1).count();
+        let mut shards = Vec::new();
+        for (k, chunk) in samples.chunks(cfg.shard_frames).enumerate() {
+            let file = format!("{name}-{k:03}.safetensors");
+            let sha256 = write_shard(&out.join(&file), chunk, shape)?;
+            shards.push(ShardInfo {
+                file,
+                frames: chunk.len(),
+                sha256,
+            });
+        }
+        splits.push(SplitInfo {
+            name: name.to_string(),
+            stream: format!("detector.{name}"),
+            frames: n,
+            positives,
+            negatives: n - positives,
+            kinds,
+            shards,
+        });
+    }
+    let manifest = Manifest {
+        format: FORMAT.into(),
+        format_version: 1,
+        shopfloor_version: shopfloor_core::VERSION.into(),
+        scenario: scenario.name.clone(),
+        scenario_hash: scenario.content_hash(),
+        config: cfg.clone(),
+        shape,
+        max_range: cam.max_range,
+        label: label_definition(cfg.near_distance),
+        kinds: KINDS.iter().map(|k| k.to_string()).collect(),
+        splits,
+    };
+    let mut json = serde_json::to_string_pretty(&manifest).expect("manifests serialise");
+    json.push('\n');
+    shopfloor_core::io::write_atomic(&manifest_path, json.as_bytes())
+        .map_err(SafetyError::io(&manifest_path))?;
+    Ok(manifest)
+}
+
+/// A dataset folder.
+#[derive(Debug, Clone)]
+pub struct Dataset {
+    /// The folder.
+    pub dir: PathBuf,
+    /// Its manifest.
+    pub manifest: Manifest,
+}
+
+impl Dataset {
+    /// Opens a dataset folder (reads and checks its manifest).
+    pub fn open(dir: &Path) -> Result<Self, SafetyError> {
+        let path = dir.join(MANIFEST);
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            if e.kind() == std::io::ErrorKind::NotFound {
+                SafetyError::Invalid(format!(
+                    "{} is not a detector dataset (no {MANIFEST}); make one with `shopfloor detector dataset`",
+                    dir.display()
+                ))
+            } else {
+                SafetyError::Io { path: path.clone(), source: e }
+            }
+        })?;
+        let manifest: Manifest = serde_json::from_str(&text).map_err(|e| SafetyError::Corrupt {
+            path: path.clone(),
+            reason: e.to_string(),
+        })?;
+        if manifest.format != FORMAT {
+            return Err(SafetyError::Corrupt {
+                path,
+                reason: format!("`format` is `{}`, expected `{FORMAT}`", manifest.format),
+            });
+        }
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            manifest,
+        })
+    }
+
+    /// Loads a split (`train`, `val`, `test`), checking every shard's digest and shapes.
+    pub fn load(&self, split: &str) -> Result<Split, SafetyError> {
+        let info = self
+            .manifest
+            .splits
+            .iter()
+            .find(|s| s.name == split)
+            .ok_or_else(|| SafetyError::Invalid(format!("the dataset has no `{split}` split")))?;
+        let [c, h, w] = self.manifest.shape;
+        let frame_len = c * h * w;
+        let mut out = Split {
+            frame_len,
+            ..Split::default()
+        };
+        for shard in &info.shards {
+            let path = self.dir.join(&shard.file);
+            let bytes = std::fs::read(&path).map_err(SafetyError::io(&path))?;
+            let corrupt = |reason: String| SafetyError::Corrupt {
+                path: path.clone(),
+                reason,
+            };
+            if hex::encode(Sha256::digest(&bytes)) != shard.sha256 {
+                return Err(corrupt("its SHA-256 differs from the manifest's (the file changed)".into()));
+            }
+            let st = SafeTensors::deserialize(&bytes).map_err(|e| corrupt(e.to_string()))?;
+            let get = |name: &str, shape: &[usize]| -> Result<Vec<u8>, SafetyError> {
+                let t = st.tensor(name).map_err(|e| corrupt(format!("{name}: {e}")))?;
+                if t.dtype() != Dtype::U8 || t.shape() != shape {
+                    return Err(corrupt(format!(
+                        "{name} is {:?} {:?}, expected U8 {shape:?}",
+                        t.dtype(),
+                        t.shape()
+                    )));
+                }
+                Ok(t.data().to_vec())
+            };
+            let n = shard.frames;
+            out.images.extend(get("images", &[n, c, h, w])?);
+            out.labels.extend(get("labels", &[n])?);
+            out.kinds.extend(get("kinds", &[n])?);
+        }
+        if out.labels.iter().any(|&l| l > 1) {
+            return Err(SafetyError::Invalid(format!("split `{split}` has labels other than 0 and 1")));
+        }
+        Ok(out)
+    }
+}

@@ -1,0 +1,150 @@
+//! The safety arbiter through the Env API: with the oracle detector it brakes for a person 1 m
+//! in front of the robot, not for one behind a wall, and not when nobody is near; its metrics
+//! count the intervention and the braking time, and the `detector:` mode refuses a missing or
+//! mismatched checkpoint at build time.
+
+use bevy_ecs::prelude::With;
+use shopfloor::core::geometry::Vec2;
+use shopfloor::core::people::Person;
+use shopfloor::core::physics::Physics;
+use shopfloor::core::prelude::*;
+use shopfloor::core::scenario::SafetyMode;
+use shopfloor_safety::SafetyState;
+use shopfloor_sensors::camera::{RgbdCamera, SceneColours};
+use shopfloor_sensors::{CameraFrame, SensorsPlugin};
+
+/// A 10 x 6 m hall, the robot at (2, 3) facing +x, one person, optionally a wall at x = 2.6.
+fn scenario(wall: bool, mode: SafetyMode) -> Scenario {
+    let walls = if wall {
+        "walls: [(from: (2.6, 1.0), to: (2.6, 5.0), thickness: 0.1, height: 2.5)],"
+    } else {
+        ""
+    };
+    let text = format!(
+        r#"(
+        name: "arbiter_test",
+        floor: (size: (10.0, 6.0), perimeter: Some((thickness: 0.2, height: 2.5))),
+        {walls}
+        gates: [(name: "g", posts: ((8.0, 3.8), (8.0, 2.2)), colour: (0.1, 0.75, 0.2))],
+        robot: (start: Pose(position: (2.0, 3.0), heading_deg: 0.0)),
+        people: (count: 1, speed: (0.0, 0.0), start_clearance: 0.5),
+        timing: (control_period: 0.1, physics_substeps: 2, max_steps: 100),
+    )"#
+    );
+    let mut s = Scenario::from_ron_str(&text, "arbiter_test").unwrap();
+    s.safety.mode = mode;
+    s
+}
+
+fn env_for(s: Scenario) -> Env {
+    let mut b = SimBuilder::new(s);
+    b.add_plugin(SensorsPlugin)
+        .add_plugin(shopfloor_safety::SafetyPlugin);
+    b.build().unwrap()
+}
+
+/// Moves person 0 to `p` (pose and collider) and renders the robot's camera frame again, as
+/// `SimSystems::Perceive` would have.
+fn place_person(env: &mut Env, p: (f64, f64)) {
+    let world = env.world_mut();
+    let mut q = world.query_filtered::<&mut Pose2, With<Person>>();
+    for mut pose in q.iter_mut(world) {
+        pose.x = p.0;
+        pose.y = p.1;
+    }
+    let mut physics = world.resource_mut::<Physics>();
+    physics.set_person_position(0, Vec2::new(p.0, p.1));
+    physics.refresh();
+    let colours = world.resource::<SceneColours>().clone();
+    let mut q = world.query_filtered::<(&Pose2, &RgbdCamera), With<Robot>>();
+    let (pose, camera) = q.single(world).unwrap();
+    let (pose, camera) = (*pose, camera.0.clone());
+    let mut frame = camera.new_frame();
+    camera.render(world.resource::<Physics>(), &|k| colours.colour(k), pose, &mut frame);
+    let mut q = world.query_filtered::<&mut CameraFrame, With<Robot>>();
+    *q.single_mut(world).unwrap() = frame;
+}
+
+/// Steps forward once and returns (overridden, safety state).
+fn step_forward(env: &mut Env) -> (bool, SafetyState) {
+    env.step(0).unwrap();
+    let world = env.world_mut();
+    let mut q = world.query_filtered::<(&DriveCommand, &SafetyState), With<Robot>>();
+    let (cmd, state) = q.single(world).unwrap();
+    (cmd.overridden, *state)
+}
+
+#[test]
+fn oracle_brakes_for_a_person_one_metre_in_front() {
+    let mut env = env_for(scenario(false, SafetyMode::Oracle));
+    env.reset(Some(0));
+    place_person(&mut env, (3.0, 3.0));
+    let (overridden, state) = step_forward(&mut env);
+    assert!(overridden, "the arbiter must override the forward command");
+    assert!(state.braking && state.person_near);
+    assert_eq!(state.probability, 1.0);
+    let world = env.world_mut();
+    let mut q = world.query_filtered::<&DriveCommand, With<Robot>>();
+    let cmd = q.single(world).unwrap();
+    assert_eq!((cmd.v, cmd.w), (0.0, 0.0));
+    let m = &env.info().metrics;
+    assert_eq!(m["safety.interventions"], 1.0);
+    assert_eq!(m["safety.false_brakes"], 0.0);
+    assert!((m["safety.braking_time_s"] - 0.1).abs() < 1e-12);
+    assert_eq!(m["safety.probability_max"], 1.0);
+}
+
+#[test]
+fn oracle_does_not_brake_for_a_person_behind_a_wall() {
+    let mut env = env_for(scenario(true, SafetyMode::Oracle));
+    env.reset(Some(0));
+    place_person(&mut env, (3.0, 3.0));
+    let (overridden, state) = step_forward(&mut env);
+    assert!(!overridden, "the wall hides the person");
+    assert!(!state.braking && !state.person_near);
+    assert_eq!(env.info().metrics["safety.interventions"], 0.0);
+}
+
+#[test]
+fn oracle_does_not_brake_for_a_person_far_ahead_and_releases_when_they_leave() {
+    let mut env = env_for(scenario(false, SafetyMode::Oracle));
+    env.reset(Some(0));
+    place_person(&mut env, (6.0, 3.0));
+    assert!(!step_forward(&mut env).0, "a person 4 m away is not near");
+    place_person(&mut env, (3.0, 3.0));
+    assert!(step_forward(&mut env).0);
+    place_person(&mut env, (3.0, 5.2));
+    assert!(!step_forward(&mut env).0, "out of view: released");
+    assert_eq!(env.info().metrics["safety.interventions"], 1.0);
+}
+
+#[test]
+fn without_the_arbiter_nothing_is_overridden_or_recorded() {
+    let mut env = env_for(scenario(false, SafetyMode::Off));
+    env.reset(Some(0));
+    place_person(&mut env, (3.0, 3.0));
+    env.step(0).unwrap();
+    assert!(!env.info().metrics.contains_key("safety.interventions"));
+}
+
+#[test]
+fn a_missing_detector_checkpoint_is_a_build_error() {
+    let s = scenario(false, SafetyMode::Detector("no/such/detector.safetensors".into()));
+    let mut b = SimBuilder::new(s);
+    b.add_plugin(SensorsPlugin)
+        .add_plugin(shopfloor_safety::SafetyPlugin);
+    let err = b.build().err().expect("the build must fail").to_string();
+    assert!(err.contains("safety.mode") && err.contains("does not exist"), "{err}");
+}
+
+#[test]
+fn the_arbiter_needs_the_camera() {
+    let mut s = scenario(false, SafetyMode::Oracle);
+    s.sensors.camera.enabled = false;
+    s.observation.image = false;
+    let mut b = SimBuilder::new(s);
+    b.add_plugin(SensorsPlugin)
+        .add_plugin(shopfloor_safety::SafetyPlugin);
+    let err = b.build().err().expect("the build must fail").to_string();
+    assert!(err.contains("sensors.camera.enabled"), "{err}");
+}
