@@ -60,7 +60,12 @@ fn place_person(env: &mut Env, p: (f64, f64)) {
     let (pose, camera) = q.single(world).unwrap();
     let (pose, camera) = (*pose, camera.0.clone());
     let mut frame = camera.new_frame();
-    camera.render(world.resource::<Physics>(), &|k| colours.colour(k), pose, &mut frame);
+    camera.render(
+        world.resource::<Physics>(),
+        &|k| colours.colour(k),
+        pose,
+        &mut frame,
+    );
     let mut q = world.query_filtered::<&mut CameraFrame, With<Robot>>();
     *q.single_mut(world).unwrap() = frame;
 }
@@ -129,12 +134,18 @@ fn without_the_arbiter_nothing_is_overridden_or_recorded() {
 
 #[test]
 fn a_missing_detector_checkpoint_is_a_build_error() {
-    let s = scenario(false, SafetyMode::Detector("no/such/detector.safetensors".into()));
+    let s = scenario(
+        false,
+        SafetyMode::Detector("no/such/detector.safetensors".into()),
+    );
     let mut b = SimBuilder::new(s);
     b.add_plugin(SensorsPlugin)
         .add_plugin(shopfloor_safety::SafetyPlugin);
     let err = b.build().err().expect("the build must fail").to_string();
-    assert!(err.contains("safety.mode") && err.contains("does not exist"), "{err}");
+    assert!(
+        err.contains("safety.mode") && err.contains("does not exist"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -16,7 +16,10 @@ fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
         .unwrap()
         .map(|e| {
             let p = e.unwrap().path();
-            (p.file_name().unwrap().to_string_lossy().to_string(), std::fs::read(&p).unwrap())
+            (
+                p.file_name().unwrap().to_string_lossy().to_string(),
+                std::fs::read(&p).unwrap(),
+            )
         })
         .collect();
     v.sort();
@@ -28,7 +31,11 @@ fn dataset_generation_is_deterministic_and_balanced() {
     let scenario = Scenario::bundled("factory_people").unwrap();
     let mut cfg = DatasetConfig::new(40, 5, 2.0);
     cfg.shard_frames = 10;
-    let (a, b, c) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let (a, b, c) = (
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+    );
     let m = generate(&scenario, &cfg, a.path(), &|_| {}).unwrap();
     generate(&scenario, &cfg, b.path(), &|_| {}).unwrap();
     assert_eq!(files(a.path()), files(b.path()), "same seed, same bytes");
@@ -40,7 +47,11 @@ fn dataset_generation_is_deterministic_and_balanced() {
     let mut other = cfg.clone();
     other.seed = 6;
     generate(&scenario, &other, c.path(), &|_| {}).unwrap();
-    assert_ne!(files(a.path()), files(c.path()), "another seed, other frames");
+    assert_ne!(
+        files(a.path()),
+        files(c.path()),
+        "another seed, other frames"
+    );
     // A second generation into the same folder is refused.
     assert!(generate(&scenario, &cfg, a.path(), &|_| {}).is_err());
     let test = Dataset::open(a.path()).unwrap().load("test").unwrap();
@@ -64,13 +75,30 @@ fn training_on_a_small_dataset_beats_chance() {
         ..TrainConfig::default()
     };
     let mut calls = 0;
-    let report = train(data.path(), &tc, out.path(), "test", &mut |_, _, _| calls += 1).unwrap();
+    let report = train(data.path(), &tc, out.path(), "test", &mut |_, _, _| {
+        calls += 1
+    })
+    .unwrap();
     assert!(calls > 0);
     let t = report.test;
     assert_eq!(t.frames, 140);
-    assert!(t.accuracy >= 0.75, "test accuracy {:.3} should beat chance (0.5) clearly", t.accuracy);
-    assert_eq!(t.true_positives + t.false_positives + t.true_negatives + t.false_negatives, 140);
-    for f in ["training.csv", "accuracy.png", "loss.png", "test_metrics.json", "detector.safetensors", "detector.json"] {
+    assert!(
+        t.accuracy >= 0.75,
+        "test accuracy {:.3} should beat chance (0.5) clearly",
+        t.accuracy
+    );
+    assert_eq!(
+        t.true_positives + t.false_positives + t.true_negatives + t.false_negatives,
+        140
+    );
+    for f in [
+        "training.csv",
+        "accuracy.png",
+        "loss.png",
+        "test_metrics.json",
+        "detector.safetensors",
+        "detector.json",
+    ] {
         assert!(out.path().join(f).is_file(), "{f} is written");
     }
     let csv = std::fs::read_to_string(out.path().join("training.csv")).unwrap();
@@ -78,22 +106,46 @@ fn training_on_a_small_dataset_beats_chance() {
 
     // The checkpoint loads into a detector that reproduces the network.
     let ckpt = DetectorCheckpoint::read(&report.checkpoint).unwrap();
-    let stored = ckpt.meta.test.expect("the checkpoint records its test figures");
+    let stored = ckpt
+        .meta
+        .test
+        .expect("the checkpoint records its test figures");
     assert_eq!(
-        (stored.true_positives, stored.false_positives, stored.true_negatives, stored.false_negatives),
-        (t.true_positives, t.false_positives, t.true_negatives, t.false_negatives)
+        (
+            stored.true_positives,
+            stored.false_positives,
+            stored.true_negatives,
+            stored.false_negatives
+        ),
+        (
+            t.true_positives,
+            t.false_positives,
+            t.true_negatives,
+            t.false_negatives
+        )
     );
     assert!((stored.accuracy - t.accuracy).abs() < 1e-12);
     let net = ckpt.into_net().unwrap();
     let mut det = CnnDetector::load(&report.checkpoint).unwrap();
     let mut frame = CameraFrame::new(64, 64);
-    frame.rgb.iter_mut().enumerate().for_each(|(i, c)| *c = (i % 251) as u8);
-    frame.depth.iter_mut().enumerate().for_each(|(i, d)| *d = (i % 12) as f32);
+    frame
+        .rgb
+        .iter_mut()
+        .enumerate()
+        .for_each(|(i, c)| *c = (i % 251) as u8);
+    frame
+        .depth
+        .iter_mut()
+        .enumerate()
+        .for_each(|(i, d)| *d = (i % 12) as f32);
     let mut bytes = Vec::new();
     shopfloor_safety::input::encode_frame(&frame, 12.0, &mut bytes);
     let p = det.probability(&frame).unwrap();
     assert_eq!(p, net.probabilities(&[&bytes]).unwrap()[0]);
-    assert!(det.probability(&CameraFrame::new(32, 32)).is_err(), "a frame of another size is refused");
+    assert!(
+        det.probability(&CameraFrame::new(32, 32)).is_err(),
+        "a frame of another size is refused"
+    );
     // A policy checkpoint or garbage is refused with a clear message.
     let junk = out.path().join("junk.safetensors");
     std::fs::write(&junk, b"not a checkpoint").unwrap();

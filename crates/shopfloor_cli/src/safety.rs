@@ -31,9 +31,15 @@ mod tests {
     #[test]
     fn parses_the_three_settings() {
         assert_eq!("off".parse::<SafetySpec>().unwrap().0, SafetyMode::Off);
-        assert_eq!("oracle".parse::<SafetySpec>().unwrap().0, SafetyMode::Oracle);
         assert_eq!(
-            "detector:assets/detector.safetensors".parse::<SafetySpec>().unwrap().0,
+            "oracle".parse::<SafetySpec>().unwrap().0,
+            SafetyMode::Oracle
+        );
+        assert_eq!(
+            "detector:assets/detector.safetensors"
+                .parse::<SafetySpec>()
+                .unwrap()
+                .0,
             SafetyMode::Detector("assets/detector.safetensors".into())
         );
         assert!("detector:".parse::<SafetySpec>().is_err());

@@ -86,9 +86,9 @@ impl Arbiter {
     pub fn update(&mut self, probability: f32) -> Decision {
         let was = self.braking;
         self.braking = if was {
-            !(probability < self.release_threshold)
+            probability >= self.release_threshold || probability.is_nan()
         } else {
-            probability > self.threshold
+            probability > self.threshold || probability.is_nan()
         };
         Decision {
             brake: self.braking,
@@ -238,7 +238,11 @@ fn arbitrate(
                 bump(&mut metrics, metrics::FALSE_BRAKES, 1.0);
             }
         }
-        let pmax = metrics.values.get(metrics::PROBABILITY_MAX).copied().unwrap_or(0.0);
+        let pmax = metrics
+            .values
+            .get(metrics::PROBABILITY_MAX)
+            .copied()
+            .unwrap_or(0.0);
         if f64::from(p) > pmax {
             metrics.set(metrics::PROBABILITY_MAX, f64::from(p));
         }
@@ -265,12 +269,48 @@ mod tests {
     #[test]
     fn brakes_above_threshold_and_releases_below_it() {
         let mut a = Arbiter::new(&cfg(0.5, None));
-        assert_eq!(a.update(0.4), Decision { brake: false, onset: false });
-        assert_eq!(a.update(0.6), Decision { brake: true, onset: true });
-        assert_eq!(a.update(0.9), Decision { brake: true, onset: false });
-        assert_eq!(a.update(0.5), Decision { brake: true, onset: false });
-        assert_eq!(a.update(0.49), Decision { brake: false, onset: false });
-        assert_eq!(a.update(0.51), Decision { brake: true, onset: true });
+        assert_eq!(
+            a.update(0.4),
+            Decision {
+                brake: false,
+                onset: false
+            }
+        );
+        assert_eq!(
+            a.update(0.6),
+            Decision {
+                brake: true,
+                onset: true
+            }
+        );
+        assert_eq!(
+            a.update(0.9),
+            Decision {
+                brake: true,
+                onset: false
+            }
+        );
+        assert_eq!(
+            a.update(0.5),
+            Decision {
+                brake: true,
+                onset: false
+            }
+        );
+        assert_eq!(
+            a.update(0.49),
+            Decision {
+                brake: false,
+                onset: false
+            }
+        );
+        assert_eq!(
+            a.update(0.51),
+            Decision {
+                brake: true,
+                onset: true
+            }
+        );
     }
 
     #[test]
@@ -281,7 +321,10 @@ mod tests {
         assert!(a.update(0.5).brake, "between the thresholds: keeps braking");
         assert!(a.update(0.31).brake);
         assert!(!a.update(0.29).brake, "below the release threshold");
-        assert!(!a.update(0.6).brake, "between the thresholds: stays released");
+        assert!(
+            !a.update(0.6).brake,
+            "between the thresholds: stays released"
+        );
         a.update(0.9);
         a.reset();
         assert!(!a.braking());

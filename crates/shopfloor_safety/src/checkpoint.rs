@@ -161,8 +161,8 @@ impl DetectorCheckpoint {
     }
 
     fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self, String> {
-        let (_, header) =
-            SafeTensors::read_metadata(bytes).map_err(|e| format!("not a safetensors file: {e}"))?;
+        let (_, header) = SafeTensors::read_metadata(bytes)
+            .map_err(|e| format!("not a safetensors file: {e}"))?;
         let json = header
             .metadata()
             .as_ref()
@@ -173,9 +173,11 @@ impl DetectorCheckpoint {
         match probe.get("format").and_then(|f| f.as_str()) {
             Some(FORMAT) => {}
             Some("shopfloor-checkpoint") => {
-                return Err("this is a policy checkpoint (from `shopfloor train`), not a person \
+                return Err(
+                    "this is a policy checkpoint (from `shopfloor train`), not a person \
                             detector (from `shopfloor detector train`)"
-                    .into());
+                        .into(),
+                );
             }
             _ => return Err(format!("metadata `format` is not `{FORMAT}`")),
         }
@@ -191,7 +193,10 @@ impl DetectorCheckpoint {
         let mut tensors = HashMap::new();
         for (name, view) in st.tensors() {
             if view.dtype() != Dtype::F32 {
-                return Err(format!("tensor `{name}` is {:?}, expected F32", view.dtype()));
+                return Err(format!(
+                    "tensor `{name}` is {:?}, expected F32",
+                    view.dtype()
+                ));
             }
             let data: Vec<f32> = view
                 .data()

@@ -117,8 +117,10 @@ impl DatasetConfig {
         if self.shard_frames == 0 {
             return Err(SafetyError::Invalid("shard size must be at least 1".into()));
         }
-        if !(self.near_distance > 0.0) {
-            return Err(SafetyError::Invalid("near distance must be positive".into()));
+        if self.near_distance.is_nan() || self.near_distance <= 0.0 {
+            return Err(SafetyError::Invalid(
+                "near distance must be positive".into(),
+            ));
         }
         Ok([train, val, test])
     }
@@ -239,7 +241,11 @@ pub struct FrameGenerator {
 }
 
 fn uniform(rng: &mut SimRng, lo: f64, hi: f64) -> f64 {
-    if hi > lo { rng.random_range(lo..hi) } else { lo }
+    if hi > lo {
+        rng.random_range(lo..hi)
+    } else {
+        lo
+    }
 }
 
 fn colour_distance(a: Rgb, b: Rgb) -> f32 {
@@ -268,7 +274,7 @@ impl FrameGenerator {
     /// Frame `index` of `split`.
     pub fn sample(&self, split: &str, index: u64) -> Result<Sample, SafetyError> {
         let mut rng = derive_rng(self.cfg.seed, index, &format!("detector.{split}"));
-        let kind = if index % 2 == 0 {
+        let kind = if index.is_multiple_of(2) {
             (index / 2 % 2) as u8
         } else {
             2 + (index / 2 % 3) as u8
@@ -287,9 +293,18 @@ impl FrameGenerator {
         )))
     }
 
-    fn free_spot(&self, rng: &mut SimRng, map: &FloorMap, r: f64, avoid: &[(Vec2, f64)]) -> Option<Vec2> {
+    fn free_spot(
+        &self,
+        rng: &mut SimRng,
+        map: &FloorMap,
+        r: f64,
+        avoid: &[(Vec2, f64)],
+    ) -> Option<Vec2> {
         for _ in 0..200 {
-            let p = Vec2::new(uniform(rng, r, map.size.x - r), uniform(rng, r, map.size.y - r));
+            let p = Vec2::new(
+                uniform(rng, r, map.size.x - r),
+                uniform(rng, r, map.size.y - r),
+            );
             if map.is_free(p, r) && avoid.iter().all(|(q, d)| (p - *q).norm() >= *d) {
                 return Some(p);
             }
@@ -381,11 +396,25 @@ impl FrameGenerator {
         }
         let mut person_spot: Option<Vec2> = None;
         match kind {
-            0 | 1 => person_spot = Some(self.in_view(rng, base, pose, (rr.max(pr) + 0.2, near + pr * 0.5), pr, &taken)?),
+            0 | 1 => {
+                person_spot = Some(self.in_view(
+                    rng,
+                    base,
+                    pose,
+                    (rr.max(pr) + 0.2, near + pr * 0.5),
+                    pr,
+                    &taken,
+                )?)
+            }
             3 => {
                 let lo = near + pr + 0.2;
-                let hi = if rng.random_range(0.0..1.0) < 0.5 { near + 1.5 } else { max_range };
-                person_spot = Some(self.in_view(rng, base, pose, (lo, hi.max(lo + 0.1)), pr, &taken)?);
+                let hi = if rng.random_range(0.0..1.0) < 0.5 {
+                    near + 1.5
+                } else {
+                    max_range
+                };
+                person_spot =
+                    Some(self.in_view(rng, base, pose, (lo, hi.max(lo + 0.1)), pr, &taken)?);
             }
             _ => {}
         }
@@ -430,9 +459,18 @@ impl FrameGenerator {
         })
     }
 
-    fn render(&self, scenario: &Scenario, map: &FloorMap, pose: Pose2, people: &[Vec2]) -> CameraFrame {
+    fn render(
+        &self,
+        scenario: &Scenario,
+        map: &FloorMap,
+        pose: Pose2,
+        people: &[Vec2],
+    ) -> CameraFrame {
         let s = scenario;
-        let bodies: Vec<(f64, f64)> = people.iter().map(|_| (s.people.radius, s.people.height)).collect();
+        let bodies: Vec<(f64, f64)> = people
+            .iter()
+            .map(|_| (s.people.radius, s.people.height))
+            .collect();
         let mut physics = Physics::new(map, s.robot.footprint_radius, s.robot.height, &bodies);
         physics.set_robot_pose(pose);
         for (i, p) in people.iter().enumerate() {
@@ -441,26 +479,46 @@ impl FrameGenerator {
         physics.refresh();
         let colours = SceneColours::new(s, map);
         let mut frame = self.camera.new_frame();
-        self.camera.render(&physics, &|k| colours.colour(k), pose, &mut frame);
+        self.camera
+            .render(&physics, &|k| colours.colour(k), pose, &mut frame);
         frame
     }
 }
 
 fn write_shard(path: &Path, samples: &[Sample], shape: [usize; 3]) -> Result<String, SafetyError> {
     let n = samples.len();
-    let images: Vec<u8> = samples.iter().flat_map(|s| s.image.iter().copied()).collect();
+    let images: Vec<u8> = samples
+        .iter()
+        .flat_map(|s| s.image.iter().copied())
+        .collect();
     let labels: Vec<u8> = samples.iter().map(|s| s.label).collect();
     let kinds: Vec<u8> = samples.iter().map(|s| s.kind).collect();
-    let depth: Vec<u8> = samples.iter().flat_map(|s| s.person_depth.to_le_bytes()).collect();
+    let depth: Vec<u8> = samples
+        .iter()
+        .flat_map(|s| s.person_depth.to_le_bytes())
+        .collect();
     let corrupt = |e: safetensors::SafeTensorError| SafetyError::Corrupt {
         path: path.to_path_buf(),
         reason: e.to_string(),
     };
     let views = vec![
-        ("images", TensorView::new(Dtype::U8, vec![n, shape[0], shape[1], shape[2]], &images).map_err(corrupt)?),
-        ("labels", TensorView::new(Dtype::U8, vec![n], &labels).map_err(corrupt)?),
-        ("kinds", TensorView::new(Dtype::U8, vec![n], &kinds).map_err(corrupt)?),
-        ("person_depth", TensorView::new(Dtype::F32, vec![n], &depth).map_err(corrupt)?),
+        (
+            "images",
+            TensorView::new(Dtype::U8, vec![n, shape[0], shape[1], shape[2]], &images)
+                .map_err(corrupt)?,
+        ),
+        (
+            "labels",
+            TensorView::new(Dtype::U8, vec![n], &labels).map_err(corrupt)?,
+        ),
+        (
+            "kinds",
+            TensorView::new(Dtype::U8, vec![n], &kinds).map_err(corrupt)?,
+        ),
+        (
+            "person_depth",
+            TensorView::new(Dtype::F32, vec![n], &depth).map_err(corrupt)?,
+        ),
     ];
     let bytes = safetensors::serialize(views, None).map_err(corrupt)?;
     shopfloor_core::io::write_atomic(path, &bytes).map_err(SafetyError::io(path))?;
@@ -486,7 +544,11 @@ pub fn generate(
     std::fs::create_dir_all(out).map_err(SafetyError::io(out))?;
     let generator = FrameGenerator::new(scenario, cfg.clone())?;
     let cam = &scenario.sensors.camera;
-    let shape = [crate::input::CHANNELS, cam.height as usize, cam.width as usize];
+    let shape = [
+        crate::input::CHANNELS,
+        cam.height as usize,
+        cam.width as usize,
+    ];
     let mut splits = Vec::new();
     for (name, &n) in SPLITS.iter().zip(&sizes) {
         let samples: Vec<Sample> = (0..n as u64)
@@ -603,11 +665,15 @@ impl Dataset {
                 reason,
             };
             if hex::encode(Sha256::digest(&bytes)) != shard.sha256 {
-                return Err(corrupt("its SHA-256 differs from the manifest's (the file changed)".into()));
+                return Err(corrupt(
+                    "its SHA-256 differs from the manifest's (the file changed)".into(),
+                ));
             }
             let st = SafeTensors::deserialize(&bytes).map_err(|e| corrupt(e.to_string()))?;
             let get = |name: &str, shape: &[usize]| -> Result<Vec<u8>, SafetyError> {
-                let t = st.tensor(name).map_err(|e| corrupt(format!("{name}: {e}")))?;
+                let t = st
+                    .tensor(name)
+                    .map_err(|e| corrupt(format!("{name}: {e}")))?;
                 if t.dtype() != Dtype::U8 || t.shape() != shape {
                     return Err(corrupt(format!(
                         "{name} is {:?} {:?}, expected U8 {shape:?}",
@@ -623,7 +689,9 @@ impl Dataset {
             out.kinds.extend(get("kinds", &[n])?);
         }
         if out.labels.iter().any(|&l| l > 1) {
-            return Err(SafetyError::Invalid(format!("split `{split}` has labels other than 0 and 1")));
+            return Err(SafetyError::Invalid(format!(
+                "split `{split}` has labels other than 0 and 1"
+            )));
         }
         Ok(out)
     }

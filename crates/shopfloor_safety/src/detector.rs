@@ -93,7 +93,9 @@ impl CnnDetector {
                 }
             }
         })?;
-        let mut map = cache().lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let mut map = cache()
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
         let net = match map.get(&key).and_then(Weak::upgrade) {
             Some(net) => net,
             None => {

@@ -89,7 +89,7 @@ struct ResBody {
 }
 
 enum Body {
-    Cnn(Cnn),
+    Cnn(Box<Cnn>),
     ResNet(ResBody),
 }
 
@@ -113,17 +113,24 @@ impl std::fmt::Debug for DetectorNet {
 }
 
 /// Residual-block convs of the ResNet option: `(cin, cout, stride)`, in order.
-const RES_CONVS: [(usize, usize, usize); 5] =
-    [(16, 16, 1), (16, 16, 1), (16, 32, 2), (32, 32, 1), (32, 32, 1)];
+const RES_CONVS: [(usize, usize, usize); 5] = [
+    (16, 16, 1),
+    (16, 16, 1),
+    (16, 32, 2),
+    (32, 32, 1),
+    (32, 32, 1),
+];
 
 impl DetectorNet {
     /// A freshly initialised network (parameters from the ChaCha stream `detector.init` of
     /// `seed`).
     pub fn new(spec: DetectorSpec, seed: u64) -> Result<Self, SafetyError> {
         if spec.hidden == 0 {
-            return Err(SafetyError::Invalid("the hidden layer needs at least 1 unit".into()));
+            return Err(SafetyError::Invalid(
+                "the hidden layer needs at least 1 unit".into(),
+            ));
         }
-        if !(spec.max_range > 0.0) {
+        if spec.max_range.is_nan() || spec.max_range <= 0.0 {
             return Err(SafetyError::Invalid("max_range must be positive".into()));
         }
         let geometry = CnnGeometry::table1(spec.input)?;
@@ -134,7 +141,7 @@ impl DetectorNet {
             Arch::Cnn => {
                 let cnn = Cnn::new(&mut b.pp("cnn"), spec.input)?;
                 let f = cnn.geometry().features();
-                (Body::Cnn(cnn), f)
+                (Body::Cnn(Box::new(cnn)), f)
             }
             Arch::ResNet => {
                 let l = geometry.layers[0];
@@ -210,7 +217,12 @@ impl DetectorNet {
     }
 
     /// Logits `(B)` of a batch of conv1 patches.
-    pub fn logits(&self, patches: &Tensor, batch: usize, mode: Mode) -> candle_core::Result<Tensor> {
+    pub fn logits(
+        &self,
+        patches: &Tensor,
+        batch: usize,
+        mode: Mode,
+    ) -> candle_core::Result<Tensor> {
         let features = match &self.body {
             Body::Cnn(cnn) => cnn.forward(patches, batch, [None, None, None], mode)?,
             Body::ResNet(r) => self.resnet_features(r, patches, batch, mode)?,

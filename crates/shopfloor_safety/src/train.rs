@@ -85,7 +85,12 @@ pub struct TrainReport {
 }
 
 /// Figures of a network on a split.
-pub fn evaluate(net: &DetectorNet, patches: &[Vec<u8>], labels: &[u8], threshold: f32) -> Result<TestMetrics, SafetyError> {
+pub fn evaluate(
+    net: &DetectorNet,
+    patches: &[Vec<u8>],
+    labels: &[u8],
+    threshold: f32,
+) -> Result<TestMetrics, SafetyError> {
     let mut m = TestMetrics {
         frames: labels.len() as u64,
         threshold,
@@ -151,13 +156,21 @@ pub fn train(
     progress: &mut dyn FnMut(u64, u64, f64),
 ) -> Result<TrainReport, SafetyError> {
     if cfg.epochs == 0 || cfg.batch_size == 0 {
-        return Err(SafetyError::Invalid("--epochs and --batch-size must be at least 1".into()));
+        return Err(SafetyError::Invalid(
+            "--epochs and --batch-size must be at least 1".into(),
+        ));
     }
     if !(cfg.lr > 0.0 && cfg.lr.is_finite()) {
-        return Err(SafetyError::Invalid(format!("--lr {} must be positive", cfg.lr)));
+        return Err(SafetyError::Invalid(format!(
+            "--lr {} must be positive",
+            cfg.lr
+        )));
     }
     if !(0.0..=1.0).contains(&cfg.threshold) {
-        return Err(SafetyError::Invalid(format!("--threshold {} must be in [0, 1]", cfg.threshold)));
+        return Err(SafetyError::Invalid(format!(
+            "--threshold {} must be in [0, 1]",
+            cfg.threshold
+        )));
     }
     let ds = Dataset::open(data)?;
     let m = &ds.manifest;
@@ -166,7 +179,11 @@ pub fn train(
     spec.hidden = cfg.hidden;
     let net = DetectorNet::new(spec, cfg.seed)?;
     let (train, val, test) = (ds.load("train")?, ds.load("val")?, ds.load("test")?);
-    let (train_x, val_x, test_x) = (to_patches(&net, &train), to_patches(&net, &val), to_patches(&net, &test));
+    let (train_x, val_x, test_x) = (
+        to_patches(&net, &train),
+        to_patches(&net, &val),
+        to_patches(&net, &test),
+    );
     std::fs::create_dir_all(out).map_err(SafetyError::io(out))?;
 
     let mut adam = FusedAdam::new(
@@ -183,7 +200,8 @@ pub fn train(
     let mut best: Option<(f64, usize, Vec<(String, Tensor)>)> = None;
     let csv_path = out.join("training.csv");
     let mut csv = std::fs::File::create(&csv_path).map_err(SafetyError::io(&csv_path))?;
-    writeln!(csv, "epoch,train_loss,train_accuracy,val_loss,val_accuracy").map_err(SafetyError::io(&csv_path))?;
+    writeln!(csv, "epoch,train_loss,train_accuracy,val_loss,val_accuracy")
+        .map_err(SafetyError::io(&csv_path))?;
     let mut order: Vec<usize> = (0..train.len()).collect();
     for epoch in 1..=cfg.epochs {
         order.sort_unstable();
@@ -201,7 +219,11 @@ pub fn train(
             let l = loss.to_scalar::<f32>()? as f64;
             loss_sum += l * idx.len() as f64;
             let zs = z.to_vec1::<f32>()?;
-            correct += zs.iter().zip(&ys).filter(|(z, y)| (**z > 0.0) == (**y == 1)).count();
+            correct += zs
+                .iter()
+                .zip(&ys)
+                .filter(|(z, y)| (**z > 0.0) == (**y == 1))
+                .count();
             done += 1;
             progress(done, total, l);
         }
@@ -232,7 +254,12 @@ pub fn train(
     }
     let (_, best_epoch, snapshot) = best.expect("at least one epoch ran");
     net.params()
-        .load_from("", |name| snapshot.iter().find(|(n, _)| n == name).map(|(_, t)| t.clone()))
+        .load_from("", |name| {
+            snapshot
+                .iter()
+                .find(|(n, _)| n == name)
+                .map(|(_, t)| t.clone())
+        })
         .map_err(SafetyError::Invalid)?;
     let test_m = evaluate(&net, &test_x, &test.labels, cfg.threshold)?;
 
@@ -240,7 +267,8 @@ pub fn train(
     let metrics_path = out.join("test_metrics.json");
     let mut json = serde_json::to_string_pretty(&test_m).expect("metrics serialise");
     json.push('\n');
-    shopfloor_core::io::write_atomic(&metrics_path, json.as_bytes()).map_err(SafetyError::io(&metrics_path))?;
+    shopfloor_core::io::write_atomic(&metrics_path, json.as_bytes())
+        .map_err(SafetyError::io(&metrics_path))?;
     let meta = DetectorMeta {
         format: checkpoint::FORMAT.into(),
         format_version: checkpoint::FORMAT_VERSION,
@@ -282,7 +310,9 @@ fn plot(out: &Path, rows: &[EpochRow]) -> Result<(), SafetyError> {
         width: 2,
     };
     let (blue, orange) = (PALETTE[0], PALETTE[1]);
-    let fail = |p: PathBuf| move |e: anyhow::Error| SafetyError::Invalid(format!("plotting {}: {e:#}", p.display()));
+    let fail = |p: PathBuf| {
+        move |e: anyhow::Error| SafetyError::Invalid(format!("plotting {}: {e:#}", p.display()))
+    };
     let acc = out.join("accuracy.png");
     line_chart(
         &acc,

@@ -8,11 +8,11 @@ use std::path::PathBuf;
 use clap::{Args, Subcommand};
 use shopfloor_report::Table;
 use shopfloor_report::progress::bar;
+use shopfloor_safety::SafetyError;
 use shopfloor_safety::checkpoint::{DetectorCheckpoint, TestMetrics};
 use shopfloor_safety::dataset::{Dataset, DatasetConfig, generate};
 use shopfloor_safety::model::Arch;
 use shopfloor_safety::train::{TrainConfig, evaluate, train};
-use shopfloor_safety::SafetyError;
 
 use crate::BadInput;
 
@@ -139,7 +139,14 @@ fn dataset(a: DatasetArgs) -> anyhow::Result<()> {
     let pb = bar(sizes.iter().sum::<usize>() as u64, "frames");
     let manifest = generate(&scenario, &cfg, &a.out, &|n| pb.inc(n)).map_err(bad)?;
     pb.finish_and_clear();
-    let mut t = Table::new(["split", "frames", "positives", "negatives", "kinds", "shards"]);
+    let mut t = Table::new([
+        "split",
+        "frames",
+        "positives",
+        "negatives",
+        "kinds",
+        "shards",
+    ]);
     for s in &manifest.splits {
         let kinds: Vec<String> = s.kinds.iter().map(|(k, n)| format!("{k} {n}")).collect();
         t.row([
@@ -169,8 +176,16 @@ fn print_metrics(out: &mut impl Write, m: &TestMetrics, what: &str) -> anyhow::R
         .row(["threshold", &format!("{}", m.threshold)]);
     writeln!(out, "{what}\n{t}")?;
     let mut c = Table::new(["", "predicted person", "predicted none"]);
-    c.row(["person near", &m.true_positives.to_string(), &m.false_negatives.to_string()])
-        .row(["no person near", &m.false_positives.to_string(), &m.true_negatives.to_string()]);
+    c.row([
+        "person near",
+        &m.true_positives.to_string(),
+        &m.false_negatives.to_string(),
+    ])
+    .row([
+        "no person near",
+        &m.false_positives.to_string(),
+        &m.true_negatives.to_string(),
+    ]);
     writeln!(out, "confusion matrix\n{c}")?;
     Ok(())
 }
@@ -224,7 +239,10 @@ fn train_cmd(a: TrainArgs) -> anyhow::Result<()> {
     print_metrics(
         &mut out,
         &report.test,
-        &format!("test split (parameters of epoch {}, best validation accuracy)", report.best_epoch),
+        &format!(
+            "test split (parameters of epoch {}, best validation accuracy)",
+            report.best_epoch
+        ),
     )?;
     writeln!(out, "checkpoint {}", report.checkpoint.display())?;
     Ok(())
@@ -257,7 +275,11 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
         serde_json::to_writer_pretty(&mut out, &m)?;
         writeln!(out)?;
     } else {
-        print_metrics(&mut out, &m, &format!("{} split of {}", a.split, a.data.display()))?;
+        print_metrics(
+            &mut out,
+            &m,
+            &format!("{} split of {}", a.split, a.data.display()),
+        )?;
     }
     Ok(())
 }
