@@ -32,7 +32,7 @@ fn cnn() -> CnnDetector {
     if Path::new(SHIPPED).is_file() {
         CnnDetector::load(Path::new(SHIPPED)).unwrap()
     } else {
-        let net = DetectorNet::new(DetectorSpec::new(Arch::Cnn, 64, 64, 12.0), 0).unwrap();
+        let net = DetectorNet::new(DetectorSpec::new(Arch::Cnn, 64, 64, 4.0), 0).unwrap();
         CnnDetector::from_net(Arc::new(net))
     }
 }
@@ -42,7 +42,7 @@ fn inference(c: &mut Criterion) {
     let mut g = c.benchmark_group("detector_inference_batch1");
     let mut d = cnn();
     g.bench_function("cnn", |b| b.iter(|| d.probability(&f).unwrap()));
-    let net = DetectorNet::new(DetectorSpec::new(Arch::ResNet, 64, 64, 12.0), 0).unwrap();
+    let net = DetectorNet::new(DetectorSpec::new(Arch::ResNet, 64, 64, 4.0), 0).unwrap();
     let mut r = CnnDetector::from_net(Arc::new(net));
     g.bench_function("resnet", |b| b.iter(|| r.probability(&f).unwrap()));
     let mut o = OracleDetector { near_distance: 2.0 };

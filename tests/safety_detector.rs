@@ -139,7 +139,7 @@ fn training_on_a_small_dataset_beats_chance() {
         .enumerate()
         .for_each(|(i, d)| *d = (i % 12) as f32);
     let mut bytes = Vec::new();
-    shopfloor_safety::input::encode_frame(&frame, 12.0, &mut bytes);
+    shopfloor_safety::input::encode_frame(&frame, 4.0, &mut bytes);
     let p = det.probability(&frame).unwrap();
     assert_eq!(p, net.probabilities(&[&bytes]).unwrap()[0]);
     assert!(

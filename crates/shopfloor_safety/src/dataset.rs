@@ -7,8 +7,9 @@
 //! seen in training, and a frame does not depend on how many frames come before it or on the
 //! thread count. A frame places the robot at a random free pose of the scenario's floor, a few
 //! people at random free spots, a few *look-alikes* (upright cylinders and posts of person
-//! size in random colours, none close to the person colour) and then one thing its kind asks
-//! for, in view of the camera:
+//! size in random colours whose hue differs from the person colour: a chromaticity distance of
+//! at least 0.12, so that no shading makes one a person) and then one thing its kind asks for,
+//! in view of the camera:
 //!
 //! | kind | label | what is placed in view |
 //! |---|---|---|
@@ -25,8 +26,9 @@
 //! **Files.** `manifest.json` (counts per split and kind, seeds and streams, shapes, the label
 //! definition, the scenario's name and content hash) and `<split>-<k>.safetensors` shards with
 //! `images` (u8 `[n, 4, H, W]`, see [`crate::input`]), `labels` (u8 `[n]`), `kinds` (u8 `[n]`,
-//! index into [`KINDS`]) and `person_depth` (f32 `[n]`, the nearest visible person pixel's
-//! depth, -1 when none is in view). Generation is deterministic: the same arguments give the
+//! index into [`KINDS`]), `person_depth` (f32 `[n]`, the nearest visible person pixel's
+//! depth, -1 when none is in view) and `person_pixels` (u16 `[n]`, the pixels of people within
+//! `near_distance`). Generation is deterministic: the same arguments give the
 //! same bytes.
 
 use std::collections::BTreeMap;
@@ -47,7 +49,7 @@ use shopfloor_sensors::camera::SceneColours;
 use shopfloor_sensors::{CameraFrame, ColumnCamera};
 
 use crate::SafetyError;
-use crate::detector::{nearest_person_depth, person_near};
+use crate::detector::{near_person_pixels, nearest_person_depth, person_near};
 use crate::input::encode_frame;
 
 /// `format` of the manifest.
@@ -78,6 +80,8 @@ pub struct DatasetConfig {
     pub max_people: usize,
     /// Up to this many look-alikes besides the one a kind places.
     pub max_lookalikes: usize,
+    /// Depth normalisation of the D channel, metres (see [`crate::input`]).
+    pub depth_range: f64,
 }
 
 impl DatasetConfig {
@@ -93,6 +97,7 @@ impl DatasetConfig {
             shard_frames: 4096,
             max_people: 3,
             max_lookalikes: 4,
+            depth_range: 2.0 * near_distance,
         }
     }
 
@@ -121,6 +126,12 @@ impl DatasetConfig {
             return Err(SafetyError::Invalid(
                 "near distance must be positive".into(),
             ));
+        }
+        if self.depth_range.is_nan() || self.depth_range <= self.near_distance {
+            return Err(SafetyError::Invalid(format!(
+                "depth range {} m must exceed the near distance {} m",
+                self.depth_range, self.near_distance
+            )));
         }
         Ok([train, val, test])
     }
@@ -173,8 +184,8 @@ pub struct Manifest {
     pub config: DatasetConfig,
     /// `[channels, height, width]` of a frame.
     pub shape: [usize; 3],
-    /// Depth normalisation of the D channel, metres (the camera's `max_range`).
-    pub max_range: f64,
+    /// Depth normalisation of the D channel, metres (`config.depth_range`).
+    pub depth_range: f64,
     /// The label definition, in words.
     pub label: String,
     /// Kind codes, in order.
@@ -194,6 +205,8 @@ pub struct Sample {
     pub kind: u8,
     /// Nearest visible person pixel's depth, -1 when none.
     pub person_depth: f32,
+    /// Pixels of people within the near distance.
+    pub person_pixels: u16,
 }
 
 /// A split loaded into memory.
@@ -205,6 +218,10 @@ pub struct Split {
     pub labels: Vec<u8>,
     /// Kinds.
     pub kinds: Vec<u8>,
+    /// Nearest visible person pixel's depth per frame, -1 when none.
+    pub person_depth: Vec<f32>,
+    /// Pixels of people within the near distance, per frame.
+    pub person_pixels: Vec<u16>,
     /// Bytes per frame.
     pub frame_len: usize,
 }
@@ -248,9 +265,19 @@ fn uniform(rng: &mut SimRng, lo: f64, hi: f64) -> f64 {
     }
 }
 
-fn colour_distance(a: Rgb, b: Rgb) -> f32 {
-    ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2) + (a.2 - b.2).powi(2)).sqrt()
+/// Distance between two colours' chromaticities (each scaled to a unit channel sum), which
+/// shading by light and distance does not change.
+fn chroma_distance(a: Rgb, b: Rgb) -> f32 {
+    let unit = |c: Rgb| {
+        let s = (c.0 + c.1 + c.2).max(1e-6);
+        (c.0 / s, c.1 / s, c.2 / s)
+    };
+    let (x, y) = (unit(a), unit(b));
+    ((x.0 - y.0).powi(2) + (x.1 - y.1).powi(2) + (x.2 - y.2).powi(2)).sqrt()
 }
+
+/// Look-alikes differ from the person colour at least this much in chromaticity.
+const LOOKALIKE_MIN_CHROMA: f32 = 0.12;
 
 impl FrameGenerator {
     /// A generator for `scenario`'s floor and camera.
@@ -343,7 +370,7 @@ impl FrameGenerator {
                 rng.random_range(0.0..1.0),
                 rng.random_range(0.0..1.0),
             );
-            if colour_distance(c, person) > 0.35 {
+            if chroma_distance(c, person) > LOOKALIKE_MIN_CHROMA {
                 break c;
             }
         };
@@ -450,12 +477,13 @@ impl FrameGenerator {
         let frame = self.render(&scenario, &map, pose, &people);
         let label = u8::from(person_near(&frame, near));
         let mut image = Vec::new();
-        encode_frame(&frame, max_range, &mut image);
+        encode_frame(&frame, self.cfg.depth_range, &mut image);
         Some(Sample {
             image,
             label,
             kind,
             person_depth: nearest_person_depth(&frame).unwrap_or(-1.0),
+            person_pixels: near_person_pixels(&frame, near).min(u16::MAX as usize) as u16,
         })
     }
 
@@ -497,6 +525,10 @@ fn write_shard(path: &Path, samples: &[Sample], shape: [usize; 3]) -> Result<Str
         .iter()
         .flat_map(|s| s.person_depth.to_le_bytes())
         .collect();
+    let pixels: Vec<u8> = samples
+        .iter()
+        .flat_map(|s| s.person_pixels.to_le_bytes())
+        .collect();
     let corrupt = |e: safetensors::SafeTensorError| SafetyError::Corrupt {
         path: path.to_path_buf(),
         reason: e.to_string(),
@@ -518,6 +550,10 @@ fn write_shard(path: &Path, samples: &[Sample], shape: [usize; 3]) -> Result<Str
         (
             "person_depth",
             TensorView::new(Dtype::F32, vec![n], &depth).map_err(corrupt)?,
+        ),
+        (
+            "person_pixels",
+            TensorView::new(Dtype::U16, vec![n], &pixels).map_err(corrupt)?,
         ),
     ];
     let bytes = safetensors::serialize(views, None).map_err(corrupt)?;
@@ -592,7 +628,7 @@ pub fn generate(
         scenario_hash: scenario.content_hash(),
         config: cfg.clone(),
         shape,
-        max_range: cam.max_range,
+        depth_range: cfg.depth_range,
         label: label_definition(cfg.near_distance),
         kinds: KINDS.iter().map(|k| k.to_string()).collect(),
         splits,
@@ -687,6 +723,20 @@ impl Dataset {
             out.images.extend(get("images", &[n, c, h, w])?);
             out.labels.extend(get("labels", &[n])?);
             out.kinds.extend(get("kinds", &[n])?);
+            if let Ok(t) = st.tensor("person_depth") {
+                out.person_depth.extend(
+                    t.data()
+                        .chunks_exact(4)
+                        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])),
+                );
+            }
+            if let Ok(t) = st.tensor("person_pixels") {
+                out.person_pixels.extend(
+                    t.data()
+                        .chunks_exact(2)
+                        .map(|c| u16::from_le_bytes([c[0], c[1]])),
+                );
+            }
         }
         if out.labels.iter().any(|&l| l > 1) {
             return Err(SafetyError::Invalid(format!(

@@ -37,6 +37,17 @@ pub fn nearest_person_depth(frame: &CameraFrame) -> Option<f32> {
         .reduce(f32::min)
 }
 
+/// Number of pixels labelled Person with depth at most `near_distance`.
+pub fn near_person_pixels(frame: &CameraFrame, near_distance: f64) -> usize {
+    let person = PixelLabel::Person.to_u8();
+    frame
+        .label
+        .iter()
+        .zip(&frame.depth)
+        .filter(|(l, d)| **l == person && f64::from(**d) <= near_distance)
+        .count()
+}
+
 /// Whether a person is near in `frame` (the ground truth, see the module docs).
 pub fn person_near(frame: &CameraFrame, near_distance: f64) -> bool {
     nearest_person_depth(frame).is_some_and(|d| f64::from(d) <= near_distance)
@@ -143,7 +154,7 @@ impl CnnDetector {
 impl Detector for CnnDetector {
     fn probability(&mut self, frame: &CameraFrame) -> Result<f32, SafetyError> {
         self.check_frame_size(frame.width, frame.height)?;
-        encode_frame(frame, self.net.spec().max_range, &mut self.bytes);
+        encode_frame(frame, self.net.spec().depth_range, &mut self.bytes);
         let p = self.net.probabilities(&[&self.bytes])?;
         Ok(p[0])
     }

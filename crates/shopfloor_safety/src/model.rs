@@ -66,18 +66,18 @@ pub struct DetectorSpec {
     pub input: [usize; 3],
     /// Units of the hidden FC layer.
     pub hidden: usize,
-    /// Depth normalisation of the input's D channel, metres (the camera's `max_range`).
-    pub max_range: f64,
+    /// Depth normalisation of the input's D channel, metres (see [`crate::input`]).
+    pub depth_range: f64,
 }
 
 impl DetectorSpec {
-    /// The default spec for a camera of `width x height` and `max_range`.
-    pub fn new(arch: Arch, width: usize, height: usize, max_range: f64) -> Self {
+    /// The default spec for a camera of `width x height` and a depth range.
+    pub fn new(arch: Arch, width: usize, height: usize, depth_range: f64) -> Self {
         Self {
             arch,
             input: [crate::input::CHANNELS, height, width],
             hidden: 64,
-            max_range,
+            depth_range,
         }
     }
 }
@@ -130,8 +130,8 @@ impl DetectorNet {
                 "the hidden layer needs at least 1 unit".into(),
             ));
         }
-        if spec.max_range.is_nan() || spec.max_range <= 0.0 {
-            return Err(SafetyError::Invalid("max_range must be positive".into()));
+        if spec.depth_range.is_nan() || spec.depth_range <= 0.0 {
+            return Err(SafetyError::Invalid("depth_range must be positive".into()));
         }
         let geometry = CnnGeometry::table1(spec.input)?;
         let mut params = ParamStore::new();
@@ -313,14 +313,14 @@ mod tests {
     #[test]
     fn both_architectures_give_one_probability_per_frame() {
         for arch in [Arch::Cnn, Arch::ResNet] {
-            let net = DetectorNet::new(DetectorSpec::new(arch, 64, 64, 12.0), 3).unwrap();
+            let net = DetectorNet::new(DetectorSpec::new(arch, 64, 64, 4.0), 3).unwrap();
             let a = vec![0u8; net.input_len()];
             let b = vec![200u8; net.input_len()];
             let p = net.probabilities(&[&a, &b]).unwrap();
             assert_eq!(p.len(), 2);
             assert!(p.iter().all(|p| (0.0..=1.0).contains(p)));
             // Seeded initialisation: the same seed gives the same network.
-            let again = DetectorNet::new(DetectorSpec::new(arch, 64, 64, 12.0), 3).unwrap();
+            let again = DetectorNet::new(DetectorSpec::new(arch, 64, 64, 4.0), 3).unwrap();
             assert_eq!(again.probabilities(&[&a, &b]).unwrap(), p);
             assert!(net.probabilities(&[&a[1..]]).is_err());
         }

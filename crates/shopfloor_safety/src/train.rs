@@ -80,6 +80,8 @@ pub struct TrainReport {
     pub best_epoch: usize,
     /// Test-split figures of the kept parameters.
     pub test: TestMetrics,
+    /// Test-split accuracy per frame kind.
+    pub by_kind: std::collections::BTreeMap<String, KindAccuracy>,
     /// The checkpoint written.
     pub checkpoint: PathBuf,
 }
@@ -91,12 +93,60 @@ pub fn evaluate(
     labels: &[u8],
     threshold: f32,
 ) -> Result<TestMetrics, SafetyError> {
+    Ok(evaluate_with_predictions(net, patches, labels, threshold)?.0)
+}
+
+/// Accuracy on the frames of one kind.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct KindAccuracy {
+    /// Frames of the kind.
+    pub frames: u64,
+    /// Fraction classified correctly.
+    pub accuracy: f64,
+}
+
+/// Accuracy per frame kind (see [`crate::dataset::KINDS`]) of predicted probabilities.
+pub fn accuracy_by_kind(
+    probabilities: &[f32],
+    labels: &[u8],
+    kinds: &[u8],
+    threshold: f32,
+) -> std::collections::BTreeMap<String, KindAccuracy> {
+    let mut counts: std::collections::BTreeMap<String, (u64, u64)> = Default::default();
+    for ((&p, &y), &k) in probabilities.iter().zip(labels).zip(kinds) {
+        let name = crate::dataset::KINDS.get(k as usize).copied().unwrap_or("unknown");
+        let e = counts.entry(name.to_string()).or_default();
+        e.0 += 1;
+        e.1 += u64::from((p > threshold) == (y == 1));
+    }
+    counts
+        .into_iter()
+        .map(|(k, (n, c))| {
+            (
+                k,
+                KindAccuracy {
+                    frames: n,
+                    accuracy: c as f64 / n.max(1) as f64,
+                },
+            )
+        })
+        .collect()
+}
+
+/// Figures of a network on a split and its probability for every frame.
+pub fn evaluate_with_predictions(
+    net: &DetectorNet,
+    patches: &[Vec<u8>],
+    labels: &[u8],
+    threshold: f32,
+) -> Result<(TestMetrics, Vec<f32>), SafetyError> {
     let mut m = TestMetrics {
         frames: labels.len() as u64,
         threshold,
         ..TestMetrics::default()
     };
     let mut loss_sum = 0.0;
+    let mut all = Vec::with_capacity(labels.len());
     for (chunk, ys) in patches.chunks(256).zip(labels.chunks(256)) {
         let rows: Vec<&[u8]> = chunk.iter().map(Vec::as_slice).collect();
         let x = net.patch_tensor(&rows)?;
@@ -112,6 +162,7 @@ pub fn evaluate(
                 (false, true) => m.false_negatives += 1,
             }
         }
+        all.extend(p);
     }
     let n = labels.len().max(1) as f64;
     let ratio = |a: u64, b: u64| if b == 0 { 0.0 } else { a as f64 / b as f64 };
@@ -124,7 +175,7 @@ pub fn evaluate(
     } else {
         0.0
     };
-    Ok(m)
+    Ok((m, all))
 }
 
 fn label_tensor(ys: &[u8]) -> Result<Tensor, SafetyError> {
@@ -175,7 +226,7 @@ pub fn train(
     let ds = Dataset::open(data)?;
     let m = &ds.manifest;
     let [_, h, w] = m.shape;
-    let mut spec = DetectorSpec::new(cfg.arch, w, h, m.max_range);
+    let mut spec = DetectorSpec::new(cfg.arch, w, h, m.depth_range);
     spec.hidden = cfg.hidden;
     let net = DetectorNet::new(spec, cfg.seed)?;
     let (train, val, test) = (ds.load("train")?, ds.load("val")?, ds.load("test")?);
@@ -261,11 +312,17 @@ pub fn train(
                 .map(|(_, t)| t.clone())
         })
         .map_err(SafetyError::Invalid)?;
-    let test_m = evaluate(&net, &test_x, &test.labels, cfg.threshold)?;
+    let (test_m, test_p) = evaluate_with_predictions(&net, &test_x, &test.labels, cfg.threshold)?;
+    let by_kind = accuracy_by_kind(&test_p, &test.labels, &test.kinds, cfg.threshold);
 
     plot(out, &rows)?;
     let metrics_path = out.join("test_metrics.json");
-    let mut json = serde_json::to_string_pretty(&test_m).expect("metrics serialise");
+    let mut json = serde_json::to_string_pretty(&serde_json::json!({
+        "test": test_m,
+        "by_kind": by_kind,
+        "best_epoch": best_epoch,
+    }))
+    .expect("metrics serialise");
     json.push('\n');
     shopfloor_core::io::write_atomic(&metrics_path, json.as_bytes())
         .map_err(SafetyError::io(&metrics_path))?;
@@ -297,6 +354,7 @@ pub fn train(
         epochs: rows,
         best_epoch,
         test: test_m,
+        by_kind,
         checkpoint: ckpt,
     })
 }

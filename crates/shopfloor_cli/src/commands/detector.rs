@@ -12,7 +12,7 @@ use shopfloor_safety::SafetyError;
 use shopfloor_safety::checkpoint::{DetectorCheckpoint, TestMetrics};
 use shopfloor_safety::dataset::{Dataset, DatasetConfig, generate};
 use shopfloor_safety::model::Arch;
-use shopfloor_safety::train::{TrainConfig, evaluate, train};
+use shopfloor_safety::train::{TrainConfig, accuracy_by_kind, evaluate_with_predictions, train};
 
 use crate::BadInput;
 
@@ -55,6 +55,9 @@ struct DatasetArgs {
     /// Fraction of frames in the test split.
     #[arg(long, default_value_t = 0.15)]
     test_fraction: f64,
+    /// Depth normalisation of the D channel, metres (default: twice the near distance).
+    #[arg(long)]
+    depth_range: Option<f64>,
     /// Frames per shard file.
     #[arg(long, default_value_t = 4096)]
     shard_frames: usize,
@@ -104,6 +107,9 @@ struct EvalArgs {
     /// Probability threshold (default: the checkpoint's).
     #[arg(long)]
     threshold: Option<f32>,
+    /// Also write every frame's label, kind and probability to this CSV file (error analysis).
+    #[arg(long)]
+    predictions: Option<PathBuf>,
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
@@ -135,6 +141,9 @@ fn dataset(a: DatasetArgs) -> anyhow::Result<()> {
     cfg.val_fraction = a.val_fraction;
     cfg.test_fraction = a.test_fraction;
     cfg.shard_frames = a.shard_frames;
+    if let Some(r) = a.depth_range {
+        cfg.depth_range = r;
+    }
     let sizes = cfg.split_sizes().map_err(bad)?;
     let pb = bar(sizes.iter().sum::<usize>() as u64, "frames");
     let manifest = generate(&scenario, &cfg, &a.out, &|n| pb.inc(n)).map_err(bad)?;
@@ -244,6 +253,11 @@ fn train_cmd(a: TrainArgs) -> anyhow::Result<()> {
             report.best_epoch
         ),
     )?;
+    let mut k = Table::new(["kind", "frames", "accuracy"]);
+    for (name, a) in &report.by_kind {
+        k.row([name.clone(), a.frames.to_string(), format!("{:.2}%", 100.0 * a.accuracy)]);
+    }
+    writeln!(out, "test accuracy by kind\n{k}")?;
     writeln!(out, "checkpoint {}", report.checkpoint.display())?;
     Ok(())
 }
@@ -269,10 +283,28 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
             r
         })
         .collect();
-    let m = evaluate(&net, &patches, &split.labels, threshold).map_err(bad)?;
+    let (m, p) =
+        evaluate_with_predictions(&net, &patches, &split.labels, threshold).map_err(bad)?;
+    let by_kind = accuracy_by_kind(&p, &split.labels, &split.kinds, threshold);
+    if let Some(path) = &a.predictions {
+        let mut csv = String::from("frame,label,kind,probability,person_depth,person_pixels\n");
+        for (i, prob) in p.iter().enumerate() {
+            let kind = shopfloor_safety::dataset::KINDS
+                .get(split.kinds[i] as usize)
+                .copied()
+                .unwrap_or("unknown");
+            let depth = split.person_depth.get(i).map_or(String::new(), |d| d.to_string());
+            let pixels = split.person_pixels.get(i).map_or(String::new(), |n| n.to_string());
+            csv.push_str(&format!("{i},{},{kind},{prob},{depth},{pixels}\n", split.labels[i]));
+        }
+        std::fs::write(path, csv).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    }
     let mut out = std::io::stdout().lock();
     if a.json {
-        serde_json::to_writer_pretty(&mut out, &m)?;
+        serde_json::to_writer_pretty(
+            &mut out,
+            &serde_json::json!({"metrics": m, "by_kind": by_kind}),
+        )?;
         writeln!(out)?;
     } else {
         print_metrics(
@@ -280,6 +312,15 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
             &m,
             &format!("{} split of {}", a.split, a.data.display()),
         )?;
+        let mut k = Table::new(["kind", "frames", "accuracy"]);
+        for (name, a) in &by_kind {
+            k.row([
+                name.clone(),
+                a.frames.to_string(),
+                format!("{:.2}%", 100.0 * a.accuracy),
+            ]);
+        }
+        writeln!(out, "accuracy by kind\n{k}")?;
     }
     Ok(())
 }
