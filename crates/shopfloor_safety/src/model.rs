@@ -1,15 +1,16 @@
 //! The detector networks, in candle on the CPU, with a sigmoid output trained by binary
 //! cross-entropy. Both read the frame as conv1 patches (see `shopfloor_learn::encode`):
-//! `(B·P, 4·5·5)` with `P = 144` cells for 64×64 frames.
+//! `(B·P, 4·5·5)` with `P = 169` cells for 64×64 frames (zero-padded to 65×65, see
+//! [`padded_input`]).
 //!
 //! - [`Arch::Cnn`] (default, shipped): the CNN of paper Table 1 on four channels (conv
-//!   16@5×5/5, 32@3×3/2, 32@2×2/2, ReLU; 128 features for 64×64), then FC `hidden` ReLU and one
+//!   16@5×5/5, 32@3×3/2, 32@2×2/2, ReLU; on the padded 65×65 frame: 13×13, 6×6, 3×3 maps, 288 features), then FC `hidden` ReLU and one
 //!   logit. It reuses `shopfloor_learn`'s fast matmul formulation, so batch-1 inference costs
 //!   tens of microseconds.
 //! - [`Arch::ResNet`]: a ResNet-style option (the paper fine-tuned an ImageNet ResNet-50; no
 //!   pretrained weights can be downloaded here, so it is trained from scratch): the same conv1
-//!   stem, a residual block of two 3×3 convs (16 channels, padding 1) on the 12×12 map, a
-//!   stride-2 3×3 conv to 32 channels, a second residual block on the 5×5 map, global average
+//!   stem, a residual block of two 3×3 convs (16 channels, padding 1) on the 13×13 map, a
+//!   stride-2 3×3 conv to 32 channels, a second residual block on the 7×7 map, global average
 //!   pooling, FC `hidden` ReLU and one logit. Its 3×3 convs use candle's stock `conv2d`.
 //!
 //! Output: logits `(B)`; [`DetectorNet::probabilities`] applies the sigmoid.
@@ -112,6 +113,15 @@ impl std::fmt::Debug for DetectorNet {
     }
 }
 
+/// The frame padded with zeros on the right and bottom to whole 5×5 cells, so that conv1
+/// (5×5, stride 5) sees every pixel: 64×64 becomes 65×65 (13×13 cells). Without it the last
+/// four columns and rows are never seen, and a person at the right edge of the view is missed.
+pub fn padded_input(input: [usize; 3]) -> [usize; 3] {
+    let k = shopfloor_learn::net::TABLE1[0].1;
+    let up = |x: usize| x.div_ceil(k) * k;
+    [input[0], up(input[1]), up(input[2])]
+}
+
 /// Residual-block convs of the ResNet option: `(cin, cout, stride)`, in order.
 const RES_CONVS: [(usize, usize, usize); 5] = [
     (16, 16, 1),
@@ -133,13 +143,14 @@ impl DetectorNet {
         if spec.depth_range.is_nan() || spec.depth_range <= 0.0 {
             return Err(SafetyError::Invalid("depth_range must be positive".into()));
         }
-        let geometry = CnnGeometry::table1(spec.input)?;
+        let padded = padded_input(spec.input);
+        let geometry = CnnGeometry::table1(padded)?;
         let mut params = ParamStore::new();
         let mut rng = derive_rng(seed, 0, "detector.init");
         let mut b = ParamBuilder::new(&mut params, &mut rng);
         let (body, features) = match spec.arch {
             Arch::Cnn => {
-                let cnn = Cnn::new(&mut b.pp("cnn"), spec.input)?;
+                let cnn = Cnn::new(&mut b.pp("cnn"), padded)?;
                 let f = cnn.geometry().features();
                 (Body::Cnn(Box::new(cnn)), f)
             }
@@ -198,7 +209,18 @@ impl DetectorNet {
     /// Writes the patch-order bytes of one `C x H x W` input into `out`
     /// (length `encoder().encoded_len()`).
     pub fn encode_patches(&self, input: &[u8], out: &mut [u8]) {
-        let unit: Vec<f32> = input.iter().map(|&b| b as f32 / 255.0).collect();
+        let [c, h, w] = self.spec.input;
+        let [_, ph, pw] = self.encoder.geometry().input;
+        let mut unit = vec![0f32; c * ph * pw];
+        for ch in 0..c {
+            for y in 0..h {
+                let src = &input[(ch * h + y) * w..(ch * h + y + 1) * w];
+                let dst = &mut unit[(ch * ph + y) * pw..(ch * ph + y) * pw + w];
+                for (d, &b) in dst.iter_mut().zip(src) {
+                    *d = b as f32 / 255.0;
+                }
+            }
+        }
         self.encoder.encode(&unit, out);
     }
 
