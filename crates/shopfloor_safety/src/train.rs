@@ -114,7 +114,10 @@ pub fn accuracy_by_kind(
 ) -> std::collections::BTreeMap<String, KindAccuracy> {
     let mut counts: std::collections::BTreeMap<String, (u64, u64)> = Default::default();
     for ((&p, &y), &k) in probabilities.iter().zip(labels).zip(kinds) {
-        let name = crate::dataset::KINDS.get(k as usize).copied().unwrap_or("unknown");
+        let name = crate::dataset::KINDS
+            .get(k as usize)
+            .copied()
+            .unwrap_or("unknown");
         let e = counts.entry(name.to_string()).or_default();
         e.0 += 1;
         e.1 += u64::from((p > threshold) == (y == 1));

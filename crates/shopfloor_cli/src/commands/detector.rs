@@ -255,7 +255,11 @@ fn train_cmd(a: TrainArgs) -> anyhow::Result<()> {
     )?;
     let mut k = Table::new(["kind", "frames", "accuracy"]);
     for (name, a) in &report.by_kind {
-        k.row([name.clone(), a.frames.to_string(), format!("{:.2}%", 100.0 * a.accuracy)]);
+        k.row([
+            name.clone(),
+            a.frames.to_string(),
+            format!("{:.2}%", 100.0 * a.accuracy),
+        ]);
     }
     writeln!(out, "test accuracy by kind\n{k}")?;
     writeln!(out, "checkpoint {}", report.checkpoint.display())?;
@@ -293,9 +297,18 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
                 .get(split.kinds[i] as usize)
                 .copied()
                 .unwrap_or("unknown");
-            let depth = split.person_depth.get(i).map_or(String::new(), |d| d.to_string());
-            let pixels = split.person_pixels.get(i).map_or(String::new(), |n| n.to_string());
-            csv.push_str(&format!("{i},{},{kind},{prob},{depth},{pixels}\n", split.labels[i]));
+            let depth = split
+                .person_depth
+                .get(i)
+                .map_or(String::new(), |d| d.to_string());
+            let pixels = split
+                .person_pixels
+                .get(i)
+                .map_or(String::new(), |n| n.to_string());
+            csv.push_str(&format!(
+                "{i},{},{kind},{prob},{depth},{pixels}\n",
+                split.labels[i]
+            ));
         }
         std::fs::write(path, csv).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     }
