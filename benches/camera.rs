@@ -58,7 +58,10 @@ fn check_equal(
         }
     }
     let frac = mismatch as f64 / pixels as f64;
-    assert!(frac <= 1e-3 && worst <= 1e-4, "images differ: {frac} labels, {worst} depth");
+    assert!(
+        frac <= 1e-3 && worst <= 1e-4,
+        "images differ: {frac} labels, {worst} depth"
+    );
     (frac, worst)
 }
 
@@ -102,7 +105,13 @@ fn main() {
     group.bench_function("per_pixel_reference", |b| {
         b.iter(|| {
             i = (i + 1) % poses.len();
-            render_reference(&camera, physics, &|k| colours.colour(k), poses[i], &mut frame);
+            render_reference(
+                &camera,
+                physics,
+                &|k| colours.colour(k),
+                poses[i],
+                &mut frame,
+            );
             black_box(&frame);
         })
     });
@@ -121,7 +130,13 @@ fn main() {
     let reference = per_render(
         &mut || {
             j = (j + 1) % poses.len();
-            render_reference(&camera, physics, &|k| colours.colour(k), poses[j], &mut frame);
+            render_reference(
+                &camera,
+                physics,
+                &|k| colours.colour(k),
+                poses[j],
+                &mut frame,
+            );
         },
         poses.len(),
     );

@@ -144,7 +144,10 @@ fn main() {
     no_camera.observation.image = false;
     let actions = record_actions(&factory, 4);
     let steps: usize = actions.iter().map(Vec::len).sum();
-    println!("replaying {} scripted episodes, {steps} steps", actions.len());
+    println!(
+        "replaying {} scripted episodes, {steps} steps",
+        actions.len()
+    );
 
     let mut c = Criterion::default().configure_from_args();
     let mut group = c.benchmark_group("env_step");

@@ -4,13 +4,13 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use shopfloor::core::geometry::Vec2;
+use shopfloor::core::people::Person;
 use shopfloor::core::physics::Physics;
 use shopfloor::core::prelude::*;
+use shopfloor_sensors::SensorsPlugin;
 use shopfloor_sensors::camera::{
     CameraFrame, ColumnCamera, PixelLabel, SceneColours, render_reference,
 };
-use shopfloor::core::people::Person;
-use shopfloor_sensors::SensorsPlugin;
 
 fn env_for(s: Scenario) -> Env {
     let mut sim = SimBuilder::new(s);
@@ -103,14 +103,25 @@ fn column_vs_reference(s: Scenario, n: usize, seed: u64) -> Diff {
 
 fn assert_equal_images(d: &Diff) {
     let mismatch = d.label_mismatch as f64 / d.pixels as f64;
-    assert!(mismatch <= 0.001, "labels differ on {:.4}% of pixels: {d:?}", 100.0 * mismatch);
-    assert!(d.max_rel_depth <= 1e-4, "depth differs by {:.2e} relative: {d:?}", d.max_rel_depth);
+    assert!(
+        mismatch <= 0.001,
+        "labels differ on {:.4}% of pixels: {d:?}",
+        100.0 * mismatch
+    );
+    assert!(
+        d.max_rel_depth <= 1e-4,
+        "depth differs by {:.2e} relative: {d:?}",
+        d.max_rel_depth
+    );
     assert!(
         (d.rgb_off as f64) <= 0.001 * d.pixels as f64,
         "colours differ by more than 2 levels on {} pixels: {d:?}",
         d.rgb_off
     );
-    assert!(d.both_hit > d.pixels / 2, "most pixels should see something: {d:?}");
+    assert!(
+        d.both_hit > d.pixels / 2,
+        "most pixels should see something: {d:?}"
+    );
 }
 
 #[test]
@@ -183,7 +194,10 @@ fn a_wall_straight_ahead_has_exact_depth() {
                 assert!((depth - 3.75).abs() < 1e-6, "({u}, {v}): {depth}");
             } else if z < 0.0 {
                 assert_eq!(label, PixelLabel::Floor, "({u}, {v})");
-                assert!((depth - 0.5 / -s).abs() < 1e-5 * depth, "({u}, {v}): {depth}");
+                assert!(
+                    (depth - 0.5 / -s).abs() < 1e-5 * depth,
+                    "({u}, {v}): {depth}"
+                );
             } else {
                 assert_eq!(label, PixelLabel::Nothing, "({u}, {v})");
                 assert_eq!((depth, f.rgb_at(u, v)), (0.0, [0, 0, 0]));

@@ -42,8 +42,14 @@ fn gps_error_statistics_match_the_configuration() {
     }
     let (mx, sx) = mean_std(&ex);
     let (my, sy) = mean_std(&ey);
-    assert!(within(mx, 0.8, 0.05) && within(my, -0.6, 0.05), "mean ({mx}, {my})");
-    assert!(within(sx, 0.5, 0.05) && within(sy, 0.5, 0.05), "std ({sx}, {sy})");
+    assert!(
+        within(mx, 0.8, 0.05) && within(my, -0.6, 0.05),
+        "mean ({mx}, {my})"
+    );
+    assert!(
+        within(sx, 0.5, 0.05) && within(sy, 0.5, 0.05),
+        "std ({sx}, {sy})"
+    );
 }
 
 #[test]
@@ -75,8 +81,14 @@ fn gps_in_the_environment_follows_its_configuration() {
     assert!(ex.len() > 2000, "{} samples", ex.len());
     let (mx, sx) = mean_std(&ex);
     let (my, sy) = mean_std(&ey);
-    assert!(within(mx, 1.0, 0.05) && within(my, -0.7, 0.05), "mean ({mx}, {my})");
-    assert!(within(sx, 0.4, 0.05) && within(sy, 0.4, 0.05), "std ({sx}, {sy})");
+    assert!(
+        within(mx, 1.0, 0.05) && within(my, -0.7, 0.05),
+        "mean ({mx}, {my})"
+    );
+    assert!(
+        within(sx, 0.4, 0.05) && within(sy, 0.4, 0.05),
+        "std ({sx}, {sy})"
+    );
 }
 
 fn readings(env: &mut Env) -> SensorReadings {
@@ -162,7 +174,10 @@ fn gps_outages_drop_fixes_and_dropouts_keep_the_noise_sequence() {
     }
     let frac = lost as f64 / n as f64;
     let expected = 0.5 * 1.5 / (1.0 + 0.5 * 1.5);
-    assert!((frac - expected).abs() < 0.02, "lost {frac}, expected {expected}");
+    assert!(
+        (frac - expected).abs() < 0.02,
+        "lost {frac}, expected {expected}"
+    );
 }
 
 #[test]
@@ -194,8 +209,14 @@ fn imu_error_statistics_match_the_configuration() {
     let (ml, sl) = mean_std(&el);
     assert!(within(mw, 0.01, 0.05), "gyro bias {mw}");
     assert!(within(sw, 0.02, 0.05), "gyro std {sw}");
-    assert!(mf.abs() < 0.05 * 0.1 && ml.abs() < 0.05 * 0.1, "accel mean ({mf}, {ml})");
-    assert!(within(sf, 0.1, 0.05) && within(sl, 0.1, 0.05), "accel std ({sf}, {sl})");
+    assert!(
+        mf.abs() < 0.05 * 0.1 && ml.abs() < 0.05 * 0.1,
+        "accel mean ({mf}, {ml})"
+    );
+    assert!(
+        within(sf, 0.1, 0.05) && within(sl, 0.1, 0.05),
+        "accel std ({sf}, {sl})"
+    );
 }
 
 #[test]
@@ -244,11 +265,21 @@ fn encoders_quantise_and_slip_as_configured() {
     let mut enc = EncoderModel::new(&exact, 0.1, derive_rng(9, 0, "sensors.encoders"));
     enc.sample(0.0, (0.0, 0.0));
     let r = enc.sample(0.1, (1.0, -0.3));
-    assert_eq!(r.ticks, ((1.0 / TAU * 500.0) as i64, (-0.3 / TAU * 500.0f64).floor() as i64));
+    assert_eq!(
+        r.ticks,
+        (
+            (1.0 / TAU * 500.0) as i64,
+            (-0.3 / TAU * 500.0f64).floor() as i64
+        )
+    );
     let per_tick = TAU * 0.1 / 500.0;
     assert!((r.wheel_speeds.0 - r.ticks.0 as f64 * per_tick / 0.1).abs() < 1e-12);
     let still = enc.sample(0.1, (1.0, -0.3));
-    assert_eq!(still.wheel_speeds, (0.0, 0.0), "standing wheels read exactly zero");
+    assert_eq!(
+        still.wheel_speeds,
+        (0.0, 0.0),
+        "standing wheels read exactly zero"
+    );
 
     // Slip: the measured rotation per step is off by slip_std relative (fine ticks so
     // quantisation does not matter).
@@ -317,7 +348,14 @@ fn sensor_noise_never_changes_the_world() {
     all_noisy.sensors.imu.gyro_noise_std = 0.05;
     all_noisy.sensors.encoders.slip_std = 0.1;
     let base = ground_truth(&quiet);
-    assert!(base.len() > 100 && base[0].len() == 4, "robot and three people");
+    assert!(
+        base.len() > 100 && base[0].len() == 4,
+        "robot and three people"
+    );
     assert_eq!(base, ground_truth(&noisy), "GPS noise moved something");
-    assert_eq!(base, ground_truth(&all_noisy), "sensor noise moved something");
+    assert_eq!(
+        base,
+        ground_truth(&all_noisy),
+        "sensor noise moved something"
+    );
 }

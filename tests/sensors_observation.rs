@@ -30,7 +30,10 @@ fn gray(f: &CameraFrame) -> Vec<f32> {
 #[test]
 fn image_is_a_skipframe_stack_of_depth_shaded_gray() {
     let s = Scenario::bundled("factory").unwrap();
-    let (stack, skip) = (s.sensors.camera.stack as usize, s.sensors.camera.skip as usize);
+    let (stack, skip) = (
+        s.sensors.camera.stack as usize,
+        s.sensors.camera.skip as usize,
+    );
     assert_eq!((stack, skip), (3, 2));
     let mut env = env_for(s);
     assert_eq!(
@@ -41,7 +44,11 @@ fn image_is_a_skipframe_stack_of_depth_shaded_gray() {
     let n = 64 * 64;
     assert_eq!(obs.image.len(), 3 * n);
     let first = obs.image[..n].to_vec();
-    assert_eq!(&obs.image[n..2 * n], &first[..], "filled with the first frame at reset");
+    assert_eq!(
+        &obs.image[n..2 * n],
+        &first[..],
+        "filled with the first frame at reset"
+    );
     assert_eq!(&obs.image[2 * n..], &first[..]);
     let mut grays = vec![gray(&frame(&mut env))];
     assert_eq!(grays[0], first);
@@ -52,14 +59,18 @@ fn image_is_a_skipframe_stack_of_depth_shaded_gray() {
         let t = grays.len() - 1;
         for f in 0..stack {
             let back = t.saturating_sub(f * skip);
-            assert_eq!(&img[f * n..(f + 1) * n], &grays[back][..], "frame {f} at step {t}");
+            assert_eq!(
+                &img[f * n..(f + 1) * n],
+                &grays[back][..],
+                "frame {f} at step {t}"
+            );
         }
         assert!(img.iter().all(|v| (0.0..=1.0).contains(v)));
         // Nothing-pixels are black and seen pixels are shaded colour.
         let fr = frame(&mut env);
-        for i in 0..n {
-            if fr.label[i] == 0 {
-                assert_eq!(img[i], 0.0);
+        for (label, g) in fr.label.iter().zip(&img[..n]) {
+            if *label == 0 {
+                assert_eq!(*g, 0.0);
             }
         }
     }
@@ -115,7 +126,11 @@ fn observations_stay_in_their_space_and_vector_fields_are_the_noisy_readings() {
     let s = Scenario::bundled("factory_people").unwrap();
     let mut env = env_for(s.clone());
     let space = env.observation_space().clone();
-    let names = env.world().resource::<ObservationLayout>().vector_names.clone();
+    let names = env
+        .world()
+        .resource::<ObservationLayout>()
+        .vector_names
+        .clone();
     let idx = |n: &str| names.iter().position(|x| x == n).unwrap();
     env.reset(Some(9));
     for k in 0..200 {
@@ -132,8 +147,13 @@ fn observations_stay_in_their_space_and_vector_fields_are_the_noisy_readings() {
         let v = &env.observation().vector;
         let max_speed = s.robot.max_speed;
         let max_yaw = 2.0 * max_speed / s.robot.axle_length;
-        assert!((v[idx("wheel_speeds.left")] - (r.encoders.wheel_speeds.0 / max_speed) as f32).abs() < 1e-6);
-        assert!((v[idx("yaw_rate")] - (r.imu.yaw_rate / max_yaw).clamp(-1.0, 1.0) as f32).abs() < 1e-6);
+        assert!(
+            (v[idx("wheel_speeds.left")] - (r.encoders.wheel_speeds.0 / max_speed) as f32).abs()
+                < 1e-6
+        );
+        assert!(
+            (v[idx("yaw_rate")] - (r.imu.yaw_rate / max_yaw).clamp(-1.0, 1.0) as f32).abs() < 1e-6
+        );
     }
 }
 
@@ -144,19 +164,26 @@ fn sensors_can_be_switched_off() {
     s.sensors.estimator.enabled = false;
     s.observation.image = false;
     let mut env = env_for(s);
-    assert_eq!(env.world().resource::<ObservationLayout>().image_shape, None);
+    assert_eq!(
+        env.world().resource::<ObservationLayout>().image_shape,
+        None
+    );
     env.reset(Some(0));
     env.step(0).unwrap();
     assert!(env.observation().image.is_empty());
     let m = &env.info().metrics;
     assert!(m.contains_key("gps.rmse") && !m.contains_key("localization.rmse"));
-    let mut q = env.world_mut().query_filtered::<&CameraFrame, With<Robot>>();
+    let mut q = env
+        .world_mut()
+        .query_filtered::<&CameraFrame, With<Robot>>();
     assert!(q.iter(env.world()).next().is_none(), "no camera, no frame");
 }
 
 fn invalid(text: &str) -> Vec<String> {
     match Scenario::from_ron_str(text, "test") {
-        Err(ScenarioError::Invalid { issues, .. }) => issues.iter().map(|i| i.field.clone()).collect(),
+        Err(ScenarioError::Invalid { issues, .. }) => {
+            issues.iter().map(|i| i.field.clone()).collect()
+        }
         other => panic!("expected validation errors, got {other:?}"),
     }
 }
@@ -178,9 +205,15 @@ fn invalid_sensor_and_observation_specs_name_the_field() {
         ("sensors: (camera: (stack: 0))", "sensors.camera.stack"),
         ("sensors: (gps: (rate_hz: 0.0))", "sensors.gps.rate_hz"),
         ("sensors: (gps: (noise_std: -1.0))", "sensors.gps.noise_std"),
-        ("sensors: (encoders: (ticks_per_rev: 0))", "sensors.encoders.ticks_per_rev"),
+        (
+            "sensors: (encoders: (ticks_per_rev: 0))",
+            "sensors.encoders.ticks_per_rev",
+        ),
         ("observation: (image: false, vector: [])", "observation"),
-        ("observation: (vector: [Position, Position])", "observation.vector[1]"),
+        (
+            "observation: (vector: [Position, Position])",
+            "observation.vector[1]",
+        ),
     ];
     for (extra, field) in cases {
         let fields = invalid(&with(extra));

@@ -29,10 +29,11 @@ impl Plugin for ObservationAssemblyPlugin {
     fn build(&self, sim: &mut SimBuilder) {
         let s = sim.scenario_arc();
         let cam = &s.sensors.camera;
-        let shape = s
-            .observation
-            .image
-            .then(|| [cam.stack as usize, cam.height as usize, cam.width as usize]);
+        let shape = s.observation.image.then_some([
+            cam.stack as usize,
+            cam.height as usize,
+            cam.width as usize,
+        ]);
         sim.insert_resource(ObservationLayout::for_scenario(&s, shape))
             .init_resource::<Observation>();
         ensure_robot_component(sim, SensorReadings::default());

@@ -76,7 +76,10 @@ impl EncoderModel {
         self.measured.0 += (angles.0 - prev.0) * (1.0 + slip * n_l);
         self.measured.1 += (angles.1 - prev.1) * (1.0 + slip * n_r);
         self.prev_true = Some(angles);
-        let ticks = (self.ticks_of(self.measured.0), self.ticks_of(self.measured.1));
+        let ticks = (
+            self.ticks_of(self.measured.0),
+            self.ticks_of(self.measured.1),
+        );
         let delta = (
             ticks.0 - self.reading.ticks.0,
             ticks.1 - self.reading.ticks.1,

@@ -328,7 +328,12 @@ fn estimator_system(
     scenario: Res<ScenarioConfig>,
     mut metrics: ResMut<EpisodeMetrics>,
     mut q: Query<
-        (&Pose2, &SensorReadings, &mut PoseEstimator, &mut PoseEstimate),
+        (
+            &Pose2,
+            &SensorReadings,
+            &mut PoseEstimator,
+            &mut PoseEstimate,
+        ),
         With<Robot>,
     >,
 ) {
@@ -378,7 +383,11 @@ fn estimator_system(
         est.sum_sq_heading += eh * eh;
         est.samples += 1;
         let n = est.samples as f64;
-        set_metric(&mut metrics, "localization.rmse", (est.sum_sq_pos / n).sqrt());
+        set_metric(
+            &mut metrics,
+            "localization.rmse",
+            (est.sum_sq_pos / n).sqrt(),
+        );
         set_metric(&mut metrics, "localization.final_error", e2.sqrt());
         set_metric(
             &mut metrics,

@@ -103,7 +103,8 @@ impl GpsModel {
             if let Some(d) = &self.cfg.dropout {
                 let p = 1.0 - (-d.rate_per_s / self.cfg.rate_hz).exp();
                 if u_start < p {
-                    self.outage_until = t + d.duration_s.0 + u_len * (d.duration_s.1 - d.duration_s.0);
+                    self.outage_until =
+                        t + d.duration_s.0 + u_len * (d.duration_s.1 - d.duration_s.0);
                     continue;
                 }
             }
@@ -200,7 +201,11 @@ fn gps_system(
             let e2 = (fix.x - pose.x).powi(2) + (fix.y - pose.y).powi(2);
             gps.sum_sq += e2;
             gps.samples += 1;
-            set_metric(&mut metrics, "gps.rmse", (gps.sum_sq / gps.samples as f64).sqrt());
+            set_metric(
+                &mut metrics,
+                "gps.rmse",
+                (gps.sum_sq / gps.samples as f64).sqrt(),
+            );
         }
     }
 }

@@ -85,7 +85,7 @@ pub fn run(args: SnapshotArgs) -> anyhow::Result<()> {
     loop {
         let step = env.info().step;
         let last = env.is_done();
-        if step % args.every == 0 || last {
+        if step.is_multiple_of(args.every) || last {
             shots.push(shoot(&mut env, &args.out, args.scale)?);
         }
         if last || shots.len() >= args.count {
@@ -156,7 +156,11 @@ fn shoot(env: &mut Env, out: &Path, scale: u32) -> anyhow::Result<Shot> {
         let label = f
             .label
             .iter()
-            .flat_map(|&c| PixelLabel::from_u8(c).unwrap_or(PixelLabel::Nothing).palette())
+            .flat_map(|&c| {
+                PixelLabel::from_u8(c)
+                    .unwrap_or(PixelLabel::Nothing)
+                    .palette()
+            })
             .collect();
         save("label", f.width, f.height, label)?;
     }

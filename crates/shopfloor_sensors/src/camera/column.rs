@@ -25,10 +25,10 @@ use shopfloor_core::floor_map::SolidKind;
 use shopfloor_core::physics::Physics;
 use shopfloor_core::scenario::{CameraConfig, Rgb, Scenario};
 
+use super::CameraFrame;
 use super::label::PixelLabel;
 use super::prism::{Footprint2, Prism};
 use super::shading::{lighting, shade};
-use super::CameraFrame;
 
 /// A pinhole RGB-D camera on the robot, rendering by columns. Also holds the geometry the
 /// per-pixel reference renderer uses.
@@ -238,7 +238,12 @@ impl ColumnCamera {
         let (o, fwd, right) = self.frame(pose);
         let r = self.max_range;
         let (xl, xr) = (self.cols[0], self.cols[self.width - 1]);
-        let far = |x: f64| [o[0] + r * (fwd[0] + x * right[0]), o[1] + r * (fwd[1] + x * right[1])];
+        let far = |x: f64| {
+            [
+                o[0] + r * (fwd[0] + x * right[0]),
+                o[1] + r * (fwd[1] + x * right[1]),
+            ]
+        };
         let (a, b) = (far(xl), far(xr));
         let lo = Vector::new(
             o[0].min(a[0]).min(b[0]) as f32 - 1e-3,
@@ -286,7 +291,10 @@ impl ColumnCamera {
         let all = Some((0, self.width - 1));
         let to_cam = |p: [f64; 2]| {
             let d = [p[0] - o[0], p[1] - o[1]];
-            (d[0] * fwd[0] + d[1] * fwd[1], d[0] * right[0] + d[1] * right[1])
+            (
+                d[0] * fwd[0] + d[1] * fwd[1],
+                d[0] * right[0] + d[1] * right[1],
+            )
         };
         const NEAR: f64 = 1e-6;
         let (x0, x1) = match prism.fp {
@@ -334,7 +342,10 @@ impl ColumnCamera {
         if u1 < 0.0 || u0 > (self.width - 1) as f64 {
             return None;
         }
-        Some((u0.max(0.0) as usize, u1.min((self.width - 1) as f64) as usize))
+        Some((
+            u0.max(0.0) as usize,
+            u1.min((self.width - 1) as f64) as usize,
+        ))
     }
 
     /// Step 2: each column's ray against the prisms that may cover it.

@@ -22,8 +22,8 @@ pub mod shading;
 
 use bevy_ecs::prelude::*;
 use shopfloor_core::floor_map::{FloorMap, SolidKind};
-use shopfloor_core::prelude::*;
 use shopfloor_core::physics::Physics;
+use shopfloor_core::prelude::*;
 use shopfloor_core::scenario::Rgb;
 
 pub use column::{ColumnCamera, UNKNOWN_COLOUR};

@@ -107,7 +107,11 @@ impl Prism {
                     return None;
                 }
                 // The root nearer to the origin, in its numerically stable form.
-                let t0 = if b > 0.0 { cc / (-b - sq) } else { (-b - sq) / a };
+                let t0 = if b > 0.0 {
+                    cc / (-b - sq)
+                } else {
+                    (-b - sq) / a
+                };
                 let t_in = t0.max(0.0);
                 let p = [d[0] + h[0] * t_in, d[1] + h[1] * t_in];
                 Some(Crossing {
@@ -161,7 +165,10 @@ mod tests {
     #[test]
     fn circle_crossing() {
         let p = Prism {
-            fp: Footprint2::Circle { c: [5.0, 0.0], r: 1.0 },
+            fp: Footprint2::Circle {
+                c: [5.0, 0.0],
+                r: 1.0,
+            },
             z_lo: 0.0,
             z_hi: 1.0,
         };

@@ -15,10 +15,10 @@ use shopfloor_core::floor_map::SolidKind;
 use shopfloor_core::physics::Physics;
 use shopfloor_core::scenario::Rgb;
 
+use super::CameraFrame;
 use super::column::{ColumnCamera, UNKNOWN_COLOUR};
 use super::label::PixelLabel;
 use super::shading::{lighting, shade};
-use super::CameraFrame;
 
 /// Renders the view of `camera` from a robot at `pose` by casting one ray per pixel.
 pub fn render_reference(
@@ -37,7 +37,11 @@ pub fn render_reference(
         for u in 0..w {
             let d = camera.pixel_direction(pose, u, v);
             let ray = Ray::new(origin, Vector::new(d[0] as f32, d[1] as f32, d[2] as f32));
-            let floor_t = if d[2] < 0.0 { o[2] / -d[2] } else { f64::INFINITY };
+            let floor_t = if d[2] < 0.0 {
+                o[2] / -d[2]
+            } else {
+                f64::INFINITY
+            };
             let hit = cast(physics, &ray, max_range as f32);
             let obj_t = hit.map_or(f64::INFINITY, |(_, i)| i.time_of_impact as f64);
             let idx = v * w + u;
@@ -46,7 +50,11 @@ pub fn render_reference(
             } else if floor_t < obj_t {
                 let k = lighting([0.0, 0.0, 1.0]);
                 let t = floor_t as f32;
-                (t, shade(camera.floor_colour(), k, t, max_range as f32), PixelLabel::Floor.to_u8())
+                (
+                    t,
+                    shade(camera.floor_colour(), k, t, max_range as f32),
+                    PixelLabel::Floor.to_u8(),
+                )
             } else {
                 let (handle, inter) = hit.expect("a finite hit time comes from a hit");
                 let kind = physics
@@ -66,7 +74,11 @@ pub fn render_reference(
                     [n.x / l, n.y / l, 0.0]
                 };
                 let t = obj_t as f32;
-                (t, shade(colour, lighting(normal), t, max_range as f32), label)
+                (
+                    t,
+                    shade(colour, lighting(normal), t, max_range as f32),
+                    label,
+                )
             };
             out.depth[idx] = depth;
             out.rgb[idx * 3..idx * 3 + 3].copy_from_slice(&rgb);

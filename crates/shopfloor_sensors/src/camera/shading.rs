@@ -47,7 +47,13 @@ mod tests {
     fn light_is_unit_and_faces_differ() {
         let n = LIGHT.iter().map(|v| v * v).sum::<f32>();
         assert!((n - 1.0).abs() < 1e-6);
-        let faces = [[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]];
+        let faces = [
+            [1.0, 0.0, 0.0],
+            [-1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, -1.0, 0.0],
+            [0.0, 0.0, 1.0],
+        ];
         let k: Vec<f32> = faces.iter().map(|f| lighting(*f)).collect();
         for i in 0..k.len() {
             for j in 0..i {
