@@ -27,6 +27,8 @@ struct Diff {
     label_mismatch: usize,
     rgb_off: usize,
     max_rgb: u8,
+    /// Pixels on which the reference sees a person.
+    person: usize,
     /// Pixel index, column depth, reference depth, label of the largest depth difference.
     worst: (usize, f32, f32, u8),
     worst_pose: Pose2,
@@ -35,6 +37,9 @@ struct Diff {
 fn compare(a: &CameraFrame, b: &CameraFrame, d: &mut Diff, pose: Pose2) {
     for i in 0..a.len() {
         d.pixels += 1;
+        if b.label[i] == PixelLabel::Person.to_u8() {
+            d.person += 1;
+        }
         if a.label[i] != b.label[i] {
             d.label_mismatch += 1;
             continue;
