@@ -65,13 +65,18 @@ fn check_equal(
     (frac, worst)
 }
 
-fn per_render(f: &mut dyn FnMut(), n: usize) -> f64 {
+/// Seconds per call of `f` over `n` calls (after one warm-up call): `(CPU time, wall time)`.
+fn per_render(f: &mut dyn FnMut(), n: usize) -> (f64, f64) {
     f();
+    let origin = Instant::now();
+    let cpu = thread_cpu_s(origin);
     let t = Instant::now();
     for _ in 0..n {
         f();
     }
-    t.elapsed().as_secs_f64() / n as f64
+    let wall = t.elapsed().as_secs_f64();
+    let cpu = thread_cpu_s(origin) - cpu;
+    (cpu / n as f64, wall / n as f64)
 }
 
 fn main() {
@@ -118,35 +123,47 @@ fn main() {
     group.finish();
     c.final_summary();
 
-    // The ratio over the whole route, measured once more outside criterion.
+    // The ratio over the whole route, measured once more outside criterion, by the bench
+    // thread's CPU time (a shared machine stretches wall-clock time but not CPU time).
     let mut j = 0;
     let column = per_render(
         &mut || {
             j = (j + 1) % poses.len();
             camera.render(physics, &|k| colours.colour(k), poses[j], &mut frame);
         },
-        20 * poses.len(),
+        200 * poses.len(),
     );
     let reference = per_render(
         &mut || {
             j = (j + 1) % poses.len();
-            render_reference(
-                &camera,
-                physics,
-                &|k| colours.colour(k),
-                poses[j],
-                &mut frame,
-            );
+            render_reference(&camera, physics, &|k| colours.colour(k), poses[j], &mut frame);
         },
-        poses.len(),
+        4 * poses.len(),
     );
     println!(
-        "route of {} poses: column {:.1} us, per-pixel reference {:.1} us per frame: {:.1}x faster",
+        "route of {} poses, per frame by CPU time (wall time): column {:.1} us ({:.1} us), \
+         per-pixel reference {:.1} us ({:.1} us): {:.1}x faster",
         poses.len(),
-        column * 1e6,
-        reference * 1e6,
-        reference / column
+        column.0 * 1e6,
+        column.1 * 1e6,
+        reference.0 * 1e6,
+        reference.1 * 1e6,
+        reference.0 / column.0,
     );
+}
+
+/// CPU time of the calling thread so far, seconds (Linux `/proc`, 10 ms resolution); wall
+/// time where it cannot be read.
+fn thread_cpu_s(fallback: Instant) -> f64 {
+    let read = || -> Option<f64> {
+        let stat = std::fs::read_to_string("/proc/thread-self/stat").ok()?;
+        let rest = &stat[stat.rfind(')')? + 1..];
+        let f: Vec<&str> = rest.split_whitespace().collect();
+        // utime and stime (fields 14 and 15) in USER_HZ = 100 ticks per second.
+        let ticks = f.get(11)?.parse::<u64>().ok()? + f.get(12)?.parse::<u64>().ok()?;
+        Some(ticks as f64 / 100.0)
+    };
+    read().unwrap_or_else(|| fallback.elapsed().as_secs_f64())
 }
 
 fn ctx<'a>(env: &'a Env, scenario: &'a Scenario) -> PolicyContext<'a> {

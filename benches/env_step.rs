@@ -163,26 +163,58 @@ fn main() {
     group.finish();
     c.final_summary();
 
-    // The split, over 20 000 steps of the full configuration.
-    let mut replay = Replay::new(build(&factory, true), &actions);
-    replay.timed_steps(2_000);
-    *replay.env.world_mut().resource_mut::<StageClock>() = StageClock::default();
-    let n = 20_000u64;
-    let total = replay.timed_steps(n).as_secs_f64();
-    let clock = replay.env.world().resource::<StageClock>();
-    let (physics, camera) = (clock.physics.as_secs_f64(), clock.camera.as_secs_f64());
-    let us = |t: f64| t / n as f64 * 1e6;
-    println!(
-        "all sensors + camera: {:.0} steps/s, {:.2} us/step = physics {:.2} us ({:.0}%) + camera {:.2} us ({:.0}%) + rest {:.2} us ({:.0}%)",
-        n as f64 / total,
-        us(total),
-        us(physics),
-        100.0 * physics / total,
-        us(camera),
-        100.0 * camera / total,
-        us(total - physics - camera),
-        100.0 * (total - physics - camera) / total,
-    );
+    // Steps per second of each configuration by the bench thread's CPU time (the machine may
+    // be shared, which stretches wall-clock time but not CPU time), and the split of the full
+    // configuration into physics, camera and the rest, timed inside the tick.
+    let n = 50_000u64;
+    for (name, scenario, sensors) in [
+        ("truth only, no camera", &factory, false),
+        ("all sensors, no camera", &no_camera, true),
+        ("all sensors + camera", &factory, true),
+    ] {
+        let mut replay = Replay::new(build(scenario, sensors), &actions);
+        replay.timed_steps(2_000);
+        *replay.env.world_mut().resource_mut::<StageClock>() = StageClock::default();
+        let cpu0 = thread_cpu_s();
+        let wall = replay.timed_steps(n).as_secs_f64();
+        let cpu = thread_cpu_s().zip(cpu0).map(|(b, a)| b - a);
+        let clock = replay.env.world().resource::<StageClock>();
+        let (physics, camera) = (clock.physics.as_secs_f64(), clock.camera.as_secs_f64());
+        let rest = wall - physics - camera;
+        let pct = |t: f64| 100.0 * t / wall;
+        let per_cpu = cpu.map_or("n/a".to_string(), |c| format!("{:.0}", n as f64 / c));
+        println!(
+            "{name}: {per_cpu} steps/s by CPU time ({:.0} by wall time, {:.0}% of a core), \
+             split of wall time: physics {:.0}%, camera {:.0}%, rest {:.0}%",
+            n as f64 / wall,
+            cpu.map_or(f64::NAN, |c| 100.0 * c / wall),
+            pct(physics),
+            pct(camera),
+            pct(rest),
+        );
+        if let Some(c) = cpu {
+            let us = |share: f64| share * c / n as f64 * 1e6;
+            println!(
+                "  per step by CPU time: {:.2} us = physics {:.2} + camera {:.2} + rest {:.2}",
+                us(1.0),
+                us(physics / wall),
+                us(camera / wall),
+                us(rest / wall),
+            );
+        }
+    }
+}
+
+/// CPU time of the calling thread so far, seconds (Linux `/proc`, 10 ms resolution), `None`
+/// where it cannot be read.
+fn thread_cpu_s() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/thread-self/stat").ok()?;
+    // Fields after the command name: state is field 3; utime and stime are fields 14 and 15.
+    let rest = &stat[stat.rfind(')')? + 1..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: u64 = f.get(11)?.parse::<u64>().ok()? + f.get(12)?.parse::<u64>().ok()?;
+    // USER_HZ is 100 on Linux.
+    Some(ticks as f64 / 100.0)
 }
 
 fn ctx<'a>(env: &'a Env, scenario: &'a Scenario) -> PolicyContext<'a> {
