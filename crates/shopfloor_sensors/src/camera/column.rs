@@ -429,6 +429,10 @@ impl ColumnCamera {
             }
             let (v0, v1) = self.rows_of(sp, cz);
             for v in v0..v1 {
+                // Every hit on this prism is at `t >= t_in`: a pixel already this near is final.
+                if depth[v] <= sp.t_in {
+                    continue;
+                }
                 let sv = self.rows[v];
                 let z_in = cz + sv * sp.t_in;
                 let (t, cap) = if z_in >= sp.z_lo && z_in <= sp.z_hi {
