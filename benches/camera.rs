@@ -136,7 +136,13 @@ fn main() {
     let reference = per_render(
         &mut || {
             j = (j + 1) % poses.len();
-            render_reference(&camera, physics, &|k| colours.colour(k), poses[j], &mut frame);
+            render_reference(
+                &camera,
+                physics,
+                &|k| colours.colour(k),
+                poses[j],
+                &mut frame,
+            );
         },
         4 * poses.len(),
     );
