@@ -1,0 +1,57 @@
+//! The shipped late-fusion policy (`assets/policy_late.safetensors` + `assets/policy_late.json`,
+//! produced by the command in docs/learning.md): it loads on a fresh checkout, matches the
+//! bundled factory scenario and the standard plugins' observation, and passes the mission
+//! greedily on held-out seeds, through both the batched evaluator and the `Policy` trait.
+
+use std::path::PathBuf;
+
+use shopfloor_core::episode::run_episode;
+use shopfloor_core::mission::Outcome;
+use shopfloor_core::scenario::Scenario;
+use shopfloor_learn::CheckpointPolicy;
+use shopfloor_learn::evaluate::greedy_evaluate;
+
+/// Seed of the episodes here: neither a training nor the documented evaluation seed.
+const SEED: u64 = 424_242;
+const EPISODES: u64 = 4;
+
+fn asset() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/policy_late.safetensors")
+}
+
+#[test]
+fn shipped_policy_is_compatible_with_factory() {
+    let policy = CheckpointPolicy::load(asset()).expect("the shipped policy loads");
+    let scenario = Scenario::bundled("factory").unwrap();
+    assert_eq!(policy.meta().scenario.name, "factory");
+    assert_eq!(
+        policy.meta().scenario.hash,
+        scenario.content_hash(),
+        "factory.ron changed since the policy was trained: retrain it (docs/learning.md)"
+    );
+    assert_eq!(policy.net().spec().fusion, "late");
+    let env = shopfloor_cli::standard_plugins().build(scenario).unwrap();
+    policy.check_compatible(&env).expect("same observation and actions");
+}
+
+#[test]
+fn shipped_policy_passes_most_factory_episodes() {
+    let mut policy = CheckpointPolicy::load(asset()).unwrap();
+    let plugins = shopfloor_cli::standard_plugins();
+    let scenario = Scenario::bundled("factory").unwrap();
+    let mut envs: Vec<_> = (0..2).map(|_| plugins.build(scenario.clone()).unwrap()).collect();
+    let results = greedy_evaluate(policy.net(), &mut envs, None, SEED, EPISODES).unwrap();
+    let successes = results.iter().filter(|r| r.outcome == Outcome::Success).count();
+    assert!(
+        successes + 1 >= EPISODES as usize,
+        "only {successes} of {EPISODES} greedy episodes succeeded: {:?}",
+        results.iter().map(|r| (r.outcome, r.gates_passed)).collect::<Vec<_>>()
+    );
+
+    // The `Policy` implementation (what `shopfloor run --policy checkpoint:...` drives) acts
+    // exactly like the batched evaluator.
+    let one = run_episode(&mut envs[0], &mut policy, SEED, 0, false, &mut ());
+    assert_eq!(one.outcome, results[0].outcome);
+    assert_eq!(one.steps, results[0].steps);
+    assert_eq!(one.reward, results[0].reward);
+}
