@@ -7,6 +7,13 @@
 //! `candle_nn::AdamW` with `weight_decay = 0`, so the two give bit-identical parameters (tested).
 //! Optional gradient clipping by global norm (PyTorch's `clip_grad_norm_`) scales the gradients
 //! inside the same pass.
+//!
+//! One deliberate difference: moments that fall below `f32::MIN_POSITIVE` are stored as zero.
+//! A unit whose gradient stays zero (a dead ReLU) has its first moment decay by `beta1` every
+//! step into the subnormal range, where every multiply and divide takes a microcode assist of
+//! about a hundred cycles; in a factory training run a quarter of the moments were subnormal
+//! after 18k updates and Adam took most of the update time. Flushing them changes a value by
+//! less than `1.2e-38` and keeps the step at its benchmarked cost.
 
 use std::cell::RefCell;
 
@@ -94,11 +101,17 @@ impl InplaceOp2 for Kernel<'_> {
             let decayed = theta[i] * 1.0 + 0.0;
             let adjusted = m_hat / (v_hat.sqrt() * 1.0 + self.eps);
             theta[i] = decayed - (adjusted * self.lr + 0.0);
-            m[i] = next_m;
-            v[i] = next_v;
+            m[i] = flush_subnormal(next_m);
+            v[i] = flush_subnormal(next_v);
         }
         Ok(())
     }
+}
+
+/// `x`, or zero where `x` is subnormal (see the module doc).
+#[inline]
+fn flush_subnormal(x: f32) -> f32 {
+    if x.abs() < f32::MIN_POSITIVE { 0.0 } else { x }
 }
 
 impl FusedAdam {
@@ -204,6 +217,26 @@ mod tests {
     use super::*;
     use candle_core::Device;
     use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+
+    #[test]
+    fn moments_of_dead_units_never_turn_subnormal() {
+        let dev = Device::Cpu;
+        let a = Var::from_vec(vec![0.5f32, -0.25, 1.0], (3,), &dev).unwrap();
+        let mut adam = FusedAdam::new(vec![a.clone()], AdamParams::default());
+        // One informative step, then gradients that are exactly zero: the first moment decays
+        // by 0.9 per step: from 0.1 it would be subnormal from step 808 to step 958, then zero.
+        let loss = a.as_tensor().sqr().unwrap().sum_all().unwrap();
+        adam.step(&loss.backward().unwrap(), None).unwrap();
+        let zeros = Tensor::zeros(3, candle_core::DType::F32, &dev).unwrap();
+        let zero = (a.as_tensor() * &zeros).unwrap().sum_all().unwrap();
+        for _ in 0..850 {
+            adam.step(&zero.backward().unwrap(), None).unwrap();
+        }
+        let (m, v) = &adam.moments()[0];
+        assert!(m.iter().chain(v).all(|x| x.is_normal() || *x == 0.0), "{m:?} {v:?}");
+        assert!(m.iter().all(|x| *x == 0.0), "the first moments decayed away: {m:?}");
+        assert!(v.iter().all(|x| x.is_normal()), "the second moments are still normal: {v:?}");
+    }
 
     #[test]
     fn bit_identical_to_candle_adamw() {
