@@ -48,14 +48,21 @@ fn config() -> TrainConfig {
 struct Lcg(u64);
 impl Lcg {
     fn next(&mut self) -> f32 {
-        self.0 = self.0.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        self.0 = self
+            .0
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
         ((self.0 >> 40) as f32) / ((1u64 << 24) as f32)
     }
 }
 
 fn observations(rng: &mut Lcg, n: usize) -> (Vec<Vec<f32>>, Vec<Vec<f32>>) {
-    let img = (0..n).map(|_| (0..3 * 64 * 64).map(|_| rng.next()).collect()).collect();
-    let vec = (0..n).map(|_| (0..VEC).map(|_| rng.next() * 2.0 - 1.0).collect()).collect();
+    let img = (0..n)
+        .map(|_| (0..3 * 64 * 64).map(|_| rng.next()).collect())
+        .collect();
+    let vec = (0..n)
+        .map(|_| (0..VEC).map(|_| rng.next() * 2.0 - 1.0).collect())
+        .collect();
     (img, vec)
 }
 
@@ -77,7 +84,9 @@ fn batches(agent: &Agent, reference: bool) -> Vec<Batch> {
                 s,
                 actions: Tensor::from_vec(actions, B, &Device::Cpu).unwrap(),
                 rewards: (0..B).map(|_| rng.next() * 2.0 - 1.0).collect(),
-                terminated: (0..B).map(|_| if rng.next() < 0.05 { 1.0 } else { 0.0 }).collect(),
+                terminated: (0..B)
+                    .map(|_| if rng.next() < 0.05 { 1.0 } else { 0.0 })
+                    .collect(),
                 s2,
             }
         })
@@ -87,9 +96,12 @@ fn batches(agent: &Agent, reference: bool) -> Vec<Batch> {
 fn bench(c: &mut Criterion) {
     let registry = FusionRegistry::builtin();
     let mut group = c.benchmark_group("ddqn_update_b32");
-    group.sample_size(30).measurement_time(std::time::Duration::from_secs(12));
+    group
+        .sample_size(30)
+        .measurement_time(std::time::Duration::from_secs(12));
     for (name, reference) in [("fast", false), ("stock", true)] {
-        let mut agent = Agent::new(&registry, &spec(), &config(), AgentOptions { reference }).unwrap();
+        let mut agent =
+            Agent::new(&registry, &spec(), &config(), AgentOptions { reference }).unwrap();
         let data = batches(&agent, reference);
         for b in &data[..4] {
             agent.update(b).unwrap();
@@ -105,7 +117,9 @@ fn bench(c: &mut Criterion) {
     group.finish();
 
     let mut group = c.benchmark_group("greedy_infer_b1");
-    group.sample_size(50).measurement_time(std::time::Duration::from_secs(5));
+    group
+        .sample_size(50)
+        .measurement_time(std::time::Duration::from_secs(5));
     for (name, reference) in [("fast", false), ("stock", true)] {
         let agent = Agent::new(&registry, &spec(), &config(), AgentOptions { reference }).unwrap();
         let mut rng = Lcg(11);
@@ -114,7 +128,9 @@ fn bench(c: &mut Criterion) {
             .online()
             .input(&[img[0].as_slice()], &[vec[0].as_slice()], reference)
             .unwrap();
-        group.bench_function(name, |bench| bench.iter(|| agent.greedy(&input).unwrap()[0]));
+        group.bench_function(name, |bench| {
+            bench.iter(|| agent.greedy(&input).unwrap()[0])
+        });
     }
     group.finish();
 
@@ -123,7 +139,11 @@ fn bench(c: &mut Criterion) {
     let mut rng = Lcg(13);
     let (img, vec) = observations(&mut rng, 1);
     c.bench_function("act_from_observation_b1", |bench| {
-        bench.iter(|| policy_net.q_values(&[img[0].as_slice()], &[vec[0].as_slice()]).unwrap())
+        bench.iter(|| {
+            policy_net
+                .q_values(&[img[0].as_slice()], &[vec[0].as_slice()])
+                .unwrap()
+        })
     });
 }
 

@@ -7,8 +7,12 @@
 use std::sync::Arc;
 
 use candle_core::Tensor;
-use shopfloor_learn::config::{EvalConfig, Exploration, OptimizerConfig, TargetUpdate, TrainConfig};
-use shopfloor_learn::net::{Dense, FusionRegistry, Mode, NetError, NetInput, NetSpec, NetworkConfig, QNetwork};
+use shopfloor_learn::config::{
+    EvalConfig, Exploration, OptimizerConfig, TargetUpdate, TrainConfig,
+};
+use shopfloor_learn::net::{
+    Dense, FusionRegistry, Mode, NetError, NetInput, NetSpec, NetworkConfig, QNetwork,
+};
 use shopfloor_learn::ops::Activation;
 use shopfloor_learn::params::ParamBuilder;
 use shopfloor_learn::{CheckpointPolicy, TrainOptions, train};
@@ -23,7 +27,9 @@ struct Mlp {
 impl Mlp {
     fn new(spec: &NetSpec, b: &mut ParamBuilder) -> Result<Self, NetError> {
         if spec.vector_len == 0 {
-            return Err(NetError::MissingVector { fusion: spec.fusion.clone() });
+            return Err(NetError::MissingVector {
+                fusion: spec.fusion.clone(),
+            });
         }
         let h = spec.layers.hidden;
         Ok(Self {
@@ -53,7 +59,9 @@ fn main() -> anyhow::Result<()> {
     registry.register(
         "mlp",
         "two ReLU layers on the vector; ignores the camera",
-        Arc::new(|spec: &NetSpec, b: &mut ParamBuilder| Ok(Box::new(Mlp::new(spec, b)?) as Box<dyn QNetwork>)),
+        Arc::new(|spec: &NetSpec, b: &mut ParamBuilder| {
+            Ok(Box::new(Mlp::new(spec, b)?) as Box<dyn QNetwork>)
+        }),
     )?;
     println!("registered strategies: {}", registry.names().join(", "));
 
@@ -62,19 +70,39 @@ fn main() -> anyhow::Result<()> {
     let cfg = TrainConfig {
         fusion: "mlp".into(),
         total_steps: 4_000,
-        network: NetworkConfig { hidden: 64, vector_hidden: 32 },
+        network: NetworkConfig {
+            hidden: 64,
+            vector_hidden: 32,
+        },
         gamma: 0.95,
-        optimizer: OptimizerConfig { lr: 1e-3, ..Default::default() },
+        optimizer: OptimizerConfig {
+            lr: 1e-3,
+            ..Default::default()
+        },
         learning_starts: 300,
         train_freq: 1,
         target_update: TargetUpdate::Hard { period: 200 },
-        exploration: Exploration { decay_steps: 2_000, ..Default::default() },
-        eval: EvalConfig { every_steps: 1_000, episodes: 10, seed: 77, final_episodes: 50 },
+        exploration: Exploration {
+            decay_steps: 2_000,
+            ..Default::default()
+        },
+        eval: EvalConfig {
+            every_steps: 1_000,
+            episodes: 10,
+            seed: 77,
+            final_episodes: 50,
+        },
         checkpoint_every: 0,
         ..TrainConfig::default()
     };
     let out = std::env::temp_dir().join(format!("shopfloor-custom-fusion-{}", std::process::id()));
-    let summary = train(&scenario, &plugins, &cfg, &registry, &TrainOptions::new(&out))?;
+    let summary = train(
+        &scenario,
+        &plugins,
+        &cfg,
+        &registry,
+        &TrainOptions::new(&out),
+    )?;
     let eval = summary.final_eval.expect("final evaluation configured");
     println!(
         "mlp on corridor: {} steps, {} updates, greedy success {:.0}% over {} episodes",
@@ -87,7 +115,11 @@ fn main() -> anyhow::Result<()> {
     // The checkpoint names the strategy; loading it needs a registry that knows it.
     assert!(CheckpointPolicy::load(&out).is_err());
     let policy = CheckpointPolicy::load_with(&out, &registry)?;
-    println!("reloaded {} from {}", shopfloor_core::policy::Policy::name(&policy), policy.path().display());
+    println!(
+        "reloaded {} from {}",
+        shopfloor_core::policy::Policy::name(&policy),
+        policy.path().display()
+    );
     std::fs::remove_dir_all(&out)?;
     Ok(())
 }

@@ -32,7 +32,9 @@ fn shipped_policy_is_compatible_with_factory() {
     );
     assert_eq!(policy.net().spec().fusion, "late");
     let env = shopfloor_cli::standard_plugins().build(scenario).unwrap();
-    policy.check_compatible(&env).expect("same observation and actions");
+    policy
+        .check_compatible(&env)
+        .expect("same observation and actions");
 }
 
 #[test]
@@ -40,14 +42,22 @@ fn shipped_policy_passes_most_factory_episodes() {
     let mut policy = CheckpointPolicy::load(asset()).unwrap();
     let plugins = shopfloor_cli::standard_plugins();
     let scenario = Scenario::bundled("factory").unwrap();
-    let mut envs: Vec<_> = (0..2).map(|_| plugins.build(scenario.clone()).unwrap()).collect();
+    let mut envs: Vec<_> = (0..2)
+        .map(|_| plugins.build(scenario.clone()).unwrap())
+        .collect();
     let results = greedy_evaluate(policy.net(), &mut envs, None, SEED, EPISODES).unwrap();
-    let successes = results.iter().filter(|r| r.outcome == Outcome::Success).count();
+    let successes = results
+        .iter()
+        .filter(|r| r.outcome == Outcome::Success)
+        .count();
     let gates = results.iter().map(|r| r.gates_passed as f64).sum::<f64>() / EPISODES as f64;
     assert!(
         successes * 2 >= EPISODES as usize && gates >= 2.5,
         "{successes} of {EPISODES} greedy episodes succeeded, {gates:.2} gates on average: {:?}",
-        results.iter().map(|r| (r.outcome, r.gates_passed)).collect::<Vec<_>>()
+        results
+            .iter()
+            .map(|r| (r.outcome, r.gates_passed))
+            .collect::<Vec<_>>()
     );
 
     // The `Policy` implementation (what `shopfloor run --policy checkpoint:...` drives) acts

@@ -26,14 +26,25 @@ fn spec(fusion: &str, image: Option<[usize; 3]>, vector_len: usize) -> NetSpec {
 }
 
 /// Deterministic pseudo-random observations: images in [0, 1], vectors in [-1, 1].
-fn observations(n: usize, image_len: usize, vector_len: usize, salt: u64) -> (Vec<Vec<f32>>, Vec<Vec<f32>>) {
+fn observations(
+    n: usize,
+    image_len: usize,
+    vector_len: usize,
+    salt: u64,
+) -> (Vec<Vec<f32>>, Vec<Vec<f32>>) {
     let mut state = 0x9E37_79B9_7F4A_7C15u64 ^ salt;
     let mut next = || {
-        state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
         ((state >> 40) as f32) / ((1u64 << 24) as f32)
     };
-    let images = (0..n).map(|_| (0..image_len).map(|_| next()).collect()).collect();
-    let vectors = (0..n).map(|_| (0..vector_len).map(|_| next() * 2.0 - 1.0).collect()).collect();
+    let images = (0..n)
+        .map(|_| (0..image_len).map(|_| next()).collect())
+        .collect();
+    let vectors = (0..n)
+        .map(|_| (0..vector_len).map(|_| next() * 2.0 - 1.0).collect())
+        .collect();
     (images, vectors)
 }
 
@@ -45,7 +56,10 @@ fn max_rel(a: &Tensor, b: &Tensor) -> f32 {
     let a = a.flatten_all().unwrap().to_vec1::<f32>().unwrap();
     let b = b.flatten_all().unwrap().to_vec1::<f32>().unwrap();
     let scale = a.iter().fold(0f32, |m, v| m.max(v.abs())).max(1e-12);
-    a.iter().zip(&b).fold(0f32, |m, (x, y)| m.max((x - y).abs())) / scale
+    a.iter()
+        .zip(&b)
+        .fold(0f32, |m, (x, y)| m.max((x - y).abs()))
+        / scale
 }
 
 #[test]
@@ -57,7 +71,11 @@ fn every_strategy_gives_one_q_value_per_action() {
             let (img, vec) = observations(b, 3 * 64 * 64, 15, b as u64);
             let q = net.q_values(&refs(&img), &refs(&vec)).unwrap();
             assert_eq!(q.len(), b, "{fusion}");
-            assert!(q.iter().all(|r| r.len() == 3 && r.iter().all(|v| v.is_finite())), "{fusion}");
+            assert!(
+                q.iter()
+                    .all(|r| r.len() == 3 && r.iter().all(|v| v.is_finite())),
+                "{fusion}"
+            );
         }
     }
     // Late fusion also runs on the vector alone (the corridor scenario has no camera).
@@ -71,20 +89,33 @@ fn every_strategy_gives_one_q_value_per_action() {
             other => panic!("{fusion}: expected MissingImage, got {other:?}"),
         }
     }
-    let err = reg.build(&spec("early", None, 5), 1).unwrap_err().to_string();
-    assert!(err.contains("unknown fusion strategy `early`") && err.contains("late"), "{err}");
+    let err = reg
+        .build(&spec("early", None, 5), 1)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("unknown fusion strategy `early`") && err.contains("late"),
+        "{err}"
+    );
 }
 
 #[test]
 fn parameter_counts_match_the_paper_network() {
     // conv 1216 + 4640 + 4128, FC1 8*64+64, FC 192*512+512, out 512*3+3 (as in the PyTorch bench).
-    let net = FusionRegistry::builtin().build(&spec("late", Some(IMAGE), 8), 0).unwrap();
-    assert_eq!(net.params().num_scalars(), 1216 + 4640 + 4128 + 576 + 98_816 + 1539);
+    let net = FusionRegistry::builtin()
+        .build(&spec("late", Some(IMAGE), 8), 0)
+        .unwrap();
+    assert_eq!(
+        net.params().num_scalars(),
+        1216 + 4640 + 4128 + 576 + 98_816 + 1539
+    );
 }
 
 fn loss_of(q: &Tensor) -> Tensor {
     let w = Tensor::from_vec(
-        (0..q.elem_count()).map(|i| ((i % 7) as f32 - 3.0) / 3.0).collect::<Vec<_>>(),
+        (0..q.elem_count())
+            .map(|i| ((i % 7) as f32 - 3.0) / 3.0)
+            .collect::<Vec<_>>(),
         q.dims(),
         &Device::Cpu,
     )
@@ -103,7 +134,13 @@ fn fast_path_matches_stock_layers_forward_and_backward() {
             let ref_in = net.input(&refs(&img), &refs(&vec), true).unwrap();
             let qf = net.forward(&fast_in, Mode::TRAIN).unwrap();
             let qr = net
-                .forward(&ref_in, Mode { grad: true, reference: true })
+                .forward(
+                    &ref_in,
+                    Mode {
+                        grad: true,
+                        reference: true,
+                    },
+                )
                 .unwrap();
             let e = max_rel(&qf, &qr);
             assert!(e < 1e-5, "{fusion} B={b}: forward differs by {e}");
@@ -111,9 +148,15 @@ fn fast_path_matches_stock_layers_forward_and_backward() {
             let gr = loss_of(&qr).backward().unwrap();
             for (name, var) in net.params().iter() {
                 let (a, r) = (gf.get(var.as_tensor()), gr.get(var.as_tensor()));
-                let (a, r) = (a.unwrap_or_else(|| panic!("{fusion}: no gradient for {name}")), r.unwrap());
+                let (a, r) = (
+                    a.unwrap_or_else(|| panic!("{fusion}: no gradient for {name}")),
+                    r.unwrap(),
+                );
                 let e = max_rel(a, r);
-                assert!(e < 1e-4, "{fusion} B={b}: gradient of {name} differs by {e}");
+                assert!(
+                    e < 1e-4,
+                    "{fusion} B={b}: gradient of {name} differs by {e}"
+                );
             }
         }
     }
@@ -126,25 +169,47 @@ fn interactive_fusion_gradients_reach_the_vector_branch() {
         .unwrap();
     let (img, vec) = observations(4, 3 * 64 * 64, 15, 99);
     let input = net.input(&refs(&img), &refs(&vec), false).unwrap();
-    let loss = |net: &QNet| loss_of(&net.forward(&input, Mode::TRAIN).unwrap()).to_scalar::<f32>().unwrap() as f64;
-    let grads = loss_of(&net.forward(&input, Mode::TRAIN).unwrap()).backward().unwrap();
+    let loss = |net: &QNet| {
+        loss_of(&net.forward(&input, Mode::TRAIN).unwrap())
+            .to_scalar::<f32>()
+            .unwrap() as f64
+    };
+    let grads = loss_of(&net.forward(&input, Mode::TRAIN).unwrap())
+        .backward()
+        .unwrap();
     // The vector branch: FC1 on the vector and a multiplier head of each conv layer.
     for name in ["fv.weight", "fv.bias", "m1.weight", "m2.bias", "m3.weight"] {
         let var = net.params().get(name).unwrap();
-        let g = grads.get(var.as_tensor()).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
-        let values = var.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let g = grads
+            .get(var.as_tensor())
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
+        let values = var
+            .as_tensor()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
         // The three largest analytic components (so the check is not trivially 0 = 0).
         let mut order: Vec<usize> = (0..g.len()).collect();
         order.sort_by(|&a, &b| g[b].abs().total_cmp(&g[a].abs()));
-        assert!(g[order[0]].abs() > 1e-4, "{name}: no gradient reaches the vector branch");
+        assert!(
+            g[order[0]].abs() > 1e-4,
+            "{name}: no gradient reaches the vector branch"
+        );
         for &i in &order[..3] {
             let h = 1e-2f32;
             let shifted = |d: f32| {
                 let mut v = values.clone();
                 v[i] += d;
-                var.set(&Tensor::from_vec(v, var.dims(), &Device::Cpu).unwrap()).unwrap();
+                var.set(&Tensor::from_vec(v, var.dims(), &Device::Cpu).unwrap())
+                    .unwrap();
                 let l = loss(&net);
-                var.set(&Tensor::from_vec(values.clone(), var.dims(), &Device::Cpu).unwrap()).unwrap();
+                var.set(&Tensor::from_vec(values.clone(), var.dims(), &Device::Cpu).unwrap())
+                    .unwrap();
                 l
             };
             let fd = (shifted(h) - shifted(-h)) / (2.0 * h as f64);
@@ -205,9 +270,22 @@ fn ddqn_loss_on_a_hand_made_batch() {
         for (_, v) in agent.target().params().iter() {
             v.set(&(v.as_tensor() * -1.5).unwrap()).unwrap();
         }
-        let q = |net: &QNet, x: &shopfloor_learn::net::NetInput| net.forward(x, Mode::INFER).unwrap().to_vec2::<f32>().unwrap();
-        let (qs, qo, qt) = (q(agent.online(), &batch.s), q(agent.online(), &batch.s2), q(agent.target(), &batch.s2));
-        let argmax = |r: &[f32]| (0..3).max_by(|&a, &b| r[a].total_cmp(&r[b]).then(b.cmp(&a))).unwrap();
+        let q = |net: &QNet, x: &shopfloor_learn::net::NetInput| {
+            net.forward(x, Mode::INFER)
+                .unwrap()
+                .to_vec2::<f32>()
+                .unwrap()
+        };
+        let (qs, qo, qt) = (
+            q(agent.online(), &batch.s),
+            q(agent.online(), &batch.s2),
+            q(agent.target(), &batch.s2),
+        );
+        let argmax = |r: &[f32]| {
+            (0..3)
+                .max_by(|&a, &b| r[a].total_cmp(&r[b]).then(b.cmp(&a)))
+                .unwrap()
+        };
         let mut expected = 0f64;
         for i in 0..3 {
             let a2 = match algo {
@@ -222,12 +300,26 @@ fn ddqn_loss_on_a_hand_made_batch() {
             expected += ((qs[i][a] - y) as f64).powi(2) / 3.0;
         }
         let got = agent.loss(&batch).unwrap().to_scalar::<f32>().unwrap() as f64;
-        assert!((got - expected).abs() < 1e-5 * expected.max(1.0), "{algo:?}: {got} vs {expected}");
+        assert!(
+            (got - expected).abs() < 1e-5 * expected.max(1.0),
+            "{algo:?}: {got} vs {expected}"
+        );
         let flat = |m: &[Vec<f32>]| m.iter().flatten().copied().collect::<Vec<_>>();
-        let y = td_targets(algo, 0.9, &batch.rewards, &batch.terminated, &flat(&qo), &flat(&qt), 3);
+        let y = td_targets(
+            algo,
+            0.9,
+            &batch.rewards,
+            &batch.terminated,
+            &flat(&qo),
+            &flat(&qt),
+            3,
+        );
         assert_eq!(y[1], -1.0, "a terminal transition does not bootstrap");
     }
-    assert!(differs, "the batch should exercise a case where online and target argmax differ");
+    assert!(
+        differs,
+        "the batch should exercise a case where online and target argmax differ"
+    );
 }
 
 #[test]
@@ -264,10 +356,16 @@ fn checkpoint_round_trip_gives_identical_q_values() {
     assert!(matches!(err, CheckpointError::Corrupt { .. }), "{err}");
     bytes[9] ^= 0x55;
     std::fs::write(&bad, &bytes).unwrap();
-    assert!(matches!(CheckpointPolicy::load(&bad), Err(CheckpointError::Corrupt { .. })));
+    assert!(matches!(
+        CheckpointPolicy::load(&bad),
+        Err(CheckpointError::Corrupt { .. })
+    ));
     std::fs::write(&bad, b"not a checkpoint at all").unwrap();
     let msg = CheckpointPolicy::load(&bad).unwrap_err().to_string();
-    assert!(msg.contains("bad.safetensors") && msg.contains("corrupt"), "{msg}");
+    assert!(
+        msg.contains("bad.safetensors") && msg.contains("corrupt"),
+        "{msg}"
+    );
 
     let factory = shopfloor_core::scenario::Scenario::bundled("factory").unwrap();
     let other = shopfloor_core::PluginSet::new()
@@ -275,10 +373,14 @@ fn checkpoint_round_trip_gives_identical_q_values() {
         .build(factory)
         .unwrap();
     let msg = policy.check_compatible(&other).unwrap_err().to_string();
-    assert!(msg.contains("does not match") && msg.contains("vector"), "{msg}");
+    assert!(
+        msg.contains("does not match") && msg.contains("vector"),
+        "{msg}"
+    );
 
     // The sidecar and the embedded JSON agree.
     let side: checkpoint::CheckpointMeta =
-        serde_json::from_str(&std::fs::read_to_string(path.with_extension("json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(path.with_extension("json")).unwrap())
+            .unwrap();
     assert_eq!(&side, policy.meta());
 }

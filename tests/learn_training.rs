@@ -7,7 +7,9 @@ use std::path::Path;
 
 use shopfloor_core::PluginSet;
 use shopfloor_core::scenario::Scenario;
-use shopfloor_learn::config::{DecayShape, EvalConfig, Exploration, OptimizerConfig, TargetUpdate, TrainConfig};
+use shopfloor_learn::config::{
+    DecayShape, EvalConfig, Exploration, OptimizerConfig, TargetUpdate, TrainConfig,
+};
 use shopfloor_learn::metrics::EpisodeRow;
 use shopfloor_learn::net::NetworkConfig;
 use shopfloor_learn::{FusionRegistry, TrainOptions, train};
@@ -68,7 +70,14 @@ fn rows(dir: &Path) -> Vec<EpisodeRow> {
 fn a_tiny_run_learns_to_pass_the_gate() {
     let (scenario, plugins) = corridor();
     let dir = tempfile::tempdir().unwrap();
-    let s = train(&scenario, &plugins, &config(3_000), &FusionRegistry::builtin(), &TrainOptions::new(dir.path())).unwrap();
+    let s = train(
+        &scenario,
+        &plugins,
+        &config(3_000),
+        &FusionRegistry::builtin(),
+        &TrainOptions::new(dir.path()),
+    )
+    .unwrap();
     let eval = s.final_eval.expect("final evaluation");
     assert!(
         eval.success_rate >= 0.9,
@@ -77,7 +86,14 @@ fn a_tiny_run_learns_to_pass_the_gate() {
         s.env_steps
     );
     // The run folder has everything the docs promise.
-    for f in ["checkpoint.safetensors", "checkpoint.json", "episodes.csv", "eval.csv", "learning_curve.png", "summary.json"] {
+    for f in [
+        "checkpoint.safetensors",
+        "checkpoint.json",
+        "episodes.csv",
+        "eval.csv",
+        "learning_curve.png",
+        "summary.json",
+    ] {
         assert!(dir.path().join(f).exists(), "{f} missing");
     }
     let r = rows(dir.path());
@@ -85,9 +101,15 @@ fn a_tiny_run_learns_to_pass_the_gate() {
     assert!(r.windows(2).all(|w| w[1].episode == w[0].episode + 1));
     assert!(r.last().unwrap().mean_loss.is_some());
     // A second run into the same folder without --resume is refused.
-    let err = train(&scenario, &plugins, &config(3_000), &FusionRegistry::builtin(), &TrainOptions::new(dir.path()))
-        .unwrap_err()
-        .to_string();
+    let err = train(
+        &scenario,
+        &plugins,
+        &config(3_000),
+        &FusionRegistry::builtin(),
+        &TrainOptions::new(dir.path()),
+    )
+    .unwrap_err()
+    .to_string();
     assert!(err.contains("--resume"), "{err}");
 }
 
@@ -96,11 +118,26 @@ fn same_seed_same_run_byte_for_byte() {
     let (scenario, plugins) = corridor();
     let mut cfg = config(1_200);
     cfg.eval.final_episodes = 0;
-    let run = |d: &Path| train(&scenario, &plugins, &cfg, &FusionRegistry::builtin(), &TrainOptions::new(d)).unwrap();
+    let run = |d: &Path| {
+        train(
+            &scenario,
+            &plugins,
+            &cfg,
+            &FusionRegistry::builtin(),
+            &TrainOptions::new(d),
+        )
+        .unwrap()
+    };
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     run(a.path());
     run(b.path());
-    for f in ["checkpoint.safetensors", "checkpoint.json", "episodes.csv", "eval.csv", "replay-1200.bin"] {
+    for f in [
+        "checkpoint.safetensors",
+        "checkpoint.json",
+        "episodes.csv",
+        "eval.csv",
+        "replay-1200.bin",
+    ] {
         assert_eq!(
             std::fs::read(a.path().join(f)).unwrap(),
             std::fs::read(b.path().join(f)).unwrap(),
@@ -110,7 +147,14 @@ fn same_seed_same_run_byte_for_byte() {
     let mut other = cfg.clone();
     other.seed += 1;
     let c = tempfile::tempdir().unwrap();
-    train(&scenario, &plugins, &other, &FusionRegistry::builtin(), &TrainOptions::new(c.path())).unwrap();
+    train(
+        &scenario,
+        &plugins,
+        &other,
+        &FusionRegistry::builtin(),
+        &TrainOptions::new(c.path()),
+    )
+    .unwrap();
     assert_ne!(
         std::fs::read(a.path().join("checkpoint.safetensors")).unwrap(),
         std::fs::read(c.path().join("checkpoint.safetensors")).unwrap()
@@ -124,7 +168,14 @@ fn resume_after_an_interruption_continues_exactly() {
     cfg.eval.final_episodes = 0;
     let reg = FusionRegistry::builtin();
     let whole = tempfile::tempdir().unwrap();
-    train(&scenario, &plugins, &cfg, &reg, &TrainOptions::new(whole.path())).unwrap();
+    train(
+        &scenario,
+        &plugins,
+        &cfg,
+        &reg,
+        &TrainOptions::new(whole.path()),
+    )
+    .unwrap();
 
     // Killed at step 1000: the last checkpoint is at 800, the CSV has rows past it.
     let cut = tempfile::tempdir().unwrap();
@@ -143,8 +194,15 @@ fn resume_after_an_interruption_continues_exactly() {
     let (a, b) = (rows(whole.path()), rows(cut.path()));
     assert!(b.len() > before, "the resumed run added episodes");
     let ids: Vec<u64> = b.iter().map(|r| r.episode).collect();
-    assert_eq!(ids, (0..b.len() as u64).collect::<Vec<_>>(), "no duplicate or missing rows");
-    assert_eq!(a, b, "the resumed run logs the same episodes as the uninterrupted one");
+    assert_eq!(
+        ids,
+        (0..b.len() as u64).collect::<Vec<_>>(),
+        "no duplicate or missing rows"
+    );
+    assert_eq!(
+        a, b,
+        "the resumed run logs the same episodes as the uninterrupted one"
+    );
     for f in ["checkpoint.safetensors", "eval.csv", "replay-1500.bin"] {
         assert_eq!(
             std::fs::read(whole.path().join(f)).unwrap(),
@@ -152,14 +210,21 @@ fn resume_after_an_interruption_continues_exactly() {
             "{f} differs from the uninterrupted run"
         );
     }
-    assert!(!cut.path().join("replay-800.bin").exists(), "stale replay files are removed");
+    assert!(
+        !cut.path().join("replay-800.bin").exists(),
+        "stale replay files are removed"
+    );
 
     // Resuming with a changed config, or a scenario it was not trained on, is refused clearly.
     let mut changed = cfg.clone();
     changed.gamma = 0.5;
-    let err = train(&scenario, &plugins, &changed, &reg, &opts).unwrap_err().to_string();
+    let err = train(&scenario, &plugins, &changed, &reg, &opts)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("gamma"), "{err}");
     let factory = Scenario::bundled("factory").unwrap();
-    let err = train(&factory, &plugins, &cfg, &reg, &opts).unwrap_err().to_string();
+    let err = train(&factory, &plugins, &cfg, &reg, &opts)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("corridor"), "{err}");
 }

@@ -39,9 +39,9 @@ impl PolicySpec {
         Ok(match self {
             PolicySpec::Scripted => Box::new(ScriptedPolicy::default()),
             PolicySpec::Random => Box::new(RandomPolicy::default()),
-            PolicySpec::Checkpoint(p) => Box::new(
-                CheckpointPolicy::load(p).map_err(|e| BadInput(e.to_string()))?,
-            ),
+            PolicySpec::Checkpoint(p) => {
+                Box::new(CheckpointPolicy::load(p).map_err(|e| BadInput(e.to_string()))?)
+            }
         })
     }
 

@@ -172,12 +172,28 @@ impl Agent {
         let actions = self.online.spec().actions;
         let q = self.online.forward(&batch.s, train)?;
         let q_sa = q.gather(&batch.actions.unsqueeze(1)?, 1)?.squeeze(1)?;
-        let qt = self.target.forward(&batch.s2, infer)?.flatten_all()?.to_vec1::<f32>()?;
+        let qt = self
+            .target
+            .forward(&batch.s2, infer)?
+            .flatten_all()?
+            .to_vec1::<f32>()?;
         let qo = match self.algo {
-            Algo::Ddqn => self.online.forward(&batch.s2, infer)?.flatten_all()?.to_vec1::<f32>()?,
+            Algo::Ddqn => self
+                .online
+                .forward(&batch.s2, infer)?
+                .flatten_all()?
+                .to_vec1::<f32>()?,
             Algo::Dqn => Vec::new(),
         };
-        let y = td_targets(self.algo, self.gamma, &batch.rewards, &batch.terminated, &qo, &qt, actions);
+        let y = td_targets(
+            self.algo,
+            self.gamma,
+            &batch.rewards,
+            &batch.terminated,
+            &qo,
+            &qt,
+            actions,
+        );
         let y = Tensor::from_vec(y, b, &Device::Cpu)?;
         let d = (q_sa - y)?;
         let loss = match self.loss {
@@ -225,7 +241,8 @@ impl Agent {
                 }
             }
             TargetUpdate::Polyak { tau } => {
-                for ((_, t), (_, o)) in self.target.params().iter().zip(self.online.params().iter()) {
+                for ((_, t), (_, o)) in self.target.params().iter().zip(self.online.params().iter())
+                {
                     let mixed = ((o.as_tensor() * tau)? + (t.as_tensor() * (1.0 - tau))?)?;
                     t.set(&mixed)?;
                 }
@@ -287,8 +304,24 @@ mod tests {
         // Online prefers action 2 in s'0; the target's maximum is action 0.
         let q_online = [0.1, 0.2, 0.9, 5.0, 0.0, 0.0];
         let q_target = [3.0, 1.0, 2.0, 7.0, 7.0, 7.0];
-        let ddqn = td_targets(Algo::Ddqn, 0.9, &rewards, &terminated, &q_online, &q_target, 3);
-        let dqn = td_targets(Algo::Dqn, 0.9, &rewards, &terminated, &q_online, &q_target, 3);
+        let ddqn = td_targets(
+            Algo::Ddqn,
+            0.9,
+            &rewards,
+            &terminated,
+            &q_online,
+            &q_target,
+            3,
+        );
+        let dqn = td_targets(
+            Algo::Dqn,
+            0.9,
+            &rewards,
+            &terminated,
+            &q_online,
+            &q_target,
+            3,
+        );
         // DDQN: 1 + 0.9 * Q_target(s'0, 2) = 1 + 0.9 * 2 = 2.8; DQN: 1 + 0.9 * 3 = 3.7.
         assert!((ddqn[0] - 2.8).abs() < 1e-6);
         assert!((dqn[0] - 3.7).abs() < 1e-6);

@@ -39,7 +39,9 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.safetensors";
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
     /// No file there.
-    #[error("{path}: no checkpoint there (expected a .safetensors file or a run folder with {CHECKPOINT_FILE})")]
+    #[error(
+        "{path}: no checkpoint there (expected a .safetensors file or a run folder with {CHECKPOINT_FILE})"
+    )]
     Missing {
         /// The path tried.
         path: PathBuf,
@@ -97,7 +99,12 @@ impl ObservationMeta {
         Self {
             image_shape: layout.image_shape,
             vector_names: layout.vector_names.clone(),
-            actions: env.scenario().actions.iter().map(|a| a.name.clone()).collect(),
+            actions: env
+                .scenario()
+                .actions
+                .iter()
+                .map(|a| a.name.clone())
+                .collect(),
         }
     }
 
@@ -105,7 +112,9 @@ impl ObservationMeta {
     pub fn incompatibility(&self, env: &ObservationMeta) -> Option<String> {
         if self.image_shape != env.image_shape {
             let f = |s: Option<[usize; 3]>| {
-                s.map_or("no image".to_string(), |[c, h, w]| format!("a {c}x{h}x{w} image"))
+                s.map_or("no image".to_string(), |[c, h, w]| {
+                    format!("a {c}x{h}x{w} image")
+                })
             };
             return Some(format!(
                 "the network was trained on {} but the environment gives {}",
@@ -342,13 +351,15 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
 
 /// Parses safetensors bytes written by [`to_bytes`].
 pub fn from_bytes(bytes: &[u8]) -> Result<Checkpoint, String> {
-    let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| format!("safetensors header: {e}"))?;
+    let (_, header) =
+        SafeTensors::read_metadata(bytes).map_err(|e| format!("safetensors header: {e}"))?;
     let json = header
         .metadata()
         .as_ref()
         .and_then(|m| m.get(METADATA_KEY))
         .ok_or("the safetensors header has no shopfloor metadata")?;
-    let probe: serde_json::Value = serde_json::from_str(json).map_err(|e| format!("metadata JSON: {e}"))?;
+    let probe: serde_json::Value =
+        serde_json::from_str(json).map_err(|e| format!("metadata JSON: {e}"))?;
     if probe.get("format").and_then(|f| f.as_str()) != Some(FORMAT) {
         return Err(format!("metadata `format` is not `{FORMAT}`"));
     }
@@ -364,7 +375,10 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Checkpoint, String> {
     let mut tensors = HashMap::new();
     for (name, view) in st.tensors() {
         if view.dtype() != Dtype::F32 {
-            return Err(format!("tensor `{name}` is {:?}, expected F32", view.dtype()));
+            return Err(format!(
+                "tensor `{name}` is {:?}, expected F32",
+                view.dtype()
+            ));
         }
         let data: Vec<f32> = view
             .data()

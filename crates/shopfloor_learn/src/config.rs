@@ -340,19 +340,43 @@ impl TrainConfig {
         let unit = |x: f64| (0.0..=1.0).contains(&x);
         check(!self.fusion.is_empty(), "fusion", "must name a strategy");
         check(self.total_steps > 0, "total_steps", "must be at least 1");
-        check(self.network.hidden > 0, "network.hidden", "must be at least 1");
-        check(self.network.vector_hidden > 0, "network.vector_hidden", "must be at least 1");
+        check(
+            self.network.hidden > 0,
+            "network.hidden",
+            "must be at least 1",
+        );
+        check(
+            self.network.vector_hidden > 0,
+            "network.vector_hidden",
+            "must be at least 1",
+        );
         check(unit(self.gamma), "gamma", "must lie in [0, 1]");
         let o = &self.optimizer;
-        check(o.lr > 0.0 && o.lr.is_finite(), "optimizer.lr", "must be positive");
-        check((0.0..1.0).contains(&o.beta1), "optimizer.beta1", "must lie in [0, 1)");
-        check((0.0..1.0).contains(&o.beta2), "optimizer.beta2", "must lie in [0, 1)");
+        check(
+            o.lr > 0.0 && o.lr.is_finite(),
+            "optimizer.lr",
+            "must be positive",
+        );
+        check(
+            (0.0..1.0).contains(&o.beta1),
+            "optimizer.beta1",
+            "must lie in [0, 1)",
+        );
+        check(
+            (0.0..1.0).contains(&o.beta2),
+            "optimizer.beta2",
+            "must lie in [0, 1)",
+        );
         check(o.eps > 0.0, "optimizer.eps", "must be positive");
         if let Loss::Huber { delta } = self.loss {
             check(delta > 0.0, "loss.delta", "must be positive");
         }
         if let Some(n) = self.max_grad_norm {
-            check(n > 0.0 && n.is_finite(), "max_grad_norm", "must be positive (or None)");
+            check(
+                n > 0.0 && n.is_finite(),
+                "max_grad_norm",
+                "must be positive (or None)",
+            );
         }
         check(self.batch_size > 0, "batch_size", "must be at least 1");
         check(
@@ -361,7 +385,11 @@ impl TrainConfig {
             "must hold at least one batch",
         );
         check(self.train_freq > 0, "train_freq", "must be at least 1");
-        check(self.gradient_steps > 0, "gradient_steps", "must be at least 1");
+        check(
+            self.gradient_steps > 0,
+            "gradient_steps",
+            "must be at least 1",
+        );
         match self.target_update {
             TargetUpdate::Hard { period } => {
                 check(period > 0, "target_update.period", "must be at least 1")

@@ -136,13 +136,18 @@ pub fn greedy_evaluate(
     }
     let with_image = net.spec().image.is_some();
     loop {
-        let active: Vec<usize> = (0..running.len()).filter(|&i| running[i].episode.is_some()).collect();
+        let active: Vec<usize> = (0..running.len())
+            .filter(|&i| running[i].episode.is_some())
+            .collect();
         if active.is_empty() {
             break;
         }
         let q = {
             let images: Vec<&[f32]> = if with_image {
-                active.iter().map(|&i| running[i].env.observation().image.as_slice()).collect()
+                active
+                    .iter()
+                    .map(|&i| running[i].env.observation().image.as_slice())
+                    .collect()
             } else {
                 Vec::new()
             };

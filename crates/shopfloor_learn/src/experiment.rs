@@ -76,15 +76,21 @@ impl Experiment {
 
     /// Parses and validates experiment text.
     pub fn from_ron_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let e: Experiment = ron::Options::default()
-            .from_str(text)
-            .map_err(|e| ConfigError::Parse {
-                origin: origin.to_string(),
-                line: e.span.start.line,
-                col: e.span.start.col,
-                message: e.code.to_string(),
-            })?;
-        let mut issues: Vec<String> = e.train.issues().into_iter().map(|i| format!("train.{i}")).collect();
+        let e: Experiment =
+            ron::Options::default()
+                .from_str(text)
+                .map_err(|e| ConfigError::Parse {
+                    origin: origin.to_string(),
+                    line: e.span.start.line,
+                    col: e.span.start.col,
+                    message: e.code.to_string(),
+                })?;
+        let mut issues: Vec<String> = e
+            .train
+            .issues()
+            .into_iter()
+            .map(|i| format!("train.{i}"))
+            .collect();
         if e.seeds.is_empty() {
             issues.push("seeds: give at least one".into());
         }
@@ -244,7 +250,13 @@ pub enum ExperimentError {
 
 fn slug(s: &str) -> String {
     s.chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '-' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '-'
+            }
+        })
         .collect::<String>()
         .split('-')
         .filter(|p| !p.is_empty())
@@ -291,7 +303,11 @@ pub fn run_experiment(
         let dir = out.join(format!("{}-s{seed}", slug(&arm.label)));
         let summary = match finished_run(&dir, &cfg) {
             Some(s) => {
-                tracing::info!("{}: reusing the finished run in {}", arm.label, dir.display());
+                tracing::info!(
+                    "{}: reusing the finished run in {}",
+                    arm.label,
+                    dir.display()
+                );
                 s
             }
             None => {
@@ -302,10 +318,12 @@ pub fn run_experiment(
                     label: format!("{} s{seed}", arm.label),
                     interrupt_at: None,
                 };
-                train(scenario, plugins, &cfg, registry, &opts).map_err(|source| ExperimentError::Run {
-                    label: arm.label.clone(),
-                    seed,
-                    source,
+                train(scenario, plugins, &cfg, registry, &opts).map_err(|source| {
+                    ExperimentError::Run {
+                        label: arm.label.clone(),
+                        seed,
+                        source,
+                    }
                 })?
             }
         };
@@ -335,9 +353,16 @@ pub fn run_experiment(
         .arms
         .iter()
         .map(|arm| {
-            let rs: Vec<RunResult> = runs.iter().filter(|r| r.label == arm.label).cloned().collect();
+            let rs: Vec<RunResult> = runs
+                .iter()
+                .filter(|r| r.label == arm.label)
+                .cloned()
+                .collect();
             let n = rs.len().max(1) as f64;
-            let evals: Vec<&EvalSummary> = rs.iter().filter_map(|r| r.summary.final_eval.as_ref()).collect();
+            let evals: Vec<&EvalSummary> = rs
+                .iter()
+                .filter_map(|r| r.summary.final_eval.as_ref())
+                .collect();
             let (succ, eps) = evals
                 .iter()
                 .fold((0, 0), |(s, e), x| (s + x.successes, e + x.episodes));
@@ -347,14 +372,23 @@ pub fn run_experiment(
             });
             ArmResult {
                 arm: arm.clone(),
-                training_success_rate: rs.iter().map(|r| r.summary.training_success_rate).sum::<f64>() / n,
-                global_reward_average: rs.iter().map(|r| r.summary.training_mean_reward).sum::<f64>() / n,
+                training_success_rate: rs
+                    .iter()
+                    .map(|r| r.summary.training_success_rate)
+                    .sum::<f64>()
+                    / n,
+                global_reward_average: rs
+                    .iter()
+                    .map(|r| r.summary.training_mean_reward)
+                    .sum::<f64>()
+                    / n,
                 eval_success_rate: (eps > 0).then(|| succ as f64 / eps as f64),
                 eval_successes: succ,
                 eval_episodes: eps,
                 eval_success_ci: ci,
-                eval_mean_reward: (!evals.is_empty())
-                    .then(|| mean_interval(&evals.iter().map(|e| e.mean_reward).collect::<Vec<_>>()).value),
+                eval_mean_reward: (!evals.is_empty()).then(|| {
+                    mean_interval(&evals.iter().map(|e| e.mean_reward).collect::<Vec<_>>()).value
+                }),
                 env_steps: exp.train.total_steps,
                 updates: rs.iter().map(|r| r.summary.updates as f64).sum::<f64>() / n,
                 wall_seconds: rs.iter().map(|r| r.summary.wall_seconds).sum::<f64>() / n,
@@ -383,7 +417,10 @@ pub fn run_experiment(
         .iter()
         .filter_map(|a| {
             let r = a.runs.first()?;
-            Some((format!("{} (seed {})", a.arm.label, r.seed), r.summary.episode_rewards.clone()))
+            Some((
+                format!("{} (seed {})", a.arm.label, r.seed),
+                r.summary.episode_rewards.clone(),
+            ))
         })
         .collect();
     let png = out.join(format!("{}_learning_curves.png", exp.name));
@@ -416,7 +453,10 @@ mod tests {
         )
         .unwrap_err()
         .to_string();
-        assert!(err.contains("seeds") && err.contains("arms[1].label"), "{err}");
+        assert!(
+            err.contains("seeds") && err.contains("arms[1].label"),
+            "{err}"
+        );
         assert_eq!(slug("Late Fusion DDQN"), "late-fusion-ddqn");
     }
 }

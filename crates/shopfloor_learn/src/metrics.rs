@@ -111,13 +111,19 @@ impl<R: CsvRow> CsvLog<R> {
         let mut lines = text.lines();
         let header = lines.next().unwrap_or_default();
         if header != R::HEADER.join(",") {
-            return Err(io_err(path, "unexpected header (not written by this trainer?)"));
+            return Err(io_err(
+                path,
+                "unexpected header (not written by this trainer?)",
+            ));
         }
         let kept: Vec<&str> = lines.take(keep as usize).collect();
         if (kept.len() as u64) < keep {
             return Err(io_err(
                 path,
-                format!("has {} rows but the checkpoint expects at least {keep}", kept.len()),
+                format!(
+                    "has {} rows but the checkpoint expects at least {keep}",
+                    kept.len()
+                ),
             ));
         }
         let mut body = String::with_capacity(text.len());
@@ -140,7 +146,9 @@ impl<R: CsvRow> CsvLog<R> {
 
     fn open_append(path: &Path, rows: u64) -> std::io::Result<Self> {
         let file = OpenOptions::new().append(true).open(path)?;
-        let writer = csv::WriterBuilder::new().has_headers(false).from_writer(file);
+        let writer = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(file);
         Ok(Self {
             path: path.to_path_buf(),
             writer,

@@ -30,7 +30,9 @@ impl ParamStore {
     /// Adds a parameter; names must be unique.
     pub fn insert(&mut self, name: String, var: Var) -> Result<(), NetError> {
         if self.index.contains_key(&name) {
-            return Err(NetError::Build(format!("duplicate parameter name `{name}`")));
+            return Err(NetError::Build(format!(
+                "duplicate parameter name `{name}`"
+            )));
         }
         self.index.insert(name.clone(), self.entries.len());
         self.entries.push((name, var));
@@ -161,7 +163,9 @@ impl<'a> ParamBuilder<'a> {
     pub fn uniform(&mut self, name: &str, shape: &[usize], bound: f32) -> Result<Var, NetError> {
         let n: usize = shape.iter().product();
         let values: Vec<f32> = if bound > 0.0 {
-            (0..n).map(|_| self.rng.random_range(-bound..bound)).collect()
+            (0..n)
+                .map(|_| self.rng.random_range(-bound..bound))
+                .collect()
         } else {
             vec![0.0; n]
         };

@@ -13,9 +13,9 @@
 
 use std::path::{Path, PathBuf};
 
+use shopfloor_core::Env;
 use shopfloor_core::observation::Observation;
 use shopfloor_core::policy::{Policy, PolicyContext};
-use shopfloor_core::Env;
 
 use crate::checkpoint::{self, CheckpointError, CheckpointMeta, ObservationMeta};
 use crate::net::{FusionRegistry, NetError, QNet, argmax};
@@ -35,7 +35,10 @@ impl CheckpointPolicy {
     }
 
     /// Loads with a registry that knows user-defined strategies.
-    pub fn load_with(path: impl AsRef<Path>, registry: &FusionRegistry) -> Result<Self, CheckpointError> {
+    pub fn load_with(
+        path: impl AsRef<Path>,
+        registry: &FusionRegistry,
+    ) -> Result<Self, CheckpointError> {
         let file = checkpoint::resolve(path.as_ref());
         let ck = checkpoint::read(&file)?;
         let net = registry
@@ -80,7 +83,11 @@ impl CheckpointPolicy {
     /// An error if `env`'s observation (image shape, vector fields) or action count differs from
     /// the one the network was trained on. Evaluators call this before running episodes.
     pub fn check_compatible(&self, env: &Env) -> Result<(), CheckpointError> {
-        match self.meta.observation.incompatibility(&ObservationMeta::of_env(env)) {
+        match self
+            .meta
+            .observation
+            .incompatibility(&ObservationMeta::of_env(env))
+        {
             None => Ok(()),
             Some(reason) => Err(CheckpointError::Mismatch {
                 path: self.path.clone(),
@@ -90,8 +97,16 @@ impl CheckpointPolicy {
     }
 
     /// Q-values for a batch of observations (`images[i]` empty or `[C, H, W]`).
-    pub fn q_values_batch(&self, images: &[&[f32]], vectors: &[&[f32]]) -> Result<Vec<Vec<f32>>, NetError> {
-        let images: &[&[f32]] = if self.net.spec().image.is_some() { images } else { &[] };
+    pub fn q_values_batch(
+        &self,
+        images: &[&[f32]],
+        vectors: &[&[f32]],
+    ) -> Result<Vec<Vec<f32>>, NetError> {
+        let images: &[&[f32]] = if self.net.spec().image.is_some() {
+            images
+        } else {
+            &[]
+        };
         self.net.q_values(images, vectors)
     }
 

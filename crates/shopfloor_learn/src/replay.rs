@@ -116,12 +116,16 @@ impl ReplayBuffer {
         debug_assert_eq!(vector.len(), self.vector_len);
         let id = self.next_obs;
         let slot = (id % self.obs_cap as u64) as usize;
-        if self.images.len() < (slot + 1) * self.image_bytes || self.vectors.len() < (slot + 1) * self.vector_len {
+        if self.images.len() < (slot + 1) * self.image_bytes
+            || self.vectors.len() < (slot + 1) * self.vector_len
+        {
             self.images.extend_from_slice(image);
             self.vectors.extend_from_slice(vector);
         } else {
-            self.images[slot * self.image_bytes..(slot + 1) * self.image_bytes].copy_from_slice(image);
-            self.vectors[slot * self.vector_len..(slot + 1) * self.vector_len].copy_from_slice(vector);
+            self.images[slot * self.image_bytes..(slot + 1) * self.image_bytes]
+                .copy_from_slice(image);
+            self.vectors[slot * self.vector_len..(slot + 1) * self.vector_len]
+                .copy_from_slice(vector);
         }
         self.next_obs += 1;
         id
@@ -205,7 +209,10 @@ impl ReplayBuffer {
             for (j, id) in [t.s, t.s2].into_iter().enumerate() {
                 let (bytes, v) = self.obs(id).expect("sampled transitions are alive");
                 if let Some(enc) = encoder {
-                    enc.decode_to(bytes, &mut img[j][k * self.image_bytes..(k + 1) * self.image_bytes]);
+                    enc.decode_to(
+                        bytes,
+                        &mut img[j][k * self.image_bytes..(k + 1) * self.image_bytes],
+                    );
                 }
                 vec[j].extend_from_slice(v);
             }
@@ -219,7 +226,11 @@ impl ReplayBuffer {
             let image = match encoder {
                 Some(enc) => {
                     let g = enc.geometry();
-                    Some(Tensor::from_vec(img, (batch * g.patches(), g.patch_len()), &Device::Cpu)?)
+                    Some(Tensor::from_vec(
+                        img,
+                        (batch * g.patches(), g.patch_len()),
+                        &Device::Cpu,
+                    )?)
                 }
                 None => None,
             };
@@ -314,7 +325,13 @@ impl ReplayBuffer {
         }
         let [ib, vl, cap, obs_cap, next_obs, stored, n] = head;
         let mut buf = Self::new(capacity, image_bytes, vector_len);
-        if (ib, vl, cap, obs_cap) != (image_bytes as u64, vector_len as u64, capacity as u64, buf.obs_cap as u64)
+        if (ib, vl, cap, obs_cap)
+            != (
+                image_bytes as u64,
+                vector_len as u64,
+                capacity as u64,
+                buf.obs_cap as u64,
+            )
             || stored > obs_cap
             || stored > next_obs
             || n > cap
@@ -352,7 +369,9 @@ impl ReplayBuffer {
         }
         let mut rest = [0u8; 1];
         if r.read(&mut rest)? != 0 {
-            return Err(ReplayError::Format("trailing bytes after the transitions".into()));
+            return Err(ReplayError::Format(
+                "trailing bytes after the transitions".into(),
+            ));
         }
         Ok(buf)
     }
@@ -369,7 +388,11 @@ mod tests {
         for i in 1..20u8 {
             let id = b.push_obs(&[i, i], &[i as f32]);
             b.push(prev, (i % 3) as usize, i as f32, i % 5 == 0, id);
-            prev = if i % 5 == 0 { b.push_obs(&[100 + i, 0], &[-1.0]) } else { id };
+            prev = if i % 5 == 0 {
+                b.push_obs(&[100 + i, 0], &[-1.0])
+            } else {
+                id
+            };
         }
         b
     }
@@ -378,7 +401,9 @@ mod tests {
     fn keeps_the_newest_transitions() {
         let b = filled();
         assert_eq!(b.len(), 8);
-        let rewards: Vec<f32> = (0..8).map(|k| b.transitions[(b.head + k) % 8].reward).collect();
+        let rewards: Vec<f32> = (0..8)
+            .map(|k| b.transitions[(b.head + k) % 8].reward)
+            .collect();
         assert_eq!(rewards, (12..20).map(|i| i as f32).collect::<Vec<_>>());
     }
 
@@ -387,8 +412,22 @@ mod tests {
         let b = filled();
         let mut rng = derive_rng(1, 0, "learn.replay");
         let batch = b.sample(&mut rng, 16, None).unwrap();
-        let s = batch.s.vector.unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
-        let s2 = batch.s2.vector.unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let s = batch
+            .s
+            .vector
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
+        let s2 = batch
+            .s2
+            .vector
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
         for k in 0..16 {
             // s' of reward i is observation i; s is i-1 unless an episode started in between.
             assert_eq!(s2[k], batch.rewards[k]);

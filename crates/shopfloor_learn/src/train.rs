@@ -278,7 +278,11 @@ fn write_replay(dir: &Path, name: &str, replay: &ReplayBuffer) -> Result<ReplayF
     };
     replay.write_to(&mut w).map_err(io)?;
     w.flush().map_err(io)?;
-    let Hashing { inner, hasher, bytes } = w;
+    let Hashing {
+        inner,
+        hasher,
+        bytes,
+    } = w;
     let file = inner.into_inner().map_err(|e| io(e.into_error()))?;
     file.sync_all().map_err(io)?;
     std::fs::rename(&tmp, &path).map_err(io)?;
@@ -289,7 +293,13 @@ fn write_replay(dir: &Path, name: &str, replay: &ReplayBuffer) -> Result<ReplayF
     })
 }
 
-fn read_replay(dir: &Path, r: &ReplayFile, cfg: &TrainConfig, image_bytes: usize, vector_len: usize) -> Result<ReplayBuffer, TrainError> {
+fn read_replay(
+    dir: &Path,
+    r: &ReplayFile,
+    cfg: &TrainConfig,
+    image_bytes: usize,
+    vector_len: usize,
+) -> Result<ReplayBuffer, TrainError> {
     let path = dir.join(&r.file);
     let file = std::fs::File::open(&path).map_err(|source| TrainError::Io {
         path: path.clone(),
@@ -371,7 +381,11 @@ pub fn export_policy(
         tensors.push((
             format!("online.{name}"),
             var.dims().to_vec(),
-            var.as_tensor().flatten_all().map_err(NetError::from)?.to_vec1::<f32>().map_err(NetError::from)?,
+            var.as_tensor()
+                .flatten_all()
+                .map_err(NetError::from)?
+                .to_vec1::<f32>()
+                .map_err(NetError::from)?,
         ));
     }
     checkpoint::write(path, &meta, &tensors)?;
@@ -403,7 +417,12 @@ fn config_differences(saved: &TrainConfig, given: &TrainConfig) -> Vec<String> {
     };
     a.iter()
         .filter(|(k, v)| b.get(*k) != Some(v))
-        .map(|(k, v)| format!("{k}: saved {v}, given {}", b.get(k).cloned().unwrap_or_default()))
+        .map(|(k, v)| {
+            format!(
+                "{k}: saved {v}, given {}",
+                b.get(k).cloned().unwrap_or_default()
+            )
+        })
         .collect()
 }
 
@@ -428,7 +447,10 @@ pub fn train(
 
     let issues = cfg.issues();
     if !issues.is_empty() {
-        return Err(TrainError::Config(format!("invalid training config: {}", issues.join("; "))));
+        return Err(TrainError::Config(format!(
+            "invalid training config: {}",
+            issues.join("; ")
+        )));
     }
     let resumed = if opts.resume {
         let ck = checkpoint::read(&ckpt_path)?;
@@ -497,7 +519,9 @@ pub fn train(
                 .num_threads(cfg.threads)
                 .thread_name(|i| format!("shopfloor-env-{i}"))
                 .build()
-                .map_err(|e| TrainError::Config(format!("cannot start {} threads: {e}", cfg.threads)))?,
+                .map_err(|e| {
+                    TrainError::Config(format!("cannot start {} threads: {e}", cfg.threads))
+                })?,
         )
     } else {
         None
@@ -534,7 +558,9 @@ pub fn train(
                 .into());
             }
             if st.slots.len() != slots.len() {
-                return Err(TrainError::RunFolder("saved environment count differs".into()));
+                return Err(TrainError::RunFolder(
+                    "saved environment count differs".into(),
+                ));
             }
             let corrupt = |reason: String| CheckpointError::Corrupt {
                 path: ckpt_path.clone(),
@@ -558,7 +584,10 @@ pub fn train(
                         .map(|(_, d)| d.clone())
                         .ok_or_else(|| corrupt(format!("tensor `{k}` is missing")))
                 };
-                moments.push((get(format!("adam.m.{name}"))?, get(format!("adam.v.{name}"))?));
+                moments.push((
+                    get(format!("adam.m.{name}"))?,
+                    get(format!("adam.v.{name}"))?,
+                ));
             }
             agent.restore_optimizer(ck.meta.progress.updates, st.adam_step, moments)?;
             explore = st.rng_explore.restore().map_err(corrupt)?;
@@ -596,9 +625,9 @@ pub fn train(
                 slot.loss_sum = s.loss_sum;
                 slot.loss_n = s.loss_n;
                 if restored_replay {
-                    let same = replay
-                        .obs(s.obs_id)
-                        .is_some_and(|(img, v)| img == slot.enc.as_slice() && v == slot.vec.as_slice());
+                    let same = replay.obs(s.obs_id).is_some_and(|(img, v)| {
+                        img == slot.enc.as_slice() && v == slot.vec.as_slice()
+                    });
                     if !same {
                         return Err(TrainError::RunFolder(format!(
                             "resuming: replaying episode {} does not reproduce the saved observation \
@@ -612,10 +641,11 @@ pub fn train(
                 }
             }
             let (episodes_log, rows) =
-                CsvLog::<EpisodeRow>::resume(&episodes_path, ck.meta.progress.episodes).map_err(io_at(&episodes_path))?;
+                CsvLog::<EpisodeRow>::resume(&episodes_path, ck.meta.progress.episodes)
+                    .map_err(io_at(&episodes_path))?;
             history = rows.iter().map(|r| (r.reward, r.success)).collect();
-            let (eval_log, _) =
-                CsvLog::<EvalRow>::resume(&eval_path, ck.meta.progress.eval_rows).map_err(io_at(&eval_path))?;
+            let (eval_log, _) = CsvLog::<EvalRow>::resume(&eval_path, ck.meta.progress.eval_rows)
+                .map_err(io_at(&eval_path))?;
             (episodes_log, eval_log, Some(ck.meta.progress.env_steps))
         }
         None => {
@@ -660,7 +690,11 @@ pub fn train(
                       history: &[(f64, bool)]|
      -> Result<(), TrainError> {
         let replay_file = if cfg.save_replay {
-            Some(write_replay(out, &format!("replay-{}.bin", c.env_steps), replay)?)
+            Some(write_replay(
+                out,
+                &format!("replay-{}.bin", c.env_steps),
+                replay,
+            )?)
         } else {
             None
         };
@@ -737,7 +771,11 @@ pub fn train(
                     .collect(),
                 None => Vec::new(),
             };
-            let input = patches_input(agent.online(), &images, greedy.iter().map(|&i| slots[i].vec.as_slice()))?;
+            let input = patches_input(
+                agent.online(),
+                &images,
+                greedy.iter().map(|&i| slots[i].vec.as_slice()),
+            )?;
             for (&i, a) in greedy.iter().zip(agent.greedy(&input)?) {
                 slots[i].action = a;
             }
@@ -761,7 +799,9 @@ pub fn train(
             c.env_steps += 1;
             if s.done {
                 let info = s.env.info();
-                let outcome = info.outcome.unwrap_or(shopfloor_core::mission::Outcome::TimeLimit);
+                let outcome = info
+                    .outcome
+                    .unwrap_or(shopfloor_core::mission::Outcome::TimeLimit);
                 let row = EpisodeRow {
                     episode: episodes_log.rows(),
                     env_steps: c.env_steps,
@@ -810,7 +850,15 @@ pub fn train(
         }
         // (7) evaluation, then checkpoint (so the checkpoint counts the evaluation's row).
         if cfg.eval.every_steps > 0 && c.env_steps >= c.next_eval_at {
-            let summary = run_eval(agent.online(), plugins, scenario, cfg, &mut eval_envs, pool.as_ref(), cfg.eval.episodes)?;
+            let summary = run_eval(
+                agent.online(),
+                plugins,
+                scenario,
+                cfg,
+                &mut eval_envs,
+                pool.as_ref(),
+                cfg.eval.episodes,
+            )?;
             eval_log
                 .append(&EvalRow {
                     env_steps: c.env_steps,
@@ -823,7 +871,11 @@ pub fn train(
                 .map_err(io_at(&eval_path))?;
             pb.println(format!(
                 "{}eval at {} steps: success {:.0}% ({}/{}), mean reward {:.2}",
-                if opts.label.is_empty() { String::new() } else { format!("[{}] ", opts.label) },
+                if opts.label.is_empty() {
+                    String::new()
+                } else {
+                    format!("[{}] ", opts.label)
+                },
                 c.env_steps,
                 summary.success_rate * 100.0,
                 summary.successes,
@@ -834,11 +886,24 @@ pub fn train(
                 c.next_eval_at += cfg.eval.every_steps;
             }
         }
-        if cfg.checkpoint_every > 0 && c.env_steps >= c.next_checkpoint_at && c.env_steps < cfg.total_steps {
+        if cfg.checkpoint_every > 0
+            && c.env_steps >= c.next_checkpoint_at
+            && c.env_steps < cfg.total_steps
+        {
             while c.next_checkpoint_at <= c.env_steps {
                 c.next_checkpoint_at += cfg.checkpoint_every;
             }
-            write_ckpt(&agent, &replay, &slots, &c, &explore, &replay_rng, episodes_log.rows(), eval_log.rows(), &history)?;
+            write_ckpt(
+                &agent,
+                &replay,
+                &slots,
+                &c,
+                &explore,
+                &replay_rng,
+                episodes_log.rows(),
+                eval_log.rows(),
+                &history,
+            )?;
         }
         if c.env_steps % 64 < slots.len() as u64 || c.env_steps >= cfg.total_steps {
             pb.set_position(c.env_steps.min(cfg.total_steps));
@@ -846,7 +911,8 @@ pub fn train(
             let recent = &history[history.len().saturating_sub(w)..];
             let ma = recent.iter().map(|h| h.0).sum::<f64>() / w as f64;
             let sr = recent.iter().filter(|h| h.1).count() as f64 / w as f64;
-            let sps = (c.env_steps - steps_at_start) as f64 / started.elapsed().as_secs_f64().max(1e-9);
+            let sps =
+                (c.env_steps - steps_at_start) as f64 / started.elapsed().as_secs_f64().max(1e-9);
             pb.set_message(format!(
                 "ep {} eps {:.2} avg{} {:.2} succ {:.0}% {:.0} steps/s",
                 history.len(),
@@ -863,9 +929,27 @@ pub fn train(
     let episodes = history.len() as u64;
     let mut final_eval = None;
     if !interrupted {
-        write_ckpt(&agent, &replay, &slots, &c, &explore, &replay_rng, episodes_log.rows(), eval_log.rows(), &history)?;
+        write_ckpt(
+            &agent,
+            &replay,
+            &slots,
+            &c,
+            &explore,
+            &replay_rng,
+            episodes_log.rows(),
+            eval_log.rows(),
+            &history,
+        )?;
         if cfg.eval.final_episodes > 0 {
-            let s = run_eval(agent.online(), plugins, scenario, cfg, &mut eval_envs, pool.as_ref(), cfg.eval.final_episodes)?;
+            let s = run_eval(
+                agent.online(),
+                plugins,
+                scenario,
+                cfg,
+                &mut eval_envs,
+                pool.as_ref(),
+                cfg.eval.final_episodes,
+            )?;
             final_eval = Some(s);
         }
     }
@@ -878,7 +962,8 @@ pub fn train(
         env_steps: c.env_steps,
         updates: agent.updates(),
         episodes,
-        training_success_rate: history.iter().filter(|h| h.1).count() as f64 / episodes.max(1) as f64,
+        training_success_rate: history.iter().filter(|h| h.1).count() as f64
+            / episodes.max(1) as f64,
         training_mean_reward: history.iter().map(|h| h.0).sum::<f64>() / episodes.max(1) as f64,
         final_eval,
         wall_seconds: wall,
@@ -908,7 +993,11 @@ fn patches_input<'a>(
         Some(e) => {
             let g = e.geometry();
             let flat: Vec<f32> = images.iter().flatten().copied().collect();
-            Some(Tensor::from_vec(flat, (b * g.patches(), g.patch_len()), &Device::Cpu)?)
+            Some(Tensor::from_vec(
+                flat,
+                (b * g.patches(), g.patch_len()),
+                &Device::Cpu,
+            )?)
         }
         None => None,
     };

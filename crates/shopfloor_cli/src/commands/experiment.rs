@@ -58,9 +58,20 @@ pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(&exp.name));
     std::fs::create_dir_all(&out).map_err(|e| anyhow::anyhow!("{}: {e}", out.display()))?;
-    let report = match run_experiment(&exp, &scenario, &crate::standard_plugins(), &registry, &out, true) {
+    let report = match run_experiment(
+        &exp,
+        &scenario,
+        &crate::standard_plugins(),
+        &registry,
+        &out,
+        true,
+    ) {
         Ok(r) => r,
-        Err(ExperimentError::Run { label, seed, source }) if train_error_is_bad_input(&source) => {
+        Err(ExperimentError::Run {
+            label,
+            seed,
+            source,
+        }) if train_error_is_bad_input(&source) => {
             return Err(BadInput(format!("run `{label}` seed {seed}: {source}")).into());
         }
         Err(e) => return Err(e.into()),

@@ -168,7 +168,10 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     }
     let mut t = Table::new(["metric", "value"]);
     t.row(["scenario", &summary.scenario])
-        .row(["fusion / algorithm", &format!("{} / {}", summary.fusion, summary.algo)])
+        .row([
+            "fusion / algorithm",
+            &format!("{} / {}", summary.fusion, summary.algo),
+        ])
         .row(["seed", &summary.seed.to_string()])
         .row(["environment steps", &summary.env_steps.to_string()])
         .row(["gradient updates", &summary.updates.to_string()])
@@ -183,7 +186,10 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         ]);
     if let Some(e) = &summary.final_eval {
         t.row([
-            format!("greedy success, {} episodes of seed {} (95% CI)", e.episodes, e.seed),
+            format!(
+                "greedy success, {} episodes of seed {} (95% CI)",
+                e.episodes, e.seed
+            ),
             format!(
                 "{:.1}% ({:.1}-{:.1}%)",
                 e.success_rate * 100.0,
@@ -191,7 +197,10 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
                 e.success_ci.1 * 100.0
             ),
         ])
-        .row(["greedy mean reward".to_string(), format!("{:.2}", e.mean_reward)]);
+        .row([
+            "greedy mean reward".to_string(),
+            format!("{:.2}", e.mean_reward),
+        ]);
     }
     t.row([
         "wall time (this invocation)",

@@ -290,7 +290,10 @@ impl Cnn {
         let [c, hh, ww] = g.input;
         let (b, c2, h2, w2) = image.dims4()?;
         if (c2, h2, w2) != (c, hh, ww) {
-            candle_core::bail!("cnn: expected images (B, {c}, {hh}, {ww}), got {:?}", image.dims());
+            candle_core::bail!(
+                "cnn: expected images (B, {c}, {hh}, {ww}), got {:?}",
+                image.dims()
+            );
         }
         let mut h = image.clone();
         for (i, (l, (w, bias))) in g.layers.iter().zip(&self.convs).enumerate() {

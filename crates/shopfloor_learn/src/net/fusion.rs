@@ -63,7 +63,9 @@ impl Pure {
 
 impl QNetwork for Pure {
     fn forward(&self, input: &NetInput, mode: Mode) -> candle_core::Result<Tensor> {
-        let x = self.cnn.forward(image(input)?, input.batch, [None; 3], mode)?;
+        let x = self
+            .cnn
+            .forward(image(input)?, input.batch, [None; 3], mode)?;
         let h = self.f1.forward(&x, Activation::Relu, mode)?;
         self.out.forward(&h, Activation::Identity, mode)
     }
@@ -86,7 +88,11 @@ impl Late {
             None => None,
         };
         let fv = if spec.vector_len > 0 {
-            Some(Dense::new(&mut b.pp("fv"), spec.vector_len, spec.layers.vector_hidden)?)
+            Some(Dense::new(
+                &mut b.pp("fv"),
+                spec.vector_len,
+                spec.layers.vector_hidden,
+            )?)
         } else {
             None
         };

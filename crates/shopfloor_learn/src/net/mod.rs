@@ -151,7 +151,11 @@ impl std::fmt::Debug for QNet {
 
 impl QNet {
     /// Wraps a built network (see [`FusionRegistry::build`]).
-    pub fn from_parts(spec: NetSpec, params: ParamStore, net: Box<dyn QNetwork>) -> Result<Self, NetError> {
+    pub fn from_parts(
+        spec: NetSpec,
+        params: ParamStore,
+        net: Box<dyn QNetwork>,
+    ) -> Result<Self, NetError> {
         let encoder = match spec.image {
             Some(shape) => Some(ImageEncoder::new(CnnGeometry::table1(shape)?)),
             None => None,
@@ -187,7 +191,12 @@ impl QNet {
     /// Builds a batch from raw observations (`images[i]` `[C, H, W]` in `[0, 1]`, empty
     /// without an image; `vectors[i]` of length `V`). Images are quantised to 8 bits, exactly as
     /// the replay buffer stores them, so acting and learning see the same inputs.
-    pub fn input(&self, images: &[&[f32]], vectors: &[&[f32]], reference: bool) -> Result<NetInput, NetError> {
+    pub fn input(
+        &self,
+        images: &[&[f32]],
+        vectors: &[&[f32]],
+        reference: bool,
+    ) -> Result<NetInput, NetError> {
         let b = vectors.len();
         if images.len() != b && !(images.is_empty() && self.encoder.is_none()) {
             return Err(NetError::Build(format!(
@@ -248,7 +257,11 @@ impl QNet {
     }
 
     /// Q-values for raw observations, one row per observation, without gradients.
-    pub fn q_values(&self, images: &[&[f32]], vectors: &[&[f32]]) -> Result<Vec<Vec<f32>>, NetError> {
+    pub fn q_values(
+        &self,
+        images: &[&[f32]],
+        vectors: &[&[f32]],
+    ) -> Result<Vec<Vec<f32>>, NetError> {
         if vectors.is_empty() {
             return Ok(Vec::new());
         }

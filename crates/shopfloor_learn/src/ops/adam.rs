@@ -72,7 +72,13 @@ impl InplaceOp2 for Kernel<'_> {
         "fused-adam"
     }
 
-    fn cpu_fwd(&self, s1: &mut CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<()> {
+    fn cpu_fwd(
+        &self,
+        s1: &mut CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<()> {
         let (Some((t0, t1)), Some((g0, g1))) = (l1.contiguous_offsets(), l2.contiguous_offsets())
         else {
             bail!("fused-adam: parameter and gradient must be contiguous");
@@ -233,15 +239,26 @@ mod tests {
             adam.step(&zero.backward().unwrap(), None).unwrap();
         }
         let (m, v) = &adam.moments()[0];
-        assert!(m.iter().chain(v).all(|x| x.is_normal() || *x == 0.0), "{m:?} {v:?}");
-        assert!(m.iter().all(|x| *x == 0.0), "the first moments decayed away: {m:?}");
-        assert!(v.iter().all(|x| x.is_normal()), "the second moments are still normal: {v:?}");
+        assert!(
+            m.iter().chain(v).all(|x| x.is_normal() || *x == 0.0),
+            "{m:?} {v:?}"
+        );
+        assert!(
+            m.iter().all(|x| *x == 0.0),
+            "the first moments decayed away: {m:?}"
+        );
+        assert!(
+            v.iter().all(|x| x.is_normal()),
+            "the second moments are still normal: {v:?}"
+        );
     }
 
     #[test]
     fn bit_identical_to_candle_adamw() {
         let dev = Device::Cpu;
-        let init: Vec<f32> = (0..37).map(|i| ((i * 7919) % 101) as f32 / 50.0 - 1.0).collect();
+        let init: Vec<f32> = (0..37)
+            .map(|i| ((i * 7919) % 101) as f32 / 50.0 - 1.0)
+            .collect();
         let a = Var::from_vec(init.clone(), (37,), &dev).unwrap();
         let b = Var::from_vec(init, (37,), &dev).unwrap();
         let params = AdamParams {
@@ -262,13 +279,21 @@ mod tests {
         .unwrap();
         for step in 0..5 {
             let coef = Tensor::from_vec(
-                (0..37).map(|i| ((i + step) % 5) as f32 - 2.0).collect::<Vec<_>>(),
+                (0..37)
+                    .map(|i| ((i + step) % 5) as f32 - 2.0)
+                    .collect::<Vec<_>>(),
                 37,
                 &dev,
             )
             .unwrap();
-            let la = (a.as_tensor().sqr().unwrap() * &coef).unwrap().sum_all().unwrap();
-            let lb = (b.as_tensor().sqr().unwrap() * &coef).unwrap().sum_all().unwrap();
+            let la = (a.as_tensor().sqr().unwrap() * &coef)
+                .unwrap()
+                .sum_all()
+                .unwrap();
+            let lb = (b.as_tensor().sqr().unwrap() * &coef)
+                .unwrap()
+                .sum_all()
+                .unwrap();
             ours.step(&la.backward().unwrap(), None).unwrap();
             theirs.backward_step(&lb).unwrap();
             assert_eq!(

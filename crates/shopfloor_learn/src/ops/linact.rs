@@ -60,7 +60,12 @@ impl CustomOp3 for LinAct {
             );
         };
         if k != k2 || m != m2 {
-            bail!("lin-act: shape mismatch x {:?} w {:?} b {:?}", l1.dims(), l2.dims(), l3.dims());
+            bail!(
+                "lin-act: shape mismatch x {:?} w {:?} b {:?}",
+                l1.dims(),
+                l2.dims(),
+                l3.dims()
+            );
         }
         let bias = f32_slice(s3, l3, "bias")?;
         // x · Wᵀ with W read through a transposed layout: no copy of the weights.
@@ -160,7 +165,11 @@ mod tests {
 
     fn data(n: usize, seed: u32) -> Vec<f32> {
         (0..n)
-            .map(|i| (((i as u32).wrapping_mul(2_654_435_761).wrapping_add(seed) >> 8) % 2001) as f32 / 1000.0 - 1.0)
+            .map(|i| {
+                (((i as u32).wrapping_mul(2_654_435_761).wrapping_add(seed) >> 8) % 2001) as f32
+                    / 1000.0
+                    - 1.0
+            })
             .collect()
     }
 
@@ -168,7 +177,10 @@ mod tests {
         let a = a.flatten_all().unwrap().to_vec1::<f32>().unwrap();
         let b = b.flatten_all().unwrap().to_vec1::<f32>().unwrap();
         let scale = a.iter().fold(0f32, |m, v| m.max(v.abs())).max(1e-12);
-        a.iter().zip(&b).fold(0f32, |m, (x, y)| m.max((x - y).abs())) / scale
+        a.iter()
+            .zip(&b)
+            .fold(0f32, |m, (x, y)| m.max((x - y).abs()))
+            / scale
     }
 
     #[test]
@@ -182,8 +194,18 @@ mod tests {
             let slow = lin_act_reference(&x, &w, &b, act).unwrap();
             assert_eq!(max_rel(&fast, &slow), 0.0, "forward differs");
             let weights = Tensor::from_vec(data(7 * 4, 9), (7, 4), &dev).unwrap();
-            let gf = (fast * &weights).unwrap().sum_all().unwrap().backward().unwrap();
-            let gs = (slow * &weights).unwrap().sum_all().unwrap().backward().unwrap();
+            let gf = (fast * &weights)
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .backward()
+                .unwrap();
+            let gs = (slow * &weights)
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .backward()
+                .unwrap();
             for v in [&x, &w, &b] {
                 let (a, b) = (gf.get(v).unwrap(), gs.get(v).unwrap());
                 assert!(max_rel(a, b) < 1e-6, "gradient differs: {}", max_rel(a, b));
