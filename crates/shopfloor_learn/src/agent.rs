@@ -236,7 +236,7 @@ impl Agent {
         self.updates += 1;
         match self.target_update {
             TargetUpdate::Hard { period } => {
-                if self.updates % period == 0 {
+                if self.updates.is_multiple_of(period) {
                     self.sync_target()?;
                 }
             }
