@@ -7,6 +7,13 @@
 //! `candle_nn::AdamW` with `weight_decay = 0`, so the two give bit-identical parameters (tested).
 //! Optional gradient clipping by global norm (PyTorch's `clip_grad_norm_`) scales the gradients
 //! inside the same pass.
+//!
+//! One deliberate difference: moments that fall below `f32::MIN_POSITIVE` are stored as zero.
+//! A unit whose gradient stays zero (a dead ReLU) has its first moment decay by `beta1` every
+//! step into the subnormal range, where every multiply and divide takes a microcode assist of
+//! about a hundred cycles; in a factory training run a quarter of the moments were subnormal
+//! after 18k updates and Adam took most of the update time. Flushing them changes a value by
+//! less than `1.2e-38` and keeps the step at its benchmarked cost.
 
 use std::cell::RefCell;
 
@@ -65,7 +72,13 @@ impl InplaceOp2 for Kernel<'_> {
         "fused-adam"
     }
 
-    fn cpu_fwd(&self, s1: &mut CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<()> {
+    fn cpu_fwd(
+        &self,
+        s1: &mut CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<()> {
         let (Some((t0, t1)), Some((g0, g1))) = (l1.contiguous_offsets(), l2.contiguous_offsets())
         else {
             bail!("fused-adam: parameter and gradient must be contiguous");
@@ -94,11 +107,17 @@ impl InplaceOp2 for Kernel<'_> {
             let decayed = theta[i] * 1.0 + 0.0;
             let adjusted = m_hat / (v_hat.sqrt() * 1.0 + self.eps);
             theta[i] = decayed - (adjusted * self.lr + 0.0);
-            m[i] = next_m;
-            v[i] = next_v;
+            m[i] = flush_subnormal(next_m);
+            v[i] = flush_subnormal(next_v);
         }
         Ok(())
     }
+}
+
+/// `x`, or zero where `x` is subnormal (see the module doc).
+#[inline]
+fn flush_subnormal(x: f32) -> f32 {
+    if x.abs() < f32::MIN_POSITIVE { 0.0 } else { x }
 }
 
 impl FusedAdam {
@@ -206,9 +225,40 @@ mod tests {
     use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 
     #[test]
+    fn moments_of_dead_units_never_turn_subnormal() {
+        let dev = Device::Cpu;
+        let a = Var::from_vec(vec![0.5f32, -0.25, 1.0], (3,), &dev).unwrap();
+        let mut adam = FusedAdam::new(vec![a.clone()], AdamParams::default());
+        // One informative step, then gradients that are exactly zero: the first moment decays
+        // by 0.9 per step: from 0.1 it would be subnormal from step 808 to step 958, then zero.
+        let loss = a.as_tensor().sqr().unwrap().sum_all().unwrap();
+        adam.step(&loss.backward().unwrap(), None).unwrap();
+        let zeros = Tensor::zeros(3, candle_core::DType::F32, &dev).unwrap();
+        let zero = (a.as_tensor() * &zeros).unwrap().sum_all().unwrap();
+        for _ in 0..850 {
+            adam.step(&zero.backward().unwrap(), None).unwrap();
+        }
+        let (m, v) = &adam.moments()[0];
+        assert!(
+            m.iter().chain(v).all(|x| x.is_normal() || *x == 0.0),
+            "{m:?} {v:?}"
+        );
+        assert!(
+            m.iter().all(|x| *x == 0.0),
+            "the first moments decayed away: {m:?}"
+        );
+        assert!(
+            v.iter().all(|x| x.is_normal()),
+            "the second moments are still normal: {v:?}"
+        );
+    }
+
+    #[test]
     fn bit_identical_to_candle_adamw() {
         let dev = Device::Cpu;
-        let init: Vec<f32> = (0..37).map(|i| ((i * 7919) % 101) as f32 / 50.0 - 1.0).collect();
+        let init: Vec<f32> = (0..37)
+            .map(|i| ((i * 7919) % 101) as f32 / 50.0 - 1.0)
+            .collect();
         let a = Var::from_vec(init.clone(), (37,), &dev).unwrap();
         let b = Var::from_vec(init, (37,), &dev).unwrap();
         let params = AdamParams {
@@ -229,13 +279,21 @@ mod tests {
         .unwrap();
         for step in 0..5 {
             let coef = Tensor::from_vec(
-                (0..37).map(|i| ((i + step) % 5) as f32 - 2.0).collect::<Vec<_>>(),
+                (0..37)
+                    .map(|i| ((i + step) % 5) as f32 - 2.0)
+                    .collect::<Vec<_>>(),
                 37,
                 &dev,
             )
             .unwrap();
-            let la = (a.as_tensor().sqr().unwrap() * &coef).unwrap().sum_all().unwrap();
-            let lb = (b.as_tensor().sqr().unwrap() * &coef).unwrap().sum_all().unwrap();
+            let la = (a.as_tensor().sqr().unwrap() * &coef)
+                .unwrap()
+                .sum_all()
+                .unwrap();
+            let lb = (b.as_tensor().sqr().unwrap() * &coef)
+                .unwrap()
+                .sum_all()
+                .unwrap();
             ours.step(&la.backward().unwrap(), None).unwrap();
             theirs.backward_step(&lb).unwrap();
             assert_eq!(
