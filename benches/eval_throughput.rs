@@ -1,6 +1,7 @@
 //! Evaluation throughput (episodes per second) with 1 and 2 jobs, through the whole
 //! `shopfloor eval` pipeline (plan, workers, ordered CSV writer, summary), on factory.ron with
-//! the scripted follower and with random actions.
+//! the scripted follower, with random actions and with the shipped late-fusion checkpoint
+//! (`assets/policy_late.safetensors`, batched inference).
 //!
 //! Run it with `cargo bench --bench eval_throughput`; criterion reports "elements/s" =
 //! episodes per second. Scaling from 1 to 2 jobs needs two idle cores.
@@ -11,11 +12,13 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use shopfloor_eval::experiment::{parse_experiment, prepare};
 use shopfloor_eval::{BuiltinPolicies, RunOptions};
 
+/// Episodes per measured run, for the cheap policies and for the checkpoint.
 const EPISODES: u64 = 32;
+const CHECKPOINT_EPISODES: u64 = 8;
 
-fn experiment(policy: &str) -> String {
+fn experiment(policy: &str, episodes: u64) -> String {
     format!(
-        r#"(name: "bench", seeds: Range(start: 0, end: {EPISODES}), arms: [(name: "arm", scenario: "factory", policy: "{policy}")])"#
+        r#"(name: "bench", seeds: Range(start: 0, end: {episodes}), arms: [(name: "arm", scenario: "factory", policy: "{policy}")])"#
     )
 }
 
@@ -24,10 +27,18 @@ fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("eval_throughput");
     group
         .sample_size(10)
-        .measurement_time(Duration::from_secs(12))
-        .throughput(Throughput::Elements(EPISODES));
-    for policy in ["scripted", "random"] {
-        let file = parse_experiment(&experiment(policy), "<bench>").expect("experiment");
+        .measurement_time(Duration::from_secs(12));
+    for (label, policy, episodes) in [
+        ("scripted", "scripted", EPISODES),
+        ("random", "random", EPISODES),
+        (
+            "checkpoint",
+            "checkpoint:assets/policy_late.safetensors",
+            CHECKPOINT_EPISODES,
+        ),
+    ] {
+        group.throughput(Throughput::Elements(episodes));
+        let file = parse_experiment(&experiment(policy, episodes), "<bench>").expect("experiment");
         let prepared = prepare(
             &file,
             "bench".into(),
@@ -39,7 +50,7 @@ fn bench(c: &mut Criterion) {
         .expect("prepared");
         for jobs in [1, 2] {
             group.bench_with_input(
-                BenchmarkId::new(policy, format!("{jobs}_jobs")),
+                BenchmarkId::new(label, format!("{jobs}_jobs")),
                 &jobs,
                 |b, &jobs| {
                     b.iter_batched(
@@ -58,7 +69,7 @@ fn bench(c: &mut Criterion) {
                                 },
                             )
                             .expect("run");
-                            assert_eq!(report.ran as u64, EPISODES);
+                            assert_eq!(report.ran as u64, episodes);
                             dir
                         },
                         criterion::BatchSize::PerIteration,

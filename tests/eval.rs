@@ -752,3 +752,31 @@ fn replay_on_the_command_line_is_a_regression_check() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("manifest.json"));
 }
+
+/// Every evaluation experiment shipped under experiments/ loads against the standard plugins:
+/// scenarios resolve, overrides apply, and the shipped checkpoints and detector they name exist
+/// and fit; the learning experiments (table2*.ron) parse and validate as such.
+#[test]
+fn shipped_experiment_files_load() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments");
+    let mut checked = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        if !name.ends_with(".ron") {
+            continue;
+        }
+        if name.starts_with("table2") {
+            if let Err(e) = shopfloor_learn::experiment::Experiment::from_path(&path) {
+                panic!("{name}: {e}");
+            }
+            checked += 1;
+            continue;
+        }
+        if let Err(e) = load_experiment(&path, &plugins(), &BuiltinPolicies) {
+            panic!("{name}: {e}");
+        }
+        checked += 1;
+    }
+    assert!(checked >= 6, "only {checked} experiment files found");
+}
