@@ -8,13 +8,15 @@
 
 use std::time::Duration;
 
-use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group};
 use shopfloor_eval::experiment::{parse_experiment, prepare};
 use shopfloor_eval::{BuiltinPolicies, RunOptions};
 
-/// Episodes per measured run, for the cheap policies and for the checkpoint.
+/// Episodes per measured run, for the cheap policies and for the checkpoint. A checkpoint's
+/// episodes run in units of `batch_size` (8) lockstep lanes, each as long as its longest
+/// episode, so 64 episodes make 8 units: enough to keep two workers evenly busy.
 const EPISODES: u64 = 32;
-const CHECKPOINT_EPISODES: u64 = 8;
+const CHECKPOINT_EPISODES: u64 = 64;
 
 fn experiment(policy: &str, episodes: u64) -> String {
     format!(
@@ -82,4 +84,11 @@ fn bench(c: &mut Criterion) {
 }
 
 criterion_group!(benches, bench);
-criterion_main!(benches);
+
+fn main() {
+    // As `shopfloor eval` does: one candle math thread, parallelism comes from the jobs.
+    // SAFETY: first thing in main, before any thread exists.
+    unsafe { shopfloor_learn::runtime::init_cpu_training(1) };
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}

@@ -3,11 +3,82 @@
 //! obstacles, and string-pulling so that paths are few straight segments. Used by the scripted
 //! gate follower and by the pedestrian models.
 
+use std::cell::RefCell;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 use crate::floor_map::FloorMap;
 use crate::geometry::Vec2;
+
+/// A* state reused from plan to plan (per thread). Cells are valid only when their stamp is
+/// the current search's, so starting a search costs nothing however large the grid.
+#[derive(Default)]
+struct Search {
+    search: u32,
+    stamp: Vec<u32>,
+    cost: Vec<f64>,
+    from: Vec<usize>,
+    done: Vec<bool>,
+    open: BinaryHeap<Reverse<(u64, usize)>>,
+}
+
+impl Search {
+    fn begin(&mut self, cells: usize) {
+        if self.stamp.len() != cells || self.search == u32::MAX {
+            self.stamp = vec![0; cells];
+            self.cost = vec![f64::INFINITY; cells];
+            self.from = vec![usize::MAX; cells];
+            self.done = vec![false; cells];
+            self.search = 0;
+        }
+        self.search += 1;
+        self.open.clear();
+    }
+
+    fn touch(&mut self, i: usize) {
+        if self.stamp[i] != self.search {
+            self.stamp[i] = self.search;
+            self.cost[i] = f64::INFINITY;
+            self.from[i] = usize::MAX;
+            self.done[i] = false;
+        }
+    }
+
+    fn g(&self, i: usize) -> f64 {
+        if self.stamp[i] == self.search {
+            self.cost[i]
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    fn parent(&self, i: usize) -> usize {
+        if self.stamp[i] == self.search {
+            self.from[i]
+        } else {
+            usize::MAX
+        }
+    }
+
+    fn closed(&self, i: usize) -> bool {
+        self.stamp[i] == self.search && self.done[i]
+    }
+
+    fn set(&mut self, i: usize, cost: f64, parent: usize) {
+        self.touch(i);
+        self.cost[i] = cost;
+        self.from[i] = parent;
+    }
+
+    fn close(&mut self, i: usize) {
+        self.touch(i);
+        self.done[i] = true;
+    }
+}
+
+thread_local! {
+    static SEARCH: RefCell<Search> = RefCell::new(Search::default());
+}
 
 /// Distance to the nearest solid (or floor edge) at the centre of every grid cell.
 #[derive(Debug, Clone, PartialEq)]
@@ -147,74 +218,80 @@ impl ClearanceGrid {
         } else {
             self.nearest_free(to, r)?
         };
+        // A straight segment with clearance is what A* plus string-pulling returns anyway (its
+        // cells form an 8-connected chain of free cells, and string-pulling keeps the shortcut
+        // from the start to the goal), so skip the search: on open floors most plans are this.
+        if self.segment_free(from, to, r) {
+            return Some(if start == goal { Vec::new() } else { vec![to] });
+        }
         let idx = |c: (usize, usize)| c.1 * self.width + c.0;
         let n = self.width * self.height;
-        let mut g = vec![f64::INFINITY; n];
-        let mut parent = vec![usize::MAX; n];
-        let mut closed = vec![false; n];
-        let mut open = BinaryHeap::new();
-        let h = |c: (usize, usize)| (self.center(c) - self.center(goal)).norm();
-        g[idx(start)] = 0.0;
-        // Non-negative f64 bit patterns order like the values; the index breaks ties.
-        open.push(Reverse((h(start).to_bits(), idx(start))));
-        while let Some(Reverse((_, ci))) = open.pop() {
-            if closed[ci] {
-                continue;
-            }
-            closed[ci] = true;
-            if ci == idx(goal) {
-                break;
-            }
-            let c = (ci % self.width, ci / self.width);
-            for (di, dj) in [
-                (-1, 0),
-                (1, 0),
-                (0, -1),
-                (0, 1),
-                (-1, -1),
-                (1, -1),
-                (-1, 1),
-                (1, 1),
-            ] {
-                let (i, j) = (c.0 as isize + di, c.1 as isize + dj);
-                if i < 0 || j < 0 || i >= self.width as isize || j >= self.height as isize {
+        let mut cells = SEARCH.with(|search| {
+            let search = &mut *search.borrow_mut();
+            search.begin(n);
+            let h = |c: (usize, usize)| (self.center(c) - self.center(goal)).norm();
+            search.set(idx(start), 0.0, usize::MAX);
+            // Non-negative f64 bit patterns order like the values; the index breaks ties.
+            search.open.push(Reverse((h(start).to_bits(), idx(start))));
+            while let Some(Reverse((_, ci))) = search.open.pop() {
+                if search.closed(ci) {
                     continue;
                 }
-                let nc = (i as usize, j as usize);
-                let ni = idx(nc);
-                let cl = self.clearance(nc);
-                if closed[ni] || cl < r {
-                    continue;
+                search.close(ci);
+                if ci == idx(goal) {
+                    break;
                 }
-                let step = if di != 0 && dj != 0 {
-                    std::f64::consts::SQRT_2
-                } else {
-                    1.0
-                } * self.resolution;
-                let penalty = if comfort > 0.0 && cl < r + comfort {
-                    3.0 * (r + comfort - cl) / comfort
-                } else {
-                    0.0
-                };
-                let cost = g[ci] + step * (1.0 + penalty);
-                if cost < g[ni] {
-                    g[ni] = cost;
-                    parent[ni] = ci;
-                    open.push(Reverse(((cost + h(nc)).to_bits(), ni)));
+                let c = (ci % self.width, ci / self.width);
+                for (di, dj) in [
+                    (-1, 0),
+                    (1, 0),
+                    (0, -1),
+                    (0, 1),
+                    (-1, -1),
+                    (1, -1),
+                    (-1, 1),
+                    (1, 1),
+                ] {
+                    let (i, j) = (c.0 as isize + di, c.1 as isize + dj);
+                    if i < 0 || j < 0 || i >= self.width as isize || j >= self.height as isize {
+                        continue;
+                    }
+                    let nc = (i as usize, j as usize);
+                    let ni = idx(nc);
+                    let cl = self.clearance(nc);
+                    if search.closed(ni) || cl < r {
+                        continue;
+                    }
+                    let step = if di != 0 && dj != 0 {
+                        std::f64::consts::SQRT_2
+                    } else {
+                        1.0
+                    } * self.resolution;
+                    let penalty = if comfort > 0.0 && cl < r + comfort {
+                        3.0 * (r + comfort - cl) / comfort
+                    } else {
+                        0.0
+                    };
+                    let cost = search.g(ci) + step * (1.0 + penalty);
+                    if cost < search.g(ni) {
+                        search.set(ni, cost, ci);
+                        search.open.push(Reverse(((cost + h(nc)).to_bits(), ni)));
+                    }
                 }
             }
-        }
-        if !closed[idx(goal)] {
-            return None;
-        }
-        let mut cells = vec![idx(goal)];
-        while *cells.last().expect("non-empty") != idx(start) {
-            let p = parent[*cells.last().expect("non-empty")];
-            if p == usize::MAX {
+            if !search.closed(idx(goal)) {
                 return None;
             }
-            cells.push(p);
-        }
+            let mut cells = vec![idx(goal)];
+            while *cells.last().expect("non-empty") != idx(start) {
+                let p = search.parent(*cells.last().expect("non-empty"));
+                if p == usize::MAX {
+                    return None;
+                }
+                cells.push(p);
+            }
+            Some(cells)
+        })?;
         cells.reverse();
         let mut points: Vec<Vec2> = cells
             .iter()
@@ -265,8 +342,7 @@ mod tests {
     use super::*;
     use crate::scenario::Scenario;
 
-    #[test]
-    fn plans_around_an_obstacle() {
+    fn pillar_hall() -> FloorMap {
         let s = Scenario::from_ron_str(
             r#"(floor: (size: (10.0, 6.0)),
                 obstacles: [(shape: Box(center: (5.0, 3.0), size: (1.0, 4.0)), height: 1.0)],
@@ -275,8 +351,12 @@ mod tests {
             "test",
         )
         .unwrap();
-        let map = FloorMap::from_scenario(&s);
-        let grid = ClearanceGrid::new(&map, 0.1);
+        FloorMap::from_scenario(&s)
+    }
+
+    #[test]
+    fn plans_around_an_obstacle() {
+        let grid = ClearanceGrid::new(&pillar_hall(), 0.1);
         let path = grid
             .plan(Vec2::new(1.0, 3.0), Vec2::new(9.0, 3.0), 0.3, 0.2)
             .unwrap();
@@ -290,5 +370,40 @@ mod tests {
             prev = *p;
         }
         assert!(path.len() >= 2, "must go around the obstacle: {path:?}");
+    }
+
+    #[test]
+    fn a_clear_line_is_one_segment_and_searches_do_not_leak_into_each_other() {
+        let grid = ClearanceGrid::new(&pillar_hall(), 0.1);
+        let (a, b) = (Vec2::new(1.0, 1.0), Vec2::new(3.5, 5.0));
+        assert_eq!(grid.plan(a, b, 0.3, 0.2), Some(vec![b]));
+        assert_eq!(grid.plan(a, a, 0.3, 0.2), Some(vec![]));
+        // A search on a grid of another size, and one that fails, leave no state behind.
+        let around = grid.plan(Vec2::new(1.0, 3.0), Vec2::new(9.0, 3.0), 0.3, 0.2);
+        let coarse = ClearanceGrid::new(&pillar_hall(), 0.25);
+        assert!(
+            coarse
+                .plan(Vec2::new(1.0, 3.0), Vec2::new(9.0, 3.0), 0.3, 0.2)
+                .is_some()
+        );
+        assert_eq!(
+            grid.plan(Vec2::new(1.0, 3.0), Vec2::new(9.0, 3.0), 5.0, 0.2),
+            None
+        );
+        assert_eq!(
+            grid.plan(Vec2::new(1.0, 3.0), Vec2::new(9.0, 3.0), 0.3, 0.2),
+            around
+        );
+        let fresh = std::thread::spawn(move || {
+            ClearanceGrid::new(&pillar_hall(), 0.1).plan(
+                Vec2::new(1.0, 3.0),
+                Vec2::new(9.0, 3.0),
+                0.3,
+                0.2,
+            )
+        })
+        .join()
+        .unwrap();
+        assert_eq!(fresh, around);
     }
 }
