@@ -7,6 +7,11 @@
 //! episode returns its last observation with `terminated`/`truncated` set; the next `step` call
 //! ignores that sub-environment's action, resets it to the next episode of its seed and returns
 //! the reset observation with reward 0 and both flags false.
+//!
+//! Handing work to the helpers and waiting for them costs tens of microseconds, more than a few
+//! cheap steps: the calling thread times the sub-environments it steps, and a call whose
+//! expected work (sub-environments x the running mean cost of one) is under
+//! [`PARALLEL_MIN_NS`] runs on the calling thread alone. Results never depend on it.
 
 use numpy::{PyArray1, PyArray2, PyArray4, PyArrayMethods, PyReadonlyArray1};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -93,6 +98,12 @@ fn rows(buf: &mut [f32], len: usize, n: usize) -> Vec<&mut [f32]> {
     }
 }
 
+/// Expected work of one call below which the calling thread steps every sub-environment
+/// itself (measured on a 2-core machine: a factory step with the camera is about 36 us, a
+/// corridor step 4 us; 2 factory envs or 32 corridor envs ran faster inline, 8 factory envs
+/// faster on two threads).
+pub const PARALLEL_MIN_NS: f64 = 150_000.0;
+
 /// Many shopfloor environments stepped in parallel (the native half of
 /// `shopfloor.ShopfloorVecEnv`).
 #[pyclass(name = "VecEnv", module = "shopfloor._native")]
@@ -101,6 +112,9 @@ pub struct PyVecEnv {
     /// Helpers beside the calling thread (`None` when stepping on it alone).
     pool: Option<rayon::ThreadPool>,
     threads: usize,
+    /// Running mean of one sub-environment's share of a call, nanoseconds (`None` until the
+    /// first call has measured it).
+    cost_ns: Option<f64>,
     image_shape: Option<[usize; 3]>,
     image_len: usize,
     vector_len: usize,
@@ -160,19 +174,29 @@ impl PyVecEnv {
                     .map_err(|e| format!("sub-environment {i}: {e}"));
             }
         };
-        py.detach(|| match pool {
-            // The calling thread steps the first chunk itself while the helpers take the others:
-            // no hand-off to the pool and back for the caller's share.
-            Some(pool) if threads > 1 => pool.in_place_scope(|scope| {
-                let mut chunks = work.chunks_mut(n.div_ceil(threads));
-                let first = chunks.next().expect("n >= 1");
-                for chunk in chunks {
-                    scope.spawn(|_| run_chunk(chunk));
-                }
-                run_chunk(first);
-            }),
-            _ => run_chunk(&mut work),
+        let worth_it = self.cost_ns.is_none_or(|c| c * n as f64 >= PARALLEL_MIN_NS);
+        let (elapsed, stepped) = py.detach(|| {
+            let timed = |chunk: &mut [_]| {
+                let t = std::time::Instant::now();
+                run_chunk(chunk);
+                (t.elapsed().as_nanos() as f64, chunk.len())
+            };
+            match pool {
+                // The calling thread steps the first chunk itself while the helpers take the
+                // others: no hand-off to the pool and back for the caller's share.
+                Some(pool) if threads > 1 && worth_it => pool.in_place_scope(|scope| {
+                    let mut chunks = work.chunks_mut(n.div_ceil(threads));
+                    let first = chunks.next().expect("n >= 1");
+                    for chunk in chunks {
+                        scope.spawn(|_| run_chunk(chunk));
+                    }
+                    timed(first)
+                }),
+                _ => timed(&mut work),
+            }
         });
+        let per_env = elapsed / stepped.max(1) as f64;
+        self.cost_ns = Some(self.cost_ns.map_or(per_env, |c| 0.9 * c + 0.1 * per_env));
         drop(work);
         let outs = outs
             .into_iter()
@@ -289,6 +313,7 @@ impl PyVecEnv {
                 .collect(),
             pool,
             threads,
+            cost_ns: None,
             image_shape,
             image_len: image_shape.map_or(0, |s| s.iter().product()),
             vector_len,
@@ -424,7 +449,8 @@ impl PyVecEnv {
         self.slots.len()
     }
 
-    /// Threads stepping the sub-environments (the calling thread and its helpers).
+    /// Threads that may step the sub-environments (the calling thread and its helpers; a call
+    /// with little work runs on the calling thread alone, see [`PARALLEL_MIN_NS`]).
     #[getter]
     fn num_threads(&self) -> usize {
         self.threads
