@@ -261,6 +261,18 @@ fn unknown_and_invalid_params_are_build_errors() {
             1.0,
             "people.params.dwell_s_max: 1 is below",
         ),
+        (
+            "random_walk",
+            "give_way_m",
+            -0.5,
+            "people.params.give_way_m: -0.5 is out of range",
+        ),
+        (
+            "worker",
+            "give_way_fov_deg",
+            400.0,
+            "people.params.give_way_fov_deg: 400 is out of range",
+        ),
     ];
     for (model, name, value, expected) in cases {
         let mut s = factory_with(model, 2);
@@ -322,6 +334,11 @@ fn the_standard_plugin_set_has_social_force() {
 
 /// An open 10 x 6 floor with the robot standing at (5, 3) facing +x and one person.
 fn open_floor(robot_action: (f64, f64), robot_at: (f64, f64)) -> Env {
+    open_floor_with(robot_action, robot_at, &[])
+}
+
+/// [`open_floor`] with `people.params`.
+fn open_floor_with(robot_action: (f64, f64), robot_at: (f64, f64), params: &[(&str, f64)]) -> Env {
     let mut s = Scenario::from_ron_str(
         r#"(
         floor: (size: (10.0, 6.0), perimeter: Some(())),
@@ -335,6 +352,9 @@ fn open_floor(robot_action: (f64, f64), robot_at: (f64, f64)) -> Env {
         "open floor",
     )
     .unwrap();
+    for (name, value) in params {
+        s.people.params.insert((*name).into(), *value);
+    }
     s.actions = vec![ActionSpec {
         name: "test".into(),
         v: robot_action.0,
@@ -384,6 +404,53 @@ fn a_person_walking_into_the_robots_side_is_at_fault() {
     let intimate = metric(&env, "people.intimate_time_s");
     assert!((1.0..=1.4).contains(&personal), "personal time {personal}");
     assert!((0.3..=0.6).contains(&intimate), "intimate time {intimate}");
+}
+
+#[test]
+fn a_walker_that_gives_way_stops_short_of_the_robot_and_walks_elsewhere() {
+    let mut env = open_floor_with((0.0, 0.0), (5.0, 3.0), &[("give_way_m", 0.5)]);
+    env.reset(Some(0));
+    // The same walk as `a_person_walking_into_the_robots_side_is_at_fault`, which collides.
+    place(&mut env, 0, (5.0, 5.0), &[(5.0, 3.0)], 1.0);
+    let mut stood = 0;
+    let mut left = false;
+    for _ in 0..200 {
+        assert!(!env.step(0).unwrap().terminated, "no collision");
+        let (_, pose, vel) = people(&mut env)[0];
+        let gap = (pose.position() - Vec2::new(5.0, 3.0)).norm() - 0.26 - 0.25;
+        if vel.x == 0.0 && vel.y == 0.0 && gap < 0.6 {
+            stood += 1;
+        }
+        left |= stood > 0 && gap > 1.0;
+    }
+    assert!(
+        stood > 5,
+        "the walker waits in front of the robot ({stood} ticks)"
+    );
+    assert!(left, "after waiting it walks to another waypoint");
+    let closest = metric(&env, "people.min_distance");
+    assert!(
+        (0.4..0.5).contains(&closest),
+        "stops within give_way_m: {closest}"
+    );
+    assert_eq!(metric(&env, "collision.person"), 0.0);
+}
+
+#[test]
+fn a_walker_that_gives_way_still_does_not_see_the_robot_behind_it() {
+    // The walker walks away along +x ahead of a faster robot: the robot is behind it.
+    let mut env = open_floor_with((0.5, 0.0), (2.0, 3.0), &[("give_way_m", 0.5)]);
+    env.reset(Some(0));
+    place(&mut env, 0, (3.5, 3.0), &[(9.0, 3.0)], 0.2);
+    let mut ended = false;
+    for _ in 0..200 {
+        if env.step(0).unwrap().terminated {
+            ended = true;
+            break;
+        }
+    }
+    assert!(ended, "the robot catches up with the walker");
+    assert_eq!(metric(&env, "collision.person.robot_at_fault"), 1.0);
 }
 
 #[test]

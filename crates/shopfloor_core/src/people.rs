@@ -10,6 +10,13 @@
 //!   opening the robot drives through) for a time drawn from `dwell_s_min`..`dwell_s_max`
 //!   (params, defaults 5 and 20 s), as operators do; re-plans when blocked like `random_walk`.
 //!
+//! Both see the robot only when asked to: with `give_way_m` above 0 (param, default 0, the
+//! paper's blind walkers), a walker stands still while the robot's body is less than
+//! `give_way_m` ahead of its own (surface gap) within its field of view `give_way_fov_deg`
+//! (param, default 120°, centred on the walking direction), and after `replan_after_s` of
+//! waiting walks elsewhere, as people on a shop floor let a robot pass. A walker never sees
+//! the robot behind or beside it, and the robot still hits a walker it drives into.
+//!
 //! A parameter the model does not know is a build error naming `people.params.<name>`.
 //! Outside plugins add more models by registering a name with
 //! [`SimBuilder::register_pedestrian_model`] and setting `PlanarVelocity` in `SimSystems::Move`
@@ -124,9 +131,76 @@ pub fn check_params(cfg: &PeopleConfig, known: &[&str]) -> Vec<String> {
 }
 
 /// Parameters of `random_walk`.
-pub const RANDOM_WALK_PARAMS: &[&str] = &["replan_after_s"];
+pub const RANDOM_WALK_PARAMS: &[&str] = &["replan_after_s", "give_way_m", "give_way_fov_deg"];
 /// Parameters of `worker`.
-pub const WORKER_PARAMS: &[&str] = &["replan_after_s", "dwell_s_min", "dwell_s_max"];
+pub const WORKER_PARAMS: &[&str] = &[
+    "replan_after_s",
+    "dwell_s_min",
+    "dwell_s_max",
+    "give_way_m",
+    "give_way_fov_deg",
+];
+
+/// How walkers of the built-in models give way to the robot (`give_way_m`,
+/// `give_way_fov_deg`); `distance` 0 means they do not see it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GiveWay {
+    /// Surface gap to the robot below which a walker that sees it stands still, metres.
+    pub distance: f64,
+    /// Half the field of view, radians.
+    pub half_fov: f64,
+}
+
+impl GiveWay {
+    /// The parameters of `cfg`, or their defaults (0 m: blind; 120°).
+    pub fn from_config(cfg: &PeopleConfig) -> Self {
+        Self {
+            distance: param(cfg, "give_way_m", 0.0),
+            half_fov: param(cfg, "give_way_fov_deg", 120.0).to_radians() / 2.0,
+        }
+    }
+
+    /// Whether a walker at `me` (body radius `radius`) heading along `velocity` must stop for
+    /// a robot at `robot` with footprint radius `robot_radius`.
+    pub fn must_stop(
+        &self,
+        me: Vec2,
+        radius: f64,
+        velocity: Vec2,
+        robot: Vec2,
+        robot_radius: f64,
+    ) -> bool {
+        if self.distance <= 0.0 {
+            return false;
+        }
+        let speed = velocity.norm();
+        let to_robot = robot - me;
+        let dist = to_robot.norm();
+        if speed <= 0.0 || dist - radius - robot_radius >= self.distance {
+            return false;
+        }
+        if dist <= 1e-9 {
+            return true;
+        }
+        let cos = velocity.dot(&to_robot) / (speed * dist);
+        cos >= self.half_fov.cos()
+    }
+}
+
+fn check_give_way(cfg: &PeopleConfig, out: &mut Vec<String>) {
+    let d = param(cfg, "give_way_m", 0.0);
+    if !(d >= 0.0 && d.is_finite()) {
+        out.push(format!(
+            "people.params.give_way_m: {d} is out of range: must be 0 (blind walkers) or more metres"
+        ));
+    }
+    let fov = param(cfg, "give_way_fov_deg", 120.0);
+    if !(fov > 0.0 && fov <= 360.0) {
+        out.push(format!(
+            "people.params.give_way_fov_deg: {fov} is out of range: must be above 0 and at most 360 degrees"
+        ));
+    }
+}
 
 fn check_replan(cfg: &PeopleConfig, out: &mut Vec<String>) {
     let r = param(cfg, "replan_after_s", 1.0);
@@ -140,12 +214,14 @@ fn check_replan(cfg: &PeopleConfig, out: &mut Vec<String>) {
 fn check_random_walk(cfg: &PeopleConfig) -> Vec<String> {
     let mut out = check_params(cfg, RANDOM_WALK_PARAMS);
     check_replan(cfg, &mut out);
+    check_give_way(cfg, &mut out);
     out
 }
 
 fn check_worker(cfg: &PeopleConfig) -> Vec<String> {
     let mut out = check_params(cfg, WORKER_PARAMS);
     check_replan(cfg, &mut out);
+    check_give_way(cfg, &mut out);
     let (lo, hi) = (
         param(cfg, "dwell_s_min", 5.0),
         param(cfg, "dwell_s_max", 20.0),
@@ -247,6 +323,39 @@ pub fn place_people(
     }
 }
 
+/// The robot as the built-in walkers see it this tick (nothing when they are blind).
+struct RobotInView {
+    rule: GiveWay,
+    robot: Option<(Vec2, f64)>,
+}
+
+impl RobotInView {
+    fn new(
+        cfg: &PeopleConfig,
+        scenario: &ScenarioConfig,
+        robot: &Query<&Pose2, With<Robot>>,
+    ) -> Self {
+        let rule = GiveWay::from_config(cfg);
+        let robot = (rule.distance > 0.0)
+            .then(|| robot.single().ok())
+            .flatten()
+            .map(|p| (p.position(), scenario.0.robot.footprint_radius));
+        Self { rule, robot }
+    }
+
+    /// Stops a walker that must give way; its path stays, so waiting counts as being blocked.
+    fn apply(&self, radius: f64, pose: &Pose2, vel: &mut PlanarVelocity) {
+        if let Some((at, r)) = self.robot
+            && self
+                .rule
+                .must_stop(pose.position(), radius, Vec2::new(vel.x, vel.y), at, r)
+        {
+            vel.x = 0.0;
+            vel.y = 0.0;
+        }
+    }
+}
+
 /// Follows the current path; returns true when its end is reached.
 fn follow(walk: &mut Walk, pose: &mut Pose2, vel: &mut PlanarVelocity, dt: f64) -> bool {
     while let Some(&next) = walk.path.first() {
@@ -285,17 +394,22 @@ pub fn random_walk(
     map: Res<FloorMap>,
     grid: Res<PeopleGrid>,
     clock: Res<SimClock>,
-    mut people: Query<(
-        &Person,
-        &mut Pose2,
-        &mut PlanarVelocity,
-        &mut PersonRng,
-        &mut Walk,
-    )>,
+    robot: Query<&Pose2, With<Robot>>,
+    mut people: Query<
+        (
+            &Person,
+            &mut Pose2,
+            &mut PlanarVelocity,
+            &mut PersonRng,
+            &mut Walk,
+        ),
+        Without<Robot>,
+    >,
 ) {
     let cfg = &scenario.0.people;
     let dt = clock.control_period;
     let replan_after = param(cfg, "replan_after_s", 1.0);
+    let give_way = RobotInView::new(cfg, &scenario, &robot);
     for (person, mut pose, mut vel, mut rng, mut walk) in &mut people {
         let was_moving = !walk.path.is_empty();
         if stuck(&mut walk, &vel, was_moving, dt, replan_after) {
@@ -324,6 +438,7 @@ pub fn random_walk(
         if follow(&mut walk, &mut pose, &mut vel, dt) && was_moving {
             walk.pause_left = draw_range(&mut rng.0, cfg.pause_s);
         }
+        give_way.apply(person.radius, &pose, &mut vel);
     }
 }
 
@@ -359,13 +474,17 @@ pub fn worker(
     map: Res<FloorMap>,
     grid: Res<PeopleGrid>,
     clock: Res<SimClock>,
-    mut people: Query<(
-        &Person,
-        &mut Pose2,
-        &mut PlanarVelocity,
-        &mut PersonRng,
-        &mut Walk,
-    )>,
+    robot: Query<&Pose2, With<Robot>>,
+    mut people: Query<
+        (
+            &Person,
+            &mut Pose2,
+            &mut PlanarVelocity,
+            &mut PersonRng,
+            &mut Walk,
+        ),
+        Without<Robot>,
+    >,
 ) {
     let cfg = &scenario.0.people;
     let dt = clock.control_period;
@@ -374,6 +493,7 @@ pub fn worker(
         param(cfg, "dwell_s_max", 20.0),
     );
     let replan_after = param(cfg, "replan_after_s", 1.0);
+    let give_way = RobotInView::new(cfg, &scenario, &robot);
     for (person, mut pose, mut vel, mut rng, mut walk) in &mut people {
         let was_moving = !walk.path.is_empty();
         if stuck(&mut walk, &vel, was_moving, dt, replan_after) {
@@ -409,5 +529,41 @@ pub fn worker(
         if follow(&mut walk, &mut pose, &mut vel, dt) && was_moving {
             walk.pause_left = draw_range(&mut rng.0, dwell);
         }
+        give_way.apply(person.radius, &pose, &mut vel);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rule(distance: f64, fov_deg: f64) -> GiveWay {
+        GiveWay {
+            distance,
+            half_fov: fov_deg.to_radians() / 2.0,
+        }
+    }
+
+    #[test]
+    fn give_way_sees_the_robot_ahead_within_range_only() {
+        let r = rule(0.5, 120.0);
+        let me = Vec2::new(0.0, 0.0);
+        let east = Vec2::new(1.0, 0.0);
+        // Robot 1.0 m away centre to centre, radii 0.25 + 0.25: gap 0.5 is not below 0.5.
+        assert!(!r.must_stop(me, 0.25, east, Vec2::new(1.0, 0.0), 0.25));
+        assert!(r.must_stop(me, 0.25, east, Vec2::new(0.9, 0.0), 0.25));
+        // 59 degrees off the walking direction is in view, 61 is not.
+        let at = |deg: f64| {
+            let (s, c) = deg.to_radians().sin_cos();
+            Vec2::new(0.8 * c, 0.8 * s)
+        };
+        assert!(r.must_stop(me, 0.25, east, at(59.0), 0.25));
+        assert!(!r.must_stop(me, 0.25, east, at(61.0), 0.25));
+        assert!(!r.must_stop(me, 0.25, east, at(180.0), 0.25));
+        // A standing walker and a blind one never stop for the robot.
+        assert!(!r.must_stop(me, 0.25, Vec2::zeros(), at(0.0), 0.25));
+        assert!(!rule(0.0, 120.0).must_stop(me, 0.25, east, at(0.0), 0.25));
+        // A 360-degree view sees behind too.
+        assert!(rule(0.5, 360.0).must_stop(me, 0.25, east, at(180.0), 0.25));
     }
 }

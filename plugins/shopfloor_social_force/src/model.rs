@@ -24,7 +24,7 @@ use shopfloor_core::components::{
 use shopfloor_core::floor_map::FloorMap;
 use shopfloor_core::geometry::Vec2;
 use shopfloor_core::people::{
-    PeopleGrid, Person, PersonRng, Walk, draw_range, sample_free_position,
+    GiveWay, PeopleGrid, Person, PersonRng, Walk, draw_range, sample_free_position,
 };
 
 use crate::force::{self, Walker};
@@ -248,6 +248,10 @@ pub fn social_force_step(
         )
     });
     let robot_radius = scenario.0.robot.footprint_radius;
+    let give_way = GiveWay {
+        distance: p.give_way_m,
+        half_fov: p.give_way_fov_deg.to_radians() / 2.0,
+    };
     for (i, (person, pose, vel, _, _, _)) in list.iter_mut().enumerate() {
         let me = s.walkers[i];
         let mut f = force::driving(p, s.vel[i], s.desired[i]);
@@ -282,7 +286,12 @@ pub fn social_force_step(
             let shift = (robot_radius - person.radius).max(0.0);
             f += force::repulsion(p, &me, rp, rv, shift, p.robot_avoidance);
         }
-        let v = force::integrate(s.vel[i], f, dt, s.v_max[i]);
+        let mut v = force::integrate(s.vel[i], f, dt, s.v_max[i]);
+        if let Some((rp, _)) = robot
+            && give_way.must_stop(me.pos, person.radius, v, rp, robot_radius)
+        {
+            v = Vec2::zeros();
+        }
         vel.x = v.x;
         vel.y = v.y;
         if v.norm() > 0.05 {

@@ -99,6 +99,20 @@ pub const PARAMS: &[ParamSpec] = &[
         source: "paper setting",
     },
     ParamSpec {
+        name: "give_way_m",
+        unit: "m",
+        default: 0.0,
+        meaning: "surface gap below which a person who sees the robot ahead stands still (and re-plans after replan_after_s), as in random_walk; 0: never",
+        source: "extension (people on a shop floor let a robot pass); 0 is the paper's setting",
+    },
+    ParamSpec {
+        name: "give_way_fov_deg",
+        unit: "deg",
+        default: 120.0,
+        meaning: "field of view, centred on the walking direction, in which a person sees the robot for give_way_m",
+        source: "numerical choice",
+    },
+    ParamSpec {
         name: "replan_after_s",
         unit: "s",
         default: 2.0,
@@ -164,6 +178,10 @@ pub struct SocialForceParams {
     pub side_bias: f64,
     /// Weight of the robot as a repelling body.
     pub robot_avoidance: f64,
+    /// Gap at which a person who sees the robot ahead stands still, m (0: never).
+    pub give_way_m: f64,
+    /// Field of view for `give_way_m`, degrees.
+    pub give_way_fov_deg: f64,
     /// Seconds without progress before re-planning.
     pub replan_after_s: f64,
     /// Waypoint arrival distance, m.
@@ -191,6 +209,8 @@ impl Default for SocialForceParams {
             cutoff: d("cutoff"),
             side_bias: d("side_bias"),
             robot_avoidance: d("robot_avoidance"),
+            give_way_m: d("give_way_m"),
+            give_way_fov_deg: d("give_way_fov_deg"),
             replan_after_s: d("replan_after_s"),
             waypoint_radius: d("waypoint_radius"),
         }
@@ -228,6 +248,8 @@ impl SocialForceParams {
             cutoff: get("cutoff", d.cutoff),
             side_bias: get("side_bias", d.side_bias),
             robot_avoidance: get("robot_avoidance", d.robot_avoidance),
+            give_way_m: get("give_way_m", d.give_way_m),
+            give_way_fov_deg: get("give_way_fov_deg", d.give_way_fov_deg),
             replan_after_s: get("replan_after_s", d.replan_after_s),
             waypoint_radius: get("waypoint_radius", d.waypoint_radius),
         };
@@ -238,7 +260,7 @@ impl SocialForceParams {
     fn check(&self) -> Result<(), ParamError> {
         let positive = "must be above 0";
         let non_negative = "must be 0 or more";
-        let rules: [(&'static str, f64, bool, &'static str); 13] = [
+        let rules: [(&'static str, f64, bool, &'static str); 15] = [
             ("tau", self.tau, self.tau > 0.0, positive),
             ("a", self.a, self.a >= 0.0, non_negative),
             ("b", self.b, self.b > 0.0, positive),
@@ -279,6 +301,18 @@ impl SocialForceParams {
                 self.robot_avoidance,
                 self.robot_avoidance >= 0.0,
                 non_negative,
+            ),
+            (
+                "give_way_m",
+                self.give_way_m,
+                self.give_way_m >= 0.0 && self.give_way_m.is_finite(),
+                non_negative,
+            ),
+            (
+                "give_way_fov_deg",
+                self.give_way_fov_deg,
+                self.give_way_fov_deg > 0.0 && self.give_way_fov_deg <= 360.0,
+                "allowed (0, 360] degrees",
             ),
             (
                 "replan_after_s",
@@ -325,7 +359,11 @@ mod tests {
         let p =
             SocialForceParams::from_config(&cfg(&[("robot_avoidance", 1.0), ("b", 0.5)])).unwrap();
         assert_eq!((p.robot_avoidance, p.b, p.a), (1.0, 0.5, 2.1));
-        assert_eq!(PARAMS.len(), 13, "one spec per field");
+        assert_eq!((p.give_way_m, p.give_way_fov_deg), (0.0, 120.0));
+        let p = SocialForceParams::from_config(&cfg(&[("give_way_m", 0.5)])).unwrap();
+        assert_eq!(p.give_way_m, 0.5);
+        assert!(SocialForceParams::from_config(&cfg(&[("give_way_fov_deg", 0.0)])).is_err());
+        assert_eq!(PARAMS.len(), 15, "one spec per field");
     }
 
     #[test]
