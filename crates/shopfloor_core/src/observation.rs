@@ -9,7 +9,7 @@ use crate::diff_drive::DiffDrive;
 use crate::floor_map::FloorMap;
 use crate::geometry::{Vec2, wrap_angle};
 use crate::mission::MissionState;
-use crate::scenario::{Scenario, VectorField};
+use crate::scenario::{GATE_FRAME_SCALE, Scenario, VectorField};
 use crate::schedule::{Plugin, SimBuilder};
 use crate::spaces::Space;
 
@@ -46,6 +46,12 @@ impl ObservationLayout {
                         "bearing_cos".into(),
                     ]
                 }
+                VectorField::GateFrame => vec![
+                    "along".into(),
+                    "across".into(),
+                    "heading_sin".into(),
+                    "heading_cos".into(),
+                ],
             };
             for (bound, suffix) in b.into_iter().zip(suffixes) {
                 bounds.push(bound);
@@ -102,6 +108,7 @@ fn field_name(f: VectorField) -> &'static str {
         VectorField::WheelSpeeds => "wheel_speeds",
         VectorField::NextGate => "next_gate",
         VectorField::GateRange => "gate_range",
+        VectorField::GateFrame => "gate_frame",
     }
 }
 
@@ -165,6 +172,18 @@ pub fn assemble_vector(s: &Scenario, map: &FloorMap, r: &VectorReadings, out: &m
                 }
                 None => out.extend([0.0, 0.0, 0.0]),
             },
+            VectorField::GateFrame => match map.gates.get(r.next_gate) {
+                Some(g) => {
+                    let d: Vec2 = r.pose.position() - g.mid;
+                    let scaled = |x: f64| (x / GATE_FRAME_SCALE).clamp(-1.0, 1.0) as f32;
+                    let relative = wrap_angle(r.pose.theta - g.forward.y.atan2(g.forward.x));
+                    out.push(scaled(d.dot(&g.forward)));
+                    out.push(scaled(d.dot(&g.across())));
+                    out.push(relative.sin() as f32);
+                    out.push(relative.cos() as f32);
+                }
+                None => out.extend([0.0; 4]),
+            },
         }
     }
 }
@@ -209,4 +228,64 @@ fn truth_observation(
     obs.image.clear();
     obs.vector.clear();
     assemble_vector(s, &map, &readings, &mut obs.vector);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::PoseSource;
+
+    fn readings(x: f64, y: f64, theta: f64, next_gate: usize) -> VectorReadings {
+        VectorReadings {
+            pose: Pose2 { x, y, theta },
+            yaw_rate: 0.0,
+            wheel_speeds: (0.0, 0.0),
+            next_gate,
+        }
+    }
+
+    #[test]
+    fn gate_range_and_gate_frame_describe_the_next_gate() {
+        let mut s = Scenario::bundled("factory").unwrap();
+        s.observation.vector = vec![VectorField::GateRange, VectorField::GateFrame];
+        s.observation.pose_source = PoseSource::Truth;
+        let map = FloorMap::from_scenario(&s);
+        let layout = ObservationLayout::for_scenario(&s, None);
+        assert_eq!(
+            layout.vector_names[3..],
+            [
+                "gate_frame.along",
+                "gate_frame.across",
+                "gate_frame.heading_sin",
+                "gate_frame.heading_cos"
+            ]
+        );
+        let g = &map.gates[0];
+        // 2 m before the opening on its axis, 0.5 m toward the right post, heading along the
+        // axis turned 30 degrees to the left.
+        let axis = g.forward.y.atan2(g.forward.x);
+        let at = g.mid - g.forward * 2.0 + g.across() * 0.5;
+        let mut out = Vec::new();
+        let r = readings(at.x, at.y, axis + 30f64.to_radians(), 0);
+        assemble_vector(&s, &map, &r, &mut out);
+        let distance = (2.0f64.powi(2) + 0.25).sqrt() / map.diagonal();
+        assert!((out[0] as f64 - distance).abs() < 1e-6, "{out:?}");
+        let frame = [
+            -2.0 / GATE_FRAME_SCALE,
+            0.5 / GATE_FRAME_SCALE,
+            0.5,
+            3f64.sqrt() / 2.0,
+        ];
+        for (got, want) in out[3..].iter().zip(frame) {
+            assert!((*got as f64 - want).abs() < 1e-5, "{out:?}");
+        }
+        // Far away the offsets saturate at ±1; with every gate passed the fields are zeros.
+        out.clear();
+        let far = g.mid - g.forward * 40.0;
+        assemble_vector(&s, &map, &readings(far.x, far.y, axis, 0), &mut out);
+        assert_eq!(out[3], -1.0);
+        out.clear();
+        assemble_vector(&s, &map, &readings(1.0, 1.0, 0.0, 4), &mut out);
+        assert_eq!(out, vec![0.0; 7]);
+    }
 }

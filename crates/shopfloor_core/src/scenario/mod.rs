@@ -17,7 +17,7 @@ mod validate;
 use std::fmt;
 use std::path::Path;
 
-pub use observation::{ObservationSpec, PoseSource, VectorField, default_vector};
+pub use observation::{GATE_FRAME_SCALE, ObservationSpec, PoseSource, VectorField, default_vector};
 pub use people::{PeopleConfig, Region};
 pub use safety::{SafetyConfig, SafetyMode};
 pub use schema::*;

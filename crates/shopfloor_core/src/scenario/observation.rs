@@ -59,7 +59,16 @@ pub enum VectorField {
     /// 3 values: distance to the next gate's midpoint / floor diagonal (`[0, 1]`), and sin and cos
     /// of its bearing relative to the heading (`[-1, 1]`), from the pose source. Zeros when done.
     GateRange,
+    /// 4 values: the pose in the next gate's frame: offset along the gate's forward axis
+    /// (negative before it) and across it (toward the right post), each / [`GATE_FRAME_SCALE`]
+    /// and clamped to `[-1, 1]`, and sin and cos of the heading relative to the forward axis
+    /// (`[-1, 1]`), from the pose source. Zeros when done. Not in the paper: it tells the policy
+    /// how the opening is oriented, which distance and bearing alone do not.
+    GateFrame,
 }
+
+/// Metres per unit of `GateFrame`'s offsets: offsets beyond it read as ±1.
+pub const GATE_FRAME_SCALE: f64 = 4.0;
 
 impl VectorField {
     /// How many values the field contributes for a scenario with `gates` gates.
@@ -69,6 +78,7 @@ impl VectorField {
             VectorField::YawRate => 1,
             VectorField::NextGate => gates + 1,
             VectorField::GateRange => 3,
+            VectorField::GateFrame => 4,
         }
     }
 
@@ -80,11 +90,12 @@ impl VectorField {
             VectorField::Heading | VectorField::WheelSpeeds => vec![(-1.0, 1.0); 2],
             VectorField::YawRate => vec![(-1.0, 1.0)],
             VectorField::GateRange => vec![(0.0, 1.0), (-1.0, 1.0), (-1.0, 1.0)],
+            VectorField::GateFrame => vec![(-1.0, 1.0); 4],
         }
     }
 }
 
-/// Source of the pose used for `Position`, `Heading` and `GateRange`.
+/// Source of the pose used for `Position`, `Heading`, `GateRange` and `GateFrame`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum PoseSource {
     /// The raw GPS fix and the integrated gyro heading.

@@ -473,7 +473,10 @@ fn validate_sensors(c: &mut Checker, s: &Scenario) {
     let uses_pose = o.vector.iter().any(|f| {
         matches!(
             f,
-            VectorField::Position | VectorField::Heading | VectorField::GateRange
+            VectorField::Position
+                | VectorField::Heading
+                | VectorField::GateRange
+                | VectorField::GateFrame
         )
     });
     if uses_pose && o.pose_source == PoseSource::Estimate && !est.enabled {
