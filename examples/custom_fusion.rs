@@ -91,6 +91,7 @@ fn main() -> anyhow::Result<()> {
             episodes: 10,
             seed: 77,
             final_episodes: 50,
+            ..EvalConfig::default()
         },
         checkpoint_every: 0,
         ..TrainConfig::default()

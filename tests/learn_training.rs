@@ -10,8 +10,9 @@ use shopfloor_core::scenario::Scenario;
 use shopfloor_learn::config::{
     DecayShape, EvalConfig, Exploration, OptimizerConfig, TargetUpdate, TrainConfig,
 };
-use shopfloor_learn::metrics::EpisodeRow;
+use shopfloor_learn::metrics::{EpisodeRow, EvalRow};
 use shopfloor_learn::net::NetworkConfig;
+use shopfloor_learn::train::SelectedParams;
 use shopfloor_learn::{FusionRegistry, TrainOptions, train};
 
 fn corridor() -> (Scenario, PluginSet) {
@@ -52,6 +53,8 @@ fn config(total_steps: u64) -> TrainConfig {
             episodes: 5,
             seed: 77,
             final_episodes: 20,
+            validation_seed: 78,
+            keep_best: true,
         },
         checkpoint_every: 400,
         ..TrainConfig::default()
@@ -89,6 +92,8 @@ fn a_tiny_run_learns_to_pass_the_gate() {
     for f in [
         "checkpoint.safetensors",
         "checkpoint.json",
+        "best.safetensors",
+        "best.json",
         "episodes.csv",
         "eval.csv",
         "learning_curve.png",
@@ -96,6 +101,37 @@ fn a_tiny_run_learns_to_pass_the_gate() {
     ] {
         assert!(dir.path().join(f).exists(), "{f} missing");
     }
+    // The kept parameters are those of the first validation with the highest success rate,
+    // then mean reward, and the test evaluation is of them.
+    let evals: Vec<EvalRow> = csv::Reader::from_path(dir.path().join("eval.csv"))
+        .unwrap()
+        .deserialize()
+        .map(|r| r.unwrap())
+        .collect();
+    assert_eq!(evals.len(), 6, "validations at 500, 1000, ..., 3000 steps");
+    let mut want = &evals[0];
+    for e in &evals[1..] {
+        if e.success_rate > want.success_rate
+            || (e.success_rate == want.success_rate && e.mean_reward > want.mean_reward)
+        {
+            want = e;
+        }
+    }
+    let best = s.best.expect("a best validation");
+    assert_eq!(s.selected, SelectedParams::Best);
+    assert_eq!(
+        (best.env_steps, best.success_rate, best.mean_reward),
+        (want.env_steps, want.success_rate, want.mean_reward)
+    );
+    assert_eq!(eval.seed, 77, "the test seed, not the validation seed");
+    let kept =
+        shopfloor_learn::CheckpointPolicy::load(dir.path().join("best.safetensors")).unwrap();
+    assert_eq!(kept.meta().progress.env_steps, best.env_steps);
+    assert_eq!(
+        s.final_eval_last.is_some(),
+        best.env_steps != s.env_steps,
+        "the last parameters are evaluated too when they are not the kept ones"
+    );
     let r = rows(dir.path());
     assert_eq!(r.len() as u64, s.episodes);
     assert!(r.windows(2).all(|w| w[1].episode == w[0].episode + 1));
@@ -142,6 +178,27 @@ fn same_seed_same_run_byte_for_byte() {
             std::fs::read(a.path().join(f)).unwrap(),
             std::fs::read(b.path().join(f)).unwrap(),
             "{f} differs between two runs with the same seed"
+        );
+    }
+    // Without keep_best the last parameters are the result and no best file is written.
+    let mut last = cfg.clone();
+    last.eval.keep_best = false;
+    let d = tempfile::tempdir().unwrap();
+    let s = train(
+        &scenario,
+        &plugins,
+        &last,
+        &FusionRegistry::builtin(),
+        &TrainOptions::new(d.path()),
+    )
+    .unwrap();
+    assert_eq!((s.selected, s.best), (SelectedParams::Last, None));
+    assert!(!d.path().join("best.safetensors").exists());
+    for f in ["episodes.csv", "eval.csv"] {
+        assert_eq!(
+            std::fs::read(a.path().join(f)).unwrap(),
+            std::fs::read(d.path().join(f)).unwrap(),
+            "keeping the best changes nothing about training ({f})"
         );
     }
     let mut other = cfg.clone();
@@ -203,7 +260,12 @@ fn resume_after_an_interruption_continues_exactly() {
         a, b,
         "the resumed run logs the same episodes as the uninterrupted one"
     );
-    for f in ["checkpoint.safetensors", "eval.csv", "replay-1500.bin"] {
+    for f in [
+        "checkpoint.safetensors",
+        "eval.csv",
+        "replay-1500.bin",
+        "best.safetensors",
+    ] {
         assert_eq!(
             std::fs::read(whole.path().join(f)).unwrap(),
             std::fs::read(cut.path().join(f)).unwrap(),

@@ -32,6 +32,8 @@ pub const FORMAT: &str = "shopfloor-checkpoint";
 pub const FORMAT_VERSION: u32 = 1;
 /// The safetensors metadata key holding the JSON.
 pub const METADATA_KEY: &str = "shopfloor";
+/// File name of a run folder's policy of the best periodic evaluation (`eval.keep_best`).
+pub const BEST_FILE: &str = "best.safetensors";
 /// File name of a run folder's checkpoint.
 pub const CHECKPOINT_FILE: &str = "checkpoint.safetensors";
 
@@ -225,6 +227,31 @@ pub struct TrainingState {
     pub slots: Vec<SlotState>,
     /// The replay buffer, if saved.
     pub replay: Option<ReplayFile>,
+    /// The best periodic evaluation so far, whose parameters are in `best.safetensors`.
+    #[serde(default)]
+    pub best: Option<BestEval>,
+}
+
+/// A periodic (validation) evaluation whose parameters were kept as the best so far.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BestEval {
+    /// Environment steps when it was evaluated.
+    pub env_steps: u64,
+    /// Gradient updates when it was evaluated.
+    pub updates: u64,
+    /// Success rate on the validation episodes.
+    pub success_rate: f64,
+    /// Mean reward on the validation episodes.
+    pub mean_reward: f64,
+}
+
+impl BestEval {
+    /// Whether `self` beats `other`: a higher success rate, or the same and a higher mean reward.
+    pub fn beats(&self, other: &BestEval) -> bool {
+        self.success_rate > other.success_rate
+            || (self.success_rate == other.success_rate && self.mean_reward > other.mean_reward)
+    }
 }
 
 /// The JSON part of a checkpoint.

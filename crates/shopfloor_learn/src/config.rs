@@ -155,10 +155,19 @@ pub struct EvalConfig {
     pub every_steps: u64,
     /// Episodes per periodic evaluation.
     pub episodes: u64,
-    /// Seed of the evaluation episodes (episodes `0..n` of it), apart from the training seed's.
+    /// Seed of the test episodes of the evaluation after training (episodes `0..n` of it),
+    /// apart from the training seed's.
     pub seed: u64,
     /// Episodes of the evaluation after training (0: none).
     pub final_episodes: u64,
+    /// Seed of the periodic evaluations' episodes, apart from the training and test seeds, so
+    /// that choosing the best parameters on them does not choose on the test episodes.
+    pub validation_seed: u64,
+    /// Keep the parameters of the best periodic evaluation (highest success rate, then mean
+    /// reward; the earliest on ties) in `best.safetensors`, and evaluate and export those after
+    /// training instead of the last ones (as Stable-Baselines3's `EvalCallback` keeps a best
+    /// model). Without periodic evaluations the last parameters are used.
+    pub keep_best: bool,
 }
 
 impl Default for EvalConfig {
@@ -168,6 +177,8 @@ impl Default for EvalConfig {
             episodes: 20,
             seed: 1_000_003,
             final_episodes: 100,
+            validation_seed: 2_000_003,
+            keep_best: true,
         }
     }
 }
@@ -409,6 +420,18 @@ impl TrainConfig {
             self.eval.every_steps == 0 || self.eval.episodes > 0,
             "eval.episodes",
             "must be at least 1 when eval.every_steps is set",
+        );
+        check(
+            self.eval.every_steps == 0
+                || self.eval.final_episodes == 0
+                || self.eval.validation_seed != self.eval.seed,
+            "eval.validation_seed",
+            "must differ from eval.seed (periodic evaluations would otherwise choose on the test episodes)",
+        );
+        check(
+            self.eval.validation_seed != self.seed && self.eval.seed != self.seed,
+            "eval.seed",
+            "eval.seed and eval.validation_seed must differ from the training seed",
         );
         check(self.log_window > 0, "log_window", "must be at least 1");
         v

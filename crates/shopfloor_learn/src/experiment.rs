@@ -20,7 +20,7 @@ use crate::config::{Algo, ConfigError, TrainConfig};
 use crate::evaluate::EvalSummary;
 use crate::metrics::EpisodeRow;
 use crate::net::FusionRegistry;
-use crate::train::{TrainError, TrainOptions, TrainSummary, train};
+use crate::train::{SelectedParams, TrainError, TrainOptions, TrainSummary, train};
 
 /// One arm of an experiment.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -163,6 +163,16 @@ pub struct ArmResult {
     pub eval_success_ci: Option<(f64, f64)>,
     /// Mean greedy reward, mean over seeds.
     pub eval_mean_reward: Option<f64>,
+    /// Runs whose result is the parameters of their best validation (`eval.keep_best`).
+    #[serde(default)]
+    pub best_selected: usize,
+    /// Pooled greedy test successes of the *last* parameters of each run (the selected ones
+    /// where the last were selected), for comparison with the selection.
+    #[serde(default)]
+    pub last_eval_successes: u64,
+    /// Pooled greedy test episodes of the last parameters.
+    #[serde(default)]
+    pub last_eval_episodes: u64,
     /// Environment steps per run.
     pub env_steps: u64,
     /// Gradient updates per run (mean over seeds).
@@ -191,15 +201,23 @@ pub struct ExperimentReport {
 impl ExperimentReport {
     /// The Markdown table.
     pub fn to_markdown(&self) -> String {
-        let mut t = Table::new([
+        let selection = self.arms.iter().any(|a| a.best_selected > 0);
+        let mut header = vec![
             "Proposal",
             "Success Rate (%)",
             "Global Reward Average",
-            "Greedy success after training (95% CI)",
+            if selection {
+                "Greedy success, best validation (95% CI)"
+            } else {
+                "Greedy success after training (95% CI)"
+            },
             "Greedy mean reward",
-            "Env steps",
-            "Updates",
-        ]);
+        ];
+        if selection {
+            header.push("Greedy success, last parameters");
+        }
+        header.extend(["Env steps", "Updates"]);
+        let mut t = Table::new(header);
         let seeds = self.seeds.len();
         for a in &self.arms {
             let greedy = match (a.eval_success_rate, a.eval_success_ci) {
@@ -213,7 +231,7 @@ impl ExperimentReport {
                 ),
                 _ => "-".into(),
             };
-            t.row([
+            let mut row = vec![
                 a.arm.label.clone(),
                 with_ci(
                     a.training_success_rate,
@@ -225,19 +243,41 @@ impl ExperimentReport {
                 with_ci(a.global_reward_average, a.global_reward_ci, 1.0, 2, seeds),
                 greedy,
                 a.eval_mean_reward.map_or("-".into(), |r| format!("{r:.2}")),
-                a.env_steps.to_string(),
-                format!("{:.0}", a.updates),
-            ]);
+            ];
+            if selection {
+                row.push(if a.last_eval_episodes > 0 {
+                    format!(
+                        "{:.0}% ({}/{})",
+                        a.last_eval_successes as f64 / a.last_eval_episodes as f64 * 100.0,
+                        a.last_eval_successes,
+                        a.last_eval_episodes
+                    )
+                } else {
+                    "-".into()
+                });
+            }
+            row.extend([a.env_steps.to_string(), format!("{:.0}", a.updates)]);
+            t.row(row);
         }
         format!(
             "# {} on {} (seeds {:?})\n\nSuccess rate and global reward average are over all training \
              episodes (exploration included), as in the paper's Table 2, as the mean over seeds with \
              its Student-t 95% interval across seeds when there are several; greedy success is over \
-             {} evaluation episodes per seed after training.\n\n{}\n",
+             {} evaluation episodes per seed after training.{}\n\n{}\n",
             self.name,
             self.scenario.0,
             self.seeds,
             self.train.eval.final_episodes,
+            if selection {
+                format!(
+                    " The evaluated parameters are each run's best periodic evaluation on {} \
+                     validation episodes of seed {} (eval.keep_best), never chosen on the test \
+                     episodes of seed {}; the last parameters' test success is shown for comparison.",
+                    self.train.eval.episodes, self.train.eval.validation_seed, self.train.eval.seed
+                )
+            } else {
+                String::new()
+            },
             t.to_markdown()
         )
     }
@@ -540,6 +580,15 @@ fn write_report(
                 let w = shopfloor_report::stats::wilson(succ, eps);
                 (w.lo, w.hi)
             });
+            let (last_succ, last_eps) = rs
+                .iter()
+                .filter_map(|r| {
+                    r.summary
+                        .final_eval_last
+                        .as_ref()
+                        .or(r.summary.final_eval.as_ref())
+                })
+                .fold((0, 0), |(s, e), x| (s + x.successes, e + x.episodes));
             let over_seeds = |f: fn(&TrainSummary) -> f64| {
                 let i = mean_interval(&rs.iter().map(|r| f(&r.summary)).collect::<Vec<_>>());
                 (i.lo, i.hi)
@@ -569,6 +618,12 @@ fn write_report(
                 eval_mean_reward: (!evals.is_empty()).then(|| {
                     mean_interval(&evals.iter().map(|e| e.mean_reward).collect::<Vec<_>>()).value
                 }),
+                best_selected: rs
+                    .iter()
+                    .filter(|r| r.summary.selected == SelectedParams::Best)
+                    .count(),
+                last_eval_successes: last_succ,
+                last_eval_episodes: last_eps,
                 env_steps: exp.train.total_steps,
                 updates: rs.iter().map(|r| r.summary.updates as f64).sum::<f64>() / n,
                 wall_seconds: rs.iter().map(|r| r.summary.wall_seconds).sum::<f64>() / n,

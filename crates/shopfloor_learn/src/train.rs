@@ -1,14 +1,16 @@
 //! The training loop over the Env API: epsilon-greedy collection from one or more environments
 //! (stepped in parallel, actions from one batched forward pass), uniform replay, updates every
-//! `train_freq` steps, periodic greedy evaluation on held-out seeds, checkpoints, per-episode
-//! CSV, a learning-curve PNG and a progress bar.
+//! `train_freq` steps, periodic greedy evaluation on a validation seed that keeps the best
+//! parameters (`best.safetensors`), checkpoints, a greedy test evaluation on another seed after
+//! training, per-episode CSV, a learning-curve PNG and a progress bar.
 //!
 //! One iteration: (1) every environment draws `u` from the exploration stream and, if `u < ε`,
 //! a random action from it, in environment order; (2) the others get their greedy action from
 //! one batched forward; (3) the environments step in parallel; (4) in environment order, the
 //! transitions enter the replay buffer and finished episodes are logged and handed the next
 //! episode index; (5) finished environments reset (in parallel); (6) due update rounds run,
-//! sampling from the replay stream; (7) evaluation and checkpoint if due. Every random draw
+//! sampling from the replay stream; (7) validation (keeping the parameters if they are the best
+//! so far) and checkpoint if due. Every random draw
 //! comes from a stream derived from the run's seed, and nothing depends on which thread
 //! finished first, so a run is a function of its seed and config.
 //!
@@ -31,14 +33,15 @@ use shopfloor_core::{Env, EnvError, PluginSet};
 
 use crate::agent::{Agent, AgentOptions};
 use crate::checkpoint::{
-    self, CheckpointError, CheckpointKind, CheckpointMeta, ObservationMeta, Progress, ReplayFile,
-    ScenarioMeta, SlotState, TrainingState,
+    self, BestEval, CheckpointError, CheckpointKind, CheckpointMeta, ObservationMeta, Progress,
+    ReplayFile, ScenarioMeta, SlotState, TrainingState,
 };
 use crate::config::TrainConfig;
 use crate::encode::ImageEncoder;
 use crate::evaluate::{EvalError, EvalSummary, for_each_mut, greedy_evaluate};
 use crate::metrics::{CsvLog, EpisodeRow, EvalRow};
 use crate::net::{FusionRegistry, NetError, NetSpec, QNet};
+use crate::policy::CheckpointPolicy;
 use crate::replay::{ReplayBuffer, ReplayError};
 use crate::rng_state::RngState;
 
@@ -126,8 +129,20 @@ pub struct TrainSummary {
     pub training_success_rate: f64,
     /// Mean episode reward during training (paper Table 2's "global reward average").
     pub training_mean_reward: f64,
-    /// Greedy evaluation after training on the held-out seed.
+    /// Greedy evaluation after training on the held-out test seed, of the parameters in
+    /// `selected`.
     pub final_eval: Option<EvalSummary>,
+    /// Which parameters the run's result is: the last ones, or the best periodic evaluation's
+    /// (`eval.keep_best`, in `best.safetensors`).
+    #[serde(default)]
+    pub selected: SelectedParams,
+    /// The periodic (validation) evaluation the best parameters come from.
+    #[serde(default)]
+    pub best: Option<BestEval>,
+    /// The test-seed evaluation of the last parameters, when the best ones were selected and
+    /// differ from them (for comparison only: the selection never looks at it).
+    #[serde(default)]
+    pub final_eval_last: Option<EvalSummary>,
     /// Wall-clock seconds of this invocation (not of resumed parts before it).
     pub wall_seconds: f64,
     /// Environment steps per wall-clock second in this invocation.
@@ -139,6 +154,17 @@ pub struct TrainSummary {
     /// Rewards of every training episode, in order (for plots).
     #[serde(skip)]
     pub episode_rewards: Vec<f64>,
+}
+
+/// Which parameters of a run are its result.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SelectedParams {
+    /// The parameters at the end of training (`checkpoint.safetensors`).
+    #[default]
+    Last,
+    /// The parameters of the best periodic evaluation (`best.safetensors`).
+    Best,
 }
 
 /// One collecting environment.
@@ -537,6 +563,15 @@ pub fn train(
         next_checkpoint_at: cfg.checkpoint_every,
         next_episode: 0,
     };
+    let best_path = out.join(checkpoint::BEST_FILE);
+    let mut best: Option<BestEval> = resumed
+        .as_ref()
+        .and_then(|ck| ck.meta.training.as_ref())
+        .and_then(|t| t.best);
+    if resumed.is_none() && best_path.exists() {
+        // Left by a run interrupted before its first checkpoint: this run starts over.
+        std::fs::remove_file(&best_path).map_err(io_at(&best_path))?;
+    }
     let (mut episodes_log, mut eval_log, resumed_from) = match &resumed {
         Some(ck) => {
             let st = ck.meta.training.as_ref().expect("checked above");
@@ -687,6 +722,7 @@ pub fn train(
                       replay_rng: &SimRng,
                       episodes: u64,
                       eval_rows: u64,
+                      best: Option<BestEval>,
                       history: &[(f64, bool)]|
      -> Result<(), TrainError> {
         let replay_file = if cfg.save_replay {
@@ -726,6 +762,7 @@ pub fn train(
                 adam_step: agent.optimizer_state().map_or(0, |(s, _)| s),
                 slots: slots.iter().map(Slot::state).collect(),
                 replay: replay_file.clone(),
+                best,
             }),
         };
         checkpoint::write(&ckpt_path, &meta, &tensors_of(agent)?)?;
@@ -857,6 +894,7 @@ pub fn train(
                 cfg,
                 &mut eval_envs,
                 pool.as_ref(),
+                cfg.eval.validation_seed,
                 cfg.eval.episodes,
             )?;
             eval_log
@@ -869,8 +907,30 @@ pub fn train(
                     mean_gates: summary.mean_gates,
                 })
                 .map_err(io_at(&eval_path))?;
+            let candidate = BestEval {
+                env_steps: c.env_steps,
+                updates: agent.updates(),
+                success_rate: summary.success_rate,
+                mean_reward: summary.mean_reward,
+            };
+            let improved = cfg.eval.keep_best && best.is_none_or(|b| candidate.beats(&b));
+            if improved {
+                export_policy(
+                    &best_path,
+                    agent.online(),
+                    &slots[0].env,
+                    cfg,
+                    Progress {
+                        env_steps: c.env_steps,
+                        updates: agent.updates(),
+                        episodes: episodes_log.rows(),
+                        eval_rows: eval_log.rows(),
+                    },
+                )?;
+                best = Some(candidate);
+            }
             pb.println(format!(
-                "{}eval at {} steps: success {:.0}% ({}/{}), mean reward {:.2}",
+                "{}validation at {} steps: success {:.0}% ({}/{}), mean reward {:.2}{}",
                 if opts.label.is_empty() {
                     String::new()
                 } else {
@@ -880,7 +940,8 @@ pub fn train(
                 summary.success_rate * 100.0,
                 summary.successes,
                 summary.episodes,
-                summary.mean_reward
+                summary.mean_reward,
+                if improved { " (best so far)" } else { "" }
             ));
             while c.next_eval_at <= c.env_steps {
                 c.next_eval_at += cfg.eval.every_steps;
@@ -902,6 +963,7 @@ pub fn train(
                 &replay_rng,
                 episodes_log.rows(),
                 eval_log.rows(),
+                best,
                 &history,
             )?;
         }
@@ -928,6 +990,12 @@ pub fn train(
 
     let episodes = history.len() as u64;
     let mut final_eval = None;
+    let mut final_eval_last = None;
+    let selected = if cfg.eval.keep_best && best.is_some() {
+        SelectedParams::Best
+    } else {
+        SelectedParams::Last
+    };
     if !interrupted {
         write_ckpt(
             &agent,
@@ -938,19 +1006,31 @@ pub fn train(
             &replay_rng,
             episodes_log.rows(),
             eval_log.rows(),
+            best,
             &history,
         )?;
         if cfg.eval.final_episodes > 0 {
-            let s = run_eval(
-                agent.online(),
-                plugins,
-                scenario,
-                cfg,
-                &mut eval_envs,
-                pool.as_ref(),
-                cfg.eval.final_episodes,
-            )?;
-            final_eval = Some(s);
+            let test = |net: &QNet, envs: &mut Vec<Env>| {
+                run_eval(
+                    net,
+                    plugins,
+                    scenario,
+                    cfg,
+                    envs,
+                    pool.as_ref(),
+                    cfg.eval.seed,
+                    cfg.eval.final_episodes,
+                )
+            };
+            let last = test(agent.online(), &mut eval_envs)?;
+            match best {
+                Some(b) if selected == SelectedParams::Best && b.env_steps != c.env_steps => {
+                    let policy = CheckpointPolicy::load_with(&best_path, registry)?;
+                    final_eval = Some(test(policy.net(), &mut eval_envs)?);
+                    final_eval_last = Some(last);
+                }
+                _ => final_eval = Some(last),
+            }
         }
     }
     let wall = started.elapsed().as_secs_f64();
@@ -966,6 +1046,9 @@ pub fn train(
             / episodes.max(1) as f64,
         training_mean_reward: history.iter().map(|h| h.0).sum::<f64>() / episodes.max(1) as f64,
         final_eval,
+        selected,
+        best,
+        final_eval_last,
         wall_seconds: wall,
         steps_per_second: (c.env_steps - steps_at_start) as f64 / wall.max(1e-9),
         interrupted,
@@ -1015,6 +1098,7 @@ fn patches_input<'a>(
     })
 }
 
+#[allow(clippy::too_many_arguments)]
 fn run_eval(
     net: &QNet,
     plugins: &PluginSet,
@@ -1022,14 +1106,15 @@ fn run_eval(
     cfg: &TrainConfig,
     envs: &mut Vec<Env>,
     pool: Option<&rayon::ThreadPool>,
+    seed: u64,
     episodes: u64,
 ) -> Result<EvalSummary, TrainError> {
     let want = cfg.num_envs.max(cfg.threads).min(episodes as usize).max(1);
     while envs.len() < want {
         envs.push(plugins.build(scenario.clone())?);
     }
-    let results = greedy_evaluate(net, &mut envs[..want], pool, cfg.eval.seed, episodes)?;
-    Ok(EvalSummary::of(cfg.eval.seed, &results))
+    let results = greedy_evaluate(net, &mut envs[..want], pool, seed, episodes)?;
+    Ok(EvalSummary::of(seed, &results))
 }
 
 fn plot_curve(out: &Path, label: &str, cfg: &TrainConfig, history: &[(f64, bool)]) {

@@ -7,10 +7,10 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
-use shopfloor_learn::checkpoint::{CheckpointError, Progress};
+use shopfloor_learn::checkpoint::{self, CheckpointError, Progress};
 use shopfloor_learn::config::{Algo, TrainConfig};
 use shopfloor_learn::net::NetError;
-use shopfloor_learn::train::{TrainError, TrainOptions, export_policy, spec_for};
+use shopfloor_learn::train::{SelectedParams, TrainError, TrainOptions, export_policy, spec_for};
 use shopfloor_learn::{CheckpointPolicy, FusionRegistry};
 use shopfloor_report::Table;
 
@@ -140,24 +140,30 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     };
 
     if let Some(path) = &args.export {
-        let policy = CheckpointPolicy::load(&out).context("reading the final checkpoint")?;
         let env = plugins
             .build(scenario.clone())
             .context("building the environment")?;
+        let (policy, progress) = match summary.selected {
+            SelectedParams::Best => {
+                let best = out.join(checkpoint::BEST_FILE);
+                let policy =
+                    CheckpointPolicy::load(&best).context("reading the best parameters")?;
+                let progress = policy.meta().progress;
+                (policy, progress)
+            }
+            SelectedParams::Last => (
+                CheckpointPolicy::load(&out).context("reading the final checkpoint")?,
+                Progress {
+                    env_steps: summary.env_steps,
+                    updates: summary.updates,
+                    episodes: summary.episodes,
+                    eval_rows: 0,
+                },
+            ),
+        };
         debug_assert_eq!(policy.net().spec(), &spec_for(&env, &cfg));
-        export_policy(
-            path,
-            policy.net(),
-            &env,
-            &cfg,
-            Progress {
-                env_steps: summary.env_steps,
-                updates: summary.updates,
-                episodes: summary.episodes,
-                eval_rows: 0,
-            },
-        )
-        .with_context(|| format!("exporting the policy to {}", path.display()))?;
+        export_policy(path, policy.net(), &env, &cfg, progress)
+            .with_context(|| format!("exporting the policy to {}", path.display()))?;
     }
 
     let mut stdout = std::io::stdout().lock();
@@ -200,6 +206,27 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         .row([
             "greedy mean reward".to_string(),
             format!("{:.2}", e.mean_reward),
+        ]);
+    }
+    if let Some(b) = &summary.best {
+        t.row([
+            "selected parameters".to_string(),
+            format!(
+                "{} (best validation: {:.0}% success at {} steps, seed {})",
+                match summary.selected {
+                    SelectedParams::Best => "best",
+                    SelectedParams::Last => "last",
+                },
+                b.success_rate * 100.0,
+                b.env_steps,
+                cfg.eval.validation_seed
+            ),
+        ]);
+    }
+    if let Some(e) = &summary.final_eval_last {
+        t.row([
+            "greedy success of the last parameters".to_string(),
+            format!("{:.1}%", e.success_rate * 100.0),
         ]);
     }
     t.row([
