@@ -65,6 +65,10 @@ struct Report {
 
 /// Runs the command.
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
+    // A checkpoint policy infers one observation at a time, where candle's extra math threads
+    // only cost (see `shopfloor_learn::runtime`).
+    // SAFETY: called at the start of the command, before this process starts other threads.
+    unsafe { shopfloor_learn::runtime::init_cpu_training(1) };
     let mut scenario = super::load_scenario(args.scenario.as_deref())?;
     if let Some(SafetySpec(mode)) = &args.safety {
         scenario.safety.mode = mode.clone();
