@@ -1,7 +1,7 @@
 //! The shipped late-fusion policy (`assets/policy_late.safetensors` + `assets/policy_late.json`,
 //! produced by the command in docs/learning.md): it loads on a fresh checkout, matches the
 //! bundled factory scenario and the standard plugins' observation, and passes the mission
-//! greedily about as often as its documented evaluation says (63 of the 100 episodes of seed
+//! greedily about as often as its documented evaluation says (98 of the 100 episodes of seed
 //! 1000003), through both the batched evaluator and the `Policy` trait.
 
 use std::path::PathBuf;
@@ -12,7 +12,7 @@ use shopfloor_core::scenario::Scenario;
 use shopfloor_learn::CheckpointPolicy;
 use shopfloor_learn::evaluate::greedy_evaluate;
 
-/// The documented evaluation seed; its first 8 episodes are part of the reported 63/100.
+/// The documented test seed; its first 8 episodes are part of the reported 98/100.
 const SEED: u64 = 1_000_003;
 const EPISODES: u64 = 8;
 
@@ -52,7 +52,7 @@ fn shipped_policy_passes_most_factory_episodes() {
         .count();
     let gates = results.iter().map(|r| r.gates_passed as f64).sum::<f64>() / EPISODES as f64;
     assert!(
-        successes * 2 >= EPISODES as usize && gates >= 2.5,
+        successes + 1 >= EPISODES as usize && gates >= 3.5,
         "{successes} of {EPISODES} greedy episodes succeeded, {gates:.2} gates on average: {:?}",
         results
             .iter()
