@@ -127,6 +127,9 @@ fn a_tiny_run_learns_to_pass_the_gate() {
     let kept =
         shopfloor_learn::CheckpointPolicy::load(dir.path().join("best.safetensors")).unwrap();
     assert_eq!(kept.meta().progress.env_steps, best.env_steps);
+    // A run folder as a policy means its selected parameters.
+    let folder = shopfloor_learn::CheckpointPolicy::load(dir.path()).unwrap();
+    assert_eq!(folder.meta().progress.env_steps, best.env_steps);
     assert_eq!(
         s.final_eval_last.is_some(),
         best.env_steps != s.env_steps,

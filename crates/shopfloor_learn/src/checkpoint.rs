@@ -322,6 +322,16 @@ pub fn resolve(path: &Path) -> PathBuf {
     }
 }
 
+/// The policy a path means: a run folder means its selected parameters, `best.safetensors`
+/// when the run kept a best validation (`eval.keep_best`), else `checkpoint.safetensors`.
+pub fn resolve_policy(path: &Path) -> PathBuf {
+    if path.is_dir() && path.join(BEST_FILE).is_file() {
+        path.join(BEST_FILE)
+    } else {
+        resolve(path)
+    }
+}
+
 /// The sidecar of a checkpoint file (`x.safetensors` → `x.json`).
 pub fn sidecar(path: &Path) -> PathBuf {
     path.with_extension("json")

@@ -29,7 +29,9 @@ pub struct CheckpointPolicy {
 }
 
 impl CheckpointPolicy {
-    /// Loads a checkpoint file or run folder with the built-in fusion strategies.
+    /// Loads a checkpoint file, or a run folder's selected parameters (`best.safetensors` when
+    /// the run kept a best validation, else `checkpoint.safetensors`), with the built-in fusion
+    /// strategies.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, CheckpointError> {
         Self::load_with(path, &FusionRegistry::builtin())
     }
@@ -39,7 +41,7 @@ impl CheckpointPolicy {
         path: impl AsRef<Path>,
         registry: &FusionRegistry,
     ) -> Result<Self, CheckpointError> {
-        let file = checkpoint::resolve(path.as_ref());
+        let file = checkpoint::resolve_policy(path.as_ref());
         let ck = checkpoint::read(&file)?;
         let net = registry
             .build(&ck.meta.network, 0)

@@ -152,7 +152,8 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
                 (policy, progress)
             }
             SelectedParams::Last => (
-                CheckpointPolicy::load(&out).context("reading the final checkpoint")?,
+                CheckpointPolicy::load(out.join(checkpoint::CHECKPOINT_FILE))
+                    .context("reading the final checkpoint")?,
                 Progress {
                     env_steps: summary.env_steps,
                     updates: summary.updates,
