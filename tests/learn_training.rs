@@ -293,3 +293,35 @@ fn resume_after_an_interruption_continues_exactly() {
         .to_string();
     assert!(err.contains("corridor"), "{err}");
 }
+
+#[test]
+fn stepping_threads_do_not_change_the_run() {
+    // Two environments stepped on one thread or on two: the same episodes, losses,
+    // validations, kept parameters and test evaluation.
+    let (scenario, plugins) = corridor();
+    let run = |threads: usize| {
+        let mut cfg = config(1_200);
+        cfg.num_envs = 2;
+        cfg.threads = threads;
+        cfg.eval.final_episodes = 6;
+        let dir = tempfile::tempdir().unwrap();
+        let s = train(
+            &scenario,
+            &plugins,
+            &cfg,
+            &FusionRegistry::builtin(),
+            &TrainOptions::new(dir.path()),
+        )
+        .unwrap();
+        let read = |f: &str| std::fs::read(dir.path().join(f)).unwrap();
+        (s, read("episodes.csv"), read("eval.csv"), dir)
+    };
+    let (a, a_episodes, a_evals, _da) = run(1);
+    let (b, b_episodes, b_evals, _db) = run(2);
+    assert_eq!(a_episodes, b_episodes, "episodes.csv");
+    assert_eq!(a_evals, b_evals, "eval.csv");
+    assert_eq!(
+        (a.best, a.final_eval, a.updates),
+        (b.best, b.final_eval, b.updates)
+    );
+}

@@ -473,6 +473,29 @@ mod tests {
     }
 
     #[test]
+    fn validation_and_test_seeds_must_be_apart() {
+        let err = TrainConfig::from_ron_str(
+            "(eval: (every_steps: 1000, seed: 5, validation_seed: 5))",
+            "t.ron",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("eval.validation_seed"), "{err}");
+        let err = TrainConfig::from_ron_str("(seed: 9, eval: (validation_seed: 9))", "t.ron")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("eval.seed"), "{err}");
+        // Without periodic evaluations the validation seed is never used.
+        assert!(
+            TrainConfig::from_ron_str(
+                "(eval: (every_steps: 0, seed: 5, validation_seed: 5))",
+                "t.ron"
+            )
+            .is_ok()
+        );
+    }
+
+    #[test]
     fn epsilon_schedules() {
         let mut e = Exploration {
             start: 1.0,
