@@ -57,6 +57,20 @@ pub struct Walk {
     pub station: Option<usize>,
 }
 
+/// The people the built-in models move, with their walking state (never the robot).
+pub type Walkers<'w, 's> = Query<
+    'w,
+    's,
+    (
+        &'static Person,
+        &'static mut Pose2,
+        &'static mut PlanarVelocity,
+        &'static mut PersonRng,
+        &'static mut Walk,
+    ),
+    Without<Robot>,
+>;
+
 /// The clearance grid people plan on (shared, computed once per environment).
 #[derive(Resource, Clone)]
 pub struct PeopleGrid(pub Arc<ClearanceGrid>);
@@ -289,16 +303,7 @@ pub fn place_people(
     map: Res<FloorMap>,
     streams: Res<RngStreams>,
     robot: Query<&Pose2, With<Robot>>,
-    mut people: Query<
-        (
-            &Person,
-            &mut Pose2,
-            &mut PlanarVelocity,
-            &mut PersonRng,
-            &mut Walk,
-        ),
-        Without<Robot>,
-    >,
+    mut people: Walkers,
 ) {
     let cfg = &scenario.0.people;
     let mut avoid: Vec<(Vec2, f64)> = robot
@@ -395,16 +400,7 @@ pub fn random_walk(
     grid: Res<PeopleGrid>,
     clock: Res<SimClock>,
     robot: Query<&Pose2, With<Robot>>,
-    mut people: Query<
-        (
-            &Person,
-            &mut Pose2,
-            &mut PlanarVelocity,
-            &mut PersonRng,
-            &mut Walk,
-        ),
-        Without<Robot>,
-    >,
+    mut people: Walkers,
 ) {
     let cfg = &scenario.0.people;
     let dt = clock.control_period;
@@ -475,16 +471,7 @@ pub fn worker(
     grid: Res<PeopleGrid>,
     clock: Res<SimClock>,
     robot: Query<&Pose2, With<Robot>>,
-    mut people: Query<
-        (
-            &Person,
-            &mut Pose2,
-            &mut PlanarVelocity,
-            &mut PersonRng,
-            &mut Walk,
-        ),
-        Without<Robot>,
-    >,
+    mut people: Walkers,
 ) {
     let cfg = &scenario.0.people;
     let dt = clock.control_period;
