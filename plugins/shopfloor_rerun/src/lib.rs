@@ -33,6 +33,10 @@
 //! recorder.finish()?;
 //! # Ok::<(), anyhow::Error>(())
 //! ```
+//!
+//! Everything here is behind the crate's `sdk` feature (on through the root crate's `rerun`
+//! feature), so a plain `cargo test --workspace` does not build rerun's ~370 crates.
+#![cfg(feature = "sdk")]
 
 use std::path::Path;
 

@@ -1,5 +1,6 @@
 //! A short episode recorded to an `.rrd` file reads back with rerun's own decoder, with the
 //! documented entity paths and timelines, and recording leaves the episode unchanged.
+#![cfg(feature = "sdk")]
 
 use std::collections::{BTreeMap, BTreeSet};
 
