@@ -1,6 +1,6 @@
 //! One Double-DQN update (batch 32) and one batch-1 greedy forward of the paper's Table-1
 //! network with late fusion (image 3×64×64, vector 8, 3 actions: the network of
-//! `/work/shared/bench/torch_ddqn_step.py`), on one thread, in two implementations:
+//! `benches/pytorch/torch_ddqn_step.py`, the PyTorch reference), on one thread, in two implementations:
 //! - `fast`: the matmul formulation on pre-built conv1 patches, fused `LinAct` layers and the
 //!   fused in-place Adam (what training runs);
 //! - `stock`: `candle_nn`-style layers (`conv2d`, `matmul` + `broadcast_add`) and
@@ -10,7 +10,7 @@
 //!
 //! Run: `cargo bench --bench ddqn_update` (one math thread is forced; malloc is tuned as in
 //! training). For the side-by-side figure, run the PyTorch script in the same minute:
-//! `python torch_ddqn_step.py --threads 1`.
+//! `python benches/pytorch/torch_ddqn_step.py --threads 1`.
 
 use candle_core::{Device, Tensor};
 use criterion::{Criterion, criterion_group};

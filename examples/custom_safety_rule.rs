@@ -1,18 +1,19 @@
 //! A new safety rule as a plugin: a speed zone that caps the robot's speed to 0.15 m/s while a
-//! person is within 1.5 m of it. A rule runs in `SimSystems::Arbitrate`, after the policy has
-//! proposed its command and before the drive applies it, and overrides the command through the
-//! robot's `CommandOverride`; it counts its interventions as episode metrics, which `shopfloor
-//! eval` writes to episodes.csv (name them in the experiment's `metrics` to get own columns).
+//! person is within 1.5 m of it, running beside the shipped arbiter (here with the oracle
+//! detector). A rule adds its system to `SafetySystems::Decide` (inside `SimSystems::Arbitrate`,
+//! after the policy has proposed its command and before the drive applies it) and pushes a
+//! request into the robot's `SafetyRequests`; the core combines every rule's request, the most
+//! restrictive (slowest) winning, so the arbiter's stop beats the zone's slow-down. It counts its
+//! interventions as episode metrics, which `shopfloor eval` writes to episodes.csv (name them in
+//! the experiment's `metrics` to get own columns).
 //!
-//! Combined with the safety crate's arbiter, which also writes `CommandOverride`, order the rule
-//! against the arbiter's system set (`.after(...)`): the schedule refuses ambiguous writers.
-//!
-//! Run it with `cargo run --example custom_safety_rule`.
+//! Run it with `cargo run --release --example custom_safety_rule`.
 
-use shopfloor::core::components::{CommandOverride, Person, ProposedCommand, SimClock};
+use shopfloor::core::components::{Person, ProposedCommand, SafetyRequests, SimClock};
 use shopfloor::core::episode::run_episode;
 use shopfloor::core::external::bevy_ecs::prelude::*;
 use shopfloor::core::prelude::*;
+use shopfloor::core::scenario::SafetyMode;
 
 /// The speed zone's settings.
 #[derive(Debug, Clone, Copy)]
@@ -26,23 +27,23 @@ struct SpeedZonePlugin {
 impl Plugin for SpeedZonePlugin {
     fn build(&self, sim: &mut SimBuilder) {
         let rule = *self;
-        sim.add_systems(
-            SimSystems::Arbitrate,
+        sim.add_safety_systems(
+            SafetySystems::Decide,
             move |clock: Res<SimClock>,
                   mut metrics: ResMut<EpisodeMetrics>,
                   people: Query<&Pose2, (With<Person>, Without<Robot>)>,
                   mut robot: Query<
-                (&Pose2, &ProposedCommand, &mut CommandOverride),
+                (&Pose2, &ProposedCommand, &mut SafetyRequests),
                 With<Robot>,
             >| {
-                for (pose, proposed, mut over) in &mut robot {
+                for (pose, proposed, mut requests) in &mut robot {
                     let near = people
                         .iter()
                         .any(|p| (p.position() - pose.position()).norm() < rule.radius);
                     if near && proposed.v.abs() > rule.max_speed {
                         let scale = rule.max_speed / proposed.v.abs();
                         // Keep the curvature: scale both velocities.
-                        over.0 = Some((proposed.v * scale, proposed.w * scale));
+                        requests.push("speed_zone", proposed.v * scale, proposed.w * scale);
                         metrics.add("speed_zone.interventions", 1.0);
                         metrics.add("speed_zone.time_s", clock.control_period);
                     }
@@ -57,19 +58,17 @@ impl Plugin for SpeedZonePlugin {
 }
 
 fn main() {
-    let scenario = Scenario::bundled("factory_people").expect("bundled");
+    let mut scenario = Scenario::bundled("factory_people").expect("bundled");
+    scenario.safety.mode = SafetyMode::Oracle;
     let zone = SpeedZonePlugin {
         radius: 1.5,
         max_speed: 0.15,
     };
     for (label, plugins) in [
+        ("the arbiter alone", shopfloor::default_plugins()),
         (
-            "without the zone",
-            PluginSet::new().with(TruthObservationPlugin),
-        ),
-        (
-            "with the zone",
-            PluginSet::new().with(TruthObservationPlugin).with(zone),
+            "the arbiter and the zone",
+            shopfloor::default_plugins().with(zone),
         ),
     ] {
         let mut env = plugins.build(scenario.clone()).expect("a world");

@@ -518,7 +518,7 @@ fn malformed_experiments_fail_with_their_location() {
     let (e, msg) = load_err(
         "(\n  seeds: Range(start: 0, end: 3),\n  arms: [(name: \"a\", polcy: \"random\")],\n)",
     );
-    assert!(matches!(e, EvalError::Parse { line: 3, .. }), "{msg}");
+    assert!(matches!(&e, EvalError::Parse(p) if p.line == 3), "{msg}");
     assert!(msg.contains("bad.ron:3:") && msg.contains("polcy"), "{msg}");
     let (_, msg) = load_err("(seeds: Range(start: 0, end: 3), arms: [(name: \"a\")]");
     assert!(msg.contains("bad.ron:1:"), "{msg}");

@@ -1,9 +1,11 @@
 //! The safety arbiter through the Env API: with the oracle detector it brakes for a person 1 m
 //! in front of the robot, not for one behind a wall, and not when nobody is near; its metrics
 //! count the intervention and the braking time, and the `detector:` mode refuses a missing or
-//! mismatched checkpoint at build time.
+//! mismatched checkpoint at build time. Several rules at once (the arbiter and plugin rules in
+//! `SafetySystems::Decide`) give the most restrictive command, whatever order they were added in.
 
 use bevy_ecs::prelude::With;
+use shopfloor::core::components::SafetyRequests;
 use shopfloor::core::geometry::Vec2;
 use shopfloor::core::people::Person;
 use shopfloor::core::physics::Physics;
@@ -158,4 +160,97 @@ fn the_arbiter_needs_the_camera() {
         .add_plugin(shopfloor_safety::SafetyPlugin);
     let err = b.build().err().expect("the build must fail").to_string();
     assert!(err.contains("sensors.camera.enabled"), "{err}");
+}
+
+/// A plugin rule that always requests `(v, w)`.
+struct FixedRule {
+    name: &'static str,
+    v: f64,
+    w: f64,
+}
+
+impl Plugin for FixedRule {
+    fn build(&self, sim: &mut SimBuilder) {
+        let (name, v, w) = (self.name, self.v, self.w);
+        sim.add_safety_systems(
+            SafetySystems::Decide,
+            move |mut q: bevy_ecs::prelude::Query<&mut SafetyRequests, With<Robot>>| {
+                for mut r in &mut q {
+                    r.push(name, v, w);
+                }
+            },
+        );
+    }
+}
+
+fn drive_command(env: &mut Env) -> DriveCommand {
+    let world = env.world_mut();
+    let mut q = world.query_filtered::<&DriveCommand, With<Robot>>();
+    *q.single(world).unwrap()
+}
+
+fn env_with_rules(mode: SafetyMode, rules: Vec<FixedRule>) -> Env {
+    let mut b = SimBuilder::new(scenario(false, mode));
+    b.add_plugin(SensorsPlugin)
+        .add_plugin(shopfloor_safety::SafetyPlugin);
+    for r in rules {
+        b.add_plugin(r);
+    }
+    b.build()
+        .expect("rules in SafetySystems::Decide build beside the arbiter without ambiguity")
+}
+
+#[test]
+fn several_rules_give_the_most_restrictive_command_in_any_order() {
+    let slow = || FixedRule {
+        name: "slow",
+        v: 0.1,
+        w: 0.2,
+    };
+    let turn = || FixedRule {
+        name: "turn",
+        v: -0.3,
+        w: 0.0,
+    };
+    for rules in [vec![slow(), turn()], vec![turn(), slow()]] {
+        let mut env = env_with_rules(SafetyMode::Off, rules);
+        env.reset(Some(0));
+        env.step(0).unwrap();
+        let cmd = drive_command(&mut env);
+        assert!(cmd.overridden);
+        assert_eq!((cmd.v, cmd.w), (0.1, 0.2), "the slowest request wins");
+    }
+}
+
+#[test]
+fn the_arbiters_stop_wins_over_a_plugin_rules_slow_down() {
+    let slow = FixedRule {
+        name: "slow",
+        v: 0.1,
+        w: 0.2,
+    };
+    let mut env = env_with_rules(SafetyMode::Oracle, vec![slow]);
+    env.reset(Some(0));
+    place_person(&mut env, (6.0, 3.0));
+    env.step(0).unwrap();
+    let cmd = drive_command(&mut env);
+    assert_eq!(
+        (cmd.v, cmd.w),
+        (0.1, 0.2),
+        "nobody near: only the plugin rule asks"
+    );
+    place_person(&mut env, (3.0, 3.0));
+    env.step(0).unwrap();
+    let cmd = drive_command(&mut env);
+    assert_eq!(
+        (cmd.v, cmd.w),
+        (0.0, 0.0),
+        "the arbiter's stop is more restrictive"
+    );
+    let world = env.world_mut();
+    let mut q = world.query_filtered::<&SafetyRequests, With<Robot>>();
+    assert!(
+        q.single(world).unwrap().0.is_empty(),
+        "requests are cleared once combined"
+    );
 }

@@ -65,7 +65,7 @@ pub struct ProposedCommand {
     pub w: f64,
 }
 
-/// The final command after arbitration (written in `SimSystems::Arbitrate`).
+/// The final command after arbitration (written in `SimSystems::Actuate`).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Component)]
 pub struct DriveCommand {
     /// Linear velocity, m/s.
@@ -76,10 +76,53 @@ pub struct DriveCommand {
     pub overridden: bool,
 }
 
-/// A command an arbiter imposes this tick instead of the proposed one (written in
-/// `SimSystems::Arbitrate`, consumed in `SimSystems::Actuate`).
+/// A command imposed this tick instead of the proposed one: the most restrictive of the
+/// safety rules' [`SafetyRequests`] (written in `SafetySystems::Override`, consumed in
+/// `SimSystems::Actuate`).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Component)]
 pub struct CommandOverride(pub Option<(f64, f64)>);
+
+/// One safety rule's wish for this tick: drive `(v, w)` instead of the proposed command.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SafetyRequest {
+    /// The rule's name (for logs and tests).
+    pub rule: String,
+    /// Linear velocity, m/s.
+    pub v: f64,
+    /// Angular velocity, rad/s.
+    pub w: f64,
+}
+
+/// The safety rules' requests of this tick, on the robot. Rules push in
+/// `SafetySystems::Decide`; the core combines them in `SafetySystems::Override` and clears the
+/// list.
+#[derive(Debug, Clone, Default, PartialEq, Component)]
+pub struct SafetyRequests(pub Vec<SafetyRequest>);
+
+impl SafetyRequests {
+    /// Adds a rule's request.
+    pub fn push(&mut self, rule: impl Into<String>, v: f64, w: f64) {
+        self.0.push(SafetyRequest {
+            rule: rule.into(),
+            v,
+            w,
+        });
+    }
+
+    /// The most restrictive request: the slowest, by `|v|`, then `|w|` (a stop wins over
+    /// everything), then by `v`, `w` and the rule's name, so the choice never depends on the
+    /// order the rules ran in. `None` without requests.
+    pub fn most_restrictive(&self) -> Option<&SafetyRequest> {
+        self.0.iter().min_by(|a, b| {
+            a.v.abs()
+                .total_cmp(&b.v.abs())
+                .then(a.w.abs().total_cmp(&b.w.abs()))
+                .then(a.v.total_cmp(&b.v))
+                .then(a.w.total_cmp(&b.w))
+                .then(a.rule.cmp(&b.rule))
+        })
+    }
+}
 
 /// Robot poses over the current tick: the pose before it and after each physics sub-step.
 /// The mission reads it to find gate crossings exactly.
@@ -253,5 +296,32 @@ impl EpisodeMetrics {
         if value < *e {
             *e = value;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_most_restrictive_request_does_not_depend_on_order() {
+        let reqs = [
+            ("a", 0.2, 0.1),
+            ("b", -0.2, 0.0),
+            ("c", 0.0, 0.5),
+            ("d", 0.0, -0.1),
+        ];
+        let mut forward = SafetyRequests::default();
+        let mut backward = SafetyRequests::default();
+        for r in reqs {
+            forward.push(r.0, r.1, r.2);
+        }
+        for r in reqs.iter().rev() {
+            backward.push(r.0, r.1, r.2);
+        }
+        let f = forward.most_restrictive().unwrap();
+        assert_eq!(f, backward.most_restrictive().unwrap());
+        assert_eq!((f.rule.as_str(), f.v, f.w), ("d", 0.0, -0.1));
+        assert!(SafetyRequests::default().most_restrictive().is_none());
     }
 }

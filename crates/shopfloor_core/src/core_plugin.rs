@@ -12,16 +12,18 @@ use crate::mission::{MissionState, mission_system};
 use crate::physics::{Physics, physics_step};
 use crate::rng::RngStreams;
 use crate::scenario::{Scenario, Start};
-use crate::schedule::{Plugin, ResetSystems, SimBuilder, SimSystems};
+use crate::schedule::{Plugin, ResetSystems, SafetySystems, SimBuilder, SimSystems};
 
 /// Resources, entities and systems every environment has. Added by [`SimBuilder::new`].
 ///
 /// Tick systems:
 /// 1. [`SimSystems::Decide`]: the Env API's action becomes the robot's `ProposedCommand`.
-/// 2. [`SimSystems::Actuate`]: the proposal, or an arbiter's `CommandOverride`, becomes `DriveCommand`.
-/// 3. [`SimSystems::Physics`]: the physics step, [`physics_step`].
-/// 4. [`SimSystems::Mission`]: gates, reward and the episode's end, [`mission_system`].
-/// 5. [`SimSystems::Record`]: collision messages are rotated (after the safety and social
+/// 2. [`SafetySystems::Override`]: the most restrictive of the safety rules' requests becomes
+///    the robot's `CommandOverride`.
+/// 3. [`SimSystems::Actuate`]: the proposal, or the `CommandOverride`, becomes `DriveCommand`.
+/// 4. [`SimSystems::Physics`]: the physics step, [`physics_step`].
+/// 5. [`SimSystems::Mission`]: gates, reward and the episode's end, [`mission_system`].
+/// 6. [`SimSystems::Record`]: collision messages are rotated (after the safety and social
 ///    metrics of [`SocialMetricsPlugin`](crate::social::SocialMetricsPlugin) read them).
 ///
 /// It also adds the [`PeoplePlugin`](crate::people::PeoplePlugin) and the
@@ -74,6 +76,7 @@ impl Plugin for CorePlugin {
             Wheels::default(),
             ProposedCommand::default(),
             CommandOverride::default(),
+            SafetyRequests::default(),
             DriveCommand::default(),
             TickPath::default(),
         ));
@@ -83,6 +86,7 @@ impl Plugin for CorePlugin {
             .add_reset_systems(ResetSystems::Spawn, spawn_robot)
             .add_reset_systems(ResetSystems::Init, (sync_physics, init_mission).chain())
             .add_systems(SimSystems::Decide, apply_pending_action)
+            .add_safety_systems(SafetySystems::Override, combine_safety_requests)
             .add_systems(SimSystems::Actuate, commit_command)
             .add_systems(SimSystems::Physics, physics_step)
             .add_systems(SimSystems::Mission, mission_system)
@@ -167,6 +171,7 @@ fn clear_episode(
             &mut Wheels,
             &mut ProposedCommand,
             &mut CommandOverride,
+            &mut SafetyRequests,
             &mut DriveCommand,
             &mut TickPath,
         ),
@@ -175,11 +180,12 @@ fn clear_episode(
 ) {
     *metrics = EpisodeMetrics::default();
     messages.clear();
-    for (mut v, mut w, mut p, mut o, mut c, mut path) in &mut robot {
+    for (mut v, mut w, mut p, mut o, mut r, mut c, mut path) in &mut robot {
         *v = BodyVelocity::default();
         *w = Wheels::default();
         *p = ProposedCommand::default();
         *o = CommandOverride::default();
+        r.0.clear();
         *c = DriveCommand::default();
         path.poses.clear();
     }
@@ -239,6 +245,17 @@ fn apply_pending_action(
             v: spec.v,
             w: spec.w,
         };
+    }
+}
+
+fn combine_safety_requests(
+    mut robot: Query<(&mut SafetyRequests, &mut CommandOverride), With<Robot>>,
+) {
+    for (mut requests, mut over) in &mut robot {
+        if let Some(r) = requests.most_restrictive() {
+            over.0 = Some((r.v, r.w));
+        }
+        requests.0.clear();
     }
 }
 

@@ -37,6 +37,7 @@ pub mod physics;
 pub mod planning;
 pub mod policy;
 pub mod rng;
+pub mod ron_file;
 pub mod scenario;
 pub mod schedule;
 pub mod social;
@@ -45,7 +46,7 @@ pub mod spaces;
 pub use core_plugin::{CorePlugin, sample_start};
 pub use env::{Env, EnvError, Info, Step, Truth};
 pub use observation::{Observation, ObservationLayout, TruthObservationPlugin};
-pub use schedule::{Plugin, PluginSet, ResetSystems, SimBuilder, SimSystems};
+pub use schedule::{Plugin, PluginSet, ResetSystems, SafetySystems, SimBuilder, SimSystems};
 
 /// The shopfloor version, recorded in replay keys and checkpoints.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
@@ -66,6 +67,8 @@ pub mod prelude {
     pub use crate::policy::{Policy, PolicyContext, RandomPolicy, ScriptedPolicy};
     pub use crate::rng::RngStreams;
     pub use crate::scenario::Scenario;
-    pub use crate::schedule::{Plugin, PluginSet, ResetSystems, SimBuilder, SimSystems};
+    pub use crate::schedule::{
+        Plugin, PluginSet, ResetSystems, SafetySystems, SimBuilder, SimSystems,
+    };
     pub use crate::spaces::{Space, Value};
 }

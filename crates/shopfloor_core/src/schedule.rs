@@ -5,8 +5,12 @@
 //!
 //! 1. [`SimSystems::Decide`]: a policy writes the robot's `ProposedCommand` (the Env API writes
 //!    it from the action it was given).
-//! 2. [`SimSystems::Arbitrate`]: the safety arbiter may override it; the result is `DriveCommand`.
-//! 3. [`SimSystems::Actuate`]: actuator models (the diff-drive limits live in the physics step).
+//! 2. [`SimSystems::Arbitrate`]: safety rules may override it, in the [`SafetySystems`] sets
+//!    `Detect`, `Decide`, `Override`: each rule's request lands in the robot's
+//!    [`SafetyRequests`](crate::components::SafetyRequests), the most restrictive one becomes its
+//!    `CommandOverride`.
+//! 3. [`SimSystems::Actuate`]: the proposal or the override is committed as `DriveCommand`
+//!    (the diff-drive's wheel limits are applied in the physics step).
 //! 4. [`SimSystems::Move`]: pedestrian models choose people's velocities.
 //! 5. [`SimSystems::Physics`]: rapier sub-steps, poses, contacts become `Collision` messages.
 //! 6. [`SimSystems::Mission`]: gate crossings, reward, termination and truncation.
@@ -33,9 +37,9 @@ use crate::scenario::Scenario;
 pub enum SimSystems {
     /// A policy proposes a command.
     Decide,
-    /// The safety arbiter may override it.
+    /// Safety rules may override it ([`SafetySystems`], in order).
     Arbitrate,
-    /// Actuator models.
+    /// The final command is committed (`DriveCommand`).
     Actuate,
     /// Pedestrian models set people's velocities.
     Move,
@@ -61,6 +65,28 @@ impl SimSystems {
         SimSystems::Perceive,
         SimSystems::Record,
     ];
+}
+
+/// The phases of safety inside [`SimSystems::Arbitrate`], in order.
+///
+/// 1. `Detect`: perception for the rules (a person detector's probability, an estimate of where
+///    people are).
+/// 2. `Decide`: each rule reads the proposal and the perception and, if it wants to, pushes a
+///    [`SafetyRequest`](crate::components::SafetyRequest) into the robot's
+///    [`SafetyRequests`](crate::components::SafetyRequests). Rules in this set may run in any
+///    order: they do not see each other's requests, and the combination does not depend on
+///    their order.
+/// 3. `Override`: the core combines the requests, the most restrictive winning (see
+///    [`SafetyRequests::most_restrictive`](crate::components::SafetyRequests::most_restrictive)),
+///    into the robot's `CommandOverride`, which `SimSystems::Actuate` applies.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SafetySystems {
+    /// Perception that rules read.
+    Detect,
+    /// Rules push their requests.
+    Decide,
+    /// The requests are combined into the override.
+    Override,
 }
 
 /// The phases of an episode reset, in order.
@@ -136,6 +162,18 @@ impl SimBuilder {
             )
                 .chain(),
         );
+        tick.configure_sets(
+            (
+                SafetySystems::Detect,
+                SafetySystems::Decide,
+                SafetySystems::Override,
+            )
+                .chain()
+                .in_set(SimSystems::Arbitrate),
+        );
+        // Rules only push requests whose combination is order-independent, so they need no
+        // order among themselves.
+        tick.configure_sets(SafetySystems::Decide.ambiguous_with(SafetySystems::Decide));
         let mut reset = new_schedule(ResetSchedule);
         reset.configure_sets(
             (
@@ -193,6 +231,17 @@ impl SimBuilder {
     pub fn add_systems<M>(
         &mut self,
         set: SimSystems,
+        systems: impl IntoScheduleConfigs<ScheduleSystem, M>,
+    ) -> &mut Self {
+        self.tick.add_systems(systems.in_set(set));
+        self
+    }
+
+    /// Adds systems to a safety phase (inside `SimSystems::Arbitrate`): a safety rule adds its
+    /// decision system to `SafetySystems::Decide`.
+    pub fn add_safety_systems<M>(
+        &mut self,
+        set: SafetySystems,
         systems: impl IntoScheduleConfigs<ScheduleSystem, M>,
     ) -> &mut Self {
         self.tick.add_systems(systems.in_set(set));

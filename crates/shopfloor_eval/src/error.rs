@@ -17,17 +17,8 @@ pub enum EvalError {
         source: std::io::Error,
     },
     /// RON syntax or schema error in an experiment file (typo, wrong type, missing field).
-    #[error("{origin}:{line}:{col}: {message}")]
-    Parse {
-        /// The experiment file.
-        origin: String,
-        /// 1-based line.
-        line: usize,
-        /// 1-based column.
-        col: usize,
-        /// The parser's message, naming the field where it can.
-        message: String,
-    },
+    #[error(transparent)]
+    Parse(#[from] shopfloor_core::ron_file::RonParseError),
     /// The experiment parsed but cannot run: names the field, e.g. `arms[1].policy`.
     #[error("{origin}: {field}: {message}")]
     Invalid {
@@ -78,7 +69,7 @@ impl EvalError {
     /// to a run that failed.
     pub fn is_bad_input(&self) -> bool {
         match self {
-            EvalError::Parse { .. }
+            EvalError::Parse(_)
             | EvalError::Invalid { .. }
             | EvalError::Results { .. }
             | EvalError::Key { .. } => true,

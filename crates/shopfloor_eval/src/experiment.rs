@@ -32,10 +32,10 @@ use shopfloor_core::{Env, PluginSet};
 use crate::error::EvalError;
 use crate::key::valid_arm_name;
 use crate::manifest::Manifest;
-use crate::overrides::apply_overrides;
 use crate::plan::{ArmPlan, Plan, PlotSettings};
 use crate::policies::{PolicyFactory, PolicyRequest, PolicyResolver, resolve_path};
 use crate::results::{DEFAULT_METRICS, FIXED_COLUMNS};
+use shopfloor_core::scenario::overrides::{OverrideError, apply_ron_overrides};
 
 /// Seeds of an experiment or arm.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -205,15 +205,8 @@ impl Prepared {
 
 /// Parses an experiment file's text; `origin` names it in errors.
 pub fn parse_experiment(text: &str, origin: &str) -> Result<ExperimentFile, EvalError> {
-    ron::Options::default()
-        .with_default_extension(Extensions::IMPLICIT_SOME)
-        .from_str(text)
-        .map_err(|e| EvalError::Parse {
-            origin: origin.to_string(),
-            line: e.span.start.line,
-            col: e.span.start.col,
-            message: e.code.to_string(),
-        })
+    let options = ron::Options::default().with_default_extension(Extensions::IMPLICIT_SOME);
+    Ok(shopfloor_core::ron_file::parse_ron(&options, text, origin)?)
 }
 
 fn sha256_file(path: &Path) -> Result<String, String> {
@@ -391,8 +384,12 @@ pub fn prepare(
             .iter()
             .map(|(k, v)| (k.clone(), v.get_ron().trim().to_string()))
             .collect();
-        let mut scenario = apply_overrides(&base, &overrides)
-            .map_err(|e| invalid(&format!(".overrides.\"{}\"", e.path), e.message))?;
+        let mut scenario = apply_ron_overrides(&base, &overrides).map_err(|e| match e {
+            OverrideError::Path { path, message } => {
+                invalid(&format!(".overrides.\"{path}\""), message)
+            }
+            other => invalid(".overrides", other.to_string()),
+        })?;
         let mode = match &a.safety {
             SafetySetting::Scenario => None,
             SafetySetting::Off => Some(SafetyMode::Off),

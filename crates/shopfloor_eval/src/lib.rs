@@ -5,7 +5,8 @@
 //! cluster.
 //!
 //! - [`experiment`]: experiment files (`experiments/*.ron`), checked arm by arm before anything runs;
-//! - [`overrides`]: scenario fields overridden by path (`people.count`, `sensors.gps.noise_std`);
+//! - overrides of scenario fields by path (`people.count`, `sensors.gps.noise_std`) come from
+//!   `shopfloor_core::scenario::overrides` (its RON front end);
 //! - [`plan`]: the canonical episode order, units (lanes stepped in lockstep) and shards;
 //! - [`policies`]: policy factories, resolvers and the [`BatchPolicy`] hook for batched inference;
 //! - [`batch`]: the parallel run streaming `episodes.csv` in plan order, with `--resume`;
@@ -38,7 +39,6 @@ pub mod experiment;
 pub mod key;
 pub mod manifest;
 pub mod merge;
-pub mod overrides;
 pub mod plan;
 pub mod policies;
 pub mod replay;

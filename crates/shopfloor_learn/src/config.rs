@@ -14,6 +14,7 @@
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
+use shopfloor_core::ron_file::parse_ron;
 
 use crate::net::NetworkConfig;
 
@@ -274,17 +275,8 @@ pub enum ConfigError {
         source: std::io::Error,
     },
     /// RON syntax or schema error.
-    #[error("{origin}:{line}:{col}: {message}")]
-    Parse {
-        /// File path or name.
-        origin: String,
-        /// 1-based line.
-        line: usize,
-        /// 1-based column.
-        col: usize,
-        /// The parser's message.
-        message: String,
-    },
+    #[error(transparent)]
+    Parse(#[from] shopfloor_core::ron_file::RonParseError),
     /// Values out of range.
     #[error("{origin}: invalid training config:\n{}", issues.iter().map(|i| format!("  - {i}")).collect::<Vec<_>>().join("\n"))]
     Invalid {
@@ -298,15 +290,7 @@ pub enum ConfigError {
 impl TrainConfig {
     /// Parses and validates RON text; `origin` names it in errors.
     pub fn from_ron_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let cfg: TrainConfig =
-            ron::Options::default()
-                .from_str(text)
-                .map_err(|e| ConfigError::Parse {
-                    origin: origin.to_string(),
-                    line: e.span.start.line,
-                    col: e.span.start.col,
-                    message: e.code.to_string(),
-                })?;
+        let cfg: TrainConfig = parse_ron(&ron::Options::default(), text, origin)?;
         cfg.validated(origin)
     }
 

@@ -77,14 +77,7 @@ impl Experiment {
     /// Parses and validates experiment text.
     pub fn from_ron_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
         let e: Experiment =
-            ron::Options::default()
-                .from_str(text)
-                .map_err(|e| ConfigError::Parse {
-                    origin: origin.to_string(),
-                    line: e.span.start.line,
-                    col: e.span.start.col,
-                    message: e.code.to_string(),
-                })?;
+            shopfloor_core::ron_file::parse_ron(&ron::Options::default(), text, origin)?;
         let mut issues: Vec<String> = e
             .train
             .issues()

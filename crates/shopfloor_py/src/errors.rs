@@ -13,7 +13,7 @@ use shopfloor_core::scenario::ScenarioError as CoreScenarioError;
 use shopfloor_eval::EvalError;
 use shopfloor_learn::CheckpointError as LearnCheckpointError;
 
-use crate::overrides::OverrideError;
+use shopfloor_core::scenario::overrides::OverrideError;
 
 create_exception!(
     _native,

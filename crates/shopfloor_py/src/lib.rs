@@ -3,7 +3,8 @@
 //! The native module `shopfloor._native` behind the `shopfloor` Python package (`python/`):
 //! [`env::PyEnv`] (one Rust `Env`), [`vector::PyVecEnv`] (many, stepped in parallel),
 //! [`policies::PyPolicy`] (scripted, random, checkpoints), [`evaluate::evaluate`] (experiment
-//! files), scenario [`overrides`], and the conversions to NumPy arrays and dicts. The Gymnasium classes, the
+//! files), scenario overrides (the JSON front end of
+//! `shopfloor_core::scenario::overrides`), and the conversions to NumPy arrays and dicts. The Gymnasium classes, the
 //! registration and the spaces are Python code in `python/shopfloor/` on top of this module.
 //!
 //! Build the wheel with `maturin build --release -m python/pyproject.toml` (see
@@ -14,7 +15,6 @@ pub mod convert;
 pub mod env;
 pub mod errors;
 pub mod evaluate;
-pub mod overrides;
 pub mod policies;
 pub mod vector;
 pub mod world;

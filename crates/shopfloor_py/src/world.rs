@@ -7,7 +7,7 @@ use shopfloor_core::Env;
 use shopfloor_core::scenario::Scenario;
 
 use crate::errors::{override_error, scenario_error};
-use crate::overrides;
+use shopfloor_core::scenario::overrides::apply_json_overrides;
 
 /// Loads `name_or_path` and applies `overrides` (JSON text of a mapping), if any.
 pub fn load_scenario(name_or_path: &str, overrides: Option<&str>) -> Result<Scenario, PyErr> {
@@ -17,7 +17,7 @@ pub fn load_scenario(name_or_path: &str, overrides: Option<&str>) -> Result<Scen
     };
     let value: serde_json::Value = serde_json::from_str(text)
         .map_err(|e| PyValueError::new_err(format!("overrides are not valid JSON: {e}")))?;
-    overrides::apply(&base, &value, name_or_path).map_err(|e| override_error(&e))
+    apply_json_overrides(&base, &value, name_or_path).map_err(|e| override_error(&e))
 }
 
 /// Builds the standard-plugin environment of a scenario; `origin` names it in errors.

@@ -1,7 +1,9 @@
 //! The safety arbiter: after the policy has proposed a command (`SimSystems::Decide`), it asks
 //! the scenario's detector for the probability that a person is near in the current camera
-//! frame (the one the policy saw) and, while braking, replaces the command by a stop
-//! (`CommandOverride(Some((0, 0)))`, applied by the core in `SimSystems::Actuate`).
+//! frame (the one the policy saw; `SafetySystems::Detect`) and, while braking, requests a stop
+//! (a `SafetyRequest` of `(0, 0)` named `brake`, `SafetySystems::Decide`). The core combines it
+//! with any other rule's request, the most restrictive winning (a stop always wins), into the
+//! robot's `CommandOverride`, applied in `SimSystems::Actuate`.
 //!
 //! **Brake and release.** Not braking, it starts to brake when the probability is above
 //! `safety.threshold` (default 0.5); braking, it releases when the probability falls below
@@ -24,9 +26,9 @@
 //! passed) is treated as probability 1: the arbiter fails safe.
 
 use bevy_ecs::prelude::*;
-use shopfloor_core::components::{CommandOverride, EpisodeMetrics, Robot, SimClock};
+use shopfloor_core::components::{EpisodeMetrics, Robot, SafetyRequests, SimClock};
 use shopfloor_core::scenario::{SafetyConfig, SafetyMode};
-use shopfloor_core::schedule::{Plugin, ResetSystems, SimBuilder, SimSystems};
+use shopfloor_core::schedule::{Plugin, ResetSystems, SafetySystems, SimBuilder};
 use shopfloor_sensors::CameraFrame;
 
 use crate::detector::{CnnDetector, Detector, OracleDetector, person_near};
@@ -178,7 +180,8 @@ impl Plugin for SafetyPlugin {
             failed: false,
         })
         .add_reset_systems(ResetSystems::Init, reset_safety)
-        .add_systems(SimSystems::Arbitrate, arbitrate);
+        .add_safety_systems(SafetySystems::Detect, detect)
+        .add_safety_systems(SafetySystems::Decide, brake);
     }
 }
 
@@ -208,14 +211,15 @@ fn bump(metrics: &mut EpisodeMetrics, name: &str, by: f64) {
     }
 }
 
-/// `SimSystems::Arbitrate`: detector, brake decision, override and metrics.
-fn arbitrate(
+/// The name of the arbiter's requests in [`SafetyRequests`].
+pub const BRAKE_RULE: &str = "brake";
+
+/// `SafetySystems::Detect`: the detector's probability and the oracle's answer for this frame.
+fn detect(
     mut rt: ResMut<SafetyRuntime>,
-    clock: Res<SimClock>,
-    mut metrics: ResMut<EpisodeMetrics>,
-    mut q: Query<(&CameraFrame, &mut CommandOverride, &mut SafetyState), With<Robot>>,
+    mut q: Query<(&CameraFrame, &mut SafetyState), With<Robot>>,
 ) {
-    for (frame, mut over, mut state) in &mut q {
+    for (frame, mut state) in &mut q {
         let p = match rt.detector.probability(frame) {
             Ok(p) => p,
             Err(e) => {
@@ -226,15 +230,28 @@ fn arbitrate(
                 1.0
             }
         };
-        let near = person_near(frame, rt.near_distance);
+        state.probability = p;
+        state.person_near = person_near(frame, rt.near_distance);
+    }
+}
+
+/// `SafetySystems::Decide`: the brake decision, its request and the metrics.
+fn brake(
+    mut rt: ResMut<SafetyRuntime>,
+    clock: Res<SimClock>,
+    mut metrics: ResMut<EpisodeMetrics>,
+    mut q: Query<(&mut SafetyRequests, &mut SafetyState), With<Robot>>,
+) {
+    for (mut requests, mut state) in &mut q {
+        let p = state.probability;
         let d = rt.arbiter.update(p);
         if d.brake {
-            over.0 = Some((0.0, 0.0));
+            requests.push(BRAKE_RULE, 0.0, 0.0);
             bump(&mut metrics, metrics::BRAKING_TIME, clock.control_period);
         }
         if d.onset {
             bump(&mut metrics, metrics::INTERVENTIONS, 1.0);
-            if !near {
+            if !state.person_near {
                 bump(&mut metrics, metrics::FALSE_BRAKES, 1.0);
             }
         }
@@ -246,11 +263,7 @@ fn arbitrate(
         if f64::from(p) > pmax {
             metrics.set(metrics::PROBABILITY_MAX, f64::from(p));
         }
-        *state = SafetyState {
-            probability: p,
-            braking: d.brake,
-            person_near: near,
-        };
+        state.braking = d.brake;
     }
 }
 

@@ -39,6 +39,6 @@ pub mod input;
 pub mod model;
 pub mod train;
 
-pub use arbiter::{Arbiter, SafetyPlugin, SafetyState};
+pub use arbiter::{Arbiter, BRAKE_RULE, SafetyPlugin, SafetyState};
 pub use detector::{CnnDetector, Detector, OracleDetector};
 pub use error::SafetyError;

@@ -8,6 +8,7 @@
 //! ```
 
 mod observation;
+pub mod overrides;
 mod people;
 mod safety;
 mod schema;
@@ -68,17 +69,8 @@ pub enum ScenarioError {
         source: std::io::Error,
     },
     /// RON syntax or schema error (typo, wrong type, missing field).
-    #[error("{origin}:{line}:{col}: {message}")]
-    Parse {
-        /// File path or bundled name.
-        origin: String,
-        /// 1-based line.
-        line: usize,
-        /// 1-based column.
-        col: usize,
-        /// The parser's message, naming the field where it can.
-        message: String,
-    },
+    #[error(transparent)]
+    Parse(#[from] crate::ron_file::RonParseError),
     /// The file parsed but describes an impossible world.
     #[error("{origin}: invalid scenario:\n{}", issues.iter().map(|i| format!("  - {i}")).collect::<Vec<_>>().join("\n"))]
     Invalid {
@@ -104,14 +96,7 @@ impl Scenario {
     /// Parses and validates scenario text; `origin` names it in errors.
     pub fn from_ron_str(text: &str, origin: &str) -> Result<Self, ScenarioError> {
         let scenario: Scenario =
-            ron::Options::default()
-                .from_str(text)
-                .map_err(|e| ScenarioError::Parse {
-                    origin: origin.to_string(),
-                    line: e.span.start.line,
-                    col: e.span.start.col,
-                    message: e.code.to_string(),
-                })?;
+            crate::ron_file::parse_ron(&ron::Options::default(), text, origin)?;
         let issues = validate(&scenario);
         if issues.is_empty() {
             Ok(scenario)

@@ -96,12 +96,28 @@ fn describe(kind: SolidKind) -> String {
     }
 }
 
+const BIG: f64 = 10_000.0;
+
 /// Checks a parsed scenario; an empty list means it is valid.
 pub fn validate(s: &Scenario) -> Vec<Issue> {
     let mut c = Checker { issues: Vec::new() };
-    const BIG: f64 = 10_000.0;
+    // Sizes first, so the geometric checks at the end see sane numbers.
+    let mut geometry_ok = static_geometry(&mut c, s);
+    let robot_ok = robot_body(&mut c, s);
+    geometry_ok &= gates(&mut c, s);
+    reward_and_timing(&mut c, s);
+    actions(&mut c, s, robot_ok);
+    validate_sensors(&mut c, s);
+    validate_people(&mut c, s);
+    validate_safety(&mut c, s);
+    if geometry_ok && robot_ok {
+        placement(&mut c, s);
+    }
+    c.issues
+}
 
-    // Floor and static geometry: sizes first, so later geometric checks see sane numbers.
+/// Floor, walls and obstacles: finite, positive sizes. True when all are usable.
+fn static_geometry(c: &mut Checker, s: &Scenario) -> bool {
     let floor_ok = c.positive("floor.size.0", s.floor.size.0, BIG)
         & c.positive("floor.size.1", s.floor.size.1, BIG);
     if let Some(p) = &s.floor.perimeter {
@@ -143,8 +159,11 @@ pub fn validate(s: &Scenario) -> Vec<Issue> {
             }
         }
     }
+    geometry_ok
+}
 
-    // Robot body.
+/// The robot's body and drive. True when its sizes are usable.
+fn robot_body(c: &mut Checker, s: &Scenario) -> bool {
     let r = &s.robot;
     let robot_ok = c.positive("robot.wheel_radius", r.wheel_radius, 5.0)
         & c.positive("robot.axle_length", r.axle_length, 10.0)
@@ -157,14 +176,18 @@ pub fn validate(s: &Scenario) -> Vec<Issue> {
     if let Some(a) = r.max_angular_accel {
         c.positive("robot.max_angular_accel", a, 1000.0);
     }
+    robot_ok
+}
 
-    // Gates.
+/// The gate list and each gate's numbers. True when the posts are usable.
+fn gates(c: &mut Checker, s: &Scenario) -> bool {
     if s.gates.is_empty() {
         c.push(
             "gates",
             "the gate list is empty: a mission needs at least one gate",
         );
     }
+    let mut geometry_ok = true;
     for (i, g) in s.gates.iter().enumerate() {
         let f = format!("gates[{i}]");
         geometry_ok &= c.point(&format!("{f}.posts.0"), g.posts.0);
@@ -176,8 +199,11 @@ pub fn validate(s: &Scenario) -> Vec<Issue> {
         }
     }
     c.positive("mission.miss_margin", s.mission.miss_margin, BIG);
+    geometry_ok
+}
 
-    // Reward scales: any finite value.
+/// Reward scales (any finite value) and timing.
+fn reward_and_timing(c: &mut Checker, s: &Scenario) {
     let rw = &s.reward;
     for (name, v) in [
         ("progress_scale", rw.progress_scale),
@@ -189,8 +215,6 @@ pub fn validate(s: &Scenario) -> Vec<Issue> {
     ] {
         c.finite(&format!("reward.{name}"), v);
     }
-
-    // Timing.
     c.range("timing.control_period", s.timing.control_period, 1e-4, 10.0);
     if s.timing.control_period <= 0.0 {
         c.push("timing.control_period", "must be positive");
@@ -210,8 +234,11 @@ pub fn validate(s: &Scenario) -> Vec<Issue> {
             "0 is out of range: allowed [1, 4294967295]",
         );
     }
+}
 
-    // Actions must be reachable by the wheels.
+/// The action table: not empty, and every action reachable by the wheels.
+fn actions(c: &mut Checker, s: &Scenario, robot_ok: bool) {
+    let r = &s.robot;
     if s.actions.is_empty() {
         c.push(
             "actions",
@@ -235,17 +262,29 @@ pub fn validate(s: &Scenario) -> Vec<Issue> {
             }
         }
     }
+}
 
-    validate_sensors(&mut c, s);
-    validate_people(&mut c, s);
-    validate_safety(&mut c, s);
-
-    if !geometry_ok || !robot_ok {
-        return c.issues;
-    }
-
-    // Geometric consistency, on the derived floor map.
+/// Geometric consistency on the derived floor map: posts, the start and people's spawn regions
+/// must lie in free space.
+fn placement(c: &mut Checker, s: &Scenario) {
     let map = FloorMap::from_scenario(s);
+    gate_posts(c, s, &map);
+    robot_start(c, s, &map);
+    for (i, region) in s.people.spawn_regions.iter().enumerate() {
+        let f = format!("people.spawn_regions[{i}]");
+        if c.point(&format!("{f}.min"), region.min) & c.point(&format!("{f}.max"), region.max) {
+            if region.min.0 > region.max.0 || region.min.1 > region.max.1 {
+                c.push(&f, "region is reversed: min must be <= max on both axes");
+            } else if free_fraction(&map, v2(region.min), v2(region.max), s.people.radius) == 0.0 {
+                c.push(&f, "spawn region has no free space for a person");
+            }
+        }
+    }
+}
+
+/// Posts on the floor, outside every other solid, and openings wider than the robot.
+fn gate_posts(c: &mut Checker, s: &Scenario, map: &FloorMap) {
+    let r = &s.robot;
     let size = map.size;
     let inside = |p: Vec2| p.x >= 0.0 && p.y >= 0.0 && p.x <= size.x && p.y <= size.y;
     for (i, g) in s.gates.iter().enumerate() {
@@ -290,7 +329,11 @@ pub fn validate(s: &Scenario) -> Vec<Issue> {
             );
         }
     }
+}
 
+/// The robot's start pose or region must leave room for its footprint.
+fn robot_start(c: &mut Checker, s: &Scenario, map: &FloorMap) {
+    let r = &s.robot;
     match &r.start {
         Start::Pose {
             position,
@@ -329,7 +372,7 @@ pub fn validate(s: &Scenario) -> Vec<Issue> {
                         "robot.start",
                         "region is reversed: min must be <= max on both axes",
                     );
-                } else if free_fraction(&map, v2(*min), v2(*max), r.footprint_radius) == 0.0 {
+                } else if free_fraction(map, v2(*min), v2(*max), r.footprint_radius) == 0.0 {
                     let centre = (v2(*min) + v2(*max)) * 0.5;
                     let what = map
                         .first_overlap(centre, r.footprint_radius)
@@ -343,19 +386,6 @@ pub fn validate(s: &Scenario) -> Vec<Issue> {
             }
         }
     }
-
-    for (i, region) in s.people.spawn_regions.iter().enumerate() {
-        let f = format!("people.spawn_regions[{i}]");
-        if c.point(&format!("{f}.min"), region.min) & c.point(&format!("{f}.max"), region.max) {
-            if region.min.0 > region.max.0 || region.min.1 > region.max.1 {
-                c.push(&f, "region is reversed: min must be <= max on both axes");
-            } else if free_fraction(&map, v2(region.min), v2(region.max), s.people.radius) == 0.0 {
-                c.push(&f, "spawn region has no free space for a person");
-            }
-        }
-    }
-
-    c.issues
 }
 
 /// Fraction of a grid of sample points in the rectangle where a disc of radius `r` is free.

@@ -1,10 +1,10 @@
-//! Scenario overrides (`shopfloor.make(name, **overrides)`): the three key forms agree, enums
+//! The JSON front end of scenario overrides (`shopfloor.make(name, **overrides)`): the three key forms agree, enums
 //! take serde's external tagging, every bundled scenario survives the JSON round trip, and bad
 //! keys, types and values are errors that name them.
 
 use serde_json::json;
 use shopfloor_core::scenario::Scenario;
-use shopfloor_native::overrides::{OverrideError, apply};
+use shopfloor_core::scenario::overrides::{OverrideError, apply_json_overrides as apply};
 
 fn factory() -> Scenario {
     Scenario::bundled("factory").unwrap()
@@ -108,7 +108,8 @@ fn list_elements_are_addressed_by_index() {
     let n = s.gates.len();
     let e = apply(&s, &json!({"gates[9].colour": [1, 1, 1]}), "f").unwrap_err();
     assert!(
-        matches!(e, OverrideError::BadIndex { len, .. } if len == n),
+        matches!(&e, OverrideError::Path { path, message }
+            if path == "gates[9].colour" && message.contains(&format!("a list of {n}"))),
         "{e}"
     );
     let e = apply(&s, &json!({"gates.x": 1}), "f")

@@ -1,4 +1,4 @@
-//! Overrides of scenario fields by path, as experiment arms write them:
+//! The RON front end of the override engine, as experiment arms write overrides:
 //! `"people.count": 3`, `"sensors.gps.noise_std": 0.5`, `"gates[1].colour": (1.0, 1.0, 1.0)`,
 //! `"observation.vector": [Heading, GateRange]`, `"robot.start": Pose(position: (1.0, 1.0), heading_deg: 0.0)`.
 //!
@@ -14,139 +14,10 @@ use std::fmt;
 use serde::de::{self, DeserializeSeed, MapAccess, SeqAccess, Visitor};
 use serde::{Deserialize, Deserializer};
 use serde_json::Value;
-use shopfloor_core::scenario::Scenario;
 
-/// Why an override could not be applied.
-#[derive(Debug, Clone, PartialEq)]
-pub struct OverrideError {
-    /// The override's path as written (`people.count`).
-    pub path: String,
-    /// What is wrong.
-    pub message: String,
-}
-
-impl fmt::Display for OverrideError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "override `{}`: {}", self.path, self.message)
-    }
-}
-
-/// One step of a field path.
-#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
-enum Seg {
-    Field(String),
-    Index(usize),
-}
-
-impl fmt::Display for Seg {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Seg::Field(name) => f.write_str(name),
-            Seg::Index(i) => write!(f, "[{i}]"),
-        }
-    }
-}
-
-fn parse_path(path: &str) -> Result<Vec<Seg>, String> {
-    let mut segs = Vec::new();
-    for part in path.split('.') {
-        let (name, mut rest) = match part.find('[') {
-            Some(i) => (&part[..i], &part[i..]),
-            None => (part, ""),
-        };
-        if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
-            return Err(format!(
-                "`{part}` is not a field name (expected a path like `people.count` or `gates[1].colour`)"
-            ));
-        }
-        segs.push(Seg::Field(name.to_string()));
-        while !rest.is_empty() {
-            let close = rest
-                .find(']')
-                .ok_or_else(|| format!("unclosed `[` in `{part}`"))?;
-            let index = rest[1..close]
-                .parse::<usize>()
-                .map_err(|_| format!("`{}` is not a list index", &rest[1..close]))?;
-            segs.push(Seg::Index(index));
-            rest = &rest[close + 1..];
-            if !rest.is_empty() && !rest.starts_with('[') {
-                return Err(format!("unexpected `{rest}` after an index in `{part}`"));
-            }
-        }
-    }
-    Ok(segs)
-}
-
-fn describe(v: &Value) -> &'static str {
-    match v {
-        Value::Null => "None",
-        Value::Bool(_) => "a bool",
-        Value::Number(_) => "a number",
-        Value::String(_) => "a string",
-        Value::Array(_) => "a list",
-        Value::Object(_) => "a section",
-    }
-}
-
-/// Checks that `segs` names an existing field of `root`.
-fn check_exists(root: &Value, segs: &[Seg]) -> Result<(), String> {
-    let mut here = root;
-    let mut walked = String::new();
-    for seg in segs {
-        let shown = if walked.is_empty() {
-            "the scenario".to_string()
-        } else {
-            format!("`{walked}`")
-        };
-        here = match (seg, here) {
-            (Seg::Field(name), Value::Object(map)) => match map.get(name) {
-                Some(v) => v,
-                None => {
-                    let fields: Vec<&str> = map.keys().map(String::as_str).collect();
-                    return Err(format!(
-                        "{shown} has no field `{name}` (fields: {})",
-                        fields.join(", ")
-                    ));
-                }
-            },
-            (Seg::Index(i), Value::Array(items)) => match items.get(*i) {
-                Some(v) => v,
-                None => {
-                    return Err(format!(
-                        "{shown} has {} entries, so index {i} does not exist",
-                        items.len()
-                    ));
-                }
-            },
-            (Seg::Field(name), Value::Null) => {
-                return Err(format!(
-                    "{shown} is None, so it has no field `{name}`: override `{walked}` as a whole, e.g. Some((..))"
-                ));
-            }
-            (Seg::Field(name), other) => {
-                return Err(format!(
-                    "{shown} is {}, so it has no field `{name}`",
-                    describe(other)
-                ));
-            }
-            (Seg::Index(i), other) => {
-                return Err(format!(
-                    "{shown} is {}, not a list, so `[{i}]` does not apply",
-                    describe(other)
-                ));
-            }
-        };
-        match seg {
-            Seg::Field(name) if walked.is_empty() => walked.push_str(name),
-            Seg::Field(name) => {
-                walked.push('.');
-                walked.push_str(name);
-            }
-            Seg::Index(i) => walked.push_str(&format!("[{i}]")),
-        }
-    }
-    Ok(())
-}
+use super::OverrideError;
+use super::path::{Seg, check_exists, describe, parse_path};
+use crate::scenario::Scenario;
 
 /// Overridden paths as a tree.
 #[derive(Debug)]
@@ -181,7 +52,7 @@ fn insert<'a>(
 }
 
 /// Applies `overrides` (path, RON text) to a scenario. The result is not validated.
-pub fn apply_overrides(
+pub fn apply_ron_overrides(
     scenario: &Scenario,
     overrides: &[(String, String)],
 ) -> Result<Scenario, OverrideError> {
@@ -191,10 +62,7 @@ pub fn apply_overrides(
     let base = serde_json::to_value(scenario).expect("scenarios always serialise");
     let mut root = BTreeMap::new();
     for (path, ron) in overrides {
-        let fail = |message: String| OverrideError {
-            path: path.clone(),
-            message,
-        };
+        let fail = |message: String| OverrideError::path(path, message);
         let segs = parse_path(path).map_err(fail)?;
         check_exists(&base, &segs).map_err(fail)?;
         insert(&mut root, &segs, path, ron).map_err(fail)?;
@@ -205,8 +73,8 @@ pub fn apply_overrides(
         patch: Some(&root),
     })
     .map_err(|e| match e {
-        PatchError::Override { path, message } => OverrideError { path, message },
-        PatchError::Other(message) => OverrideError {
+        PatchError::Override { path, message } => OverrideError::Path { path, message },
+        PatchError::Other(message) => OverrideError::Path {
             path: overrides
                 .iter()
                 .map(|(p, _)| p.as_str())
@@ -499,7 +367,7 @@ impl<'de> SeqAccess<'de> for NodeSeq<'de> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use shopfloor_core::scenario::{SafetyMode, Start, VectorField};
+    use crate::scenario::{SafetyMode, Start, VectorField};
 
     fn factory() -> Scenario {
         Scenario::bundled("factory").unwrap()
@@ -515,7 +383,7 @@ mod tests {
     #[test]
     fn no_overrides_is_identity() {
         let s = factory();
-        let same = apply_overrides(&s, &ov(&[("seed", "0")])).unwrap();
+        let same = apply_ron_overrides(&s, &ov(&[("seed", "0")])).unwrap();
         assert_eq!(same, s);
         assert_eq!(same.content_hash(), s.content_hash());
     }
@@ -523,7 +391,7 @@ mod tests {
     #[test]
     fn scalars_lists_enums_and_options() {
         let s = factory();
-        let o = apply_overrides(
+        let o = apply_ron_overrides(
             &s,
             &ov(&[
                 ("people.count", "3"),
@@ -565,33 +433,36 @@ mod tests {
             (("gates[9].colour", "(1.0, 0.0, 0.0)"), "index 9"),
             (("safety.mode", "Sometimes"), "Sometimes"),
             (("safety.release_threshold.x", "1"), "is None"),
-            (("people..count", "1"), "not a field name"),
+            (("people..count", "1"), "empty field name"),
             (("robot.start.min", "(0.0, 0.0)"), "no field `min`"),
         ];
         for ((path, value), needle) in cases {
-            let e = apply_overrides(&s, &ov(&[(path, value)])).unwrap_err();
-            assert_eq!(e.path, path, "{e}");
+            let e = apply_ron_overrides(&s, &ov(&[(path, value)])).unwrap_err();
+            assert!(
+                matches!(&e, OverrideError::Path { path: p, .. } if p == path),
+                "{e}"
+            );
             assert!(e.to_string().contains(needle), "{path}: {e}");
         }
         let corridor = Scenario::bundled("corridor").unwrap();
-        let e = apply_overrides(&corridor, &ov(&[("robot.start.Region.min", "(0.0, 0.0)")]))
+        let e = apply_ron_overrides(&corridor, &ov(&[("robot.start.Region.min", "(0.0, 0.0)")]))
             .unwrap_err();
-        assert!(e.message.contains("inside the `Start` value"), "{e}");
+        assert!(e.to_string().contains("inside the `Start` value"), "{e}");
     }
 
     #[test]
     fn overlapping_overrides_are_rejected() {
-        let e = apply_overrides(
+        let e = apply_ron_overrides(
             &factory(),
             &ov(&[("people", "(count: 2)"), ("people.count", "3")]),
         )
         .unwrap_err();
-        assert!(e.message.contains("already overrides"), "{e}");
+        assert!(e.to_string().contains("already overrides"), "{e}");
     }
 
     #[test]
     fn a_whole_section_takes_its_defaults() {
-        let o = apply_overrides(
+        let o = apply_ron_overrides(
             &factory(),
             &ov(&[("people", "(count: 2, model: \"worker\")")]),
         )

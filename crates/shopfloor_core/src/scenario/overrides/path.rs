@@ -1,0 +1,160 @@
+//! Override paths: parsing `gates[1].colour` / `gates.1.colour` / `gates__1__colour` into
+//! segments, and checking a path against the scenario's JSON tree.
+
+use std::fmt;
+
+use serde_json::Value;
+
+/// One step of a field path.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Seg {
+    /// A field of a section.
+    Field(String),
+    /// An element of a list.
+    Index(usize),
+}
+
+impl fmt::Display for Seg {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Seg::Field(name) => f.write_str(name),
+            Seg::Index(i) => write!(f, "[{i}]"),
+        }
+    }
+}
+
+/// Splits a path into segments: parts between `.` or `__`, a part of digits is a list index,
+/// and `[i]` after a name indexes it.
+pub fn parse_path(path: &str) -> Result<Vec<Seg>, String> {
+    let mut segs = Vec::new();
+    for part in path.split('.').flat_map(|p| p.split("__")) {
+        if part.is_empty() {
+            return Err("empty field name".into());
+        }
+        let (name, mut rest) = match part.find('[') {
+            Some(i) => (&part[..i], &part[i..]),
+            None => (part, ""),
+        };
+        if !name.is_empty() && name.chars().all(|c| c.is_ascii_digit()) && !segs.is_empty() {
+            let index = name
+                .parse::<usize>()
+                .map_err(|_| format!("`{name}` is not a list index"))?;
+            segs.push(Seg::Index(index));
+        } else if name.is_empty()
+            || name.chars().all(|c| c.is_ascii_digit())
+            || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+        {
+            return Err(format!(
+                "`{part}` is not a field name (expected a path like `people.count` or `gates[1].colour`)"
+            ));
+        } else {
+            segs.push(Seg::Field(name.to_string()));
+        }
+        while !rest.is_empty() {
+            let close = rest
+                .find(']')
+                .ok_or_else(|| format!("unclosed `[` in `{part}`"))?;
+            let index = rest[1..close]
+                .parse::<usize>()
+                .map_err(|_| format!("`{}` is not a list index", &rest[1..close]))?;
+            segs.push(Seg::Index(index));
+            rest = &rest[close + 1..];
+            if !rest.is_empty() && !rest.starts_with('[') {
+                return Err(format!("unexpected `{rest}` after an index in `{part}`"));
+            }
+        }
+    }
+    Ok(segs)
+}
+
+/// What a JSON value holds, for messages.
+pub fn describe(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "None",
+        Value::Bool(_) => "a bool",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "a list",
+        Value::Object(_) => "a section",
+    }
+}
+
+/// Checks that `segs` names an existing field of `root`.
+pub fn check_exists(root: &Value, segs: &[Seg]) -> Result<(), String> {
+    let mut here = root;
+    let mut walked = String::new();
+    for seg in segs {
+        let shown = if walked.is_empty() {
+            "the scenario".to_string()
+        } else {
+            format!("`{walked}`")
+        };
+        here = match (seg, here) {
+            (Seg::Field(name), Value::Object(map)) => match map.get(name) {
+                Some(v) => v,
+                None => {
+                    let fields: Vec<&str> = map.keys().map(String::as_str).collect();
+                    return Err(format!(
+                        "{shown} has no field `{name}` (fields: {})",
+                        fields.join(", ")
+                    ));
+                }
+            },
+            (Seg::Index(i), Value::Array(items)) => match items.get(*i) {
+                Some(v) => v,
+                None => {
+                    return Err(format!(
+                        "{shown} has {} entries, so index {i} does not exist",
+                        items.len()
+                    ));
+                }
+            },
+            (Seg::Field(name), Value::Null) => {
+                return Err(format!(
+                    "{shown} is None, so it has no field `{name}`: override `{walked}` as a whole, e.g. Some((..))"
+                ));
+            }
+            (Seg::Field(name), other) => {
+                return Err(format!(
+                    "{shown} is {}, so it has no field `{name}`",
+                    describe(other)
+                ));
+            }
+            (Seg::Index(i), other) => {
+                return Err(format!(
+                    "{shown} is {}, not a list, so `[{i}]` does not apply",
+                    describe(other)
+                ));
+            }
+        };
+        match seg {
+            Seg::Field(name) if walked.is_empty() => walked.push_str(name),
+            Seg::Field(name) => {
+                walked.push('.');
+                walked.push_str(name);
+            }
+            Seg::Index(i) => walked.push_str(&format!("[{i}]")),
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_three_spellings_of_a_path_agree() {
+        let want = vec![
+            Seg::Field("gates".into()),
+            Seg::Index(1),
+            Seg::Field("colour".into()),
+        ];
+        for p in ["gates[1].colour", "gates.1.colour", "gates__1__colour"] {
+            assert_eq!(parse_path(p).unwrap(), want, "{p}");
+        }
+        assert_eq!(parse_path("timing.").unwrap_err(), "empty field name");
+        assert!(parse_path("1.x").unwrap_err().contains("not a field name"));
+        assert!(parse_path("a[x]").unwrap_err().contains("not a list index"));
+    }
+}
