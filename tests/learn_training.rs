@@ -325,3 +325,59 @@ fn stepping_threads_do_not_change_the_run() {
         (b.best, b.final_eval, b.updates)
     );
 }
+
+#[test]
+fn summary_json_reports_the_phase_split() {
+    // Every phase runs in this short run (validation, periodic checkpoints, a test
+    // evaluation), and summary.json says how long each took: non-negative figures that do not
+    // overlap, so they sum to at most the invocation's wall time.
+    let (scenario, plugins) = corridor();
+    let mut cfg = config(600);
+    cfg.eval.every_steps = 200;
+    cfg.eval.episodes = 2;
+    cfg.eval.final_episodes = 2;
+    cfg.checkpoint_every = 200;
+    let dir = tempfile::tempdir().unwrap();
+    let s = train(
+        &scenario,
+        &plugins,
+        &cfg,
+        &FusionRegistry::builtin(),
+        &TrainOptions::new(dir.path()),
+    )
+    .unwrap();
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("summary.json")).unwrap()).unwrap();
+    let split = json["phase_seconds"]
+        .as_object()
+        .expect("summary.json has phase_seconds");
+    let phases = [
+        "setup",
+        "collect",
+        "update",
+        "validate",
+        "checkpoint",
+        "finish",
+    ];
+    let seconds = |k: &str| {
+        split[k]
+            .as_f64()
+            .unwrap_or_else(|| panic!("phase_seconds.{k} is a number"))
+    };
+    let total = seconds("total");
+    assert_eq!(total, json["wall_seconds"].as_f64().unwrap());
+    let mut sum = 0.0;
+    for p in phases {
+        let t = seconds(p);
+        assert!(t >= 0.0, "{p}: {t}");
+        assert!(t > 0.0, "{p} ran in this run but took no time");
+        sum += t;
+    }
+    // Each figure is rounded to f64 on its own: allow for that, not for overlap.
+    assert!(
+        sum <= total + 1e-9,
+        "phases sum to {sum} s > total {total} s"
+    );
+    assert_eq!(split.len(), phases.len() + 1, "{split:?}");
+    assert_eq!(s.phase_seconds.total, total);
+}

@@ -20,7 +20,7 @@ use shopfloor_learn::ops::{AdamParams, FusedAdam};
 
 use crate::SafetyError;
 use crate::checkpoint::{self, DetectorMeta, TestMetrics};
-use crate::dataset::{Dataset, Split, label_definition};
+use crate::dataset::{Dataset, Manifest, Split, label_definition};
 use crate::model::{Arch, DetectorNet, DetectorSpec, bce_with_logits};
 
 /// Training settings.
@@ -199,6 +199,13 @@ fn to_patches(net: &DetectorNet, split: &Split) -> Vec<Vec<u8>> {
         .collect()
 }
 
+/// The epoch with the best validation accuracy so far and a copy of its parameters.
+struct BestEpoch {
+    accuracy: f64,
+    epoch: usize,
+    snapshot: Vec<(String, Tensor)>,
+}
+
 /// Trains a detector on the dataset in `data` and writes the results into `out`. `progress`
 /// is called after every batch with `(batches done, batches in all, last loss)`; `command`
 /// is recorded in the checkpoint.
@@ -209,23 +216,7 @@ pub fn train(
     command: &str,
     progress: &mut dyn FnMut(u64, u64, f64),
 ) -> Result<TrainReport, SafetyError> {
-    if cfg.epochs == 0 || cfg.batch_size == 0 {
-        return Err(SafetyError::Invalid(
-            "--epochs and --batch-size must be at least 1".into(),
-        ));
-    }
-    if !(cfg.lr > 0.0 && cfg.lr.is_finite()) {
-        return Err(SafetyError::Invalid(format!(
-            "--lr {} must be positive",
-            cfg.lr
-        )));
-    }
-    if !(0.0..=1.0).contains(&cfg.threshold) {
-        return Err(SafetyError::Invalid(format!(
-            "--threshold {} must be in [0, 1]",
-            cfg.threshold
-        )));
-    }
+    check_config(cfg)?;
     let ds = Dataset::open(data)?;
     let m = &ds.manifest;
     let [_, h, w] = m.shape;
@@ -251,7 +242,7 @@ pub fn train(
     let total = batches_per_epoch * cfg.epochs as u64;
     let mut done = 0;
     let mut rows = Vec::new();
-    let mut best: Option<(f64, usize, Vec<(String, Tensor)>)> = None;
+    let mut best: Option<BestEpoch> = None;
     let csv_path = out.join("training.csv");
     let mut csv = std::fs::File::create(&csv_path).map_err(SafetyError::io(&csv_path))?;
     writeln!(csv, "epoch,train_loss,train_accuracy,val_loss,val_accuracy")
@@ -296,17 +287,25 @@ pub fn train(
         )
         .map_err(SafetyError::io(&csv_path))?;
         rows.push(row);
-        if best.as_ref().is_none_or(|(acc, _, _)| v.accuracy > *acc) {
+        if best.as_ref().is_none_or(|b| v.accuracy > b.accuracy) {
             let snapshot = net
                 .params()
                 .named_tensors("")
                 .into_iter()
                 .map(|(n, t)| Ok((n, t.copy()?)))
                 .collect::<Result<Vec<_>, candle_core::Error>>()?;
-            best = Some((v.accuracy, epoch, snapshot));
+            best = Some(BestEpoch {
+                accuracy: v.accuracy,
+                epoch,
+                snapshot,
+            });
         }
     }
-    let (_, best_epoch, snapshot) = best.expect("at least one epoch ran");
+    let BestEpoch {
+        epoch: best_epoch,
+        snapshot,
+        ..
+    } = best.expect("at least one epoch ran");
     net.params()
         .load_from("", |name| {
             snapshot
@@ -319,17 +318,70 @@ pub fn train(
     let by_kind = accuracy_by_kind(&test_p, &test.labels, &test.kinds, cfg.threshold);
 
     plot(out, &rows)?;
+    write_test_metrics(out, &test_m, &by_kind, best_epoch)?;
+    let meta = detector_meta(&net, cfg, command, m, best_epoch, test_m);
+    let ckpt = out.join("detector.safetensors");
+    checkpoint::write(&ckpt, &net, &meta)?;
+    Ok(TrainReport {
+        epochs: rows,
+        best_epoch,
+        test: test_m,
+        by_kind,
+        checkpoint: ckpt,
+    })
+}
+
+/// Refuses settings training cannot use.
+fn check_config(cfg: &TrainConfig) -> Result<(), SafetyError> {
+    if cfg.epochs == 0 || cfg.batch_size == 0 {
+        return Err(SafetyError::Invalid(
+            "--epochs and --batch-size must be at least 1".into(),
+        ));
+    }
+    if !(cfg.lr > 0.0 && cfg.lr.is_finite()) {
+        return Err(SafetyError::Invalid(format!(
+            "--lr {} must be positive",
+            cfg.lr
+        )));
+    }
+    if !(0.0..=1.0).contains(&cfg.threshold) {
+        return Err(SafetyError::Invalid(format!(
+            "--threshold {} must be in [0, 1]",
+            cfg.threshold
+        )));
+    }
+    Ok(())
+}
+
+/// Writes `test_metrics.json`: the kept parameters' test figures, overall and per frame kind.
+fn write_test_metrics(
+    out: &Path,
+    test: &TestMetrics,
+    by_kind: &std::collections::BTreeMap<String, KindAccuracy>,
+    best_epoch: usize,
+) -> Result<(), SafetyError> {
     let metrics_path = out.join("test_metrics.json");
     let mut json = serde_json::to_string_pretty(&serde_json::json!({
-        "test": test_m,
+        "test": test,
         "by_kind": by_kind,
         "best_epoch": best_epoch,
     }))
     .expect("metrics serialise");
     json.push('\n');
     shopfloor_core::io::write_atomic(&metrics_path, json.as_bytes())
-        .map_err(SafetyError::io(&metrics_path))?;
-    let meta = DetectorMeta {
+        .map_err(SafetyError::io(&metrics_path))
+}
+
+/// The checkpoint's metadata: the network, the threshold, the label, and how it was trained.
+fn detector_meta(
+    net: &DetectorNet,
+    cfg: &TrainConfig,
+    command: &str,
+    m: &Manifest,
+    best_epoch: usize,
+    test: TestMetrics,
+) -> DetectorMeta {
+    DetectorMeta {
         format: checkpoint::FORMAT.into(),
         format_version: checkpoint::FORMAT_VERSION,
         shopfloor_version: shopfloor_core::VERSION.into(),
@@ -349,17 +401,8 @@ pub fn train(
             },
             "pretrained": false,
         }),
-        test: Some(test_m),
-    };
-    let ckpt = out.join("detector.safetensors");
-    checkpoint::write(&ckpt, &net, &meta)?;
-    Ok(TrainReport {
-        epochs: rows,
-        best_epoch,
-        test: test_m,
-        by_kind,
-        checkpoint: ckpt,
-    })
+        test: Some(test),
+    }
 }
 
 fn plot(out: &Path, rows: &[EpochRow]) -> Result<(), SafetyError> {

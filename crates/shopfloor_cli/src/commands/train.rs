@@ -3,14 +3,17 @@
 //! the policy.
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::Args;
+use shopfloor_core::Env;
 use shopfloor_learn::checkpoint::{self, CheckpointError, Progress};
 use shopfloor_learn::config::{Algo, TrainConfig};
 use shopfloor_learn::net::NetError;
-use shopfloor_learn::train::{SelectedParams, TrainError, TrainOptions, export_policy, spec_for};
+use shopfloor_learn::train::{
+    SelectedParams, TrainError, TrainOptions, TrainSummary, export_policy, spec_for,
+};
 use shopfloor_learn::{CheckpointPolicy, FusionRegistry};
 use shopfloor_report::Table;
 
@@ -82,31 +85,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     // SAFETY: called at the start of the command, before this process starts other threads.
     unsafe { shopfloor_learn::runtime::init_cpu_training(1) };
     let scenario = super::load_scenario(args.scenario.as_deref())?;
-    let mut cfg = match &args.config {
-        Some(p) => TrainConfig::from_path(p).map_err(|e| BadInput(e.to_string()))?,
-        None => TrainConfig::default(),
-    };
-    if let Some(f) = &args.fusion {
-        cfg.fusion = f.clone();
-    }
-    if let Some(a) = args.algo {
-        cfg.algo = a;
-    }
-    if let Some(s) = args.seed {
-        cfg.seed = s;
-    }
-    if let Some(s) = args.steps {
-        cfg.total_steps = s;
-    }
-    if let Some(n) = args.num_envs {
-        cfg.num_envs = n;
-    }
-    if let Some(n) = args.threads {
-        cfg.threads = n;
-    }
-    let cfg = cfg
-        .validated("command line")
-        .map_err(|e| BadInput(e.to_string()))?;
+    let cfg = config_of(&args)?;
     let registry = FusionRegistry::builtin();
     if !registry.contains(&cfg.fusion) {
         return Err(BadInput(format!(
@@ -138,33 +117,11 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         Err(e) if train_error_is_bad_input(&e) => return Err(BadInput(e.to_string()).into()),
         Err(e) => return Err(anyhow::Error::new(e).context("training failed")),
     };
-
     if let Some(path) = &args.export {
         let env = plugins
             .build(scenario.clone())
             .context("building the environment")?;
-        let (policy, progress) = match summary.selected {
-            SelectedParams::Best => {
-                let best = out.join(checkpoint::BEST_FILE);
-                let policy =
-                    CheckpointPolicy::load(&best).context("reading the best parameters")?;
-                let progress = policy.meta().progress;
-                (policy, progress)
-            }
-            SelectedParams::Last => (
-                CheckpointPolicy::load(out.join(checkpoint::CHECKPOINT_FILE))
-                    .context("reading the final checkpoint")?,
-                Progress {
-                    env_steps: summary.env_steps,
-                    updates: summary.updates,
-                    episodes: summary.episodes,
-                    eval_rows: 0,
-                },
-            ),
-        };
-        debug_assert_eq!(policy.net().spec(), &spec_for(&env, &cfg));
-        export_policy(path, policy.net(), &env, &cfg, progress)
-            .with_context(|| format!("exporting the policy to {}", path.display()))?;
+        export(path, &out, &env, &cfg, &summary)?;
     }
 
     let mut stdout = std::io::stdout().lock();
@@ -173,6 +130,79 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         writeln!(stdout)?;
         return Ok(());
     }
+    let t = summary_table(&summary, &cfg, &out, args.export.as_deref());
+    writeln!(stdout, "{t}")?;
+    Ok(())
+}
+
+/// The training config: the file (or the default) with the command line's overrides.
+fn config_of(args: &TrainArgs) -> anyhow::Result<TrainConfig> {
+    let mut cfg = match &args.config {
+        Some(p) => TrainConfig::from_path(p).map_err(|e| BadInput(e.to_string()))?,
+        None => TrainConfig::default(),
+    };
+    if let Some(f) = &args.fusion {
+        cfg.fusion = f.clone();
+    }
+    if let Some(a) = args.algo {
+        cfg.algo = a;
+    }
+    if let Some(s) = args.seed {
+        cfg.seed = s;
+    }
+    if let Some(s) = args.steps {
+        cfg.total_steps = s;
+    }
+    if let Some(n) = args.num_envs {
+        cfg.num_envs = n;
+    }
+    if let Some(n) = args.threads {
+        cfg.threads = n;
+    }
+    Ok(cfg
+        .validated("command line")
+        .map_err(|e| BadInput(e.to_string()))?)
+}
+
+/// Writes the run's selected parameters (in `out`) to `path` as a policy checkpoint.
+fn export(
+    path: &Path,
+    out: &Path,
+    env: &Env,
+    cfg: &TrainConfig,
+    summary: &TrainSummary,
+) -> anyhow::Result<()> {
+    let (policy, progress) = match summary.selected {
+        SelectedParams::Best => {
+            let best = out.join(checkpoint::BEST_FILE);
+            let policy = CheckpointPolicy::load(&best).context("reading the best parameters")?;
+            let progress = policy.meta().progress;
+            (policy, progress)
+        }
+        SelectedParams::Last => (
+            CheckpointPolicy::load(out.join(checkpoint::CHECKPOINT_FILE))
+                .context("reading the final checkpoint")?,
+            Progress {
+                env_steps: summary.env_steps,
+                updates: summary.updates,
+                episodes: summary.episodes,
+                eval_rows: 0,
+            },
+        ),
+    };
+    debug_assert_eq!(policy.net().spec(), &spec_for(env, cfg));
+    export_policy(path, policy.net(), env, cfg, progress)
+        .with_context(|| format!("exporting the policy to {}", path.display()))?;
+    Ok(())
+}
+
+/// The summary as the table the command prints.
+fn summary_table(
+    summary: &TrainSummary,
+    cfg: &TrainConfig,
+    out: &Path,
+    exported: Option<&Path>,
+) -> Table {
     let mut t = Table::new(["metric", "value"]);
     t.row(["scenario", &summary.scenario])
         .row([
@@ -238,9 +268,8 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         ),
     ])
     .row(["run folder", &out.display().to_string()]);
-    if let Some(p) = &args.export {
+    if let Some(p) = exported {
         t.row(["exported policy", &p.display().to_string()]);
     }
-    writeln!(stdout, "{t}")?;
-    Ok(())
+    t
 }
