@@ -16,13 +16,12 @@ use shopfloor_sensors::camera::{CameraFrame, ColumnCamera, SceneColours, render_
 
 /// Robot poses every 5 steps along the scripted route of factory.ron (seed 0, episode 0).
 fn route_poses(env: &mut Env) -> Vec<Pose2> {
-    let scenario = env.scenario_arc();
     let mut policy = ScriptedPolicy::default();
     env.reset(Some(0));
-    policy.reset(&ctx(env, &scenario));
+    policy.reset(&PolicyContext::from_env(env));
     let mut poses = vec![env.truth().pose];
     for k in 0.. {
-        let a = policy.act(env.observation(), &ctx(env, &scenario));
+        let a = policy.act(env.observation(), &PolicyContext::from_env(env));
         let done = {
             let s = env.step(a).expect("valid action");
             s.terminated || s.truncated
@@ -170,13 +169,4 @@ fn thread_cpu_s(fallback: Instant) -> f64 {
         Some(ticks as f64 / 100.0)
     };
     read().unwrap_or_else(|| fallback.elapsed().as_secs_f64())
-}
-
-fn ctx<'a>(env: &'a Env, scenario: &'a Scenario) -> PolicyContext<'a> {
-    PolicyContext {
-        truth: env.truth(),
-        map: env.floor_map(),
-        scenario,
-        streams: env.streams(),
-    }
 }

@@ -83,14 +83,13 @@ fn build(scenario: &Scenario, sensors: bool) -> Env {
 fn record_actions(scenario: &Scenario, n: u64) -> Vec<Vec<usize>> {
     let mut env = build(scenario, false);
     let mut policy = ScriptedPolicy::default();
-    let s = env.scenario_arc();
     (0..n)
         .map(|e| {
             env.reset_episode(0, e);
-            policy.reset(&ctx(&env, &s));
+            policy.reset(&PolicyContext::from_env(&env));
             let mut actions = Vec::new();
             while !env.is_done() {
-                let a = policy.act(env.observation(), &ctx(&env, &s));
+                let a = policy.act(env.observation(), &PolicyContext::from_env(&env));
                 actions.push(a);
                 env.step(a).expect("valid action");
             }
@@ -215,13 +214,4 @@ fn thread_cpu_s() -> Option<f64> {
     let ticks: u64 = f.get(11)?.parse::<u64>().ok()? + f.get(12)?.parse::<u64>().ok()?;
     // USER_HZ is 100 on Linux.
     Some(ticks as f64 / 100.0)
-}
-
-fn ctx<'a>(env: &'a Env, scenario: &'a Scenario) -> PolicyContext<'a> {
-    PolicyContext {
-        truth: env.truth(),
-        map: env.floor_map(),
-        scenario,
-        streams: env.streams(),
-    }
 }

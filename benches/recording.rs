@@ -25,6 +25,7 @@ fn bench(c: &mut Criterion) {
         false,
         &mut (),
     )
+    .expect("the episode runs")
     .steps;
     let mut group = c.benchmark_group("recording");
     group
@@ -41,6 +42,7 @@ fn bench(c: &mut Criterion) {
                 false,
                 &mut (),
             )
+            .expect("the episode runs")
         })
     });
     let dir = tempfile::tempdir().expect("tempdir");
@@ -56,7 +58,8 @@ fn bench(c: &mut Criterion) {
                 episode,
                 false,
                 &mut rec,
-            );
+            )
+            .expect("the episode runs");
             rec.finish().expect("flushed");
             r
         })

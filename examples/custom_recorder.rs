@@ -66,7 +66,8 @@ fn main() -> std::io::Result<()> {
         0,
         false,
         &mut trace,
-    );
+    )
+    .expect("the episode runs");
     trace.out.flush()?;
     println!(
         "{} after {} steps; {} lines of trace in {}",

@@ -77,7 +77,8 @@ fn main() {
         let mut person_hits = 0;
         let mut interventions = 0.0;
         for seed in 0..10 {
-            let r = run_episode(&mut env, &mut policy, seed, 0, false, &mut ());
+            let r = run_episode(&mut env, &mut policy, seed, 0, false, &mut ())
+                .expect("the episode runs");
             person_hits += usize::from(r.outcome == Outcome::Collision(CollisionKind::Person));
             interventions += r
                 .metrics

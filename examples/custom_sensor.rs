@@ -79,7 +79,8 @@ fn main() {
         .build(scenario.clone())
         .expect("the plugins make a world");
     let mut policy = ScriptedPolicy::default();
-    let with = shopfloor::core::episode::run_episode(&mut env, &mut policy, 7, 0, false, &mut ());
+    let with = shopfloor::core::episode::run_episode(&mut env, &mut policy, 7, 0, false, &mut ())
+        .expect("the episode runs");
     let robot = env
         .world_mut()
         .query_filtered::<&Proximity, With<Robot>>()
@@ -99,7 +100,8 @@ fn main() {
         .build(scenario)
         .expect("a world");
     let without =
-        shopfloor::core::episode::run_episode(&mut plain, &mut policy, 7, 0, false, &mut ());
+        shopfloor::core::episode::run_episode(&mut plain, &mut policy, 7, 0, false, &mut ())
+            .expect("the episode runs");
     assert_eq!((with.steps, with.reward), (without.steps, without.reward));
     println!(
         "same episode without the sensor: {} steps, reward {:.3}",

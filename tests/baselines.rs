@@ -11,7 +11,7 @@ fn successes(policy: &mut dyn Policy, scenario: &str, episodes: u64) -> (usize, 
     let mut ok = 0;
     let mut failures = Vec::new();
     for e in 0..episodes {
-        let r = run_episode(&mut env, policy, 0, e, false, &mut ());
+        let r = run_episode(&mut env, policy, 0, e, false, &mut ()).unwrap();
         if r.success() {
             ok += 1;
         } else {

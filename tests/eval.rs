@@ -334,6 +334,88 @@ fn a_killed_run_resumes_without_losing_or_duplicating_rows() {
     );
 }
 
+/// A resumed run draws the same plots as the uninterrupted one: the trajectories of plotted
+/// episodes it did not run now are recorded by re-running them in the batch (the report runs
+/// nothing).
+#[test]
+fn a_resumed_run_draws_the_same_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = write_experiment(dir.path(), "mixed", MIXED);
+    let plugins = plugins();
+    let prepared = load_experiment(&exp, &plugins, &BuiltinPolicies).unwrap();
+    let with_plots = |out: &Path, resume: bool| RunOptions {
+        plots: true,
+        resume,
+        ..opts(out, 2)
+    };
+    let whole = dir.path().join("whole");
+    shopfloor_eval::run(&prepared, &plugins, &with_plots(&whole, false)).unwrap();
+    // An interrupted run: the manifest and the first 5 rows (all of them scripted episodes,
+    // among them the 3 the scripted arm's plot shows).
+    let cut = dir.path().join("cut");
+    std::fs::create_dir_all(&cut).unwrap();
+    std::fs::copy(whole.join("manifest.json"), cut.join("manifest.json")).unwrap();
+    let csv = String::from_utf8(read(whole.join("episodes.csv"))).unwrap();
+    let head: String = csv.lines().take(6).map(|l| format!("{l}\n")).collect();
+    std::fs::write(cut.join("episodes.csv"), head).unwrap();
+    let r = shopfloor_eval::run(&prepared, &plugins, &with_plots(&cut, true)).unwrap();
+    assert_eq!((r.resumed, r.ran), (5, 3 * 6 + 10 - 5));
+    for f in [
+        "episodes.csv",
+        "summary.json",
+        "summary.md",
+        "success.png",
+        "reward.png",
+        "trajectories_scripted.png",
+        "trajectories_random.png",
+        "trajectories_people.png",
+        "trajectories_corridor.png",
+    ] {
+        assert_eq!(
+            read(whole.join(f)),
+            read(cut.join(f)),
+            "{f} differs between the resumed and the whole run"
+        );
+    }
+}
+
+/// An arm whose policy is a training run folder evaluates the run's kept parameters
+/// (`best.safetensors`), as `shopfloor run --policy checkpoint:FOLDER` does.
+#[test]
+fn an_arm_with_a_run_folder_policy_loads_its_kept_parameters() {
+    let dir = tempfile::tempdir().unwrap();
+    let run_dir = dir.path().join("runs").join("late");
+    std::fs::create_dir_all(&run_dir).unwrap();
+    let asset = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/policy_late.safetensors");
+    std::fs::copy(&asset, run_dir.join("best.safetensors")).unwrap();
+    // The last parameters are not what the folder means: loading them would fail.
+    std::fs::write(run_dir.join("checkpoint.safetensors"), b"not a checkpoint").unwrap();
+    let exp = write_experiment(
+        dir.path(),
+        "folder",
+        r#"(seeds: List([0]), arms: [
+            (name: "folder", scenario: "factory_people", policy: "checkpoint:runs/late", safety: Off),
+            (name: "file", scenario: "factory_people", policy: "checkpoint:runs/late/best.safetensors", safety: Off),
+        ])"#,
+    );
+    let prepared = load_experiment(&exp, &plugins(), &BuiltinPolicies).unwrap();
+    let (folder, file) = (&prepared.plan.arms[0].files, &prepared.plan.arms[1].files);
+    assert_eq!(folder.len(), 1, "{folder:?}");
+    assert_eq!(folder, file, "the folder means its best.safetensors");
+    assert!(
+        folder.keys().all(|f| f.ends_with("best.safetensors")),
+        "{folder:?}"
+    );
+    assert!(prepared.arms[0].factory.batched());
+    // Without kept parameters the folder means its checkpoint.safetensors.
+    std::fs::remove_file(run_dir.join("best.safetensors")).unwrap();
+    let e = load_experiment(&exp, &plugins(), &BuiltinPolicies)
+        .err()
+        .expect("the folder's checkpoint.safetensors is not a checkpoint")
+        .to_string();
+    assert!(e.contains("checkpoint.safetensors"), "{e}");
+}
+
 /// A scripted policy behind the batch hook, recording the batch sizes it was called with.
 struct CountingFactory {
     inner: ScriptedFactory,
@@ -475,10 +557,12 @@ fn one_lane_is_run_episode_and_lanes_are_independent() {
     let ids = [(3u64, 0u64), (3, 1), (8, 0)];
     let reference: Vec<_> = ids
         .iter()
-        .map(|&(s, e)| run_episode(&mut env, &mut RandomPolicy::default(), s, e, true, &mut ()))
+        .map(|&(s, e)| {
+            run_episode(&mut env, &mut RandomPolicy::default(), s, e, true, &mut ()).unwrap()
+        })
         .collect();
     // The same environment reused after other episodes gives the same episode.
-    let again = run_episode(&mut env, &mut RandomPolicy::default(), 3, 0, true, &mut ());
+    let again = run_episode(&mut env, &mut RandomPolicy::default(), 3, 0, true, &mut ()).unwrap();
     assert_eq!(again, reference[0]);
     let mut envs: Vec<_> = (0..3)
         .map(|_| plugins.build(scenario.clone()).unwrap())
@@ -499,7 +583,8 @@ fn one_lane_is_run_episode_and_lanes_are_independent() {
         0,
         false,
         &mut (),
-    );
+    )
+    .unwrap();
     assert_eq!(one[0], plain);
 }
 

@@ -62,7 +62,7 @@ fn shipped_policy_passes_most_factory_episodes() {
 
     // The `Policy` implementation (what `shopfloor run --policy checkpoint:...` drives) acts
     // exactly like the batched evaluator.
-    let one = run_episode(&mut envs[0], &mut policy, SEED, 0, false, &mut ());
+    let one = run_episode(&mut envs[0], &mut policy, SEED, 0, false, &mut ()).unwrap();
     assert_eq!(one.outcome, results[0].outcome);
     assert_eq!(one.steps, results[0].steps);
     assert_eq!(one.reward, results[0].reward);

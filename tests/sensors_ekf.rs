@@ -36,7 +36,7 @@ fn ekf_is_well_below_raw_gps_error_on_the_scripted_route() {
     let mut policy = ScriptedPolicy::default();
     let (mut ekf, mut gps) = (Vec::new(), Vec::new());
     for episode in 0..4 {
-        let r = run_episode(&mut env, &mut policy, 0, episode, false, &mut ());
+        let r = run_episode(&mut env, &mut policy, 0, episode, false, &mut ()).unwrap();
         assert!(r.success(), "the scripted route succeeds: {:?}", r.outcome);
         ekf.push(r.metrics["localization.rmse"]);
         gps.push(r.metrics["gps.rmse"]);
@@ -55,12 +55,11 @@ fn ekf_stays_bounded_through_a_gps_outage() {
     let mut env = env_for(s);
     env.reset(Some(2));
     let mut policy = ScriptedPolicy::default();
-    let scenario = env.scenario_arc();
-    policy.reset(&ctx(&env, &scenario));
+    policy.reset(&PolicyContext::from_env(&env));
     let (mut worst_ekf, mut worst_gps, mut sigma_before, mut sigma_end) = (0f64, 0f64, 0f64, 0f64);
     let mut after = Vec::new();
     while !env.is_done() && env.info().time < 30.0 {
-        let a = policy.act(env.observation(), &ctx(&env, &scenario));
+        let a = policy.act(env.observation(), &PolicyContext::from_env(&env));
         env.step(a).unwrap();
         let t = env.info().time;
         let truth = env.truth().pose;
@@ -116,13 +115,12 @@ fn ekf_stays_bounded_through_random_gps_dropouts() {
     });
     let mut env = env_for(s);
     let mut policy = ScriptedPolicy::default();
-    let scenario = env.scenario_arc();
     let (mut steps, mut without_fix, mut worst, mut worst_gps) = (0usize, 0usize, 0f64, 0f64);
     for episode in 0..3 {
         env.reset_episode(7, episode);
-        policy.reset(&ctx(&env, &scenario));
+        policy.reset(&PolicyContext::from_env(&env));
         while !env.is_done() {
-            let a = policy.act(env.observation(), &ctx(&env, &scenario));
+            let a = policy.act(env.observation(), &PolicyContext::from_env(&env));
             env.step(a).unwrap();
             let truth = env.truth().pose;
             let (e, r) = estimate(&mut env);
@@ -154,13 +152,12 @@ fn ekf_stays_bounded_through_random_gps_dropouts() {
 fn ekf_errors_are_consistent_with_its_covariance() {
     let mut env = env_for(no_camera(Scenario::bundled("factory").unwrap()));
     let mut policy = ScriptedPolicy::default();
-    let scenario = env.scenario_arc();
     let mut nees = Vec::new();
     for episode in 0..3 {
         env.reset_episode(5, episode);
-        policy.reset(&ctx(&env, &scenario));
+        policy.reset(&PolicyContext::from_env(&env));
         while !env.is_done() {
-            let a = policy.act(env.observation(), &ctx(&env, &scenario));
+            let a = policy.act(env.observation(), &PolicyContext::from_env(&env));
             env.step(a).unwrap();
             let truth = env.truth().pose;
             let (e, _) = estimate(&mut env);
@@ -205,13 +202,4 @@ fn ekf_learns_the_gyro_bias_while_standing_still() {
     assert!((e.gyro_bias - 0.03).abs() < 0.003, "bias {}", e.gyro_bias);
     assert!(raw_drift > 0.25, "the raw gyro heading drifts");
     assert!(ekf_drift < 0.05, "the EKF heading does not");
-}
-
-fn ctx<'a>(env: &'a Env, scenario: &'a Scenario) -> PolicyContext<'a> {
-    PolicyContext {
-        truth: env.truth(),
-        map: env.floor_map(),
-        scenario,
-        streams: env.streams(),
-    }
 }

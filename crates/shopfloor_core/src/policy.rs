@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use rand::RngExt;
 
-use crate::env::Truth;
+use crate::env::{Env, Truth};
 use crate::floor_map::FloorMap;
 use crate::geometry::{Vec2, wrap_angle};
 use crate::observation::Observation;
@@ -25,6 +25,18 @@ pub struct PolicyContext<'a> {
     pub scenario: &'a Scenario,
     /// The episode's random streams.
     pub streams: RngStreams,
+}
+
+impl<'a> PolicyContext<'a> {
+    /// What `env` shows a policy now: its ground truth, map, scenario and random streams.
+    pub fn from_env(env: &'a Env) -> Self {
+        Self {
+            truth: env.truth(),
+            map: env.floor_map(),
+            scenario: env.scenario(),
+            streams: env.streams(),
+        }
+    }
 }
 
 /// Chooses an action index each step.

@@ -6,24 +6,27 @@
 //! as every row before it is written, flushing each one. So the file is always a prefix of the
 //! final one: `--resume` re-reads it, drops a partial last line, re-runs the unit that was cut
 //! (checking the rows it already had) and continues.
+//!
+//! The batch also records the trajectories the report plots, while it runs their episodes;
+//! after a resume it re-runs the units of plotted episodes it did not run now, so the report
+//! writes the same plots without running anything.
 
 use std::collections::BTreeMap;
-use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::mpsc;
 use std::time::Instant;
 
+use indicatif::ProgressBar;
+use shopfloor_core::PluginSet;
 use shopfloor_core::episode::EpisodeResult;
-use shopfloor_core::{Env, PluginSet};
 
 use crate::error::EvalError;
 use crate::experiment::Prepared;
 use crate::manifest::{MANIFEST, Manifest};
-use crate::plan::{EpisodeRef, Shard, Unit};
+use crate::plan::{EpisodeRef, Plan, Shard, Unit};
 use crate::report::{self, Summary};
-use crate::results::{Row, columns, open_append};
-use crate::runner::{LaneObserver, run_lanes};
+use crate::results::{CsvAppender, Row, columns, open_append, read_rows};
+use crate::trajectories::{PlotData, TrajectoryPlots};
+use crate::workers::{UnitWork, run_units_collect, stream_units};
 
 /// The results file's name inside a results folder.
 pub const EPISODES_CSV: &str = "episodes.csv";
@@ -39,7 +42,7 @@ pub struct RunOptions {
     pub resume: bool,
     /// Run only this slice of the units.
     pub shard: Option<Shard>,
-    /// Write PNG plots (trajectory plots re-run a few episodes per arm).
+    /// Write PNG plots (a resumed run re-runs the plotted episodes it did not run now).
     pub plots: bool,
     /// Show a progress bar on a terminal.
     pub progress: bool,
@@ -73,172 +76,6 @@ impl RunReport {
     pub fn steps_per_second(&self) -> f64 {
         self.steps as f64 / self.seconds.max(1e-9)
     }
-}
-
-/// Builds environments for units, keeping them for reuse (a worker's cache, one list per arm).
-#[derive(Default)]
-pub(crate) struct EnvCache {
-    envs: BTreeMap<usize, Vec<Env>>,
-}
-
-impl EnvCache {
-    fn get(
-        &mut self,
-        prepared: &Prepared,
-        plugins: &PluginSet,
-        arm: usize,
-        lanes: usize,
-    ) -> Result<&mut [Env], String> {
-        let envs = self.envs.entry(arm).or_default();
-        while envs.len() < lanes {
-            envs.push(prepared.build_env(plugins, arm)?);
-        }
-        Ok(&mut envs[..lanes])
-    }
-
-    fn forget(&mut self, arm: usize) {
-        self.envs.remove(&arm);
-    }
-}
-
-fn panic_message(p: Box<dyn std::any::Any + Send>) -> String {
-    p.downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| p.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "unknown panic".into())
-}
-
-/// Runs one unit in a worker's environments; panics become errors naming the first episode.
-pub(crate) fn run_unit(
-    prepared: &Prepared,
-    plugins: &PluginSet,
-    cache: &mut EnvCache,
-    unit: &Unit,
-    episodes: &[EpisodeRef],
-    record_trajectories: bool,
-    watch: Option<LaneObserver<'_>>,
-) -> Result<Vec<EpisodeResult>, EvalError> {
-    let eps = &episodes[unit.start..unit.start + unit.len];
-    let key = || prepared.plan.key(&eps[0]).to_string();
-    let fail = |message: String| EvalError::Episode {
-        key: if unit.len > 1 {
-            format!("{} (unit of {} lanes)", key(), unit.len)
-        } else {
-            key()
-        },
-        message,
-    };
-    let outcome = catch_unwind(AssertUnwindSafe(|| -> Result<_, String> {
-        let envs = cache.get(prepared, plugins, unit.arm, unit.len)?;
-        let mut policy = prepared.arms[unit.arm].factory.make_batch(unit.len)?;
-        let ids: Vec<(u64, u64)> = eps.iter().map(|e| (e.seed, e.episode)).collect();
-        run_lanes(envs, policy.as_mut(), &ids, record_trajectories, watch)
-    }));
-    match outcome {
-        Ok(r) => r.map_err(fail),
-        Err(p) => {
-            cache.forget(unit.arm);
-            Err(fail(format!("panicked: {}", panic_message(p))))
-        }
-    }
-}
-
-/// Runs units on a pool of `jobs` workers, in parallel, returning results in unit order.
-pub(crate) fn run_units_collect(
-    prepared: &Prepared,
-    plugins: &PluginSet,
-    units: &[Unit],
-    jobs: usize,
-    record_trajectories: bool,
-) -> Result<Vec<Vec<EpisodeResult>>, EvalError> {
-    let episodes = prepared.plan.episodes();
-    let mut out: Vec<Option<Vec<EpisodeResult>>> = vec![None; units.len()];
-    let mut first_error = None;
-    stream_units(
-        prepared,
-        plugins,
-        units,
-        &episodes,
-        jobs,
-        record_trajectories,
-        |i, r| {
-            match r {
-                Ok(v) => out[i] = Some(v),
-                Err(e) => {
-                    first_error.get_or_insert(e);
-                    return false;
-                }
-            }
-            true
-        },
-    );
-    if let Some(e) = first_error {
-        return Err(e);
-    }
-    Ok(out
-        .into_iter()
-        .map(|v| v.expect("every unit ran"))
-        .collect())
-}
-
-/// Runs `units` on `jobs` workers that take them in order; `sink(i, result)` is called on the
-/// calling thread as results arrive (in any order). Returning `false` stops the workers after
-/// their current unit.
-fn stream_units(
-    prepared: &Prepared,
-    plugins: &PluginSet,
-    units: &[Unit],
-    episodes: &[EpisodeRef],
-    jobs: usize,
-    record_trajectories: bool,
-    mut sink: impl FnMut(usize, Result<Vec<EpisodeResult>, EvalError>) -> bool,
-) {
-    let jobs = jobs.clamp(1, units.len().max(1));
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .thread_name(|i| format!("shopfloor-eval-{i}"))
-        .build()
-        .expect("a rayon pool can be built");
-    let next = AtomicUsize::new(0);
-    let stop = AtomicBool::new(false);
-    let (tx, rx) = mpsc::channel();
-    std::thread::scope(|s| {
-        let (next, stop) = (&next, &stop);
-        s.spawn(move || {
-            pool.scope(move |ps| {
-                for _ in 0..jobs {
-                    let tx = tx.clone();
-                    ps.spawn(move |_| {
-                        let mut cache = EnvCache::default();
-                        loop {
-                            if stop.load(Ordering::Relaxed) {
-                                break;
-                            }
-                            let i = next.fetch_add(1, Ordering::Relaxed);
-                            let Some(unit) = units.get(i) else { break };
-                            let r = run_unit(
-                                prepared,
-                                plugins,
-                                &mut cache,
-                                unit,
-                                episodes,
-                                record_trajectories,
-                                None,
-                            );
-                            if tx.send((i, r)).is_err() {
-                                break;
-                            }
-                        }
-                    });
-                }
-            });
-        });
-        for (i, r) in rx {
-            if !sink(i, r) {
-                stop.store(true, Ordering::Relaxed);
-            }
-        }
-    });
 }
 
 fn check_folder(opts: &RunOptions, manifest: &Manifest) -> Result<(), EvalError> {
@@ -282,6 +119,202 @@ fn check_folder(opts: &RunOptions, manifest: &Manifest) -> Result<(), EvalError>
     Ok(())
 }
 
+/// Writes the manifest into a fresh results folder, or checks the one being resumed.
+fn open_folder(prepared: &Prepared, opts: &RunOptions) -> Result<(), EvalError> {
+    let plan = &prepared.plan;
+    let manifest = Manifest {
+        format: crate::manifest::MANIFEST_FORMAT,
+        experiment: prepared.experiment.clone(),
+        shard: opts.shard,
+        columns: columns(&plan.metrics),
+        plan: plan.clone(),
+    };
+    check_folder(opts, &manifest)?;
+    let out = &opts.out;
+    std::fs::create_dir_all(out).map_err(|e| EvalError::io(out, "creating", e))?;
+    manifest.write(out)
+}
+
+/// Checks that the rows already on file are the first ones of `order` (plan positions).
+fn check_existing(
+    plan: &Plan,
+    episodes: &[EpisodeRef],
+    order: &[usize],
+    existing: &[Row],
+    csv_path: &Path,
+) -> Result<(), EvalError> {
+    if existing.len() > order.len() {
+        return Err(EvalError::results(
+            csv_path,
+            format!(
+                "has {} rows but the plan has {} episodes",
+                existing.len(),
+                order.len()
+            ),
+        ));
+    }
+    for (i, row) in existing.iter().enumerate() {
+        let expected = plan.key(&episodes[order[i]]);
+        if row.key != expected {
+            return Err(EvalError::results(
+                csv_path,
+                format!(
+                    "line {}: found {} where the plan has {expected}",
+                    i + 2,
+                    row.key
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Units still to run, with how many of their rows are already on file.
+fn units_to_run(units: &[Unit], done: usize) -> Vec<(Unit, usize)> {
+    let mut offset = 0;
+    let mut todo = Vec::new();
+    for u in units {
+        if offset + u.len > done {
+            todo.push((*u, done.saturating_sub(offset)));
+        }
+        offset += u.len;
+    }
+    todo
+}
+
+/// The writer's side of a run: puts units' results back in plan order, checks re-run rows
+/// against the file, appends the new ones and keeps the plotted trajectories.
+struct RowWriter<'a> {
+    plan: &'a Plan,
+    episodes: &'a [EpisodeRef],
+    todo: &'a [(Unit, usize)],
+    existing: &'a [Row],
+    csv_path: &'a Path,
+    appender: CsvAppender,
+    plots: Option<&'a mut TrajectoryPlots>,
+    pb: &'a ProgressBar,
+    pending: BTreeMap<usize, Vec<EpisodeResult>>,
+    next_to_write: usize,
+    written: usize,
+    ran: usize,
+    steps: u64,
+    failure: Option<EvalError>,
+}
+
+impl RowWriter<'_> {
+    /// Closes the file; the episodes and steps run now, and the failure if there was one.
+    fn finish(self) -> (usize, u64, Option<EvalError>) {
+        (self.ran, self.steps, self.failure)
+    }
+
+    /// Takes the results of `todo[i]`; `false` stops the run (after a failure).
+    fn accept(&mut self, i: usize, result: Result<Vec<EpisodeResult>, EvalError>) -> bool {
+        if self.failure.is_some() {
+            return false;
+        }
+        match result {
+            Ok(results) => {
+                self.pending.insert(i, results);
+            }
+            Err(e) => {
+                self.failure = Some(e);
+                return false;
+            }
+        }
+        while let Some(results) = self.pending.remove(&self.next_to_write) {
+            if let Err(e) = self.write_unit(self.todo[self.next_to_write], &results) {
+                self.failure = Some(e);
+                return false;
+            }
+            self.next_to_write += 1;
+        }
+        true
+    }
+
+    fn write_unit(
+        &mut self,
+        (unit, skip): (Unit, usize),
+        results: &[EpisodeResult],
+    ) -> Result<(), EvalError> {
+        let metrics = &self.plan.metrics;
+        for (lane, result) in results.iter().enumerate() {
+            let position = unit.start + lane;
+            if let Some(plots) = self.plots.as_mut() {
+                plots.record(position, result);
+            }
+            let row = Row::from_result(self.plan.key(&self.episodes[position]), result);
+            if lane < skip {
+                // Already on file from the interrupted run: it must come out the same.
+                let had = &self.existing[self.written - skip + lane];
+                if had.to_record(metrics) != row.to_record(metrics) {
+                    return Err(EvalError::results(
+                        self.csv_path,
+                        format!(
+                            "re-running {} gave a different row than the one on file: the code, a scenario or a checkpoint changed since the interrupted run",
+                            row.key
+                        ),
+                    ));
+                }
+                continue;
+            }
+            self.appender
+                .append(&row)
+                .map_err(|err| EvalError::io(self.csv_path, "writing", err))?;
+            self.written += 1;
+            self.ran += 1;
+            self.steps += u64::from(result.steps);
+            self.pb
+                .set_message(format!("last: {}", result.outcome.label()));
+            self.pb.inc(1);
+        }
+        Ok(())
+    }
+}
+
+/// Records the plotted trajectories `plots` still lacks (episodes not run now: a resumed run's
+/// earlier ones, a merge's) by re-running their units, warning when a re-run differs from its
+/// row.
+pub(crate) fn fill_trajectories(
+    prepared: &Prepared,
+    plugins: &PluginSet,
+    jobs: usize,
+    rows: &[Row],
+    plots: &mut TrajectoryPlots,
+) -> Result<(), EvalError> {
+    let plan = &prepared.plan;
+    let missing = plots.missing();
+    if missing.is_empty() {
+        return Ok(());
+    }
+    let units: Vec<Unit> = plan
+        .units()
+        .into_iter()
+        .filter(|u| plots.lacks(u))
+        .collect();
+    let results = run_units_collect(prepared, plugins, &units, jobs)?;
+    let episodes = plan.episodes();
+    for (unit, results) in units.iter().zip(results) {
+        for (lane, result) in results.iter().enumerate() {
+            let position = unit.start + lane;
+            if missing.binary_search(&position).is_err() {
+                continue;
+            }
+            let again = Row::from_result(plan.key(&episodes[position]), result);
+            let recorded = rows.iter().find(|r| r.key == again.key);
+            if recorded
+                .is_some_and(|r| r.to_record(&plan.metrics) != again.to_record(&plan.metrics))
+            {
+                tracing::warn!(
+                    "{}: re-running it for the trajectory plot gave a different row than episodes.csv",
+                    again.key
+                );
+            }
+            plots.record(position, result);
+        }
+    }
+    Ok(())
+}
+
 /// Runs an experiment (or one shard of it) into `opts.out`, then writes the summary, failures
 /// and plots.
 pub fn run(
@@ -291,17 +324,7 @@ pub fn run(
 ) -> Result<RunReport, EvalError> {
     let plan = &prepared.plan;
     let out = &opts.out;
-    let manifest = Manifest {
-        format: crate::manifest::MANIFEST_FORMAT,
-        experiment: prepared.experiment.clone(),
-        shard: opts.shard,
-        columns: columns(&plan.metrics),
-        plan: plan.clone(),
-    };
-    check_folder(opts, &manifest)?;
-    std::fs::create_dir_all(out).map_err(|e| EvalError::io(out, "creating", e))?;
-    manifest.write(out)?;
-
+    open_folder(prepared, opts)?;
     let episodes = plan.episodes();
     let units: Vec<Unit> = plan
         .units()
@@ -314,40 +337,13 @@ pub fn run(
         .flat_map(|u| u.start..u.start + u.len)
         .collect();
     let csv_path = out.join(EPISODES_CSV);
-    let (existing, mut appender) = open_append(&csv_path, &plan.metrics)?;
-    if existing.len() > order.len() {
-        return Err(EvalError::results(
-            &csv_path,
-            format!(
-                "has {} rows but the plan has {} episodes",
-                existing.len(),
-                order.len()
-            ),
-        ));
-    }
-    for (i, row) in existing.iter().enumerate() {
-        let expected = plan.key(&episodes[order[i]]);
-        if row.key != expected {
-            return Err(EvalError::results(
-                &csv_path,
-                format!(
-                    "line {}: found {} where the plan has {expected}",
-                    i + 2,
-                    row.key
-                ),
-            ));
-        }
-    }
+    let (existing, appender) = open_append(&csv_path, &plan.metrics)?;
+    check_existing(plan, &episodes, &order, &existing, &csv_path)?;
     let done = existing.len();
-    // Units still to run, with how many of their rows are already on file.
-    let mut offset = 0;
-    let mut todo: Vec<(Unit, usize)> = Vec::new();
-    for u in &units {
-        if offset + u.len > done {
-            todo.push((*u, done.saturating_sub(offset)));
-        }
-        offset += u.len;
-    }
+    let todo = units_to_run(&units, done);
+    let mut plots = opts
+        .plots
+        .then(|| TrajectoryPlots::select(plan, order.iter().copied()));
 
     let pb = shopfloor_report::progress::bar(order.len() as u64, "episodes");
     if !opts.progress {
@@ -355,80 +351,53 @@ pub fn run(
     }
     pb.set_position(done as u64);
     let started = Instant::now();
-    let mut pending: BTreeMap<usize, Vec<EpisodeResult>> = BTreeMap::new();
-    let mut next_to_write = 0;
-    let mut written = done;
-    let (mut ran, mut steps) = (0usize, 0u64);
-    let mut failure: Option<EvalError> = None;
     let todo_units: Vec<Unit> = todo.iter().map(|(u, _)| *u).collect();
-    stream_units(
+    let record: Vec<bool> = todo_units
+        .iter()
+        .map(|u| plots.as_ref().is_some_and(|p| p.wants(u)))
+        .collect();
+    let mut writer = RowWriter {
+        plan,
+        episodes: &episodes,
+        todo: &todo,
+        existing: &existing,
+        csv_path: &csv_path,
+        appender,
+        plots: plots.as_mut(),
+        pb: &pb,
+        pending: BTreeMap::new(),
+        next_to_write: 0,
+        written: done,
+        ran: 0,
+        steps: 0,
+        failure: None,
+    };
+    let work = UnitWork {
         prepared,
         plugins,
-        &todo_units,
-        &episodes,
-        opts.jobs,
-        false,
-        |i, r| {
-            if failure.is_some() {
-                return false;
-            }
-            match r {
-                Ok(results) => {
-                    pending.insert(i, results);
-                }
-                Err(e) => {
-                    failure = Some(e);
-                    return false;
-                }
-            }
-            while let Some(results) = pending.remove(&next_to_write) {
-                let (unit, skip) = todo[next_to_write];
-                for (lane, result) in results.iter().enumerate() {
-                    let e = &episodes[unit.start + lane];
-                    let row = Row::from_result(plan.key(e), result);
-                    if lane < skip {
-                        // Already on file from the interrupted run: it must come out the same.
-                        let had = &existing[written - skip + lane];
-                        if had.to_record(&plan.metrics) != row.to_record(&plan.metrics) {
-                            failure = Some(EvalError::results(
-                                &csv_path,
-                                format!(
-                                    "re-running {} gave a different row than the one on file: the code, a scenario or a checkpoint changed since the interrupted run",
-                                    row.key
-                                ),
-                            ));
-                            return false;
-                        }
-                        continue;
-                    }
-                    if let Err(err) = appender.append(&row) {
-                        failure = Some(EvalError::io(&csv_path, "writing", err));
-                        return false;
-                    }
-                    written += 1;
-                    ran += 1;
-                    steps += u64::from(result.steps);
-                    pb.set_message(format!("last: {}", result.outcome.label()));
-                    pb.inc(1);
-                }
-                next_to_write += 1;
-            }
-            true
-        },
-    );
+        units: &todo_units,
+        episodes: &episodes,
+        record: &record,
+    };
+    stream_units(&work, opts.jobs, |i, r| writer.accept(i, r));
     let seconds = started.elapsed().as_secs_f64();
     pb.finish_and_clear();
-    drop(appender);
+    let (ran, steps, failure) = writer.finish();
     if let Some(e) = failure {
         return Err(e);
     }
-    let rows = crate::results::read_rows(&csv_path, &plan.metrics)?;
-    let plots = opts.plots.then_some(report::PlotContext {
-        prepared,
-        plugins,
-        jobs: opts.jobs,
-    });
-    let summary = report::finalize(plan, &rows, out, opts.shard, plots)?;
+    let rows = read_rows(&csv_path, &plan.metrics)?;
+    let plot_data = match plots {
+        Some(mut trajectories) => {
+            fill_trajectories(prepared, plugins, opts.jobs, &rows, &mut trajectories)?;
+            Some(PlotData {
+                maps: prepared.arms.iter().map(|a| &a.map).collect(),
+                trajectories,
+            })
+        }
+        None => None,
+    };
+    let summary = report::finalize(plan, &rows, out, opts.shard, plot_data.as_ref())?;
     Ok(RunReport {
         out: out.clone(),
         episodes: order.len(),

@@ -1,7 +1,7 @@
 //! `checkpoint:PATH` policies: a trained network from `shopfloor_learn`, loaded once per arm,
 //! shared by every lane and acting for a whole unit with one batched forward pass.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 
 use shopfloor_core::Env;
@@ -11,16 +11,12 @@ use shopfloor_learn::CheckpointPolicy;
 
 use crate::policies::{BatchPolicy, PolicyFactory};
 
-/// The factory for a checkpoint file; fails at once when the file is missing or unreadable.
-pub(crate) fn factory(path: &Path) -> Result<Arc<dyn PolicyFactory>, String> {
-    if !path.is_file() {
-        return Err(format!("checkpoint file {} does not exist", path.display()));
-    }
-    let policy = CheckpointPolicy::load(path).map_err(|e| e.to_string())?;
-    Ok(Arc::new(CheckpointFactory {
+/// The factory sharing a loaded checkpoint; the manifest records the file it was read from.
+pub(crate) fn factory(policy: CheckpointPolicy) -> Arc<dyn PolicyFactory> {
+    Arc::new(CheckpointFactory {
+        path: policy.path().to_path_buf(),
         policy: Arc::new(policy),
-        path: path.to_path_buf(),
-    }))
+    })
 }
 
 struct CheckpointFactory {

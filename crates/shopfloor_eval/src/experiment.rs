@@ -111,7 +111,8 @@ pub struct ArmFile {
     /// Scenario file or bundled name (default `factory`).
     #[serde(default = "default_scenario")]
     pub scenario: String,
-    /// Policy spec: `scripted` (default), `random`, `checkpoint:PATH`.
+    /// Policy spec ([`crate::spec::PolicySpec`]): `scripted` (default), `random`,
+    /// `checkpoint:PATH` (a checkpoint file, or a run folder: its kept parameters).
     #[serde(default = "default_policy")]
     pub policy: String,
     /// Safety setting (default: the scenario's).
@@ -290,6 +291,17 @@ pub fn load_experiment(
     prepare(&file, name, &origin, base_dir, plugins, policies)
 }
 
+/// What every arm of an experiment is resolved against.
+struct ArmContext<'a> {
+    file: &'a ExperimentFile,
+    origin: &'a str,
+    base_dir: &'a Path,
+    plugins: &'a PluginSet,
+    policies: &'a dyn PolicyResolver,
+    /// The experiment's seeds (for arms that list none).
+    seeds: &'a [u64],
+}
+
 /// Checks a parsed experiment and resolves its arms.
 pub fn prepare(
     file: &ExperimentFile,
@@ -299,65 +311,30 @@ pub fn prepare(
     plugins: &PluginSet,
     policies: &dyn PolicyResolver,
 ) -> Result<Prepared, EvalError> {
-    let invalid_at = |field: String, message: String| EvalError::Invalid {
+    let invalid_at = |field: &str, message: String| EvalError::Invalid {
         origin: origin.to_string(),
-        field,
+        field: field.to_string(),
         message,
     };
-    if file.arms.is_empty() {
-        return Err(invalid_at(
-            "arms".into(),
-            "at least one arm is required".into(),
-        ));
-    }
-    if file.episodes_per_seed == 0 {
-        return Err(invalid_at(
-            "episodes_per_seed".into(),
-            "must be at least 1".into(),
-        ));
-    }
-    if !(1..=1024).contains(&file.batch_size) {
-        return Err(invalid_at(
-            "batch_size".into(),
-            format!("{} is outside 1..=1024", file.batch_size),
-        ));
-    }
+    check_settings(file, &invalid_at)?;
     let seeds = file.seeds.resolve(origin, "seeds")?;
-    let metrics: Vec<String> = match &file.metrics {
-        Some(m) => m.clone(),
-        None => DEFAULT_METRICS.iter().map(|s| s.to_string()).collect(),
+    let metrics = resolve_metrics(file, &invalid_at)?;
+    let ctx = ArmContext {
+        file,
+        origin,
+        base_dir,
+        plugins,
+        policies,
+        seeds: &seeds,
     };
-    let mut seen = BTreeSet::new();
-    for (i, m) in metrics.iter().enumerate() {
-        let field = format!("metrics[{i}]");
-        if m.is_empty() || m.contains([',', '"', '\n', '=', ';']) {
-            return Err(invalid_at(field, format!("`{m}` is not a metric name")));
-        }
-        if FIXED_COLUMNS.contains(&m.as_str()) || m == "extra" {
-            return Err(invalid_at(field, format!("`{m}` is already a column")));
-        }
-        if !seen.insert(m) {
-            return Err(invalid_at(field, format!("`{m}` is listed twice")));
-        }
-    }
     let mut names = BTreeSet::new();
     let mut arms = Vec::new();
     let mut plans = Vec::new();
     for (i, a) in file.arms.iter().enumerate() {
         let at = |f: &str| format!("arms[{i}]{f}");
-        let shown = format!("arms[{i}] (`{}`)", a.name);
-        let invalid = |f: &str, message: String| EvalError::Invalid {
-            origin: origin.to_string(),
-            field: if f.is_empty() {
-                shown.clone()
-            } else {
-                format!("{shown}{f}")
-            },
-            message,
-        };
         if !valid_arm_name(&a.name) {
             return Err(invalid_at(
-                at(".name"),
+                &at(".name"),
                 format!(
                     "`{}` is not an arm name: use letters, digits, `_`, `-` or `.`",
                     a.name
@@ -366,95 +343,12 @@ pub fn prepare(
         }
         if !names.insert(a.name.clone()) {
             return Err(invalid_at(
-                at(".name"),
+                &at(".name"),
                 format!("two arms are named `{}`", a.name),
             ));
         }
-        let arm_seeds = match &a.seeds {
-            Some(s) => s.resolve(origin, &at(".seeds"))?,
-            None => seeds.clone(),
-        };
-        let per_seed = a.episodes_per_seed.unwrap_or(file.episodes_per_seed);
-        if per_seed == 0 {
-            return Err(invalid(".episodes_per_seed", "must be at least 1".into()));
-        }
-        // Scenario: relative to the experiment's folder first, then as given (path or bundled).
-        let candidate = base_dir.join(&a.scenario);
-        let base = if Path::new(&a.scenario).is_relative() && candidate.is_file() {
-            Scenario::from_path(&candidate)
-        } else {
-            Scenario::resolve(&a.scenario)
-        }
-        .map_err(|e| invalid(".scenario", e.to_string()))?;
-        let overrides: Vec<(String, String)> = a
-            .overrides
-            .iter()
-            .map(|(k, v)| (k.clone(), v.get_ron().trim().to_string()))
-            .collect();
-        let mut scenario = apply_overrides(&base, &overrides)
-            .map_err(|e| invalid(&format!(".overrides.\"{}\"", e.path), e.message))?;
-        let mode = match &a.safety {
-            SafetySetting::Scenario => None,
-            SafetySetting::Off => Some(SafetyMode::Off),
-            SafetySetting::Oracle => Some(SafetyMode::Oracle),
-            SafetySetting::Detector(p) => {
-                let resolved = resolve_path(base_dir, p);
-                if !resolved.is_file() {
-                    return Err(invalid(
-                        ".safety",
-                        format!("detector file {p} does not exist"),
-                    ));
-                }
-                Some(SafetyMode::Detector(resolved.display().to_string()))
-            }
-        };
-        if let Some(mode) = mode {
-            if a.overrides.contains_key("safety.mode") || a.overrides.contains_key("safety") {
-                return Err(invalid(
-                    ".safety",
-                    "conflicts with the override of safety.mode; set one".into(),
-                ));
-            }
-            scenario.safety.mode = mode;
-        }
-        let issues = shopfloor_core::scenario::validate(&scenario);
-        if !issues.is_empty() {
-            let listed: Vec<String> = issues.iter().map(|i| format!("  - {i}")).collect();
-            let what = if overrides.is_empty() {
-                "the scenario is invalid".to_string()
-            } else {
-                let names: Vec<&str> = overrides.iter().map(|(p, _)| p.as_str()).collect();
-                format!(
-                    "with the overrides ({}) the scenario is invalid",
-                    names.join(", ")
-                )
-            };
-            return Err(invalid(
-                ".overrides",
-                format!("{what}:\n{}", listed.join("\n")),
-            ));
-        }
-        let (prepared, files) =
-            finish_arm(scenario, &a.policy, base_dir, plugins, policies, &invalid)?;
-        let lanes = if prepared.factory.batched() {
-            file.batch_size
-        } else {
-            1
-        };
-        plans.push(ArmPlan {
-            name: a.name.clone(),
-            scenario: a.scenario.clone(),
-            scenario_name: prepared.scenario.name.clone(),
-            scenario_hash: prepared.scenario.content_hash(),
-            scenario_ron: prepared.scenario.to_ron(),
-            policy: a.policy.clone(),
-            safety: safety_label(&prepared.scenario.safety.mode),
-            overrides: overrides.into_iter().collect(),
-            seeds: arm_seeds,
-            episodes_per_seed: per_seed,
-            lanes,
-            files,
-        });
+        let (prepared, plan) = prepare_arm(&ctx, i, a)?;
+        plans.push(plan);
         arms.push(prepared);
     }
     let baseline = match &file.baseline {
@@ -462,7 +356,7 @@ pub fn prepare(
         Some(b) => plans
             .iter()
             .position(|a| &a.name == b)
-            .ok_or_else(|| invalid_at("baseline".into(), format!("no arm is named `{b}`")))?,
+            .ok_or_else(|| invalid_at("baseline", format!("no arm is named `{b}`")))?,
     };
     Ok(Prepared {
         plan: Plan {
@@ -476,6 +370,180 @@ pub fn prepare(
         },
         experiment: origin.to_string(),
         arms,
+    })
+}
+
+/// Checks the experiment-wide numbers: at least one arm, episodes per seed, batch size.
+fn check_settings(
+    file: &ExperimentFile,
+    invalid_at: &dyn Fn(&str, String) -> EvalError,
+) -> Result<(), EvalError> {
+    if file.arms.is_empty() {
+        return Err(invalid_at("arms", "at least one arm is required".into()));
+    }
+    if file.episodes_per_seed == 0 {
+        return Err(invalid_at("episodes_per_seed", "must be at least 1".into()));
+    }
+    if !(1..=1024).contains(&file.batch_size) {
+        return Err(invalid_at(
+            "batch_size",
+            format!("{} is outside 1..=1024", file.batch_size),
+        ));
+    }
+    Ok(())
+}
+
+/// The metric columns: the file's list (checked) or [`DEFAULT_METRICS`].
+fn resolve_metrics(
+    file: &ExperimentFile,
+    invalid_at: &dyn Fn(&str, String) -> EvalError,
+) -> Result<Vec<String>, EvalError> {
+    let metrics: Vec<String> = match &file.metrics {
+        Some(m) => m.clone(),
+        None => DEFAULT_METRICS.iter().map(|s| s.to_string()).collect(),
+    };
+    let mut seen = BTreeSet::new();
+    for (i, m) in metrics.iter().enumerate() {
+        let field = format!("metrics[{i}]");
+        if m.is_empty() || m.contains([',', '"', '\n', '=', ';']) {
+            return Err(invalid_at(&field, format!("`{m}` is not a metric name")));
+        }
+        if FIXED_COLUMNS.contains(&m.as_str()) || m == "extra" {
+            return Err(invalid_at(&field, format!("`{m}` is already a column")));
+        }
+        if !seen.insert(m) {
+            return Err(invalid_at(&field, format!("`{m}` is listed twice")));
+        }
+    }
+    Ok(metrics)
+}
+
+/// Resolves arm `i` (named validly and uniquely): its seeds, scenario, policy and plan entry.
+fn prepare_arm(
+    ctx: &ArmContext<'_>,
+    i: usize,
+    a: &ArmFile,
+) -> Result<(PreparedArm, ArmPlan), EvalError> {
+    let shown = format!("arms[{i}] (`{}`)", a.name);
+    let invalid = |f: &str, message: String| EvalError::Invalid {
+        origin: ctx.origin.to_string(),
+        field: if f.is_empty() {
+            shown.clone()
+        } else {
+            format!("{shown}{f}")
+        },
+        message,
+    };
+    let arm_seeds = match &a.seeds {
+        Some(s) => s.resolve(ctx.origin, &format!("arms[{i}].seeds"))?,
+        None => ctx.seeds.to_vec(),
+    };
+    let per_seed = a.episodes_per_seed.unwrap_or(ctx.file.episodes_per_seed);
+    if per_seed == 0 {
+        return Err(invalid(".episodes_per_seed", "must be at least 1".into()));
+    }
+    let (scenario, overrides) = arm_scenario(a, ctx.base_dir, &invalid)?;
+    let (prepared, files) = finish_arm(
+        scenario,
+        &a.policy,
+        ctx.base_dir,
+        ctx.plugins,
+        ctx.policies,
+        &invalid,
+    )?;
+    let lanes = if prepared.factory.batched() {
+        ctx.file.batch_size
+    } else {
+        1
+    };
+    let plan = ArmPlan {
+        name: a.name.clone(),
+        scenario: a.scenario.clone(),
+        scenario_name: prepared.scenario.name.clone(),
+        scenario_hash: prepared.scenario.content_hash(),
+        scenario_ron: prepared.scenario.to_ron(),
+        policy: a.policy.clone(),
+        safety: safety_label(&prepared.scenario.safety.mode),
+        overrides: overrides.into_iter().collect(),
+        seeds: arm_seeds,
+        episodes_per_seed: per_seed,
+        lanes,
+        files,
+    };
+    Ok((prepared, plan))
+}
+
+/// An arm's scenario: loaded (relative to the experiment's folder first, then as given: path
+/// or bundled name), overridden, given the arm's safety setting and validated; with the
+/// overrides as `(path, RON)`.
+fn arm_scenario(
+    a: &ArmFile,
+    base_dir: &Path,
+    invalid: &dyn Fn(&str, String) -> EvalError,
+) -> Result<(Scenario, Vec<(String, String)>), EvalError> {
+    let candidate = base_dir.join(&a.scenario);
+    let base = if Path::new(&a.scenario).is_relative() && candidate.is_file() {
+        Scenario::from_path(&candidate)
+    } else {
+        Scenario::resolve(&a.scenario)
+    }
+    .map_err(|e| invalid(".scenario", e.to_string()))?;
+    let overrides: Vec<(String, String)> = a
+        .overrides
+        .iter()
+        .map(|(k, v)| (k.clone(), v.get_ron().trim().to_string()))
+        .collect();
+    let mut scenario = apply_overrides(&base, &overrides)
+        .map_err(|e| invalid(&format!(".overrides.\"{}\"", e.path), e.message))?;
+    if let Some(mode) = safety_mode(a, base_dir, invalid)? {
+        if a.overrides.contains_key("safety.mode") || a.overrides.contains_key("safety") {
+            return Err(invalid(
+                ".safety",
+                "conflicts with the override of safety.mode; set one".into(),
+            ));
+        }
+        scenario.safety.mode = mode;
+    }
+    let issues = shopfloor_core::scenario::validate(&scenario);
+    if !issues.is_empty() {
+        let listed: Vec<String> = issues.iter().map(|i| format!("  - {i}")).collect();
+        let what = if overrides.is_empty() {
+            "the scenario is invalid".to_string()
+        } else {
+            let names: Vec<&str> = overrides.iter().map(|(p, _)| p.as_str()).collect();
+            format!(
+                "with the overrides ({}) the scenario is invalid",
+                names.join(", ")
+            )
+        };
+        return Err(invalid(
+            ".overrides",
+            format!("{what}:\n{}", listed.join("\n")),
+        ));
+    }
+    Ok((scenario, overrides))
+}
+
+/// The safety mode an arm's setting replaces the scenario's with, if it does.
+fn safety_mode(
+    a: &ArmFile,
+    base_dir: &Path,
+    invalid: &dyn Fn(&str, String) -> EvalError,
+) -> Result<Option<SafetyMode>, EvalError> {
+    Ok(match &a.safety {
+        SafetySetting::Scenario => None,
+        SafetySetting::Off => Some(SafetyMode::Off),
+        SafetySetting::Oracle => Some(SafetyMode::Oracle),
+        SafetySetting::Detector(p) => {
+            let resolved = resolve_path(base_dir, p);
+            if !resolved.is_file() {
+                return Err(invalid(
+                    ".safety",
+                    format!("detector file {p} does not exist"),
+                ));
+            }
+            Some(SafetyMode::Detector(resolved.display().to_string()))
+        }
     })
 }
 

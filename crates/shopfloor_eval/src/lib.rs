@@ -7,9 +7,12 @@
 //! - [`experiment`]: experiment files (`experiments/*.ron`), checked arm by arm before anything runs;
 //! - [`overrides`]: scenario fields overridden by path (`people.count`, `sensors.gps.noise_std`);
 //! - [`plan`]: the canonical episode order, units (lanes stepped in lockstep) and shards;
+//! - [`spec`]: the one [`PolicySpec`] (`scripted`, `random`, `checkpoint:PATH`) and its resolver;
 //! - [`policies`]: policy factories, resolvers and the [`BatchPolicy`] hook for batched inference;
 //! - [`batch`]: the parallel run streaming `episodes.csv` in plan order, with `--resume`;
-//! - [`results`], [`summary`], [`report`]: rows, statistics with 95% intervals, Markdown, PNGs;
+//! - [`trajectories`]: which episodes the trajectory plots show, recorded while the batch runs;
+//! - [`results`], [`summary`], [`report`]: rows, statistics with 95% intervals, Markdown, PNGs
+//!   (the report only writes files: it runs nothing);
 //! - [`key`], [`replay`]: replay keys and exact replays; [`merge`]: shards back into one result.
 //!
 //! Results depend only on the plan: the same experiment gives byte-identical `episodes.csv` and
@@ -45,7 +48,10 @@ pub mod replay;
 pub mod report;
 pub mod results;
 pub mod runner;
+pub mod spec;
 pub mod summary;
+pub mod trajectories;
+mod workers;
 
 pub use batch::{RunOptions, RunReport, run};
 pub use error::EvalError;
@@ -54,9 +60,8 @@ pub use key::ReplayKey;
 pub use manifest::Manifest;
 pub use merge::{MergeOptions, merge};
 pub use plan::{Plan, Shard};
-pub use policies::{
-    BatchPolicy, BuiltinPolicies, FnFactory, PerEnv, PolicyFactory, PolicyRequest, PolicyResolver,
-};
+pub use policies::{BatchPolicy, FnFactory, PerEnv, PolicyFactory, PolicyRequest, PolicyResolver};
 pub use replay::{Replay, replay};
 pub use results::Row;
+pub use spec::{BuiltinPolicies, PolicySpec};
 pub use summary::Summary;

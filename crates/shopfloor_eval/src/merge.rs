@@ -7,14 +7,15 @@ use std::path::{Path, PathBuf};
 
 use shopfloor_core::PluginSet;
 
-use crate::batch::EPISODES_CSV;
+use crate::batch::{EPISODES_CSV, fill_trajectories};
 use crate::error::EvalError;
 use crate::experiment::prepare_manifest;
 use crate::manifest::{MANIFEST, Manifest};
 use crate::policies::PolicyResolver;
-use crate::report::{PlotContext, finalize};
+use crate::report::finalize;
 use crate::results::{Row, read_rows, write_rows};
 use crate::summary::Summary;
+use crate::trajectories::{PlotData, TrajectoryPlots};
 
 /// How to merge.
 #[derive(Debug, Clone)]
@@ -120,10 +121,17 @@ pub fn merge(
     } else {
         None
     };
-    let plots = prepared.as_ref().map(|p| PlotContext {
-        prepared: p,
-        plugins,
-        jobs: opts.jobs,
-    });
-    finalize(plan, &rows, out, None, plots)
+    let plots = match &prepared {
+        Some(p) => {
+            // Shards keep no trajectories: run the plotted episodes again.
+            let mut trajectories = TrajectoryPlots::select_rows(plan, &rows);
+            fill_trajectories(p, plugins, opts.jobs, &rows, &mut trajectories)?;
+            Some(PlotData {
+                maps: p.arms.iter().map(|a| &a.map).collect(),
+                trajectories,
+            })
+        }
+        None => None,
+    };
+    finalize(plan, &rows, out, None, plots.as_ref())
 }

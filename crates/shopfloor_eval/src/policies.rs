@@ -20,7 +20,7 @@ use std::sync::Arc;
 use shopfloor_core::Env;
 use shopfloor_core::floor_map::FloorMap;
 use shopfloor_core::observation::Observation;
-use shopfloor_core::policy::{GateGrids, Policy, PolicyContext, RandomPolicy, ScriptedPolicy};
+use shopfloor_core::policy::{GateGrids, Policy, PolicyContext, ScriptedPolicy};
 use shopfloor_core::scenario::Scenario;
 
 /// Chooses actions for several environments at once.
@@ -157,34 +157,5 @@ impl ScriptedFactory {
 impl PolicyFactory for ScriptedFactory {
     fn make(&self) -> Result<Box<dyn Policy>, String> {
         Ok(Box::new(ScriptedPolicy::with_grids(self.grids.clone())))
-    }
-}
-
-/// The built-in specs: `scripted`, `random`, and `checkpoint:PATH` (a trained network, loaded
-/// once per arm and shared).
-#[derive(Debug, Clone, Copy, Default)]
-pub struct BuiltinPolicies;
-
-/// The specs [`BuiltinPolicies`] knows, for error messages.
-pub const BUILTIN_SPECS: &str = "scripted, random or checkpoint:PATH";
-
-impl PolicyResolver for BuiltinPolicies {
-    fn resolve(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, String> {
-        match request.spec {
-            "scripted" => Ok(Arc::new(ScriptedFactory::new(
-                request.map,
-                request.scenario,
-            ))),
-            "random" => Ok(Arc::new(FnFactory(|| {
-                Ok(Box::new(RandomPolicy::default()) as Box<dyn Policy>)
-            }))),
-            spec => match spec.strip_prefix("checkpoint:") {
-                Some(path) if !path.is_empty() => {
-                    let path = resolve_path(request.base_dir, path);
-                    crate::checkpoint::factory(&path)
-                }
-                _ => Err(format!("unknown policy `{spec}`: expected {BUILTIN_SPECS}")),
-            },
-        }
     }
 }

@@ -9,7 +9,7 @@ use std::path::Path;
 use shopfloor_core::PluginSet;
 use shopfloor_core::episode::{EpisodeResult, StepObserver};
 
-use crate::batch::{EPISODES_CSV, EnvCache, run_unit};
+use crate::batch::EPISODES_CSV;
 use crate::error::EvalError;
 use crate::experiment::prepare_manifest;
 use crate::key::ReplayKey;
@@ -17,6 +17,7 @@ use crate::manifest::Manifest;
 use crate::policies::PolicyResolver;
 use crate::results::{Row, read_rows};
 use crate::runner::LaneObserver;
+use crate::workers::{EnvCache, run_unit};
 
 /// A replayed episode.
 #[derive(Debug, Clone)]

@@ -1,22 +1,21 @@
 //! The files written after the episodes: `summary.json`, `summary.md`, `failures.csv` and the
 //! PNG plots (success and reward per arm with their intervals, trajectories over the floor map
-//! like the paper's Figures 9 and 12). All of them derive from the plan and the rows.
+//! like the paper's Figures 9 and 12). All of them derive from the plan, the rows and the
+//! trajectories the batch recorded ([`PlotData`]): the report runs no episode.
 
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
 use std::path::Path;
 
-use shopfloor_core::PluginSet;
 use shopfloor_report::Table;
 use shopfloor_report::plot::{Bar, PALETTE, Trajectory, bar_chart, floor_plot};
 use shopfloor_report::stats::Interval;
 
-use crate::batch::run_units_collect;
 use crate::error::EvalError;
-use crate::experiment::Prepared;
-use crate::plan::{Plan, Shard, Unit};
+use crate::plan::{Plan, Shard};
 use crate::results::Row;
 pub use crate::summary::{Summary, summarize};
+use crate::trajectories::PlotData;
 
 /// The failures file's name inside a results folder.
 pub const FAILURES_CSV: &str = "failures.csv";
@@ -25,24 +24,14 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), EvalError> {
     shopfloor_core::io::write_atomic(path, bytes).map_err(|e| EvalError::io(path, "writing", e))
 }
 
-/// What trajectory plots need: the runtime arms, the plugins and the worker count.
-pub struct PlotContext<'a> {
-    /// The arms.
-    pub prepared: &'a Prepared,
-    /// The plugins environments are built from.
-    pub plugins: &'a PluginSet,
-    /// Worker threads for the re-runs.
-    pub jobs: usize,
-}
-
-/// Writes `summary.json`, `summary.md`, `failures.csv` and (with a plot context) the PNGs into
+/// Writes `summary.json`, `summary.md`, `failures.csv` and (with plot data) the PNGs into
 /// `out`.
 pub fn finalize(
     plan: &Plan,
     rows: &[Row],
     out: &Path,
     shard: Option<Shard>,
-    plots: Option<PlotContext<'_>>,
+    plots: Option<&PlotData<'_>>,
 ) -> Result<Summary, EvalError> {
     let summary = summarize(plan, rows, shard);
     let mut json = serde_json::to_string_pretty(&summary).expect("summaries serialise");
@@ -50,7 +39,7 @@ pub fn finalize(
     write(&out.join("summary.json"), json.as_bytes())?;
     write_failures(&out.join(FAILURES_CSV), rows)?;
     let pngs = match plots {
-        Some(ctx) => write_plots(ctx.prepared, ctx.plugins, rows, out, &summary, ctx.jobs)?,
+        Some(data) => write_plots(plan, data, out, &summary)?,
         None => Vec::new(),
     };
     write(
@@ -245,26 +234,24 @@ pub fn markdown(plan: &Plan, s: &Summary, pngs: &[String]) -> String {
     md
 }
 
+fn report_error(path: &Path, e: anyhow::Error) -> EvalError {
+    EvalError::Report {
+        path: path.display().to_string(),
+        message: format!("{e:#}"),
+    }
+}
+
 fn write_plots(
-    prepared: &Prepared,
-    plugins: &PluginSet,
-    rows: &[Row],
+    plan: &Plan,
+    data: &PlotData<'_>,
     out: &Path,
     summary: &Summary,
-    jobs: usize,
 ) -> Result<Vec<String>, EvalError> {
-    let plan = &prepared.plan;
-    let report = |p: &Path, e: anyhow::Error| EvalError::Report {
-        path: p.display().to_string(),
-        message: format!("{e:#}"),
-    };
-    let mut written = Vec::new();
     let arms: Vec<_> = summary.arms.iter().filter(|a| a.episodes > 0).collect();
     if arms.is_empty() {
-        return Ok(written);
+        return Ok(Vec::new());
     }
-    let path = out.join("success.png");
-    let bars: Vec<Bar> = arms
+    let success: Vec<Bar> = arms
         .iter()
         .map(|a| Bar {
             label: a.name.clone(),
@@ -273,16 +260,7 @@ fn write_plots(
             hi: a.success_rate.hi * 100.0,
         })
         .collect();
-    bar_chart(
-        &path,
-        &format!("{}: success rate (95% Wilson CI)", plan.name),
-        "success (%)",
-        &bars,
-    )
-    .map_err(|e| report(&path, e))?;
-    written.push("success.png".to_string());
-    let path = out.join("reward.png");
-    let bars: Vec<Bar> = arms
+    let reward: Vec<Bar> = arms
         .iter()
         .map(|a| Bar {
             label: a.name.clone(),
@@ -291,74 +269,52 @@ fn write_plots(
             hi: a.reward.hi,
         })
         .collect();
-    bar_chart(
-        &path,
-        &format!("{}: mean episode reward (95% CI)", plan.name),
-        "reward",
-        &bars,
-    )
-    .map_err(|e| report(&path, e))?;
-    written.push("reward.png".to_string());
+    let charts = [
+        (
+            "success.png",
+            "success rate (95% Wilson CI)",
+            "success (%)",
+            success,
+        ),
+        (
+            "reward.png",
+            "mean episode reward (95% CI)",
+            "reward",
+            reward,
+        ),
+    ];
+    let mut written = Vec::new();
+    for (name, title, axis, bars) in charts {
+        let path = out.join(name);
+        bar_chart(&path, &format!("{}: {title}", plan.name), axis, &bars)
+            .map_err(|e| report_error(&path, e))?;
+        written.push(name.to_string());
+    }
+    written.extend(write_trajectory_plots(plan, data, out)?);
+    Ok(written)
+}
 
-    // Trajectories: re-run the first episodes of each arm (among these rows) with positions on.
-    let k = plan.plots.trajectories;
-    if k == 0 {
-        return Ok(written);
-    }
-    let all_units = plan.units();
-    let mut chosen: Vec<Vec<&Row>> = vec![Vec::new(); plan.arms.len()];
-    let mut needed: BTreeSet<usize> = BTreeSet::new();
-    let mut sorted: Vec<(usize, &Row)> = rows
-        .iter()
-        .filter_map(|r| {
-            let arm = plan.arm_index(&r.key.arm)?;
-            Some((plan.position(arm, r.key.seed, r.key.episode)?, r))
-        })
-        .collect();
-    sorted.sort_by_key(|(p, _)| *p);
-    for (pos, r) in sorted {
-        let arm = plan.arm_index(&r.key.arm).expect("filtered above");
-        if chosen[arm].len() < k {
-            chosen[arm].push(r);
-            let unit = all_units
-                .iter()
-                .find(|u| u.start <= pos && pos < u.start + u.len)
-                .expect("every episode is in a unit");
-            needed.insert(unit.index);
-        }
-    }
-    let units: Vec<Unit> = needed.iter().map(|&i| all_units[i]).collect();
-    let results = run_units_collect(prepared, plugins, &units, jobs, true)?;
-    let episodes = plan.episodes();
-    let mut by_position = std::collections::BTreeMap::new();
-    for (u, rs) in units.iter().zip(results) {
-        for (lane, r) in rs.into_iter().enumerate() {
-            by_position.insert(u.start + lane, r);
-        }
-    }
+/// One floor plot per arm of its plotted episodes (the first ones in plan order).
+fn write_trajectory_plots(
+    plan: &Plan,
+    data: &PlotData<'_>,
+    out: &Path,
+) -> Result<Vec<String>, EvalError> {
+    let mut written = Vec::new();
     for (arm, a) in plan.arms.iter().enumerate() {
-        if chosen[arm].is_empty() {
+        let episodes = data.trajectories.arm(arm);
+        if episodes.is_empty() {
             continue;
         }
-        let mut trajectories = Vec::new();
-        for (i, row) in chosen[arm].iter().enumerate() {
-            let pos = plan
-                .position(arm, row.key.seed, row.key.episode)
-                .expect("chosen rows are in the plan");
-            let result = &by_position[&pos];
-            let again = Row::from_result(plan.key(&episodes[pos]), result);
-            if again.to_record(&plan.metrics) != row.to_record(&plan.metrics) {
-                tracing::warn!(
-                    "{}: re-running it for the trajectory plot gave a different row than episodes.csv",
-                    row.key
-                );
-            }
-            trajectories.push(Trajectory {
-                points: result.trajectory.clone().unwrap_or_default(),
+        let trajectories: Vec<Trajectory> = episodes
+            .iter()
+            .enumerate()
+            .map(|(i, e)| Trajectory {
+                points: e.points.clone(),
                 colour: PALETTE[i % PALETTE.len()],
-                failed: !result.success(),
-            });
-        }
+                failed: !e.success,
+            })
+            .collect();
         let name = format!("trajectories_{}.png", a.name);
         let path = out.join(&name);
         let title = format!(
@@ -368,8 +324,8 @@ fn write_plots(
             a.scenario_name,
             trajectories.len()
         );
-        floor_plot(&path, &title, &prepared.arms[arm].map, &trajectories)
-            .map_err(|e| report(&path, e))?;
+        floor_plot(&path, &title, data.maps[arm], &trajectories)
+            .map_err(|e| report_error(&path, e))?;
         written.push(name);
     }
     Ok(written)

@@ -5,7 +5,7 @@
 use rayon::ThreadPool;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use shopfloor_core::episode::EpisodeResult;
+use shopfloor_core::episode::{EpisodeError, EpisodeResult};
 use shopfloor_core::{Env, EnvError};
 use shopfloor_report::stats::{mean_interval, wilson};
 
@@ -20,6 +20,9 @@ pub enum EvalError {
     /// The network failed.
     #[error("network: {0}")]
     Net(#[from] NetError),
+    /// An episode could not be summarised.
+    #[error("episode: {0}")]
+    Episode(#[from] EpisodeError),
 }
 
 /// Runs `f` on every item, on `pool` if given (in parallel), else in order on this thread.
@@ -31,25 +34,6 @@ pub(crate) fn for_each_mut<T: Send>(
     match pool {
         Some(p) if items.len() > 1 => p.install(|| items.par_iter_mut().for_each(&f)),
         _ => items.iter_mut().for_each(f),
-    }
-}
-
-/// The summary of one finished episode from an environment's info.
-pub(crate) fn episode_result(env: &Env, seed: u64, episode: u64) -> EpisodeResult {
-    let info = env.info();
-    EpisodeResult {
-        seed,
-        episode,
-        outcome: info
-            .outcome
-            .unwrap_or(shopfloor_core::mission::Outcome::TimeLimit),
-        reward: info.episode_reward,
-        steps: info.step,
-        gates_passed: info.gates_passed,
-        path_length: info.path_length,
-        collision: info.collision,
-        metrics: info.metrics.clone(),
-        trajectory: None,
     }
 }
 
@@ -173,7 +157,7 @@ pub fn greedy_evaluate(
             }
             let Some(ep) = r.episode else { continue };
             if r.env.is_done() {
-                results[ep as usize] = Some(episode_result(r.env, seed, ep));
+                results[ep as usize] = Some(EpisodeResult::from_env(r.env, seed, ep, None)?);
                 if next < episodes {
                     r.env.reset_episode(seed, next);
                     r.episode = Some(next);

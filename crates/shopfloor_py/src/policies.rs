@@ -7,12 +7,13 @@
 use std::path::PathBuf;
 use std::sync::Mutex;
 
-use pyo3::exceptions::PyRuntimeError;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use shopfloor_core::Env;
 use shopfloor_core::episode::{EpisodeResult, run_episode};
 use shopfloor_core::policy::{Policy, PolicyContext, RandomPolicy, ScriptedPolicy};
+use shopfloor_eval::PolicySpec;
 use shopfloor_learn::CheckpointPolicy;
 use shopfloor_learn::checkpoint::{CheckpointError, ObservationMeta};
 
@@ -82,15 +83,6 @@ impl PyPolicy {
     }
 }
 
-fn context<'a>(env: &'a Env) -> PolicyContext<'a> {
-    PolicyContext {
-        truth: env.truth(),
-        map: env.floor_map(),
-        scenario: env.scenario(),
-        streams: env.streams(),
-    }
-}
-
 /// An episode's summary as a dict (`outcome` as its label, `success` added).
 pub fn episode_dict<'py>(py: Python<'py>, r: &EpisodeResult) -> PyResult<Bound<'py, PyDict>> {
     let value = serde_json::to_value(r).expect("episode results serialise");
@@ -115,6 +107,7 @@ impl PyPolicy {
     }
 
     /// The greedy policy of a trained checkpoint: a `.safetensors` file or a run folder (its
+    /// kept parameters: `best.safetensors` when the run kept a best validation, else
     /// `checkpoint.safetensors`). With `env`, also checks that the network fits that
     /// environment's observation and actions. A missing path raises `FileNotFoundError`, a
     /// corrupt file or a mismatch `shopfloor.CheckpointError` (a `ValueError`).
@@ -129,6 +122,20 @@ impl PyPolicy {
             policy.check(&env.env)?;
         }
         Ok(policy)
+    }
+
+    /// The policy a spec names, read as experiment arms and `shopfloor run --policy` read it:
+    /// `scripted`, `random` or `checkpoint:PATH` (then as [`Self::checkpoint`]). An unknown
+    /// spec raises `ValueError`.
+    #[staticmethod]
+    #[pyo3(signature = (spec, env=None))]
+    fn from_spec(py: Python<'_>, spec: &str, env: Option<PyRef<'_, PyEnv>>) -> PyResult<Self> {
+        match spec.parse::<PolicySpec>() {
+            Ok(PolicySpec::Scripted) => Ok(Self::scripted()),
+            Ok(PolicySpec::Random) => Ok(Self::random()),
+            Ok(PolicySpec::Checkpoint(path)) => Self::checkpoint(py, path.into(), env),
+            Err(e) => Err(PyValueError::new_err(e.to_string())),
+        }
     }
 
     /// The checkpoint file behind a checkpoint policy (`None` for the others).
@@ -161,7 +168,7 @@ impl PyPolicy {
             ));
         }
         self.check(&env.env)?;
-        self.with(|p| p.reset(&context(&env.env)))
+        self.with(|p| p.reset(&PolicyContext::from_env(&env.env)))
     }
 
     /// The action for `env`'s current observation.
@@ -173,7 +180,11 @@ impl PyPolicy {
         }
         self.check(&env.env)?;
         let e = &env.env;
-        py.detach(|| no_panic("act", || self.with(|p| p.act(e.observation(), &context(e)))))?
+        py.detach(|| {
+            no_panic("act", || {
+                self.with(|p| p.act(e.observation(), &PolicyContext::from_env(e)))
+            })
+        })?
     }
 
     /// Runs episode `episode` of `seed` in `env` to its end, in Rust, and returns its summary:
@@ -190,11 +201,13 @@ impl PyPolicy {
     ) -> PyResult<Bound<'py, PyDict>> {
         self.check(&env.env)?;
         let e = &mut env.env;
-        let result = py.detach(|| {
-            no_panic("run_episode", || {
-                self.with(|p| run_episode(e, p, seed, episode, trajectory, &mut ()))
-            })
-        })??;
+        let result = py
+            .detach(|| {
+                no_panic("run_episode", || {
+                    self.with(|p| run_episode(e, p, seed, episode, trajectory, &mut ()))
+                })
+            })??
+            .map_err(|err| PyRuntimeError::new_err(err.to_string()))?;
         episode_dict(py, &result)
     }
 

@@ -11,6 +11,7 @@ use shopfloor_report::Table;
 use shopfloor_report::progress::bar;
 use shopfloor_report::stats::{mean_interval, wilson};
 
+use crate::BadInput;
 use crate::policies::PolicySpec;
 use crate::safety::SafetySpec;
 
@@ -19,7 +20,8 @@ use crate::safety::SafetySpec;
 pub struct RunArgs {
     /// Scenario file or bundled name (factory, factory_people, corridor); default factory.
     pub scenario: Option<String>,
-    /// Policy: scripted, random or checkpoint:PATH.
+    /// Policy: scripted, random or checkpoint:PATH (a checkpoint file, or a run folder: its
+    /// kept parameters).
     #[arg(long, default_value = "scripted")]
     pub policy: PolicySpec,
     /// Number of episodes.
@@ -78,11 +80,12 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let mut env = crate::standard_plugins()
         .build(scenario)
         .context("building the environment")?;
-    let mut policy = args.policy.instantiate_for(&env)?;
+    let mut policy = args.policy.load_for(&env).map_err(BadInput)?;
     let pb = bar(args.episodes, "episodes");
     let mut results = Vec::new();
     for e in 0..args.episodes {
-        let r = run_episode(&mut env, policy.as_mut(), seed, e, false, &mut ());
+        let r = run_episode(&mut env, policy.as_mut(), seed, e, false, &mut ())
+            .with_context(|| format!("episode {e} of seed {seed}"))?;
         pb.set_message(format!("last: {}", r.outcome.label()));
         pb.inc(1);
         results.push(r);

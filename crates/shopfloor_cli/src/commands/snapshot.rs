@@ -13,7 +13,6 @@ use shopfloor_core::external::bevy_ecs::prelude::With;
 use shopfloor_core::observation::ObservationLayout;
 use shopfloor_core::policy::{Policy, PolicyContext, ScriptedPolicy};
 use shopfloor_core::prelude::Pose2;
-use shopfloor_core::scenario::Scenario;
 use shopfloor_sensors::camera::{CameraFrame, PixelLabel};
 use shopfloor_sensors::{PoseEstimate, SensorReadings};
 
@@ -78,9 +77,8 @@ pub fn run(args: SnapshotArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     env.reset(Some(seed));
-    let s = env.scenario_arc();
     let mut policy = ScriptedPolicy::default();
-    policy.reset(&ctx(&env, &s));
+    policy.reset(&PolicyContext::from_env(&env));
     let mut shots = Vec::new();
     loop {
         let step = env.info().step;
@@ -91,7 +89,7 @@ pub fn run(args: SnapshotArgs) -> anyhow::Result<()> {
         if last || shots.len() >= args.count {
             break;
         }
-        let a = policy.act(env.observation(), &ctx(&env, &s));
+        let a = policy.act(env.observation(), &PolicyContext::from_env(&env));
         env.step(a)?;
     }
     let report = Readings {
@@ -202,13 +200,4 @@ fn magnify(w: u32, h: u32, rgb: &[u8], k: u32) -> (u32, u32, Vec<u8>) {
         }
     }
     ((w * k) as u32, (h * k) as u32, out)
-}
-
-fn ctx<'a>(env: &'a Env, scenario: &'a Scenario) -> PolicyContext<'a> {
-    PolicyContext {
-        truth: env.truth(),
-        map: env.floor_map(),
-        scenario,
-        streams: env.streams(),
-    }
 }

@@ -1,0 +1,156 @@
+//! Policy specs, the one way a policy is named everywhere (`shopfloor run --policy`, experiment
+//! arms, replays, Python): `scripted`, `random` or `checkpoint:PATH`, where `PATH` is a
+//! `.safetensors` file or a training run folder, which means its kept parameters
+//! (`best.safetensors` when the run kept a best validation, else `checkpoint.safetensors`).
+//!
+//! A [`PolicySpec`] parses with [`str::parse`], prints back to the same text with `Display`,
+//! and loads either one policy for one environment ([`PolicySpec::load_for`]) or an arm's
+//! factory ([`PolicySpec::factory`]); [`BuiltinPolicies`] is the resolver that knows exactly
+//! these specs.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+use std::sync::Arc;
+
+use shopfloor_core::Env;
+use shopfloor_core::policy::{Policy, RandomPolicy, ScriptedPolicy};
+use shopfloor_learn::CheckpointPolicy;
+
+use crate::policies::{
+    FnFactory, PolicyFactory, PolicyRequest, PolicyResolver, ScriptedFactory, resolve_path,
+};
+
+/// The specs [`PolicySpec`] knows, for error messages.
+pub const BUILTIN_SPECS: &str = "scripted, random or checkpoint:PATH";
+
+/// A policy named by its spec.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum PolicySpec {
+    /// `scripted`: the scripted gate follower.
+    Scripted,
+    /// `random`: uniformly random actions.
+    Random,
+    /// `checkpoint:PATH`: a trained network, from a checkpoint file or a run folder.
+    Checkpoint(String),
+}
+
+/// A spec that is none of [`BUILTIN_SPECS`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown policy `{0}`: expected {BUILTIN_SPECS}")]
+pub struct UnknownPolicy(pub String);
+
+impl FromStr for PolicySpec {
+    type Err = UnknownPolicy;
+
+    fn from_str(s: &str) -> Result<Self, UnknownPolicy> {
+        match s {
+            "scripted" => Ok(Self::Scripted),
+            "random" => Ok(Self::Random),
+            _ => match s.strip_prefix("checkpoint:") {
+                Some(path) if !path.is_empty() => Ok(Self::Checkpoint(path.to_string())),
+                _ => Err(UnknownPolicy(s.to_string())),
+            },
+        }
+    }
+}
+
+impl fmt::Display for PolicySpec {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Scripted => f.write_str("scripted"),
+            Self::Random => f.write_str("random"),
+            Self::Checkpoint(path) => write!(f, "checkpoint:{path}"),
+        }
+    }
+}
+
+/// The checkpoint file a path means: the file itself, or a run folder's kept parameters.
+pub fn checkpoint_file(path: &Path) -> PathBuf {
+    shopfloor_learn::checkpoint::resolve_policy(path)
+}
+
+/// Loads the checkpoint a path means; fails at once when there is no such file.
+pub fn load_checkpoint(path: &Path) -> Result<CheckpointPolicy, String> {
+    let file = checkpoint_file(path);
+    if !file.is_file() {
+        return Err(format!("checkpoint file {} does not exist", file.display()));
+    }
+    CheckpointPolicy::load(&file).map_err(|e| e.to_string())
+}
+
+impl PolicySpec {
+    /// A fresh policy for `env`; a checkpoint must have been trained on `env`'s observation
+    /// (image shape, vector fields, action count). A relative path is taken as given.
+    pub fn load_for(&self, env: &Env) -> Result<Box<dyn Policy>, String> {
+        Ok(match self {
+            Self::Scripted => Box::new(ScriptedPolicy::default()),
+            Self::Random => Box::new(RandomPolicy::default()),
+            Self::Checkpoint(path) => {
+                let policy = load_checkpoint(Path::new(path))?;
+                policy.check_compatible(env).map_err(|e| e.to_string())?;
+                Box::new(policy)
+            }
+        })
+    }
+
+    /// The factory of an arm with this policy; a relative checkpoint path is looked up in the
+    /// request's `base_dir` first, then as given.
+    pub fn factory(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, String> {
+        match self {
+            Self::Scripted => Ok(Arc::new(ScriptedFactory::new(
+                request.map,
+                request.scenario,
+            ))),
+            Self::Random => Ok(Arc::new(FnFactory(|| {
+                Ok(Box::new(RandomPolicy::default()) as Box<dyn Policy>)
+            }))),
+            Self::Checkpoint(path) => {
+                let path = resolve_path(request.base_dir, path);
+                Ok(crate::checkpoint::factory(load_checkpoint(&path)?))
+            }
+        }
+    }
+}
+
+/// The built-in specs: `scripted`, `random`, and `checkpoint:PATH` (a trained network, loaded
+/// once per arm and shared), as [`PolicySpec`] parses them.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct BuiltinPolicies;
+
+impl PolicyResolver for BuiltinPolicies {
+    fn resolve(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, String> {
+        let spec: PolicySpec = request
+            .spec
+            .parse()
+            .map_err(|e: UnknownPolicy| e.to_string())?;
+        spec.factory(request)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn display_of_parse_round_trips() {
+        for s in [
+            "scripted",
+            "random",
+            "checkpoint:runs/late",
+            "checkpoint:assets/policy_late.safetensors",
+            "checkpoint:a:b",
+        ] {
+            let spec: PolicySpec = s.parse().unwrap();
+            assert_eq!(spec.to_string(), s);
+            assert_eq!(spec.to_string().parse::<PolicySpec>().unwrap(), spec);
+        }
+        for bad in ["", "greedy", "checkpoint:", "Scripted"] {
+            let err = bad.parse::<PolicySpec>().unwrap_err().to_string();
+            assert_eq!(
+                err,
+                format!("unknown policy `{bad}`: expected scripted, random or checkpoint:PATH")
+            );
+        }
+    }
+}
