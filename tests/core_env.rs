@@ -213,3 +213,34 @@ fn gymnasium_step_semantics() {
     assert!(!s.terminated && !s.truncated);
     assert_eq!(s.info.step, 1);
 }
+
+/// A policy that chooses an action outside the table ends `run_episode` with an error naming
+/// the action and the table size (it does not panic).
+#[test]
+fn an_out_of_range_action_is_an_error_naming_it() {
+    use shopfloor::core::episode::{EpisodeError, run_episode};
+    use shopfloor::core::policy::{Policy, PolicyContext};
+
+    struct Overreach;
+    impl Policy for Overreach {
+        fn name(&self) -> String {
+            "overreach".into()
+        }
+        fn act(&mut self, _observation: &Observation, ctx: &PolicyContext) -> usize {
+            ctx.scenario.actions.len() + 2
+        }
+    }
+    let mut env = env_from(&two_gates((1.0, 3.0), 0.0));
+    let n = env.scenario().actions.len();
+    let err = run_episode(&mut env, &mut Overreach, 0, 0, false, &mut ()).unwrap_err();
+    assert_eq!(
+        err,
+        EpisodeError::Env(EnvError::InvalidAction { action: n + 2, n })
+    );
+    let message = err.to_string();
+    assert!(
+        message.contains(&format!("action {}", n + 2))
+            && message.contains(&format!("Discrete({n})")),
+        "{message}"
+    );
+}
