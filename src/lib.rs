@@ -1,23 +1,51 @@
 //! # shopfloor
 //!
 //! A headless, data-oriented framework for simulating, training and evaluating autonomous
-//! mobile robots on an industrial floor. This crate re-exports the workspace's crates:
+//! mobile robots on an industrial floor. This crate re-exports the workspace's crates and
+//! assembles the standard plugin set, the one place that depends on the plugins under
+//! `plugins/` (crates never do):
 //!
 //! - [`core`]: ECS vocabulary, schedule, plugins, scenarios, physics, mission, the [`Env`] API;
-//! - [`report`]: tables, plots and statistics.
+//! - [`report`]: tables, plots and statistics;
+//! - [`standard_plugins`]: what `shopfloor run` and the Python package build worlds from;
+//! - [`cli_setup`]: that set and (with `--features rerun`) the rerun recorder, for the binary.
 //!
 //! ```
 //! let scenario = shopfloor::core::scenario::Scenario::bundled("factory").unwrap();
-//! let mut env = shopfloor::default_plugins().build(scenario).unwrap();
+//! let mut env = shopfloor::standard_plugins().build(scenario).unwrap();
 //! env.reset(Some(0));
 //! assert!(env.step(0).is_ok());
 //! ```
+
+#[cfg(feature = "rerun")]
+mod rerun_recorder;
 
 pub use shopfloor_core as core;
 pub use shopfloor_core::{Env, Plugin, PluginSet, SimBuilder, SimSystems};
 pub use shopfloor_report as report;
 
-/// The standard plugins: everything `shopfloor run` builds worlds from.
+/// Sensors (GPS, IMU, encoders, camera, EKF, observation assembly), the safety arbiter and
+/// the social-force pedestrians, on top of the core (physics, mission, people).
+pub fn standard_plugins() -> PluginSet {
+    PluginSet::new()
+        .with(shopfloor_sensors::SensorsPlugin)
+        .with(shopfloor_safety::SafetyPlugin)
+        .with(shopfloor_social_force::SocialForcePlugin::default())
+}
+
+/// The standard plugins (the same as [`standard_plugins`]).
 pub fn default_plugins() -> PluginSet {
-    shopfloor_cli::standard_plugins()
+    standard_plugins()
+}
+
+/// What the `shopfloor` binary hands the CLI: [`standard_plugins`], and the rerun recorder for
+/// `shopfloor replay --record/--spawn` when built with `--features rerun`.
+pub fn cli_setup() -> shopfloor_cli::Setup {
+    shopfloor_cli::Setup {
+        plugins: standard_plugins,
+        #[cfg(feature = "rerun")]
+        recorder: Some(rerun_recorder::open),
+        #[cfg(not(feature = "rerun"))]
+        recorder: None,
+    }
 }

@@ -31,7 +31,7 @@ fn shipped_policy_is_compatible_with_factory() {
         "factory.ron changed since the policy was trained: retrain it (docs/learning.md)"
     );
     assert_eq!(policy.net().spec().fusion, "late");
-    let env = shopfloor_cli::standard_plugins().build(scenario).unwrap();
+    let env = shopfloor::standard_plugins().build(scenario).unwrap();
     policy
         .check_compatible(&env)
         .expect("same observation and actions");
@@ -40,7 +40,7 @@ fn shipped_policy_is_compatible_with_factory() {
 #[test]
 fn shipped_policy_passes_most_factory_episodes() {
     let mut policy = CheckpointPolicy::load(asset()).unwrap();
-    let plugins = shopfloor_cli::standard_plugins();
+    let plugins = shopfloor::standard_plugins();
     let scenario = Scenario::bundled("factory").unwrap();
     let mut envs: Vec<_> = (0..2)
         .map(|_| plugins.build(scenario.clone()).unwrap())
@@ -66,4 +66,30 @@ fn shipped_policy_passes_most_factory_episodes() {
     assert_eq!(one.outcome, results[0].outcome);
     assert_eq!(one.steps, results[0].steps);
     assert_eq!(one.reward, results[0].reward);
+}
+
+#[test]
+fn shipped_policy_rewrites_to_the_same_bytes() {
+    // The checkpoint container writes today exactly what wrote the asset: read it, write it
+    // back, compare the safetensors file and its JSON sidecar byte for byte.
+    use shopfloor_learn::checkpoint;
+    let ck = checkpoint::read(&asset()).unwrap();
+    let mut tensors: Vec<_> = ck
+        .tensors
+        .iter()
+        .map(|(name, (shape, data))| (name.clone(), shape.clone(), data.clone()))
+        .collect();
+    tensors.sort_by(|a, b| a.0.cmp(&b.0));
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("policy_late.safetensors");
+    checkpoint::write(&out, &ck.meta, &tensors).unwrap();
+    assert!(
+        std::fs::read(&out).unwrap() == std::fs::read(asset()).unwrap(),
+        "the rewritten policy checkpoint differs from assets/policy_late.safetensors"
+    );
+    assert_eq!(
+        std::fs::read_to_string(checkpoint::sidecar(&out)).unwrap(),
+        std::fs::read_to_string(asset().with_extension("json")).unwrap(),
+        "the rewritten sidecar differs from assets/policy_late.json"
+    );
 }

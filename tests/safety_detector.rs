@@ -152,3 +152,25 @@ fn training_on_a_small_dataset_beats_chance() {
     let err = CnnDetector::load(&junk).unwrap_err().to_string();
     assert!(err.contains("junk.safetensors"), "{err}");
 }
+
+#[test]
+fn shipped_detector_rewrites_to_the_same_bytes() {
+    // The checkpoint container writes today exactly what wrote the shipped detector: load it
+    // into a network, write it back, compare the safetensors file and its sidecar.
+    let asset = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/detector.safetensors");
+    let ckpt = DetectorCheckpoint::read(&asset).unwrap();
+    let meta = ckpt.meta.clone();
+    let net = ckpt.into_net().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("detector.safetensors");
+    shopfloor_safety::checkpoint::write(&out, &net, &meta).unwrap();
+    assert!(
+        std::fs::read(&out).unwrap() == std::fs::read(&asset).unwrap(),
+        "the rewritten detector differs from assets/detector.safetensors"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.with_extension("json")).unwrap(),
+        std::fs::read_to_string(asset.with_extension("json")).unwrap(),
+        "the rewritten sidecar differs from assets/detector.json"
+    );
+}

@@ -4,17 +4,30 @@
 //! `merge`, `detector`. Exit code 0 on success, 1 when a run fails, 2 for bad input (a broken
 //! scenario, experiment or checkpoint, or a bad argument), always with a message that says
 //! where the problem is.
+//!
+//! The CLI builds worlds from the plugin set the binary hands it ([`Setup`]); the `shopfloor`
+//! binary passes `shopfloor::standard_plugins`.
 
 mod commands;
-pub mod plugins;
 pub mod policies;
+pub mod recording;
 pub mod safety;
 
 use std::process::ExitCode;
 
 use clap::Parser;
+use shopfloor_core::PluginSet;
 
-pub use plugins::standard_plugins;
+use recording::RecorderFactory;
+
+/// What the binary plugs into the command line.
+#[derive(Debug, Clone, Copy)]
+pub struct Setup {
+    /// The plugins every command builds its worlds from (`shopfloor::standard_plugins`).
+    pub plugins: fn() -> PluginSet,
+    /// Opens the recorder of `shopfloor replay --record/--spawn`; `None` in a build without one.
+    pub recorder: Option<RecorderFactory>,
+}
 
 /// Marks an error as the user's input being wrong (exit code 2).
 #[derive(Debug, thiserror::Error)]
@@ -54,7 +67,7 @@ fn init_logging(level: &str) {
 }
 
 /// Runs the CLI with the process arguments.
-pub fn main_entry() -> ExitCode {
+pub fn main_entry(setup: Setup) -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
@@ -64,7 +77,7 @@ pub fn main_entry() -> ExitCode {
         }
     };
     init_logging(&cli.log);
-    match commands::dispatch(cli.command) {
+    match commands::dispatch(cli.command, &setup) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");

@@ -253,7 +253,7 @@ impl Agent {
 
     /// Copies the online weights into the target network.
     pub fn sync_target(&self) -> Result<(), NetError> {
-        self.target.params().copy_from(self.online.params())
+        Ok(self.target.params().copy_from(self.online.params())?)
     }
 
     /// Greedy actions for a prepared input.

@@ -7,20 +7,19 @@
 //! is embedded in the safetensors header (`__metadata__["shopfloor"]`), so one atomic rename
 //! commits tensors and state together; the sidecar is a readable copy written just after, and
 //! loaders read the embedded copy. Tensors are `online.*` (the policy), and for training
-//! checkpoints `target.*`, `adam.m.*` and `adam.v.*`. The replay buffer, when saved, lives in
+//! checkpoints `target.*`, `adam.m.*` and `adam.v.*`. The container (header, format check,
+//! atomic write) is `shopfloor_nn::tensor_file`, shared with the detector. The replay buffer, when saved, lives in
 //! `replay-<steps>.bin` beside them, named and hashed in the JSON; the previous one is removed
 //! only after the new checkpoint is committed.
 //!
 //! A policy checkpoint (`shopfloor train --export PATH`, and `assets/policy_late.safetensors`)
 //! has only the `online.*` tensors and no training state.
 
-use std::borrow::Cow;
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use safetensors::tensor::{Dtype, SafeTensors, View};
 use serde::{Deserialize, Serialize};
 use shopfloor_core::{Env, ObservationLayout};
+use shopfloor_nn::tensor_file::{self, NamedTensor, TensorFile, TensorFileError, TensorFileMeta};
 
 use crate::config::TrainConfig;
 use crate::net::{NetError, NetSpec};
@@ -30,8 +29,7 @@ use crate::rng_state::RngState;
 pub const FORMAT: &str = "shopfloor-checkpoint";
 /// The version of the layout described here.
 pub const FORMAT_VERSION: u32 = 1;
-/// The safetensors metadata key holding the JSON.
-pub const METADATA_KEY: &str = "shopfloor";
+pub use shopfloor_nn::tensor_file::{METADATA_KEY, sidecar};
 /// File name of a run folder's policy of the best periodic evaluation (`eval.keep_best`).
 pub const BEST_FILE: &str = "best.safetensors";
 /// File name of a run folder's checkpoint.
@@ -280,38 +278,13 @@ pub struct CheckpointMeta {
     pub training: Option<TrainingState>,
 }
 
-/// A loaded checkpoint: its JSON and its tensors (`name -> (shape, values)`).
-#[derive(Debug, Clone)]
-pub struct Checkpoint {
-    /// The JSON.
-    pub meta: CheckpointMeta,
-    /// The tensors.
-    pub tensors: HashMap<String, (Vec<usize>, Vec<f32>)>,
+impl TensorFileMeta for CheckpointMeta {
+    const FORMAT: &'static str = FORMAT;
+    const FORMAT_VERSION: u32 = FORMAT_VERSION;
 }
 
-struct F32View<'a> {
-    shape: &'a [usize],
-    data: &'a [f32],
-}
-
-impl View for F32View<'_> {
-    fn dtype(&self) -> Dtype {
-        Dtype::F32
-    }
-    fn shape(&self) -> &[usize] {
-        self.shape
-    }
-    fn data(&self) -> Cow<'_, [u8]> {
-        let mut b = Vec::with_capacity(self.data.len() * 4);
-        for x in self.data {
-            b.extend_from_slice(&x.to_le_bytes());
-        }
-        Cow::Owned(b)
-    }
-    fn data_len(&self) -> usize {
-        self.data.len() * 4
-    }
-}
+/// A loaded checkpoint: its JSON (`meta`) and its tensors (`tensors`, `name -> (shape, values)`).
+pub type Checkpoint = TensorFile<CheckpointMeta>;
 
 /// The checkpoint file for a path: a run folder means its `checkpoint.safetensors`.
 pub fn resolve(path: &Path) -> PathBuf {
@@ -332,105 +305,36 @@ pub fn resolve_policy(path: &Path) -> PathBuf {
     }
 }
 
-/// The sidecar of a checkpoint file (`x.safetensors` → `x.json`).
-pub fn sidecar(path: &Path) -> PathBuf {
-    path.with_extension("json")
-}
-
 /// Serialises a checkpoint to safetensors bytes (JSON embedded).
-pub fn to_bytes(
-    meta: &CheckpointMeta,
-    tensors: &[(String, Vec<usize>, Vec<f32>)],
-) -> Result<Vec<u8>, String> {
-    let json = serde_json::to_string(meta).map_err(|e| e.to_string())?;
-    let views: Vec<(String, F32View)> = tensors
-        .iter()
-        .map(|(n, s, d)| (n.clone(), F32View { shape: s, data: d }))
-        .collect();
-    let info = HashMap::from([(METADATA_KEY.to_string(), json)]);
-    safetensors::serialize(views, Some(info)).map_err(|e| e.to_string())
+pub fn to_bytes(meta: &CheckpointMeta, tensors: &[NamedTensor]) -> Result<Vec<u8>, String> {
+    tensor_file::to_bytes(meta, tensors)
 }
 
 /// Writes `path` (atomically) and its sidecar.
 pub fn write(
     path: &Path,
     meta: &CheckpointMeta,
-    tensors: &[(String, Vec<usize>, Vec<f32>)],
+    tensors: &[NamedTensor],
 ) -> Result<(), CheckpointError> {
-    let bytes = to_bytes(meta, tensors).map_err(|reason| CheckpointError::Corrupt {
-        path: path.to_path_buf(),
-        reason,
-    })?;
-    let io = |p: &Path| {
-        let p = p.to_path_buf();
-        move |source| CheckpointError::Io { path: p, source }
-    };
-    shopfloor_core::io::write_atomic(path, &bytes).map_err(io(path))?;
-    let side = sidecar(path);
-    let mut json = serde_json::to_string_pretty(meta).expect("checkpoint metadata serialises");
-    json.push('\n');
-    shopfloor_core::io::write_atomic(&side, json.as_bytes()).map_err(io(&side))?;
-    Ok(())
+    tensor_file::write(path, meta, tensors).map_err(CheckpointError::from)
 }
 
 /// Reads a checkpoint (a file, or a run folder's `checkpoint.safetensors`).
 pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
-    let file = resolve(path);
-    let bytes = match std::fs::read(&file) {
-        Ok(b) => b,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            return Err(CheckpointError::Missing { path: file });
-        }
-        Err(source) => return Err(CheckpointError::Io { path: file, source }),
-    };
-    from_bytes(&bytes).map_err(|reason| CheckpointError::Corrupt { path: file, reason })
+    tensor_file::read(&resolve(path)).map_err(CheckpointError::from)
 }
 
 /// Parses safetensors bytes written by [`to_bytes`].
 pub fn from_bytes(bytes: &[u8]) -> Result<Checkpoint, String> {
-    let (_, header) =
-        SafeTensors::read_metadata(bytes).map_err(|e| format!("safetensors header: {e}"))?;
-    let json = header
-        .metadata()
-        .as_ref()
-        .and_then(|m| m.get(METADATA_KEY))
-        .ok_or("the safetensors header has no shopfloor metadata")?;
-    let probe: serde_json::Value =
-        serde_json::from_str(json).map_err(|e| format!("metadata JSON: {e}"))?;
-    if probe.get("format").and_then(|f| f.as_str()) != Some(FORMAT) {
-        return Err(format!("metadata `format` is not `{FORMAT}`"));
-    }
-    let version = probe.get("format_version").and_then(|v| v.as_u64());
-    if version != Some(FORMAT_VERSION as u64) {
-        return Err(format!(
-            "format_version {:?} is not supported (this build reads {FORMAT_VERSION})",
-            version
-        ));
-    }
-    let meta: CheckpointMeta = serde_json::from_str(json).map_err(|e| format!("metadata: {e}"))?;
-    let st = SafeTensors::deserialize(bytes).map_err(|e| format!("safetensors: {e}"))?;
-    let mut tensors = HashMap::new();
-    for (name, view) in st.tensors() {
-        if view.dtype() != Dtype::F32 {
-            return Err(format!(
-                "tensor `{name}` is {:?}, expected F32",
-                view.dtype()
-            ));
-        }
-        let data: Vec<f32> = view
-            .data()
-            .chunks_exact(4)
-            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-            .collect();
-        tensors.insert(name, (view.shape().to_vec(), data));
-    }
-    Ok(Checkpoint { meta, tensors })
+    tensor_file::from_bytes(bytes)
 }
 
-impl Checkpoint {
-    /// A tensor as a candle tensor.
-    pub fn tensor(&self, name: &str) -> Option<candle_core::Tensor> {
-        let (shape, data) = self.tensors.get(name)?;
-        candle_core::Tensor::from_slice(data, shape.as_slice(), &candle_core::Device::Cpu).ok()
+impl From<TensorFileError> for CheckpointError {
+    fn from(e: TensorFileError) -> Self {
+        match e {
+            TensorFileError::Missing { path } => CheckpointError::Missing { path },
+            TensorFileError::Io { path, source } => CheckpointError::Io { path, source },
+            TensorFileError::Corrupt { path, reason } => CheckpointError::Corrupt { path, reason },
+        }
     }
 }

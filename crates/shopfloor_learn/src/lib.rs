@@ -9,8 +9,8 @@
 //! - [`evaluate`]: batched greedy evaluation; [`experiment`]: Table-2 style experiments; [`policy`]: a checkpoint as a
 //!   [`shopfloor_core::policy::Policy`];
 //! - [`config`]: the training config RON; [`checkpoint`]: the checkpoint format;
-//! - [`ops`]: the custom ops that make an update as fast as PyTorch's; [`encode`]: observation
-//!   images as quantised conv1 patches; [`params`]: parameters from a seeded ChaCha stream;
+//! - [`ops`], [`encode`], [`params`]: re-exported from `shopfloor_nn` (the fused ops, observation
+//!   images as quantised conv1 patches, parameters from a seeded ChaCha stream);
 //!   [`runtime`]: process settings for CPU training.
 //!
 //! ```no_run
@@ -25,18 +25,17 @@
 pub mod agent;
 pub mod checkpoint;
 pub mod config;
-pub mod encode;
 pub mod evaluate;
 pub mod experiment;
 pub mod metrics;
 pub mod net;
-pub mod ops;
-pub mod params;
 pub mod policy;
 pub mod replay;
 pub mod rng_state;
 pub mod runtime;
 pub mod train;
+
+pub use shopfloor_nn::{encode, ops, params};
 
 pub use agent::{Agent, AgentOptions, td_targets};
 pub use checkpoint::{CheckpointError, CheckpointMeta};

@@ -29,7 +29,7 @@ pub fn evaluate<'py>(
     }
     let summary = py.detach(|| {
         no_panic("evaluate", || {
-            let plugins = shopfloor_cli::standard_plugins();
+            let plugins = shopfloor::standard_plugins();
             let prepared =
                 shopfloor_eval::load_experiment(&experiment, &plugins, &BuiltinPolicies)?;
             let options = RunOptions {

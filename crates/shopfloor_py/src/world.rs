@@ -22,7 +22,7 @@ pub fn load_scenario(name_or_path: &str, overrides: Option<&str>) -> Result<Scen
 
 /// Builds the standard-plugin environment of a scenario; `origin` names it in errors.
 pub fn build_scenario(scenario: Scenario, origin: &str) -> Result<Env, PyErr> {
-    shopfloor_cli::standard_plugins()
+    shopfloor::standard_plugins()
         .build(scenario)
         .map_err(|e| PyValueError::new_err(format!("{origin}: {e}")))
 }

@@ -1,23 +1,23 @@
 //! The detector checkpoint: one safetensors file (f32 parameters by name, the metadata as JSON
 //! under the header key `shopfloor`) and a JSON sidecar beside it (`detector.safetensors` →
 //! `detector.json`) with the same metadata for people: the spec, the threshold, the test
-//! metrics and the command that produced it.
+//! metrics and the command that produced it. The container (header, format check, atomic
+//! write) is `shopfloor_nn::tensor_file`, shared with the policy checkpoints.
 
-use std::borrow::Cow;
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use safetensors::tensor::{Dtype, SafeTensors, View};
 use serde::{Deserialize, Serialize};
+use shopfloor_nn::tensor_file::{self, NamedTensor, TensorFileError, TensorFileMeta, TensorMap};
 
 use crate::SafetyError;
 use crate::model::{DetectorNet, DetectorSpec};
+
+pub use shopfloor_nn::tensor_file::sidecar;
 
 /// `format` of the metadata.
 pub const FORMAT: &str = "shopfloor-detector";
 /// Version of the format this build reads and writes.
 pub const FORMAT_VERSION: u32 = 1;
-const METADATA_KEY: &str = "shopfloor";
 
 /// Test-set figures of a trained detector.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -69,47 +69,31 @@ pub struct DetectorMeta {
     pub test: Option<TestMetrics>,
 }
 
+impl TensorFileMeta for DetectorMeta {
+    const FORMAT: &'static str = FORMAT;
+    const FORMAT_VERSION: u32 = FORMAT_VERSION;
+
+    fn other_format(found: &str) -> Option<String> {
+        (found == "shopfloor-checkpoint").then(|| {
+            "this is a policy checkpoint (from `shopfloor train`), not a person detector (from \
+             `shopfloor detector train`)"
+                .into()
+        })
+    }
+}
+
 /// A checkpoint read from disk.
 #[derive(Debug, Clone)]
 pub struct DetectorCheckpoint {
     /// The metadata.
     pub meta: DetectorMeta,
-    tensors: HashMap<String, (Vec<usize>, Vec<f32>)>,
+    tensors: TensorMap,
     path: PathBuf,
-}
-
-struct F32View<'a> {
-    shape: &'a [usize],
-    data: &'a [f32],
-}
-
-impl View for F32View<'_> {
-    fn dtype(&self) -> Dtype {
-        Dtype::F32
-    }
-    fn shape(&self) -> &[usize] {
-        self.shape
-    }
-    fn data(&self) -> Cow<'_, [u8]> {
-        let mut b = Vec::with_capacity(self.data.len() * 4);
-        for x in self.data {
-            b.extend_from_slice(&x.to_le_bytes());
-        }
-        Cow::Owned(b)
-    }
-    fn data_len(&self) -> usize {
-        self.data.len() * 4
-    }
-}
-
-/// The sidecar of a checkpoint file (`x.safetensors` → `x.json`).
-pub fn sidecar(path: &Path) -> PathBuf {
-    path.with_extension("json")
 }
 
 /// Writes `net` with `meta` to `path` (atomically) and its sidecar.
 pub fn write(path: &Path, net: &DetectorNet, meta: &DetectorMeta) -> Result<(), SafetyError> {
-    let tensors: Vec<(String, Vec<usize>, Vec<f32>)> = net
+    let tensors: Vec<NamedTensor> = net
         .params()
         .named_tensors("")
         .into_iter()
@@ -119,95 +103,26 @@ pub fn write(path: &Path, net: &DetectorNet, meta: &DetectorMeta) -> Result<(), 
             Ok((n, shape, data))
         })
         .collect::<Result<_, candle_core::Error>>()?;
-    let json = serde_json::to_string(meta).expect("detector metadata serialises");
-    let views: Vec<(String, F32View)> = tensors
-        .iter()
-        .map(|(n, s, d)| (n.clone(), F32View { shape: s, data: d }))
-        .collect();
-    let info = HashMap::from([(METADATA_KEY.to_string(), json)]);
-    let bytes = safetensors::serialize(views, Some(info)).map_err(|e| SafetyError::Corrupt {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
-    })?;
-    shopfloor_core::io::write_atomic(path, &bytes).map_err(SafetyError::io(path))?;
-    let side = sidecar(path);
-    let mut pretty = serde_json::to_string_pretty(meta).expect("detector metadata serialises");
-    pretty.push('\n');
-    shopfloor_core::io::write_atomic(&side, pretty.as_bytes()).map_err(SafetyError::io(&side))?;
-    Ok(())
+    tensor_file::write(path, meta, &tensors).map_err(SafetyError::from)
+}
+
+impl From<TensorFileError> for SafetyError {
+    fn from(e: TensorFileError) -> Self {
+        match e {
+            TensorFileError::Missing { path } => SafetyError::MissingCheckpoint { path },
+            TensorFileError::Io { path, source } => SafetyError::Io { path, source },
+            TensorFileError::Corrupt { path, reason } => SafetyError::Corrupt { path, reason },
+        }
+    }
 }
 
 impl DetectorCheckpoint {
     /// Reads and checks a checkpoint file.
     pub fn read(path: &Path) -> Result<Self, SafetyError> {
-        let bytes = match std::fs::read(path) {
-            Ok(b) => b,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-                return Err(SafetyError::MissingCheckpoint {
-                    path: path.to_path_buf(),
-                });
-            }
-            Err(source) => {
-                return Err(SafetyError::Io {
-                    path: path.to_path_buf(),
-                    source,
-                });
-            }
-        };
-        Self::from_bytes(&bytes, path).map_err(|reason| SafetyError::Corrupt {
-            path: path.to_path_buf(),
-            reason,
-        })
-    }
-
-    fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self, String> {
-        let (_, header) = SafeTensors::read_metadata(bytes)
-            .map_err(|e| format!("not a safetensors file: {e}"))?;
-        let json = header
-            .metadata()
-            .as_ref()
-            .and_then(|m| m.get(METADATA_KEY))
-            .ok_or("the safetensors header has no shopfloor metadata")?;
-        let probe: serde_json::Value =
-            serde_json::from_str(json).map_err(|e| format!("metadata JSON: {e}"))?;
-        match probe.get("format").and_then(|f| f.as_str()) {
-            Some(FORMAT) => {}
-            Some("shopfloor-checkpoint") => {
-                return Err(
-                    "this is a policy checkpoint (from `shopfloor train`), not a person \
-                            detector (from `shopfloor detector train`)"
-                        .into(),
-                );
-            }
-            _ => return Err(format!("metadata `format` is not `{FORMAT}`")),
-        }
-        let version = probe.get("format_version").and_then(|v| v.as_u64());
-        if version != Some(FORMAT_VERSION as u64) {
-            return Err(format!(
-                "format_version {version:?} is not supported (this build reads {FORMAT_VERSION})"
-            ));
-        }
-        let meta: DetectorMeta =
-            serde_json::from_str(json).map_err(|e| format!("metadata: {e}"))?;
-        let st = SafeTensors::deserialize(bytes).map_err(|e| format!("safetensors: {e}"))?;
-        let mut tensors = HashMap::new();
-        for (name, view) in st.tensors() {
-            if view.dtype() != Dtype::F32 {
-                return Err(format!(
-                    "tensor `{name}` is {:?}, expected F32",
-                    view.dtype()
-                ));
-            }
-            let data: Vec<f32> = view
-                .data()
-                .chunks_exact(4)
-                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                .collect();
-            tensors.insert(name, (view.shape().to_vec(), data));
-        }
+        let file = tensor_file::read::<DetectorMeta>(path)?;
         Ok(Self {
-            meta,
-            tensors,
+            meta: file.meta,
+            tensors: file.tensors,
             path: path.to_path_buf(),
         })
     }

@@ -38,7 +38,7 @@ pub enum SafetyError {
     Candle(#[from] candle_core::Error),
     /// A network could not be built.
     #[error("network: {0}")]
-    Net(#[from] shopfloor_learn::net::NetError),
+    Net(#[from] shopfloor_nn::NnError),
 }
 
 impl SafetyError {

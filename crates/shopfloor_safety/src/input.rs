@@ -7,7 +7,7 @@
 //! these bytes and the arbiter encodes every frame the same way, so training and inference
 //! see identical inputs.
 
-use shopfloor_learn::encode::quantise;
+use shopfloor_nn::quantise;
 use shopfloor_sensors::CameraFrame;
 
 /// Number of input channels (RGB + depth).

@@ -1,11 +1,11 @@
 //! The detector networks, in candle on the CPU, with a sigmoid output trained by binary
-//! cross-entropy. Both read the frame as conv1 patches (see `shopfloor_learn::encode`):
+//! cross-entropy. Both read the frame as conv1 patches (see `shopfloor_nn::encode`):
 //! `(B·P, 4·5·5)` with `P = 169` cells for 64×64 frames (zero-padded to 65×65, see
 //! [`padded_input`]).
 //!
 //! - [`Arch::Cnn`] (default, shipped): the CNN of paper Table 1 on four channels (conv
 //!   16@5×5/5, 32@3×3/2, 32@2×2/2, ReLU; on the padded 65×65 frame: 13×13, 6×6, 3×3 maps, 288 features), then FC `hidden` ReLU and one
-//!   logit. It reuses `shopfloor_learn`'s fast matmul formulation, so batch-1 inference costs
+//!   logit. It reuses `shopfloor_nn`'s fast matmul formulation, so batch-1 inference costs
 //!   tens of microseconds.
 //! - [`Arch::ResNet`]: a ResNet-style option (the paper fine-tuned an ImageNet ResNet-50; no
 //!   pretrained weights can be downloaded here, so it is trained from scratch): the same conv1
@@ -18,10 +18,8 @@
 use candle_core::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 use shopfloor_core::rng::derive_rng;
-use shopfloor_learn::encode::ImageEncoder;
-use shopfloor_learn::net::{Cnn, CnnGeometry, Dense, Mode, param};
-use shopfloor_learn::ops::{Activation, lin_act};
-use shopfloor_learn::params::{ParamBuilder, ParamStore};
+use shopfloor_nn::ops::{Activation, lin_act};
+use shopfloor_nn::{Cnn, CnnGeometry, Dense, ImageEncoder, Mode, ParamBuilder, ParamStore, param};
 
 use crate::SafetyError;
 
@@ -117,7 +115,7 @@ impl std::fmt::Debug for DetectorNet {
 /// (5×5, stride 5) sees every pixel: 64×64 becomes 65×65 (13×13 cells). Without it the last
 /// four columns and rows are never seen, and a person at the right edge of the view is missed.
 pub fn padded_input(input: [usize; 3]) -> [usize; 3] {
-    let k = shopfloor_learn::net::TABLE1[0].1;
+    let k = shopfloor_nn::TABLE1[0].1;
     let up = |x: usize| x.div_ceil(k) * k;
     [input[0], up(input[1]), up(input[2])]
 }

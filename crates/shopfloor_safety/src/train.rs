@@ -15,8 +15,8 @@ use candle_core::{Device, Tensor};
 use rand::seq::SliceRandom;
 use serde::{Deserialize, Serialize};
 use shopfloor_core::rng::derive_rng;
-use shopfloor_learn::net::Mode;
-use shopfloor_learn::ops::{AdamParams, FusedAdam};
+use shopfloor_nn::Mode;
+use shopfloor_nn::ops::{AdamParams, FusedAdam};
 
 use crate::SafetyError;
 use crate::checkpoint::{self, DetectorMeta, TestMetrics};

@@ -9,6 +9,7 @@ use shopfloor_eval::{BuiltinPolicies, RunOptions, Shard};
 use shopfloor_report::Table;
 
 use super::eval_error;
+use crate::Setup;
 
 /// Arguments of `shopfloor eval`.
 #[derive(Debug, Args)]
@@ -36,12 +37,12 @@ pub struct EvalArgs {
 }
 
 /// Runs the command.
-pub fn run(args: EvalArgs) -> anyhow::Result<()> {
+pub fn run(args: EvalArgs, setup: &Setup) -> anyhow::Result<()> {
     // Episodes run in parallel on `--jobs` workers, so candle's matmul gets one thread of its
     // own instead of every core (which oversubscribes the workers and scales worse).
     // SAFETY: called at the start of the command, before this process starts other threads.
     unsafe { shopfloor_learn::runtime::init_cpu_training(1) };
-    let plugins = crate::standard_plugins();
+    let plugins = (setup.plugins)();
     let prepared = shopfloor_eval::load_experiment(&args.experiment, &plugins, &BuiltinPolicies)
         .map_err(eval_error)?;
     let jobs = match args.jobs {

@@ -18,6 +18,7 @@ use shopfloor_learn::experiment::{
 
 use super::train::train_error_is_bad_input;
 use crate::BadInput;
+use crate::Setup;
 
 /// Arguments of `shopfloor experiment`.
 #[derive(Debug, Args)]
@@ -47,7 +48,7 @@ pub struct ExperimentArgs {
 }
 
 /// Runs the command.
-pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
+pub fn run(args: ExperimentArgs, setup: &Setup) -> anyhow::Result<()> {
     // SAFETY: called at the start of the command, before this process starts other threads.
     unsafe { shopfloor_learn::runtime::init_cpu_training(1) };
     let mut exp = Experiment::from_path(&args.file).map_err(|e| BadInput(e.to_string()))?;
@@ -86,7 +87,7 @@ pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
     }
     let scenario = super::load_scenario(Some(&exp.scenario))?;
     std::fs::create_dir_all(&out).map_err(|e| anyhow::anyhow!("{}: {e}", out.display()))?;
-    let plugins = crate::standard_plugins();
+    let plugins = (setup.plugins)();
     if let Some(i) = args.cell {
         let run = run_cell(&exp, i, &scenario, &plugins, &registry, &out, true)
             .map_err(experiment_error)?;

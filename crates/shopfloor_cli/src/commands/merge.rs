@@ -7,6 +7,7 @@ use clap::Args;
 use shopfloor_eval::{BuiltinPolicies, MergeOptions};
 
 use super::eval_error;
+use crate::Setup;
 
 /// Arguments of `shopfloor merge`.
 #[derive(Debug, Args)]
@@ -26,8 +27,8 @@ pub struct MergeArgs {
 }
 
 /// Runs the command.
-pub fn run(args: MergeArgs) -> anyhow::Result<()> {
-    let plugins = crate::standard_plugins();
+pub fn run(args: MergeArgs, setup: &Setup) -> anyhow::Result<()> {
+    let plugins = (setup.plugins)();
     let jobs = args
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))

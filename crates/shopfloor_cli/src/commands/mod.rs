@@ -11,6 +11,8 @@ mod train;
 
 use clap::Subcommand;
 
+use crate::Setup;
+
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
@@ -32,16 +34,16 @@ pub enum Command {
     Detector(detector::DetectorArgs),
 }
 
-/// Runs a subcommand.
-pub fn dispatch(cmd: Command) -> anyhow::Result<()> {
+/// Runs a subcommand with the binary's plugins (and recorder).
+pub fn dispatch(cmd: Command, setup: &Setup) -> anyhow::Result<()> {
     match cmd {
-        Command::Run(a) => run::run(a),
-        Command::Snapshot(a) => snapshot::run(a),
-        Command::Eval(a) => eval::run(a),
-        Command::Replay(a) => replay::run(a),
-        Command::Merge(a) => merge::run(a),
-        Command::Train(a) => train::run(a),
-        Command::Experiment(a) => experiment::run(a),
+        Command::Run(a) => run::run(a, setup),
+        Command::Snapshot(a) => snapshot::run(a, setup),
+        Command::Eval(a) => eval::run(a, setup),
+        Command::Replay(a) => replay::run(a, setup),
+        Command::Merge(a) => merge::run(a, setup),
+        Command::Train(a) => train::run(a, setup),
+        Command::Experiment(a) => experiment::run(a, setup),
         Command::Detector(a) => detector::run(a),
     }
 }

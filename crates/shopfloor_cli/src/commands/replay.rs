@@ -12,6 +12,8 @@ use shopfloor_report::Table;
 
 use super::eval_error;
 use crate::BadInput;
+use crate::Setup;
+use crate::recording::{EpisodeRecorder, RecordTarget};
 
 /// Arguments of `shopfloor replay`.
 #[derive(Debug, Args)]
@@ -33,52 +35,34 @@ pub struct ReplayArgs {
     pub json: bool,
 }
 
-#[cfg(feature = "rerun")]
-type Recorder = shopfloor_rerun::RerunRecorder;
-
-#[cfg(feature = "rerun")]
-fn recorder(args: &ReplayArgs) -> anyhow::Result<Option<Recorder>> {
-    Ok(match (&args.record, args.spawn) {
-        (Some(path), _) => Some(Recorder::save(path, "shopfloor")?),
-        (None, true) => Some(Recorder::spawn("shopfloor")?),
-        (None, false) => None,
-    })
-}
-
-#[cfg(feature = "rerun")]
-fn finish(recorder: Option<Recorder>) -> anyhow::Result<()> {
-    recorder.map_or(Ok(()), Recorder::finish)
-}
-
-#[cfg(not(feature = "rerun"))]
-type Recorder = ();
-
-#[cfg(not(feature = "rerun"))]
-fn recorder(args: &ReplayArgs) -> anyhow::Result<Option<Recorder>> {
-    if args.record.is_some() || args.spawn {
+/// The recorder `--record` or `--spawn` asks for, if any.
+fn recorder(args: &ReplayArgs, setup: &Setup) -> anyhow::Result<Option<Box<dyn EpisodeRecorder>>> {
+    let target = match (&args.record, args.spawn) {
+        (Some(path), _) => RecordTarget::File(path),
+        (None, true) => RecordTarget::Viewer,
+        (None, false) => return Ok(None),
+    };
+    let Some(open) = setup.recorder else {
         return Err(BadInput(
             "this shopfloor was built without rerun support: rebuild it with `cargo build --release --features rerun`"
                 .into(),
         )
         .into());
-    }
-    Ok(None)
-}
-
-#[cfg(not(feature = "rerun"))]
-fn finish(_recorder: Option<Recorder>) -> anyhow::Result<()> {
-    Ok(())
+    };
+    Ok(Some(open(target)?))
 }
 
 /// Runs the command.
-pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
-    let mut rec = recorder(&args)?;
-    let plugins = crate::standard_plugins();
-    let observer = rec.as_mut().map(|r| r as &mut dyn StepObserver);
+pub fn run(args: ReplayArgs, setup: &Setup) -> anyhow::Result<()> {
+    let mut rec = recorder(&args, setup)?;
+    let plugins = (setup.plugins)();
+    let observer = rec.as_deref_mut().map(|r| r as &mut dyn StepObserver);
     let replay =
         shopfloor_eval::replay(&args.key, &args.from, &plugins, &BuiltinPolicies, observer)
             .map_err(eval_error)?;
-    finish(rec)?;
+    if let Some(rec) = rec {
+        rec.finish()?;
+    }
     let mut out = std::io::stdout().lock();
     let columns = shopfloor_eval::results::columns(&replay.metrics);
     let cells = replay.row.to_record(&replay.metrics);

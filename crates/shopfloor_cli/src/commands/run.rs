@@ -11,6 +11,7 @@ use shopfloor_report::Table;
 use shopfloor_report::progress::bar;
 use shopfloor_report::stats::{mean_interval, wilson};
 
+use crate::Setup;
 use crate::policies::PolicySpec;
 use crate::safety::SafetySpec;
 
@@ -64,7 +65,7 @@ struct Report {
 }
 
 /// Runs the command.
-pub fn run(args: RunArgs) -> anyhow::Result<()> {
+pub fn run(args: RunArgs, setup: &Setup) -> anyhow::Result<()> {
     // A checkpoint policy infers one observation at a time, where candle's extra math threads
     // only cost (see `shopfloor_learn::runtime`).
     // SAFETY: called at the start of the command, before this process starts other threads.
@@ -75,7 +76,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     }
     let seed = args.seed.unwrap_or(scenario.seed);
     let name = scenario.name.clone();
-    let mut env = crate::standard_plugins()
+    let mut env = (setup.plugins)()
         .build(scenario)
         .context("building the environment")?;
     let mut policy = args.policy.instantiate_for(&env)?;

@@ -18,6 +18,7 @@ use shopfloor_sensors::camera::{CameraFrame, PixelLabel};
 use shopfloor_sensors::{PoseEstimate, SensorReadings};
 
 use crate::BadInput;
+use crate::Setup;
 
 /// Arguments of `shopfloor snapshot`.
 #[derive(Debug, Args)]
@@ -62,7 +63,7 @@ struct Readings {
 }
 
 /// Runs the command.
-pub fn run(args: SnapshotArgs) -> anyhow::Result<()> {
+pub fn run(args: SnapshotArgs, setup: &Setup) -> anyhow::Result<()> {
     if args.count == 0 || args.every == 0 || !(1..=64).contains(&args.scale) {
         return Err(BadInput(
             "--count and --every must be at least 1 and --scale between 1 and 64".into(),
@@ -72,7 +73,7 @@ pub fn run(args: SnapshotArgs) -> anyhow::Result<()> {
     let scenario = super::load_scenario(args.scenario.as_deref())?;
     let seed = args.seed.unwrap_or(scenario.seed);
     let name = scenario.name.clone();
-    let mut env = crate::standard_plugins()
+    let mut env = (setup.plugins)()
         .build(scenario)
         .context("building the environment")?;
     std::fs::create_dir_all(&args.out)

@@ -15,6 +15,7 @@ use shopfloor_learn::{CheckpointPolicy, FusionRegistry};
 use shopfloor_report::Table;
 
 use crate::BadInput;
+use crate::Setup;
 
 /// Arguments of `shopfloor train`.
 #[derive(Debug, Args)]
@@ -78,7 +79,7 @@ pub(crate) fn train_error_is_bad_input(e: &TrainError) -> bool {
 }
 
 /// Runs the command.
-pub fn run(args: TrainArgs) -> anyhow::Result<()> {
+pub fn run(args: TrainArgs, setup: &Setup) -> anyhow::Result<()> {
     // SAFETY: called at the start of the command, before this process starts other threads.
     unsafe { shopfloor_learn::runtime::init_cpu_training(1) };
     let scenario = super::load_scenario(args.scenario.as_deref())?;
@@ -125,7 +126,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
             cfg.seed
         ))
     });
-    let plugins = crate::standard_plugins();
+    let plugins = (setup.plugins)();
     let opts = TrainOptions {
         out_dir: out.clone(),
         resume: args.resume,

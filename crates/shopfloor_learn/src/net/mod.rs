@@ -8,16 +8,16 @@
 //!
 //! Both paths use the same parameters, so a checkpoint written by one loads in the other.
 
-mod blocks;
 mod fusion;
 mod registry;
 
 use candle_core::{Device, Tensor};
 use serde::{Deserialize, Serialize};
+use shopfloor_nn::NnError;
 
-pub use blocks::{Cnn, CnnGeometry, ConvShape, Dense, TABLE1};
 pub use fusion::{Interactive, Late, Pure};
 pub use registry::{FusionBuilder, FusionRegistry};
+pub use shopfloor_nn::{Cnn, CnnGeometry, ConvShape, Dense, Mode, TABLE1, param};
 
 use crate::encode::ImageEncoder;
 use crate::params::ParamStore;
@@ -56,6 +56,15 @@ pub enum NetError {
     Candle(#[from] candle_core::Error),
 }
 
+impl From<NnError> for NetError {
+    fn from(e: NnError) -> Self {
+        match e {
+            NnError::Build(reason) => NetError::Build(reason),
+            NnError::Candle(e) => NetError::Candle(e),
+        }
+    }
+}
+
 /// Sizes of the fully connected layers (the convolutions are fixed by paper Table 1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -89,30 +98,6 @@ pub struct NetSpec {
     pub actions: usize,
     /// Hidden layer sizes.
     pub layers: NetworkConfig,
-}
-
-/// How a forward pass runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Mode {
-    /// Record the graph for backpropagation into the parameters. Without it the weights are
-    /// read through detached views, so nothing is recorded (candle has no `no_grad` scope).
-    pub grad: bool,
-    /// Use stock candle layers (`conv2d`, `matmul` + `broadcast_add`) on NCHW images instead of
-    /// the fast matmul formulation on patches.
-    pub reference: bool,
-}
-
-impl Mode {
-    /// Fast path, recording gradients.
-    pub const TRAIN: Mode = Mode {
-        grad: true,
-        reference: false,
-    };
-    /// Fast path, no gradients (acting, targets).
-    pub const INFER: Mode = Mode {
-        grad: false,
-        reference: false,
-    };
 }
 
 /// A batch of network inputs.
@@ -279,14 +264,4 @@ pub fn argmax(q: &[f32]) -> usize {
         }
     }
     best
-}
-
-/// Reads a parameter for a forward pass: the variable itself when recording gradients, a
-/// detached view (same storage, no graph) otherwise.
-pub fn param(v: &candle_core::Var, mode: Mode) -> Tensor {
-    if mode.grad {
-        v.as_tensor().clone()
-    } else {
-        v.as_detached_tensor()
-    }
 }

@@ -1,5 +1,6 @@
-//! The building blocks of every fusion strategy: a dense layer and the shared CNN of paper
-//! Table 1 (conv 16@5×5/5, conv 32@3×3/2, conv 32@2×2/2, each followed by ReLU).
+//! The building blocks of every network (the fusion strategies and the person detector): a dense
+//! layer and the shared CNN of paper Table 1 (conv 16@5×5/5, conv 32@3×3/2, conv 32@2×2/2, each
+//! followed by ReLU; sizes in [`crate::geometry`]).
 //!
 //! The CNN has two forward paths over the same `Var`s:
 //! - **fast**: activations are row-major NHWC matrices `(B·H·W, C)` and no convolution op runs.
@@ -18,100 +19,12 @@ use std::collections::HashMap;
 use std::sync::Mutex;
 
 use candle_core::{Device, Tensor, Var};
-use serde::{Deserialize, Serialize};
 
-use super::{Mode, NetError, param};
+use crate::NnError;
+use crate::geometry::{CnnGeometry, ConvShape};
+use crate::mode::{Mode, param};
 use crate::ops::{Activation, lin_act, lin_act_reference};
 use crate::params::ParamBuilder;
-
-/// Paper Table 1: `(filters, kernel, stride)` of the three conv layers.
-pub const TABLE1: [(usize, usize, usize); 3] = [(16, 5, 5), (32, 3, 2), (32, 2, 2)];
-
-/// Sizes of one conv layer.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct ConvShape {
-    /// Input channels.
-    pub cin: usize,
-    /// Output channels.
-    pub cout: usize,
-    /// Square kernel size.
-    pub k: usize,
-    /// Stride.
-    pub stride: usize,
-    /// Input height.
-    pub in_h: usize,
-    /// Input width.
-    pub in_w: usize,
-    /// Output height.
-    pub out_h: usize,
-    /// Output width.
-    pub out_w: usize,
-}
-
-/// The conv stack's sizes for one image shape.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct CnnGeometry {
-    /// `[C, H, W]` of the input image stack.
-    pub input: [usize; 3],
-    /// The three layers.
-    pub layers: [ConvShape; 3],
-}
-
-impl CnnGeometry {
-    /// Table 1's stack for an input of `[C, H, W]`.
-    pub fn table1(input: [usize; 3]) -> Result<Self, NetError> {
-        let [c, h, w] = input;
-        if c == 0 {
-            return Err(NetError::Build("the image stack has no frames".into()));
-        }
-        let mut cin = c;
-        let (mut ih, mut iw) = (h, w);
-        let mut layers = Vec::with_capacity(3);
-        for (i, &(cout, k, stride)) in TABLE1.iter().enumerate() {
-            if ih < k || iw < k {
-                return Err(NetError::Build(format!(
-                    "a {h}x{w} image is too small for the CNN of paper Table 1: conv{} ({k}x{k}) \
-                     gets a {ih}x{iw} input (64x64 gives 12x12, 5x5, 2x2)",
-                    i + 1
-                )));
-            }
-            let (oh, ow) = ((ih - k) / stride + 1, (iw - k) / stride + 1);
-            layers.push(ConvShape {
-                cin,
-                cout,
-                k,
-                stride,
-                in_h: ih,
-                in_w: iw,
-                out_h: oh,
-                out_w: ow,
-            });
-            cin = cout;
-            (ih, iw) = (oh, ow);
-        }
-        Ok(Self {
-            input,
-            layers: [layers[0], layers[1], layers[2]],
-        })
-    }
-
-    /// conv1 cells per image (`P`, 144 for 64×64).
-    pub fn patches(&self) -> usize {
-        self.layers[0].out_h * self.layers[0].out_w
-    }
-
-    /// Values per conv1 cell (`C · k · k`, 75 for three frames).
-    pub fn patch_len(&self) -> usize {
-        let l = self.layers[0];
-        l.cin * l.k * l.k
-    }
-
-    /// Length of the flattened feature vector (128 for 64×64).
-    pub fn features(&self) -> usize {
-        let l = self.layers[2];
-        l.cout * l.out_h * l.out_w
-    }
-}
 
 /// A dense layer `y = act(x · Wᵀ + b)`, `W (out, in)`.
 #[derive(Debug, Clone)]
@@ -124,7 +37,7 @@ pub struct Dense {
 
 impl Dense {
     /// A layer `inputs -> outputs` named by `b`'s prefix, with PyTorch's default initialisation.
-    pub fn new(b: &mut ParamBuilder, inputs: usize, outputs: usize) -> Result<Self, NetError> {
+    pub fn new(b: &mut ParamBuilder, inputs: usize, outputs: usize) -> Result<Self, NnError> {
         let (weight, bias) = b.weight_and_bias(&[outputs, inputs], inputs)?;
         Ok(Self { weight, bias })
     }
@@ -154,7 +67,7 @@ pub type ChannelMultipliers<'a> = [Option<&'a Tensor>; 3];
 
 impl Cnn {
     /// The CNN for images of `[C, H, W]`; parameters `c1`, `c2`, `c3` under `b`'s prefix.
-    pub fn new(b: &mut ParamBuilder, image: [usize; 3]) -> Result<Self, NetError> {
+    pub fn new(b: &mut ParamBuilder, image: [usize; 3]) -> Result<Self, NnError> {
         let geometry = CnnGeometry::table1(image)?;
         let mut convs = Vec::with_capacity(3);
         for (i, l) in geometry.layers.iter().enumerate() {

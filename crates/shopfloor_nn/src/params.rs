@@ -12,7 +12,7 @@ use candle_core::{DType, Device, Tensor, Var};
 use rand::RngExt;
 use shopfloor_core::rng::SimRng;
 
-use crate::net::NetError;
+use crate::NnError;
 
 /// Parameters in creation order, each with a hierarchical name (`f1.weight`, `cnn.c2.bias`).
 #[derive(Debug, Default)]
@@ -28,11 +28,9 @@ impl ParamStore {
     }
 
     /// Adds a parameter; names must be unique.
-    pub fn insert(&mut self, name: String, var: Var) -> Result<(), NetError> {
+    pub fn insert(&mut self, name: String, var: Var) -> Result<(), NnError> {
         if self.index.contains_key(&name) {
-            return Err(NetError::Build(format!(
-                "duplicate parameter name `{name}`"
-            )));
+            return Err(NnError::Build(format!("duplicate parameter name `{name}`")));
         }
         self.index.insert(name.clone(), self.entries.len());
         self.entries.push((name, var));
@@ -70,7 +68,7 @@ impl ParamStore {
     }
 
     /// Copies every value from `other`, which must have the same names and shapes.
-    pub fn copy_from(&self, other: &ParamStore) -> Result<(), NetError> {
+    pub fn copy_from(&self, other: &ParamStore) -> Result<(), NnError> {
         self.check_same_layout(other)?;
         for ((_, dst), (_, src)) in self.entries.iter().zip(&other.entries) {
             dst.set(src.as_tensor())?;
@@ -79,9 +77,9 @@ impl ParamStore {
     }
 
     /// Checks that `other` has the same parameter names and shapes, in the same order.
-    pub fn check_same_layout(&self, other: &ParamStore) -> Result<(), NetError> {
+    pub fn check_same_layout(&self, other: &ParamStore) -> Result<(), NnError> {
         if self.entries.len() != other.entries.len() {
-            return Err(NetError::Build(format!(
+            return Err(NnError::Build(format!(
                 "parameter count differs: {} vs {}",
                 self.entries.len(),
                 other.entries.len()
@@ -89,7 +87,7 @@ impl ParamStore {
         }
         for ((na, a), (nb, b)) in self.entries.iter().zip(&other.entries) {
             if na != nb || a.dims() != b.dims() {
-                return Err(NetError::Build(format!(
+                return Err(NnError::Build(format!(
                     "parameter `{na}` {:?} does not match `{nb}` {:?}",
                     a.dims(),
                     b.dims()
@@ -160,7 +158,7 @@ impl<'a> ParamBuilder<'a> {
     }
 
     /// A parameter of `shape` with values uniform in `[-bound, bound)`.
-    pub fn uniform(&mut self, name: &str, shape: &[usize], bound: f32) -> Result<Var, NetError> {
+    pub fn uniform(&mut self, name: &str, shape: &[usize], bound: f32) -> Result<Var, NnError> {
         let n: usize = shape.iter().product();
         let values: Vec<f32> = if bound > 0.0 {
             (0..n)
@@ -177,7 +175,7 @@ impl<'a> ParamBuilder<'a> {
     }
 
     /// A parameter of `shape` filled with `value` (e.g. zero-initialised heads).
-    pub fn constant(&mut self, name: &str, shape: &[usize], value: f32) -> Result<Var, NetError> {
+    pub fn constant(&mut self, name: &str, shape: &[usize], value: f32) -> Result<Var, NnError> {
         let n: usize = shape.iter().product();
         let t = Tensor::from_vec(vec![value; n], shape, &Device::Cpu)?;
         let var = Var::from_tensor(&t)?;
@@ -192,7 +190,7 @@ impl<'a> ParamBuilder<'a> {
         &mut self,
         weight_shape: &[usize],
         fan_in: usize,
-    ) -> Result<(Var, Var), NetError> {
+    ) -> Result<(Var, Var), NnError> {
         let bound = 1.0 / (fan_in.max(1) as f32).sqrt();
         let w = self.uniform("weight", weight_shape, bound)?;
         let b = self.uniform("bias", &weight_shape[..1], bound)?;

@@ -12,7 +12,7 @@
 //! Images are stored as `u8` (`round(255·x)`), which divides replay memory by four; acting,
 //! evaluation and learning all read the same quantised values.
 
-use crate::net::CnnGeometry;
+use crate::geometry::CnnGeometry;
 
 /// Converts `[C, H, W]` observation images into quantised patch rows.
 #[derive(Debug, Clone)]
