@@ -25,13 +25,18 @@
 //! changes the episode: the recorder only reads the world.
 //!
 //! ```no_run
+//! # #[cfg(feature = "sdk")]
+//! # fn main() -> anyhow::Result<()> {
 //! use shopfloor_core::prelude::*;
 //! use shopfloor_core::episode::run_episode;
 //! let mut env = PluginSet::new().with(TruthObservationPlugin).build(Scenario::bundled("factory")?)?;
 //! let mut recorder = shopfloor_rerun::RerunRecorder::save("episode.rrd".as_ref(), "shopfloor")?;
 //! run_episode(&mut env, &mut ScriptedPolicy::default(), 0, 0, false, &mut recorder);
 //! recorder.finish()?;
-//! # Ok::<(), anyhow::Error>(())
+//! # Ok(())
+//! # }
+//! # #[cfg(not(feature = "sdk"))]
+//! # fn main() {}
 //! ```
 //!
 //! Everything here is behind the crate's `sdk` feature (on through the root crate's `rerun`
