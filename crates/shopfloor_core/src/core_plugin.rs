@@ -162,21 +162,21 @@ pub fn sample_start(s: &Scenario, map: &FloorMap, streams: &RngStreams) -> Pose2
     }
 }
 
+/// The robot state an episode starts afresh.
+type EpisodeState<'a> = (
+    &'a mut BodyVelocity,
+    &'a mut Wheels,
+    &'a mut ProposedCommand,
+    &'a mut CommandOverride,
+    &'a mut SafetyRequests,
+    &'a mut DriveCommand,
+    &'a mut TickPath,
+);
+
 fn clear_episode(
     mut metrics: ResMut<EpisodeMetrics>,
     mut messages: ResMut<Messages<Collision>>,
-    mut robot: Query<
-        (
-            &mut BodyVelocity,
-            &mut Wheels,
-            &mut ProposedCommand,
-            &mut CommandOverride,
-            &mut SafetyRequests,
-            &mut DriveCommand,
-            &mut TickPath,
-        ),
-        With<Robot>,
-    >,
+    mut robot: Query<EpisodeState, With<Robot>>,
 ) {
     *metrics = EpisodeMetrics::default();
     messages.clear();

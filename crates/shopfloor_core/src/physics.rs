@@ -264,6 +264,10 @@ fn side_of(robot: Pose2, toward: Vec2) -> ContactSide {
 /// `SimSystems::Physics`: integrates the robot (exact arcs, wheel limits, acceleration) and
 /// people over the sub-steps, moves their colliders, detects contacts and writes
 /// [`Collision`] messages. The robot stops at the first contact.
+#[expect(
+    clippy::too_many_arguments,
+    reason = "a bevy system: each parameter is one resource, query or message writer it uses"
+)]
 pub fn physics_step(
     mut physics: ResMut<Physics>,
     clock: Res<SimClock>,

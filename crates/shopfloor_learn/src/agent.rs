@@ -14,7 +14,7 @@ use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 
 use crate::config::{Algo, Loss, TargetUpdate, TrainConfig};
 use crate::net::{FusionRegistry, Mode, NetError, NetInput, NetSpec, QNet, argmax};
-use crate::ops::{AdamParams, FusedAdam, grad_sq_norm};
+use crate::ops::{AdamParams, FusedAdam, Moments, grad_sq_norm};
 use crate::replay::Batch;
 
 /// TD targets for a batch. `q_next_online` and `q_next_target` are `(B, A)` row-major; for DQN
@@ -264,7 +264,7 @@ impl Agent {
     }
 
     /// Adam's step count and moments, when the fused optimiser runs.
-    pub fn optimizer_state(&self) -> Option<(u64, &[(Vec<f32>, Vec<f32>)])> {
+    pub fn optimizer_state(&self) -> Option<(u64, &[Moments])> {
         match &self.optim {
             Optim::Fused(a) => Some((a.steps(), a.moments())),
             Optim::Stock(_) => None,
@@ -277,7 +277,7 @@ impl Agent {
         &mut self,
         updates: u64,
         step: u64,
-        moments: Vec<(Vec<f32>, Vec<f32>)>,
+        moments: Vec<Moments>,
     ) -> Result<(), NetError> {
         match &mut self.optim {
             Optim::Fused(a) => a.restore(step, moments)?,

@@ -20,6 +20,9 @@ use std::cell::RefCell;
 use candle_core::backprop::GradStore;
 use candle_core::{CpuStorage, InplaceOp2, Layout, Result, Storage, Tensor, Var, bail};
 
+/// Adam's first and second moments of one parameter tensor.
+pub type Moments = (Vec<f32>, Vec<f32>);
+
 /// Adam's hyper-parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AdamParams {
@@ -177,12 +180,12 @@ impl FusedAdam {
     }
 
     /// The moments, as `(first, second)` per variable in order (for checkpoints).
-    pub fn moments(&self) -> &[(Vec<f32>, Vec<f32>)] {
+    pub fn moments(&self) -> &[Moments] {
         &self.moments
     }
 
     /// Restores the step count and moments saved by [`moments`](Self::moments).
-    pub fn restore(&mut self, step: u64, moments: Vec<(Vec<f32>, Vec<f32>)>) -> Result<()> {
+    pub fn restore(&mut self, step: u64, moments: Vec<Moments>) -> Result<()> {
         if moments.len() != self.vars.len()
             || moments
                 .iter()

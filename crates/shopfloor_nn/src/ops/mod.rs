@@ -4,5 +4,5 @@
 mod adam;
 mod linact;
 
-pub use adam::{AdamParams, FusedAdam, grad_sq_norm};
+pub use adam::{AdamParams, FusedAdam, Moments, grad_sq_norm};
 pub use linact::{Activation, lin_act, lin_act_reference};
