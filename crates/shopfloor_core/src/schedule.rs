@@ -280,17 +280,7 @@ impl SimBuilder {
                     .join(", ")
             )));
         }
-        if self
-            .world
-            .get_resource::<crate::observation::ObservationLayout>()
-            .is_none()
-        {
-            return Err(EnvError::Build(
-                "no plugin assembles observations: add shopfloor_sensors::SensorsPlugin \
-                 (or shopfloor_core::TruthObservationPlugin for ground-truth vectors)"
-                    .into(),
-            ));
-        }
+        crate::observation::finish_observation(&mut self).map_err(EnvError::Build)?;
         for (schedule, name) in [(&mut self.tick, "tick"), (&mut self.reset, "reset")] {
             schedule.initialize(&mut self.world).map_err(|e| {
                 EnvError::Build(format!(

@@ -1,15 +1,18 @@
-//! Observation assembly: the image stack and the vector the scenario's observation spec asks
-//! for, normalised by core's `assemble_vector`, from the noisy readings.
+//! Observation assembly from the noisy readings: the image stack, and the [`VectorReadings`]
+//! the built-in vector fields (`shopfloor_core::observation::builtin`) are computed from. The
+//! fields themselves fill their slices of the vector right after, in the order of the
+//! scenario's `observation.vector`; a plugin adds one with `SimBuilder::register_observation_field`.
 //!
-//! Pose-derived fields (`Position`, `Heading`, `GateRange`) take the pose from
+//! Pose-derived fields (`Position`, `Heading`, `GateRange`, `GateFrame`) take the pose from
 //! `observation.pose_source`: `Gps` = the held GPS fix and the gyro-integrated heading,
 //! `Estimate` = the EKF, `Truth` = ground truth. `YawRate` is the gyro's measured rate,
 //! `WheelSpeeds` the encoders' rim speeds, `NextGate` the mission's progress.
 
 use bevy_ecs::prelude::*;
-use shopfloor_core::floor_map::FloorMap;
 use shopfloor_core::mission::MissionState;
-use shopfloor_core::observation::{VectorReadings, assemble_vector};
+use shopfloor_core::observation::{
+    BuiltinFieldsPlugin, ObservationAssembly, ObservationSystems, VectorReadings,
+};
 use shopfloor_core::prelude::*;
 use shopfloor_core::scenario::PoseSource;
 
@@ -19,9 +22,10 @@ use crate::sets::SensorSystems;
 use crate::stack::FrameStack;
 use crate::{SensorReadings, ensure_robot_component};
 
-/// Assembles the [`Observation`] in [`SensorSystems::Assemble`] and declares its
-/// [`ObservationLayout`]: `image` `[stack, height, width]` when `observation.image` is true,
-/// and the vector fields of `observation.vector`.
+/// Assembles the [`Observation`] in [`SensorSystems::Assemble`]: declares the image
+/// `[stack, height, width]` when `observation.image` is true ([`ObservationAssembly`]), writes
+/// the image and the [`VectorReadings`] in [`ObservationSystems::Readings`], and adds the
+/// [`BuiltinFieldsPlugin`], whose fields then fill the vector.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct ObservationAssemblyPlugin;
 
@@ -34,14 +38,19 @@ impl Plugin for ObservationAssemblyPlugin {
             cam.height as usize,
             cam.width as usize,
         ]);
-        sim.insert_resource(ObservationLayout::for_scenario(&s, shape))
+        sim.add_plugin(BuiltinFieldsPlugin)
+            .insert_resource(ObservationAssembly { image_shape: shape })
             .init_resource::<Observation>();
         ensure_robot_component(sim, SensorReadings::default());
         if let Some([stack, h, w]) = shape {
             ensure_robot_component(sim, FrameStack::new(stack, cam.skip as usize, h * w));
         }
         sim.add_reset_systems(ResetSystems::Init, reset_stack)
-            .add_perceive_systems(|| SensorSystems::Assemble.configure(assemble_observation));
+            .add_perceive_systems(|| {
+                SensorSystems::Assemble
+                    .configure(assemble_observation)
+                    .in_set(ObservationSystems::Readings)
+            });
     }
 }
 
@@ -72,8 +81,8 @@ pub fn observed_pose(
 
 fn assemble_observation(
     scenario: Res<ScenarioConfig>,
-    map: Res<FloorMap>,
     mission: Res<MissionState>,
+    mut vector: ResMut<VectorReadings>,
     mut obs: ResMut<Observation>,
     mut q: Query<
         (
@@ -90,15 +99,13 @@ fn assemble_observation(
         return;
     };
     let s = &scenario.0;
-    let r = VectorReadings {
+    *vector = VectorReadings {
         pose: observed_pose(s.observation.pose_source, *truth, readings, estimate),
         yaw_rate: readings.imu.yaw_rate,
         wheel_speeds: readings.encoders.wheel_speeds,
         next_gate: mission.next_gate,
     };
     let obs = obs.as_mut();
-    obs.vector.clear();
-    assemble_vector(s, &map, &r, &mut obs.vector);
     match (stack, frame) {
         (Some(mut stack), Some(frame)) => {
             stack.push(frame);

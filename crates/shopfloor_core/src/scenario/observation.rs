@@ -1,6 +1,11 @@
 //! The observation spec: which image and which non-visual readings the policy sees.
 
-use serde::{Deserialize, Serialize};
+use std::collections::BTreeSet;
+use std::fmt;
+use std::sync::Mutex;
+
+use serde::de::{self, EnumAccess, VariantAccess, Visitor};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 /// What the policy observes: an optional image stack and a vector of named readings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -43,57 +48,191 @@ impl Default for ObservationSpec {
     }
 }
 
-/// One group of readings in the observation vector. Each lies in a documented range.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum VectorField {
+/// The name of one group of readings in the observation vector, as a scenario file spells it
+/// (`Position`, `GateRange`, or a plugin's `Clearance`). What a name means (its width, element
+/// names, bounds and values) is registered by a plugin with
+/// `SimBuilder::register_observation_field`; the built-in fields are registered by
+/// `shopfloor_core::observation::BuiltinFieldsPlugin` and documented in
+/// `shopfloor_core::observation::builtin`. A name is checked against the registry when the
+/// environment is built, so a scenario may name a field a plugin provides.
+///
+/// It serialises as a bare identifier, exactly as the closed enum it replaces did, so scenario
+/// files, `Scenario::to_ron` and `Scenario::content_hash` are unchanged. Names read from files
+/// are interned (kept for the life of the process), which makes the type `Copy`.
+#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct VectorField(&'static str);
+
+/// The built-in fields' names, spelled (and so named) as scenario files write them.
+#[allow(non_upper_case_globals)]
+impl VectorField {
     /// 2 values: x / floor width and y / floor depth, clamped to `[0, 1]`.
-    Position,
+    pub const Position: VectorField = VectorField("Position");
     /// 2 values: sin and cos of the heading, `[-1, 1]`.
-    Heading,
+    pub const Heading: VectorField = VectorField("Heading");
     /// 1 value: yaw rate / (2 max_speed / axle_length), clamped to `[-1, 1]`.
-    YawRate,
+    pub const YawRate: VectorField = VectorField("YawRate");
     /// 2 values: left and right wheel rim speeds / max_speed, clamped to `[-1, 1]`.
-    WheelSpeeds,
+    pub const WheelSpeeds: VectorField = VectorField("WheelSpeeds");
     /// `gates + 1` values: one-hot of the next gate's index; the last entry is "all passed".
-    NextGate,
+    pub const NextGate: VectorField = VectorField("NextGate");
     /// 3 values: distance to the next gate's midpoint / floor diagonal (`[0, 1]`), and sin and cos
     /// of its bearing relative to the heading (`[-1, 1]`), from the pose source. Zeros when done.
-    GateRange,
+    pub const GateRange: VectorField = VectorField("GateRange");
     /// 4 values: the pose in the next gate's frame: offset along the gate's forward axis
     /// (negative before it) and across it (toward the right post), each / [`GATE_FRAME_SCALE`]
     /// and clamped to `[-1, 1]`, and sin and cos of the heading relative to the forward axis
     /// (`[-1, 1]`), from the pose source. Zeros when done. Not in the paper: it tells the policy
     /// how the opening is oriented, which distance and bearing alone do not.
-    GateFrame,
+    pub const GateFrame: VectorField = VectorField("GateFrame");
+}
+
+impl VectorField {
+    /// The fields that read the pose from `observation.pose_source`.
+    pub const POSE_DERIVED: [VectorField; 4] = [
+        VectorField::Position,
+        VectorField::Heading,
+        VectorField::GateRange,
+        VectorField::GateFrame,
+    ];
+
+    /// A field name known at compile time, for a plugin's constant:
+    /// `const CLEARANCE: VectorField = VectorField::named("Clearance");`. Panics (at compile
+    /// time in a `const`) unless `name` is an identifier: ASCII letters, digits and `_`, not
+    /// starting with a digit.
+    pub const fn named(name: &'static str) -> Self {
+        assert!(is_identifier(name), "a field name is an identifier");
+        Self(name)
+    }
+
+    /// A field name read at run time; an error says why `name` is not an identifier.
+    pub fn parse(name: &str) -> Result<Self, String> {
+        if is_identifier(name) {
+            Ok(Self(intern(name)))
+        } else {
+            Err(format!(
+                "`{name}` is not a field name: use ASCII letters, digits and `_`, not starting with a digit"
+            ))
+        }
+    }
+
+    /// The name as a scenario file writes it (`GateRange`).
+    pub fn as_str(self) -> &'static str {
+        self.0
+    }
+
+    /// The prefix of the field's element names: the name in snake case (`GateRange` ->
+    /// `gate_range`, so its elements are `gate_range.distance`, ...).
+    pub fn key(self) -> String {
+        let mut key = String::with_capacity(self.0.len() + 4);
+        let mut previous_lower = false;
+        for c in self.0.chars() {
+            if c.is_ascii_uppercase() && previous_lower {
+                key.push('_');
+            }
+            previous_lower = c.is_ascii_lowercase() || c.is_ascii_digit();
+            key.push(c.to_ascii_lowercase());
+        }
+        key
+    }
+}
+
+const fn is_identifier(name: &str) -> bool {
+    let bytes = name.as_bytes();
+    if bytes.is_empty() || bytes[0].is_ascii_digit() {
+        return false;
+    }
+    let mut i = 0;
+    while i < bytes.len() {
+        if !(bytes[i].is_ascii_alphanumeric() || bytes[i] == b'_') {
+            return false;
+        }
+        i += 1;
+    }
+    true
+}
+
+/// The one `&'static str` of each distinct name read at run time.
+fn intern(name: &str) -> &'static str {
+    static NAMES: Mutex<BTreeSet<&'static str>> = Mutex::new(BTreeSet::new());
+    let mut names = NAMES
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
+    if let Some(known) = names.get(name) {
+        return known;
+    }
+    let leaked: &'static str = Box::leak(name.to_owned().into_boxed_str());
+    names.insert(leaked);
+    leaked
+}
+
+impl fmt::Debug for VectorField {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.0)
+    }
+}
+
+impl fmt::Display for VectorField {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.0)
+    }
+}
+
+impl Serialize for VectorField {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        // A unit variant, as the enum this type replaces wrote it: `Position` in RON,
+        // `"Position"` in JSON.
+        serializer.serialize_unit_variant("VectorField", 0, self.0)
+    }
+}
+
+impl<'de> Deserialize<'de> for VectorField {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        deserializer.deserialize_enum("VectorField", &[], FieldNameVisitor)
+    }
+}
+
+/// Reads a field name from a unit variant (RON's `Position`) or a string (JSON's `"Position"`).
+struct FieldNameVisitor;
+
+impl<'de> Visitor<'de> for FieldNameVisitor {
+    type Value = VectorField;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("an observation field name such as `Position`")
+    }
+
+    fn visit_str<E: de::Error>(self, name: &str) -> Result<VectorField, E> {
+        VectorField::parse(name).map_err(E::custom)
+    }
+
+    fn visit_enum<A: EnumAccess<'de>>(self, data: A) -> Result<VectorField, A::Error> {
+        let (name, variant) = data.variant::<Identifier>()?;
+        variant.unit_variant()?;
+        VectorField::parse(&name.0).map_err(de::Error::custom)
+    }
+}
+
+/// A variant's name, read as an identifier (RON parses `Position` only that way).
+struct Identifier(String);
+
+impl<'de> Deserialize<'de> for Identifier {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct IdentifierVisitor;
+        impl Visitor<'_> for IdentifierVisitor {
+            type Value = Identifier;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("an identifier")
+            }
+            fn visit_str<E: de::Error>(self, name: &str) -> Result<Identifier, E> {
+                Ok(Identifier(name.to_string()))
+            }
+        }
+        deserializer.deserialize_identifier(IdentifierVisitor)
+    }
 }
 
 /// Metres per unit of `GateFrame`'s offsets: offsets beyond it read as ±1.
 pub const GATE_FRAME_SCALE: f64 = 4.0;
-
-impl VectorField {
-    /// How many values the field contributes for a scenario with `gates` gates.
-    pub fn len(self, gates: usize) -> usize {
-        match self {
-            VectorField::Position | VectorField::Heading | VectorField::WheelSpeeds => 2,
-            VectorField::YawRate => 1,
-            VectorField::NextGate => gates + 1,
-            VectorField::GateRange => 3,
-            VectorField::GateFrame => 4,
-        }
-    }
-
-    /// The lower and upper bound of each value of the field, in order.
-    pub fn bounds(self, gates: usize) -> Vec<(f32, f32)> {
-        match self {
-            VectorField::Position => vec![(0.0, 1.0); 2],
-            VectorField::NextGate => vec![(0.0, 1.0); gates + 1],
-            VectorField::Heading | VectorField::WheelSpeeds => vec![(-1.0, 1.0); 2],
-            VectorField::YawRate => vec![(-1.0, 1.0)],
-            VectorField::GateRange => vec![(0.0, 1.0), (-1.0, 1.0), (-1.0, 1.0)],
-            VectorField::GateFrame => vec![(-1.0, 1.0); 4],
-        }
-    }
-}
 
 /// Source of the pose used for `Position`, `Heading`, `GateRange` and `GateFrame`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]

@@ -466,19 +466,14 @@ fn validate_sensors(c: &mut Checker, s: &Scenario) {
         if o.vector[..i].contains(f) {
             c.push(
                 format!("observation.vector[{i}]"),
-                format!("{f:?} is listed twice"),
+                format!("{f} is listed twice"),
             );
         }
     }
-    let uses_pose = o.vector.iter().any(|f| {
-        matches!(
-            f,
-            VectorField::Position
-                | VectorField::Heading
-                | VectorField::GateRange
-                | VectorField::GateFrame
-        )
-    });
+    let uses_pose = o
+        .vector
+        .iter()
+        .any(|f| VectorField::POSE_DERIVED.contains(f));
     if uses_pose && o.pose_source == PoseSource::Estimate && !est.enabled {
         c.push(
             "observation.pose_source",

@@ -1,0 +1,260 @@
+//! The built-in vector fields, registered by [`BuiltinFieldsPlugin`] through the same
+//! [`SimBuilder::register_observation_field`] a plugin's field uses. Each is computed from the
+//! [`VectorReadings`] the assembler wrote and normalised to a documented range:
+//!
+//! | field | elements | range |
+//! |---|---|---|
+//! | `Position` | `position.x`, `position.y`: x / floor width, y / floor depth | `[0, 1]` (clamped) |
+//! | `Heading` | `heading.sin`, `heading.cos` | `[-1, 1]` |
+//! | `YawRate` | `yaw_rate`: yaw rate / (2 max_speed / axle_length) | `[-1, 1]` (clamped) |
+//! | `WheelSpeeds` | `wheel_speeds.left`, `.right`: rim speed / max_speed | `[-1, 1]` (clamped) |
+//! | `NextGate` | `next_gate.0` .. `next_gate.{gates}`: one-hot of the next gate, last = all passed | `[0, 1]` |
+//! | `GateRange` | `gate_range.distance` (/ floor diagonal), `.bearing_sin`, `.bearing_cos` | `[0, 1]`, `[-1, 1]` |
+//! | `GateFrame` | `gate_frame.along`, `.across` (/ [`GATE_FRAME_SCALE`]), `.heading_sin`, `.heading_cos` | `[-1, 1]` |
+//!
+//! `GateRange` and `GateFrame` are zeros once every gate is passed. The fields' documentation in
+//! full is on the names, [`VectorField`].
+
+use bevy_ecs::prelude::*;
+
+use super::{FieldElement, Observation, ObservationField};
+use crate::components::{Pose2, ScenarioConfig};
+use crate::floor_map::FloorMap;
+use crate::geometry::{Vec2, wrap_angle};
+use crate::scenario::{GATE_FRAME_SCALE, Scenario, VectorField};
+use crate::schedule::{Plugin, SimBuilder};
+
+/// The readings the built-in fields are computed from, written by the assembler in
+/// [`ObservationSystems::Readings`](super::ObservationSystems).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Resource)]
+pub struct VectorReadings {
+    /// Pose from the configured pose source.
+    pub pose: Pose2,
+    /// Yaw rate, rad/s.
+    pub yaw_rate: f64,
+    /// Left and right wheel rim speeds, m/s.
+    pub wheel_speeds: (f64, f64),
+    /// Index of the next gate (`gates` when all are passed).
+    pub next_gate: usize,
+}
+
+/// Registers the built-in fields (the table above) and the [`VectorReadings`] resource. Added by
+/// every assembler that writes the readings.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct BuiltinFieldsPlugin;
+
+impl Plugin for BuiltinFieldsPlugin {
+    fn build(&self, sim: &mut SimBuilder) {
+        sim.init_resource::<VectorReadings>();
+        for field in builtin_fields() {
+            sim.register_observation_field(field);
+        }
+    }
+}
+
+/// Computes a built-in field's values from the readings into its slice.
+type Values = fn(&Scenario, &FloorMap, &VectorReadings, &mut [f32]);
+
+/// The built-in fields, in the order of [`VectorField`]'s constants.
+pub fn builtin_fields() -> Vec<ObservationField> {
+    let fixed = |elements: &'static [(&'static str, f32, f32)]| {
+        move |_: &Scenario| {
+            elements
+                .iter()
+                .map(|&(suffix, low, high)| FieldElement::new(suffix, low, high))
+                .collect()
+        }
+    };
+    vec![
+        builtin(
+            VectorField::Position,
+            fixed(&[("x", 0.0, 1.0), ("y", 0.0, 1.0)]),
+            position,
+        ),
+        builtin(
+            VectorField::Heading,
+            fixed(&[("sin", -1.0, 1.0), ("cos", -1.0, 1.0)]),
+            heading,
+        ),
+        builtin(VectorField::YawRate, fixed(&[("", -1.0, 1.0)]), yaw_rate),
+        builtin(
+            VectorField::WheelSpeeds,
+            fixed(&[("left", -1.0, 1.0), ("right", -1.0, 1.0)]),
+            wheel_speeds,
+        ),
+        builtin(
+            VectorField::NextGate,
+            |s: &Scenario| {
+                (0..=s.gates.len())
+                    .map(|i| FieldElement::new(i.to_string(), 0.0, 1.0))
+                    .collect()
+            },
+            next_gate,
+        ),
+        builtin(
+            VectorField::GateRange,
+            fixed(&[
+                ("distance", 0.0, 1.0),
+                ("bearing_sin", -1.0, 1.0),
+                ("bearing_cos", -1.0, 1.0),
+            ]),
+            gate_range,
+        ),
+        builtin(
+            VectorField::GateFrame,
+            fixed(&[
+                ("along", -1.0, 1.0),
+                ("across", -1.0, 1.0),
+                ("heading_sin", -1.0, 1.0),
+                ("heading_cos", -1.0, 1.0),
+            ]),
+            gate_frame,
+        ),
+    ]
+}
+
+/// A built-in field: its values come from the readings, the scenario and the floor map.
+fn builtin(
+    name: VectorField,
+    elements: impl Fn(&Scenario) -> Vec<FieldElement> + Send + Sync + 'static,
+    values: Values,
+) -> ObservationField {
+    ObservationField::new(name, elements, move |slot| {
+        move |scenario: Res<ScenarioConfig>,
+              map: Res<FloorMap>,
+              readings: Res<VectorReadings>,
+              mut obs: ResMut<Observation>| {
+            values(&scenario.0, &map, &readings, slot.values_mut(&mut obs));
+        }
+    })
+}
+
+fn position(_: &Scenario, map: &FloorMap, r: &VectorReadings, out: &mut [f32]) {
+    out[0] = (r.pose.x / map.size.x).clamp(0.0, 1.0) as f32;
+    out[1] = (r.pose.y / map.size.y).clamp(0.0, 1.0) as f32;
+}
+
+fn heading(_: &Scenario, _: &FloorMap, r: &VectorReadings, out: &mut [f32]) {
+    out[0] = r.pose.theta.sin() as f32;
+    out[1] = r.pose.theta.cos() as f32;
+}
+
+fn yaw_rate(s: &Scenario, _: &FloorMap, r: &VectorReadings, out: &mut [f32]) {
+    let max_yaw = 2.0 * s.robot.max_speed / s.robot.axle_length;
+    out[0] = (r.yaw_rate / max_yaw).clamp(-1.0, 1.0) as f32;
+}
+
+fn wheel_speeds(s: &Scenario, _: &FloorMap, r: &VectorReadings, out: &mut [f32]) {
+    out[0] = (r.wheel_speeds.0 / s.robot.max_speed).clamp(-1.0, 1.0) as f32;
+    out[1] = (r.wheel_speeds.1 / s.robot.max_speed).clamp(-1.0, 1.0) as f32;
+}
+
+fn next_gate(_: &Scenario, map: &FloorMap, r: &VectorReadings, out: &mut [f32]) {
+    let hot = r.next_gate.min(map.gates.len());
+    for (i, v) in out.iter_mut().enumerate() {
+        *v = if i == hot { 1.0 } else { 0.0 };
+    }
+}
+
+fn gate_range(_: &Scenario, map: &FloorMap, r: &VectorReadings, out: &mut [f32]) {
+    match map.gates.get(r.next_gate) {
+        Some(g) => {
+            let d: Vec2 = g.mid - r.pose.position();
+            let bearing = wrap_angle(d.y.atan2(d.x) - r.pose.theta);
+            out[0] = (d.norm() / map.diagonal()).clamp(0.0, 1.0) as f32;
+            out[1] = bearing.sin() as f32;
+            out[2] = bearing.cos() as f32;
+        }
+        None => out.fill(0.0),
+    }
+}
+
+fn gate_frame(_: &Scenario, map: &FloorMap, r: &VectorReadings, out: &mut [f32]) {
+    match map.gates.get(r.next_gate) {
+        Some(g) => {
+            let d: Vec2 = r.pose.position() - g.mid;
+            let scaled = |x: f64| (x / GATE_FRAME_SCALE).clamp(-1.0, 1.0) as f32;
+            let relative = wrap_angle(r.pose.theta - g.forward.y.atan2(g.forward.x));
+            out[0] = scaled(d.dot(&g.forward));
+            out[1] = scaled(d.dot(&g.across()));
+            out[2] = relative.sin() as f32;
+            out[3] = relative.cos() as f32;
+        }
+        None => out.fill(0.0),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::observation::{ObservationFields, ObservationLayout};
+
+    fn readings(x: f64, y: f64, theta: f64, next_gate: usize) -> VectorReadings {
+        VectorReadings {
+            pose: Pose2 { x, y, theta },
+            yaw_rate: 0.0,
+            wheel_speeds: (0.0, 0.0),
+            next_gate,
+        }
+    }
+
+    fn registry() -> ObservationFields {
+        let mut r = ObservationFields::default();
+        for f in builtin_fields() {
+            r.register(f).unwrap();
+        }
+        r
+    }
+
+    /// `GateRange` then `GateFrame`, as the assembled vector lays them out.
+    fn range_and_frame(s: &Scenario, map: &FloorMap, r: &VectorReadings) -> Vec<f32> {
+        let mut out = vec![0.0; 7];
+        gate_range(s, map, r, &mut out[..3]);
+        gate_frame(s, map, r, &mut out[3..]);
+        out
+    }
+
+    #[test]
+    fn gate_range_and_gate_frame_describe_the_next_gate() {
+        let mut s = Scenario::bundled("factory").unwrap();
+        s.observation.vector = vec![VectorField::GateRange, VectorField::GateFrame];
+        let map = FloorMap::from_scenario(&s);
+        let layout = ObservationLayout::new(&registry(), &s, None).unwrap();
+        assert_eq!(
+            layout.vector_names[3..],
+            [
+                "gate_frame.along",
+                "gate_frame.across",
+                "gate_frame.heading_sin",
+                "gate_frame.heading_cos"
+            ]
+        );
+        let g = &map.gates[0];
+        // 2 m before the opening on its axis, 0.5 m toward the right post, heading along the
+        // axis turned 30 degrees to the left.
+        let axis = g.forward.y.atan2(g.forward.x);
+        let at = g.mid - g.forward * 2.0 + g.across() * 0.5;
+        let r = readings(at.x, at.y, axis + 30f64.to_radians(), 0);
+        let out = range_and_frame(&s, &map, &r);
+        let distance = (2.0f64.powi(2) + 0.25).sqrt() / map.diagonal();
+        assert!((out[0] as f64 - distance).abs() < 1e-6, "{out:?}");
+        let frame = [
+            -2.0 / GATE_FRAME_SCALE,
+            0.5 / GATE_FRAME_SCALE,
+            0.5,
+            3f64.sqrt() / 2.0,
+        ];
+        for (got, want) in out[3..].iter().zip(frame) {
+            assert!((*got as f64 - want).abs() < 1e-5, "{out:?}");
+        }
+        // Far away the offsets saturate at ±1; with every gate passed the fields are zeros.
+        let far = g.mid - g.forward * 40.0;
+        let out = range_and_frame(&s, &map, &readings(far.x, far.y, axis, 0));
+        assert_eq!(out[3], -1.0);
+        let mut out = vec![9.0; 7];
+        let done = readings(1.0, 1.0, 0.0, 4);
+        gate_range(&s, &map, &done, &mut out[..3]);
+        gate_frame(&s, &map, &done, &mut out[3..]);
+        assert_eq!(out, vec![0.0; 7]);
+    }
+}
