@@ -148,11 +148,10 @@ fn is_raw_start(b: &[char], i: usize) -> bool {
 
 fn is_char_literal(b: &[char], i: usize) -> bool {
     // 'x' or '\n' (a lifetime like 'a has no closing quote right after).
-    match (b.get(i + 1), b.get(i + 2), b.get(i + 3)) {
-        (Some('\\'), _, _) => true,
-        (Some(_), Some('\''), _) => true,
-        _ => false,
-    }
+    matches!(
+        (b.get(i + 1), b.get(i + 2)),
+        (Some('\\'), _) | (Some(_), Some('\''))
+    )
 }
 
 /// `(name, first line, line count)` of every function with a body.

@@ -487,7 +487,9 @@ fn arm_scenario(
         .map(|(k, v)| (k.clone(), v.get_ron().trim().to_string()))
         .collect();
     let mut scenario = apply_ron_overrides(&base, &overrides).map_err(|e| match e {
-        OverrideError::Path { path, message } => invalid(&format!(".overrides.\"{path}\""), message),
+        OverrideError::Path { path, message } => {
+            invalid(&format!(".overrides.\"{path}\""), message)
+        }
         other => invalid(".overrides", other.to_string()),
     })?;
     if let Some(mode) = safety_mode(a, base_dir, invalid)? {

@@ -90,6 +90,15 @@ enum ResetKind {
 }
 
 /// `n` rows of `len` values of `buf` (empty rows when `len` is 0).
+/// One sub-environment's work: its index, its slot, its image and vector rows, its result.
+type WorkItem<'a> = (
+    usize,
+    (
+        ((&'a mut Slot, &'a mut [f32]), &'a mut [f32]),
+        &'a mut Result<Out, String>,
+    ),
+);
+
 fn rows(buf: &mut [f32], len: usize, n: usize) -> Vec<&mut [f32]> {
     if len == 0 {
         (0..n).map(|_| <&mut [f32]>::default()).collect()
@@ -156,13 +165,7 @@ impl PyVecEnv {
             .zip(outs.iter_mut())
             .enumerate()
             .collect();
-        let run_chunk = |chunk: &mut [(
-            usize,
-            (
-                ((&mut Slot, &mut [f32]), &mut [f32]),
-                &mut Result<Out, String>,
-            ),
-        )]| {
+        let run_chunk = |chunk: &mut [WorkItem]| {
             for (i, (((slot, img), vec), out)) in chunk.iter_mut() {
                 let i = *i;
                 **out = catch(what, || f(i, slot, img, vec))

@@ -79,21 +79,22 @@ pub fn observed_pose(
     }
 }
 
+/// What the assembly reads from the robot: its true pose, the readings, the estimate, the
+/// camera frame and the frame stack it fills.
+type RobotSensors<'a> = (
+    &'a Pose2,
+    &'a SensorReadings,
+    Option<&'a PoseEstimate>,
+    Option<&'a CameraFrame>,
+    Option<&'a mut FrameStack>,
+);
+
 fn assemble_observation(
     scenario: Res<ScenarioConfig>,
     mission: Res<MissionState>,
     mut vector: ResMut<VectorReadings>,
     mut obs: ResMut<Observation>,
-    mut q: Query<
-        (
-            &Pose2,
-            &SensorReadings,
-            Option<&PoseEstimate>,
-            Option<&CameraFrame>,
-            Option<&mut FrameStack>,
-        ),
-        With<Robot>,
-    >,
+    mut q: Query<RobotSensors, With<Robot>>,
 ) {
     let Ok((truth, readings, estimate, frame, stack)) = q.single_mut() else {
         return;

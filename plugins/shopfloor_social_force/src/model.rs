@@ -99,19 +99,32 @@ struct Intent {
     standing: bool,
 }
 
-/// Step 1 for one person: pause, progress, waypoints, a new goal when needed.
-fn plan_step(
-    p: &SocialForceParams,
-    cfg: &shopfloor_core::scenario::PeopleConfig,
-    map: &FloorMap,
-    grid: &PeopleGrid,
+/// What every person's planning step reads this tick.
+struct PlanContext<'a> {
+    p: &'a SocialForceParams,
+    cfg: &'a shopfloor_core::scenario::PeopleConfig,
+    map: &'a FloorMap,
+    grid: &'a PeopleGrid,
     dt: f64,
-    person: &Person,
-    pose: &Pose2,
-    rng: &mut PersonRng,
-    walk: &mut Walk,
-    sw: &mut SocialWalker,
-) -> Intent {
+}
+
+/// The person-owned state one planning step updates.
+struct PlanState<'a> {
+    rng: &'a mut PersonRng,
+    walk: &'a mut Walk,
+    sw: &'a mut SocialWalker,
+}
+
+/// Step 1 for one person: pause, progress, waypoints, a new goal when needed.
+fn plan_step(ctx: &PlanContext, person: &Person, pose: &Pose2, state: PlanState) -> Intent {
+    let PlanContext {
+        p,
+        cfg,
+        map,
+        grid,
+        dt,
+    } = *ctx;
+    let PlanState { rng, walk, sw } = state;
     let pos = pose.position();
     let heading = Vec2::new(pose.theta.cos(), pose.theta.sin());
     let stand = Intent {
@@ -181,7 +194,21 @@ fn plan_step(
     }
 }
 
+/// A social-force walker's components.
+type WalkerState<'a> = (
+    &'a Person,
+    &'a mut Pose2,
+    &'a mut PlanarVelocity,
+    &'a mut PersonRng,
+    &'a mut Walk,
+    &'a mut SocialWalker,
+);
+
 /// `SimSystems::Move`: the social-force model for every person.
+#[expect(
+    clippy::too_many_arguments,
+    reason = "a bevy system: each parameter is one resource or query it uses"
+)]
 pub fn social_force_step(
     scenario: Res<ScenarioConfig>,
     map: Res<FloorMap>,
@@ -190,17 +217,7 @@ pub fn social_force_step(
     model: Res<SocialForceModel>,
     mut scratch: ResMut<SocialForceScratch>,
     robot: Query<(&Pose2, &BodyVelocity), With<Robot>>,
-    mut people: Query<
-        (
-            &Person,
-            &mut Pose2,
-            &mut PlanarVelocity,
-            &mut PersonRng,
-            &mut Walk,
-            &mut SocialWalker,
-        ),
-        Without<Robot>,
-    >,
+    mut people: Query<WalkerState, Without<Robot>>,
 ) {
     let p = &model.params;
     let cfg = &scenario.0.people;
@@ -218,7 +235,14 @@ pub fn social_force_step(
     // 1. Goals.
     let mut fastest: f64 = 0.0;
     for (person, pose, vel, rng, walk, sw) in list.iter_mut() {
-        let intent = plan_step(p, cfg, &map, &grid, dt, person, pose, rng, walk, sw);
+        let ctx = PlanContext {
+            p,
+            cfg,
+            map: &map,
+            grid: &grid,
+            dt,
+        };
+        let intent = plan_step(&ctx, person, pose, PlanState { rng, walk, sw });
         let v = Vec2::new(vel.x, vel.y);
         fastest = fastest.max(v.norm());
         s.walkers.push(Walker {

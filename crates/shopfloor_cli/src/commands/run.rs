@@ -11,9 +11,9 @@ use shopfloor_report::Table;
 use shopfloor_report::progress::bar;
 use shopfloor_report::stats::{mean_interval, wilson};
 
-use crate::{BadInput, Setup};
 use crate::policies::PolicySpec;
 use crate::safety::SafetySpec;
+use crate::{BadInput, Setup};
 
 /// Arguments of `shopfloor run`.
 #[derive(Debug, Args)]
