@@ -17,7 +17,7 @@ from typing import Any
 
 from . import _native
 
-__all__ = ["Policy", "load", "random", "scripted"]
+__all__ = ["Policy", "from_spec", "load", "random", "scripted"]
 
 
 def native_env(env: Any) -> Any:
@@ -94,3 +94,13 @@ def load(path: str | os.PathLike, env: Any = None) -> Policy:
     """
     native = native_env(env) if env is not None else None
     return Policy(_native.Policy.checkpoint(os.fspath(path), native))
+
+
+def from_spec(spec: str, env: Any = None) -> Policy:
+    """A policy from the spec text that ``shopfloor run --policy`` and experiment arms take:
+    ``"scripted"``, ``"random"`` or ``"checkpoint:PATH"`` (a ``.safetensors`` file or a run
+    folder, meaning its kept parameters). The same parser as the command line, so the same text
+    means the same policy everywhere; an unknown spec raises ``ValueError``.
+    """
+    native = native_env(env) if env is not None else None
+    return Policy(_native.Policy.from_spec(spec, native))

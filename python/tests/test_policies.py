@@ -62,3 +62,16 @@ def test_policy_misuse_raises():
         policy.reset(env)
     with pytest.raises(TypeError, match="expected a shopfloor environment"):
         policy.act(object())
+
+
+def test_policy_specs_parse_as_on_the_command_line(repo):
+    env = shopfloor.make("corridor")
+    a = shopfloor.policies.from_spec("scripted").run_episode(env, seed=3)
+    b = shopfloor.policies.scripted().run_episode(env, seed=3)
+    assert a == b
+    late = shopfloor.policies.from_spec(
+        f"checkpoint:{repo / 'assets' / 'policy_late.safetensors'}"
+    )
+    assert late.name.startswith("checkpoint")
+    with pytest.raises(ValueError, match="unknown policy"):
+        shopfloor.policies.from_spec("sometimes")
