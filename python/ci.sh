@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The Python checks, run by .ci/run after `cargo test --workspace` (whose dev build of
-# crates/shopfloor_py is the extension module loaded here, so nothing is compiled again).
+# The Python checks, run by .ci/run after `cargo test --workspace` (whose dev build of the
+# dependencies is reused: only crates/shopfloor_py's cdylib, the extension module loaded here, is
+# compiled, by `cargo build --workspace`).
 #
 # 1. a virtual environment with python/requirements-ci.txt, reused while that file is unchanged
 #    ($SHOPFLOOR_PYENV, default ~/.cache/shopfloor-pyenv);
@@ -28,11 +29,11 @@ if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$STAMP" 2>/dev/null)" != "$want" ]; 
     echo "$want" > "$STAMP"
 fi
 
-# `cargo test` leaves the cdylib in deps/ (only `cargo build` copies it up to debug/).
+# `cargo build` writes the cdylib to deps/ (and copies it up to debug/).
 lib="$CARGO_TARGET_DIR/debug/deps/libshopfloor_native.so"
 if [ ! -f "$lib" ] || [ -n "$(find crates/shopfloor_py/src -newer "$lib" -print -quit)" ]; then
     echo "== python: building crates/shopfloor_py (dev profile)"
-    cargo test --workspace --no-run --quiet
+    cargo build --workspace --quiet
 fi
 
 stage="$CARGO_TARGET_DIR/python-ci"
