@@ -31,7 +31,7 @@
 //! use shopfloor_core::episode::run_episode;
 //! let mut env = PluginSet::new().with(TruthObservationPlugin).build(Scenario::bundled("factory")?)?;
 //! let mut recorder = shopfloor_rerun::RerunRecorder::save("episode.rrd".as_ref(), "shopfloor")?;
-//! run_episode(&mut env, &mut ScriptedPolicy::default(), 0, 0, false, &mut recorder);
+//! run_episode(&mut env, &mut ScriptedPolicy::default(), 0, 0, false, &mut recorder)?;
 //! recorder.finish()?;
 //! # Ok(())
 //! # }

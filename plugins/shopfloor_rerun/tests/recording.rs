@@ -52,7 +52,8 @@ fn short_episode_records_the_documented_entities() {
         0,
         false,
         &mut (),
-    );
+    )
+    .expect("the episode runs");
 
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("episode.rrd");
@@ -65,7 +66,8 @@ fn short_episode_records_the_documented_entities() {
         0,
         false,
         &mut recorder,
-    );
+    )
+    .expect("the episode runs");
     recorder.finish().unwrap();
     assert_eq!(recorded, plain, "recording must not change the episode");
 
