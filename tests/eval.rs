@@ -865,3 +865,44 @@ fn shipped_experiment_files_load() {
     }
     assert!(checked >= 6, "only {checked} experiment files found");
 }
+
+#[test]
+fn arms_that_share_seeds_get_paired_differences() {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = write_experiment(dir.path(), "mixed", MIXED);
+    let plugins = plugins();
+    let prepared = load_experiment(&exp, &plugins, &BuiltinPolicies).unwrap();
+    let out = dir.path().join("out");
+    let report = shopfloor_eval::run(&prepared, &plugins, &opts(&out, 2)).unwrap();
+    let s = &report.summary;
+    let find = |a: &str, b: &str| {
+        s.comparisons
+            .iter()
+            .find(|c| c.a == a && c.b == b)
+            .unwrap_or_else(|| panic!("no comparison {a} - {b}"))
+    };
+    // random and scripted ran the same 3 seeds x 2 episodes: six pairs.
+    let c = find("random", "scripted");
+    let p = c.paired.as_ref().expect("arms sharing seeds are paired");
+    assert_eq!(p.pairs, 6);
+    let arm = |name: &str| s.arms.iter().find(|a| a.name == name).unwrap();
+    let successes = |name: &str| (arm(name).success_rate.value * 6.0).round() as u64;
+    assert_eq!(
+        p.success_rate.both + p.success_rate.a_only,
+        successes("random")
+    );
+    assert_eq!(
+        p.success_rate.both + p.success_rate.b_only,
+        successes("scripted")
+    );
+    // The paired point estimate is the unpaired one when every episode is paired.
+    assert!((p.success_rate.difference.value - c.success_rate.value).abs() < 1e-12);
+    assert!((p.reward.difference.value - c.reward.value).abs() < 1e-9);
+    assert!((0.0..=1.0).contains(&p.success_rate.p_value));
+    // The corridor arm ran other seeds: nothing to pair.
+    assert!(find("corridor", "scripted").paired.is_none());
+    let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(md.contains("## Paired differences"), "{md}");
+    let json = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(json.contains("\"person_collision_rate\""));
+}

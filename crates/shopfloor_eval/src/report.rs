@@ -218,6 +218,9 @@ pub fn markdown(plan: &Plan, s: &Summary, pngs: &[String]) -> String {
         }
         let _ = writeln!(md, "{t}");
     }
+    if let Some(t) = paired_table(s) {
+        let _ = writeln!(md, "## Paired differences (a - b over shared seeds)\n\n{t}");
+    }
     let _ = writeln!(md, "## Files\n");
     let _ = writeln!(
         md,
@@ -232,6 +235,73 @@ pub fn markdown(plan: &Plan, s: &Summary, pngs: &[String]) -> String {
         let _ = writeln!(md, "- `{p}`");
     }
     md
+}
+
+/// The paired differences of the comparisons whose arms share seeds: each rate's difference
+/// with Newcombe's paired 95% interval and McNemar's exact p-value, the mean reward's with the
+/// paired t test's; `None` when no comparison is paired.
+pub fn paired_table(s: &Summary) -> Option<Table> {
+    let mut t = Table::new([
+        "a",
+        "b",
+        "pairs",
+        "success rate (p)",
+        "person collisions a / b (p)",
+        "collision rate (p)",
+        "reward (p)",
+    ]);
+    let pp = |i: &Interval| {
+        format!(
+            "{:+.1} pp [{:+.1}, {:+.1}]",
+            i.value * 100.0,
+            i.lo * 100.0,
+            i.hi * 100.0
+        )
+    };
+    let mut any = false;
+    for c in &s.comparisons {
+        let Some(p) = &c.paired else { continue };
+        any = true;
+        let persons = &p.person_collision_rate;
+        t.row([
+            c.a.clone(),
+            c.b.clone(),
+            p.pairs.to_string(),
+            format!(
+                "{} (p = {})",
+                pp(&p.success_rate.difference),
+                p_value(p.success_rate.p_value)
+            ),
+            format!(
+                "{} / {} (p = {})",
+                persons.both + persons.a_only,
+                persons.both + persons.b_only,
+                p_value(persons.p_value)
+            ),
+            format!(
+                "{} (p = {})",
+                pp(&p.collision_rate.difference),
+                p_value(p.collision_rate.p_value)
+            ),
+            format!(
+                "{} (p = {})",
+                p.reward.difference.fmt(2),
+                p_value(p.reward.p_value)
+            ),
+        ]);
+    }
+    any.then_some(t)
+}
+
+/// A p-value as people read it: three significant digits, `< 0.0001` below that.
+pub fn p_value(p: f64) -> String {
+    if p < 1e-4 {
+        "< 0.0001".into()
+    } else if p < 0.01 {
+        format!("{p:.4}")
+    } else {
+        format!("{p:.3}")
+    }
 }
 
 fn report_error(path: &Path, e: anyhow::Error) -> EvalError {

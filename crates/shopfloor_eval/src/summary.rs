@@ -1,12 +1,15 @@
 //! Per-arm statistics computed from the rows (never from what happened to run in this process,
 //! so resumed, sharded-and-merged and single runs give byte-identical `summary.json`): rates
 //! with Wilson 95% intervals, means with Student-t 95% intervals, and the difference between
-//! arms (Newcombe's interval for rates, Welch's for means).
+//! arms (Newcombe's interval for rates, Welch's for means); where two arms ran the same seeds
+//! and episodes, also the paired difference (McNemar's exact test and Newcombe's paired
+//! interval for rates, the paired t test for means).
 
 use std::collections::BTreeMap;
 
 use serde::Serialize;
 use shopfloor_core::components::CollisionKind;
+use shopfloor_report::paired::{PairedMean, PairedRate, paired_mean, paired_rate};
 use shopfloor_report::stats::{Interval, mean_difference, mean_interval, rate_difference, wilson};
 
 use crate::plan::{Plan, Shard};
@@ -81,6 +84,65 @@ pub struct Comparison {
     pub reward: Interval,
     /// Mean steps difference (Welch).
     pub steps: Interval,
+    /// The paired difference over the (seed, episode) pairs both arms ran; absent when they
+    /// share none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub paired: Option<PairedComparison>,
+}
+
+/// The difference `a - b` over the episodes two arms ran with the same seed and episode index
+/// (the same start, the same people until the robots' paths diverge).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PairedComparison {
+    /// Pairs compared.
+    pub pairs: u64,
+    /// Success (McNemar's exact test, Newcombe's paired interval).
+    pub success_rate: PairedRate,
+    /// Any collision.
+    pub collision_rate: PairedRate,
+    /// A collision with a person.
+    pub person_collision_rate: PairedRate,
+    /// Episode reward (paired t).
+    pub reward: PairedMean,
+    /// Control steps (paired t).
+    pub steps: PairedMean,
+}
+
+/// The paired comparison of the rows of `a` and `b` that share a (seed, episode), or `None`.
+fn paired_comparison(a: &[&Row], b: &[&Row]) -> Option<PairedComparison> {
+    let b_by_episode: BTreeMap<(u64, u64), &Row> = b
+        .iter()
+        .map(|r| ((r.key.seed, r.key.episode), *r))
+        .collect();
+    let mut a_sorted: Vec<&Row> = a.to_vec();
+    a_sorted.sort_by_key(|r| (r.key.seed, r.key.episode));
+    let pairs: Vec<(&Row, &Row)> = a_sorted
+        .into_iter()
+        .filter_map(|ra| {
+            b_by_episode
+                .get(&(ra.key.seed, ra.key.episode))
+                .map(|rb| (ra, *rb))
+        })
+        .collect();
+    if pairs.is_empty() {
+        return None;
+    }
+    let flags = |f: fn(&Row) -> bool| -> Vec<(bool, bool)> {
+        pairs.iter().map(|(x, y)| (f(x), f(y))).collect()
+    };
+    let nums = |f: fn(&Row) -> f64| -> (Vec<f64>, Vec<f64>) {
+        pairs.iter().map(|(x, y)| (f(x), f(y))).unzip()
+    };
+    let (reward_a, reward_b) = nums(|r| r.reward);
+    let (steps_a, steps_b) = nums(|r| r.steps as f64);
+    Some(PairedComparison {
+        pairs: pairs.len() as u64,
+        success_rate: paired_rate(&flags(|r| r.success)),
+        collision_rate: paired_rate(&flags(is_collision)),
+        person_collision_rate: paired_rate(&flags(|r| r.collision == Some(CollisionKind::Person))),
+        reward: paired_mean(&reward_a, &reward_b),
+        steps: paired_mean(&steps_a, &steps_b),
+    })
 }
 
 /// What `summary.json` holds.
@@ -214,6 +276,7 @@ pub fn summarize(plan: &Plan, rows: &[Row], shard: Option<Shard>) -> Summary {
                     &values(ra, |r| r.steps as f64),
                     &values(rb, |r| r.steps as f64),
                 ),
+                paired: paired_comparison(ra, rb),
             }
         })
         .collect();

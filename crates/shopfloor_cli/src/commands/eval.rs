@@ -75,19 +75,31 @@ pub fn run(args: EvalArgs, setup: &Setup) -> anyhow::Result<()> {
             "arm",
             "episodes",
             "success (95% CI)",
+            "person collisions",
             "reward (95% CI)",
             "steps",
         ]);
         for a in &report.summary.arms {
+            let persons = a
+                .collisions
+                .get("person")
+                .map_or(0.0, |r| r.value * a.episodes as f64);
             t.row([
                 a.name.clone(),
                 a.episodes.to_string(),
                 a.success_rate.fmt_percent(),
+                format!("{persons:.0}"),
                 a.reward.fmt(2),
                 format!("{:.1}", a.steps.value),
             ]);
         }
         writeln!(stdout, "{t}")?;
+        if let Some(paired) = shopfloor_eval::report::paired_table(&report.summary) {
+            writeln!(
+                stdout,
+                "paired differences over shared seeds (Newcombe 95% CI, McNemar exact p; reward: paired t):\n{paired}"
+            )?;
+        }
         writeln!(
             stdout,
             "results in {} (summary.md, episodes.csv, failures.csv: {} failed)",
