@@ -122,9 +122,10 @@ fn check_folder(opts: &RunOptions, manifest: &Manifest) -> Result<(), EvalError>
 /// Writes the manifest into a fresh results folder, or checks the one being resumed.
 fn open_folder(prepared: &Prepared, opts: &RunOptions) -> Result<(), EvalError> {
     let plan = &prepared.plan;
-    let manifest = Manifest {
+    let mut manifest = Manifest {
         format: crate::manifest::MANIFEST_FORMAT,
         experiment: prepared.experiment.clone(),
+        experiment_from_results: None,
         shard: opts.shard,
         columns: columns(&plan.metrics),
         plan: plan.clone(),
@@ -132,6 +133,10 @@ fn open_folder(prepared: &Prepared, opts: &RunOptions) -> Result<(), EvalError> 
     check_folder(opts, &manifest)?;
     let out = &opts.out;
     std::fs::create_dir_all(out).map_err(|e| EvalError::io(out, "creating", e))?;
+    let experiment = Path::new(&prepared.experiment);
+    if experiment.is_absolute() {
+        manifest.experiment_from_results = Some(crate::paths::display_path(experiment, out));
+    }
     manifest.write(out)
 }
 

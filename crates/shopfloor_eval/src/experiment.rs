@@ -18,22 +18,26 @@
 //! ```
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use ron::extensions::Extensions;
 use ron::value::RawValue;
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 use shopfloor_core::floor_map::FloorMap;
 use shopfloor_core::scenario::{SafetyMode, Scenario};
 use shopfloor_core::{Env, PluginSet};
 
 use crate::error::EvalError;
+use crate::files::{
+    check_files, file_digests, pin_detector, policy_display, policy_restore, portable_ron,
+    restore_paths, safety_label, scenario_display,
+};
 use crate::key::valid_arm_name;
 use crate::manifest::Manifest;
+use crate::paths::absolute;
 use crate::plan::{ArmPlan, Plan, PlotSettings};
-use crate::policies::{PolicyFactory, PolicyRequest, PolicyResolver, resolve_path};
+use crate::policies::{PolicyFactory, PolicyRequest, PolicyResolver};
 use crate::results::{DEFAULT_METRICS, FIXED_COLUMNS};
 use shopfloor_core::scenario::overrides::{OverrideError, apply_ron_overrides};
 
@@ -189,7 +193,8 @@ pub struct PreparedArm {
 pub struct Prepared {
     /// The plan (what the manifest stores).
     pub plan: Plan,
-    /// The experiment file as given.
+    /// The experiment file: absolute for [`load_experiment`] (the plan's relative paths are
+    /// relative to its folder), as given to [`prepare`].
     pub experiment: String,
     /// The arms, in plan order.
     pub arms: Vec<PreparedArm>,
@@ -210,21 +215,8 @@ pub fn parse_experiment(text: &str, origin: &str) -> Result<ExperimentFile, Eval
     Ok(shopfloor_core::ron_file::parse_ron(&options, text, origin)?)
 }
 
-fn sha256_file(path: &Path) -> Result<String, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    Ok(hex::encode(Sha256::digest(&bytes)))
-}
-
-fn safety_label(mode: &SafetyMode) -> String {
-    match mode {
-        SafetyMode::Off => "off".into(),
-        SafetyMode::Oracle => "oracle".into(),
-        SafetyMode::Detector(p) => format!("detector:{p}"),
-    }
-}
-
-/// Builds an arm's environment, policy factory and file digests (shared by experiment files and
-/// manifests).
+/// Builds an arm's environment, policy factory and file digests by display path (shared by
+/// experiment files and manifests); a detector must be pinned already.
 fn finish_arm(
     scenario: Scenario,
     spec: &str,
@@ -246,15 +238,8 @@ fn finish_arm(
         })
         .map_err(|m| invalid(".policy", m))?;
     factory.check(&env).map_err(|m| invalid(".policy", m))?;
-    let mut files = BTreeMap::new();
-    for f in factory.files() {
-        let digest = sha256_file(&f).map_err(|m| invalid(".policy", m))?;
-        files.insert(f.display().to_string(), digest);
-    }
-    if let SafetyMode::Detector(p) = &scenario.safety.mode {
-        let digest = sha256_file(Path::new(p)).map_err(|m| invalid(".safety", m))?;
-        files.insert(p.clone(), digest);
-    }
+    let files =
+        file_digests(&scenario, &factory.files(), base_dir).map_err(|(f, m)| invalid(f, m))?;
     Ok((
         PreparedArm {
             scenario,
@@ -281,7 +266,9 @@ pub fn load_experiment(
             .map(|s| s.to_string_lossy().to_string())
             .unwrap_or_else(|| "experiment".into())
     });
-    prepare(&file, name, &origin, base_dir, plugins, policies)
+    let mut prepared = prepare(&file, name, &origin, base_dir, plugins, policies)?;
+    prepared.experiment = absolute(path).display().to_string();
+    Ok(prepared)
 }
 
 /// What every arm of an experiment is resolved against.
@@ -295,7 +282,8 @@ struct ArmContext<'a> {
     seeds: &'a [u64],
 }
 
-/// Checks a parsed experiment and resolves its arms.
+/// Checks a parsed experiment and resolves its arms; the plan's paths are shown relative to
+/// `base_dir`.
 pub fn prepare(
     file: &ExperimentFile,
     name: String,
@@ -310,6 +298,7 @@ pub fn prepare(
         message,
     };
     check_settings(file, &invalid_at)?;
+    let base_dir = &absolute(base_dir);
     let seeds = file.seeds.resolve(origin, "seeds")?;
     let metrics = resolve_metrics(file, &invalid_at)?;
     let ctx = ArmContext {
@@ -451,12 +440,12 @@ fn prepare_arm(
     };
     let plan = ArmPlan {
         name: a.name.clone(),
-        scenario: a.scenario.clone(),
+        scenario: scenario_display(&a.scenario, ctx.base_dir),
         scenario_name: prepared.scenario.name.clone(),
         scenario_hash: prepared.scenario.content_hash(),
-        scenario_ron: prepared.scenario.to_ron(),
-        policy: a.policy.clone(),
-        safety: safety_label(&prepared.scenario.safety.mode),
+        scenario_ron: portable_ron(&prepared.scenario, ctx.base_dir),
+        policy: policy_display(&a.policy, ctx.base_dir),
+        safety: safety_label(&prepared.scenario.safety.mode, ctx.base_dir),
         overrides: overrides.into_iter().collect(),
         seeds: arm_seeds,
         episodes_per_seed: per_seed,
@@ -467,8 +456,9 @@ fn prepare_arm(
 }
 
 /// An arm's scenario: loaded (relative to the experiment's folder first, then as given: path
-/// or bundled name), overridden, given the arm's safety setting and validated; with the
-/// overrides as `(path, RON)`.
+/// or bundled name), overridden, given the arm's safety setting, its detector pinned (looked
+/// up like the setting's, whichever of the scenario, an override or the setting names it) and
+/// validated; with the overrides as `(path, RON)`.
 fn arm_scenario(
     a: &ArmFile,
     base_dir: &Path,
@@ -492,7 +482,7 @@ fn arm_scenario(
         }
         other => invalid(".overrides", other.to_string()),
     })?;
-    if let Some(mode) = safety_mode(a, base_dir, invalid)? {
+    if let Some(mode) = safety_mode(a) {
         if a.overrides.contains_key("safety.mode") || a.overrides.contains_key("safety") {
             return Err(invalid(
                 ".safety",
@@ -501,6 +491,7 @@ fn arm_scenario(
         }
         scenario.safety.mode = mode;
     }
+    pin_detector(&mut scenario, base_dir).map_err(|m| invalid(".safety", m))?;
     let issues = shopfloor_core::scenario::validate(&scenario);
     if !issues.is_empty() {
         let listed: Vec<String> = issues.iter().map(|i| format!("  - {i}")).collect();
@@ -521,31 +512,50 @@ fn arm_scenario(
     Ok((scenario, overrides))
 }
 
-/// The safety mode an arm's setting replaces the scenario's with, if it does.
-fn safety_mode(
-    a: &ArmFile,
-    base_dir: &Path,
-    invalid: &dyn Fn(&str, String) -> EvalError,
-) -> Result<Option<SafetyMode>, EvalError> {
-    Ok(match &a.safety {
+/// The safety mode an arm's setting replaces the scenario's with, if it does (a detector path
+/// as written: [`pin_detector`] resolves it).
+fn safety_mode(a: &ArmFile) -> Option<SafetyMode> {
+    match &a.safety {
         SafetySetting::Scenario => None,
         SafetySetting::Off => Some(SafetyMode::Off),
         SafetySetting::Oracle => Some(SafetyMode::Oracle),
-        SafetySetting::Detector(p) => {
-            let resolved = resolve_path(base_dir, p);
-            if !resolved.is_file() {
-                return Err(invalid(
-                    ".safety",
-                    format!("detector file {p} does not exist"),
-                ));
-            }
-            Some(SafetyMode::Detector(resolved.display().to_string()))
-        }
-    })
+        SafetySetting::Detector(p) => Some(SafetyMode::Detector(p.clone())),
+    }
+}
+
+/// Where a manifest's relative paths are looked up: the recorded experiment's folder, the one
+/// the results folder's recorded way to the experiment leads to (after the whole tree moved),
+/// then the current directory.
+fn manifest_dirs(manifest: &Manifest, dir: &Path) -> Vec<PathBuf> {
+    let parent = |p: &Path| p.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let mut dirs = vec![parent(Path::new(&manifest.experiment))];
+    if let Some(rel) = &manifest.experiment_from_results {
+        dirs.push(parent(&dir.join(rel)));
+    }
+    dirs.push(PathBuf::from("."));
+    dirs
+}
+
+/// The folder a manifest's display paths are relative to: the first of `dirs` that holds every
+/// file the plan names, else the first that exists.
+fn manifest_base(manifest: &Manifest, dirs: &[PathBuf]) -> PathBuf {
+    let holds_all = |d: &PathBuf| {
+        manifest
+            .plan
+            .arms
+            .iter()
+            .flat_map(|a| a.files.keys())
+            .all(|f| d.join(f).exists())
+    };
+    dirs.iter()
+        .find(|d| d.is_dir() && holds_all(d))
+        .or_else(|| dirs.iter().find(|d| d.is_dir()))
+        .map_or_else(|| PathBuf::from("."), |d| absolute(d))
 }
 
 /// Rebuilds the runtime arms of a results folder's manifest (for replay and merge), checking
-/// that each scenario still hashes as recorded and that the files it read are unchanged.
+/// that each scenario still hashes as recorded and that the files it reads (checkpoints,
+/// detectors, maps: looked up relative to the experiment's folder) still hold what they held.
 pub fn prepare_manifest(
     manifest: &Manifest,
     dir: &Path,
@@ -553,10 +563,8 @@ pub fn prepare_manifest(
     policies: &dyn PolicyResolver,
 ) -> Result<Prepared, EvalError> {
     let origin = dir.join("manifest.json").display().to_string();
-    let base_dir = Path::new(&manifest.experiment)
-        .parent()
-        .unwrap_or(Path::new("."))
-        .to_path_buf();
+    let base_dir = manifest_base(manifest, &manifest_dirs(manifest, dir));
+    let dirs = [base_dir.clone()];
     let mut arms = Vec::new();
     for (i, a) in manifest.plan.arms.iter().enumerate() {
         let shown = format!("arms[{i}] (`{}`)", a.name);
@@ -565,8 +573,8 @@ pub fn prepare_manifest(
             field: format!("{shown}{f}"),
             message,
         };
-        let scenario = Scenario::from_ron_str(&a.scenario_ron, &format!("{origin} {shown}"))
-            .map_err(|e| invalid(".scenario_ron", e.to_string()))?;
+        let scenario = manifest_scenario(&a.scenario_ron, &format!("{origin} {shown}"), &dirs)
+            .map_err(|(f, m)| invalid(&f, m))?;
         if scenario.content_hash() != a.scenario_hash {
             return Err(invalid(
                 ".scenario_hash",
@@ -577,17 +585,10 @@ pub fn prepare_manifest(
                 ),
             ));
         }
+        let policy = policy_restore(&a.policy, &dirs).map_err(|m| invalid(".policy", m))?;
         let (prepared, files) =
-            finish_arm(scenario, &a.policy, &base_dir, plugins, policies, &invalid)?;
-        if files != a.files {
-            return Err(invalid(
-                ".files",
-                format!(
-                    "the files this arm reads differ from the recorded ones (recorded {:?}, now {:?})",
-                    a.files, files
-                ),
-            ));
-        }
+            finish_arm(scenario, &policy, &base_dir, plugins, policies, &invalid)?;
+        check_files(&a.files, &files).map_err(|m| invalid(".files", m))?;
         arms.push(prepared);
     }
     Ok(Prepared {
@@ -595,4 +596,30 @@ pub fn prepare_manifest(
         experiment: manifest.experiment.clone(),
         arms,
     })
+}
+
+/// A manifest's scenario: parsed, its map and detector found again in `dirs` and checked, and
+/// validated. The error is `(field, message)`.
+fn manifest_scenario(
+    ron: &str,
+    origin: &str,
+    dirs: &[PathBuf],
+) -> Result<Scenario, (String, String)> {
+    let bad = |f: &str, m: String| (f.to_string(), m);
+    let mut scenario: Scenario =
+        shopfloor_core::ron_file::parse_ron(&ron::Options::default(), ron, origin)
+            .map_err(|e| bad(".scenario_ron", e.to_string()))?;
+    restore_paths(&mut scenario, dirs).map_err(|(f, m)| bad(&format!(".scenario_ron.{f}"), m))?;
+    scenario
+        .load_map(None)
+        .map_err(|i| bad(&format!(".scenario_ron.{}", i.field), i.message))?;
+    let issues = shopfloor_core::scenario::validate(&scenario);
+    if !issues.is_empty() {
+        let listed: Vec<String> = issues.iter().map(|i| format!("  - {i}")).collect();
+        return Err(bad(
+            ".scenario_ron",
+            format!("the stored scenario is invalid:\n{}", listed.join("\n")),
+        ));
+    }
+    Ok(scenario)
 }

@@ -14,7 +14,9 @@
 //! - [`trajectories`]: which episodes the trajectory plots show, recorded while the batch runs;
 //! - [`results`], [`summary`], [`report`]: rows, statistics with 95% intervals, Markdown, PNGs
 //!   (the report only writes files: it runs nothing);
-//! - [`key`], [`replay`]: replay keys and exact replays; [`merge`]: shards back into one result.
+//! - [`key`], [`replay`]: replay keys and exact replays; [`merge`]: shards back into one result;
+//! - [`paths`]: the normalised display paths plans and summaries show for files (checkpoints,
+//!   detectors and maps are identified by the SHA-256 of their bytes, never by a path).
 //!
 //! Results depend only on the plan: the same experiment gives byte-identical `episodes.csv` and
 //! `summary.json` whatever `--jobs`, however it is sharded and merged, and after a resume.
@@ -39,9 +41,11 @@ pub mod batch;
 mod checkpoint;
 pub mod error;
 pub mod experiment;
+mod files;
 pub mod key;
 pub mod manifest;
 pub mod merge;
+pub mod paths;
 pub mod plan;
 pub mod policies;
 pub mod replay;

@@ -1,6 +1,7 @@
 //! `manifest.json` of a results folder: the plan (every arm's resolved scenario RON and hash,
-//! policy, seeds, lanes, file digests), the experiment path, the shard and the CSV columns.
-//! Replays and merges read it; a resumed run must find the same one.
+//! policy, seeds, lanes, file digests, with paths relative to the experiment's folder), the
+//! experiment path, the shard and the CSV columns. Replays and merges read it; a resumed run
+//! must find the same plan.
 
 use std::path::Path;
 
@@ -20,9 +21,13 @@ pub const MANIFEST_FORMAT: u32 = 1;
 pub struct Manifest {
     /// Format version ([`MANIFEST_FORMAT`]).
     pub format: u32,
-    /// The experiment file as given on the command line (relative checkpoint paths are
-    /// looked up from its folder).
+    /// The experiment file, absolute: the plan's relative paths (checkpoints, detectors, maps,
+    /// scenario files) are relative to its folder.
     pub experiment: String,
+    /// The experiment file relative to the results folder, where a replay also looks when the
+    /// recorded folder is gone (the tree moved); absent in manifests of older versions.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub experiment_from_results: Option<String>,
     /// The slice of the plan this folder holds (`None`: all of it).
     pub shard: Option<Shard>,
     /// The header of `episodes.csv`.

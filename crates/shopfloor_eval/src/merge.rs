@@ -110,8 +110,12 @@ pub fn merge(
         .map(|s| s.expect("checked above").0)
         .collect();
     std::fs::create_dir_all(out).map_err(|e| EvalError::io(out, "creating", e))?;
+    let experiment = Path::new(&first.experiment);
     let merged = Manifest {
         shard: None,
+        experiment_from_results: experiment
+            .is_absolute()
+            .then(|| crate::paths::display_path(experiment, out)),
         ..first.clone()
     };
     merged.write(out)?;

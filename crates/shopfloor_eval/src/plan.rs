@@ -37,17 +37,19 @@ impl Default for PlotSettings {
 pub struct ArmPlan {
     /// Name (used in keys, rows and file names).
     pub name: String,
-    /// The scenario as the experiment names it (a bundled name or a path).
+    /// The scenario as the experiment names it: a bundled name, or a file's display path
+    /// (relative to the experiment's folder, see [`crate::paths::display_path`]).
     pub scenario: String,
     /// The scenario's own `name`.
     pub scenario_name: String,
     /// Content hash of the resolved scenario.
     pub scenario_hash: String,
-    /// The resolved scenario (overrides and safety applied), as RON with every default.
+    /// The resolved scenario (overrides and safety applied), as RON with every default; the
+    /// paths of its map and pinned detector are display paths.
     pub scenario_ron: String,
-    /// The policy spec as written.
+    /// The policy spec as written, a `checkpoint:` path as its display path.
     pub policy: String,
-    /// The safety setting in effect (`off`, `oracle`, `detector:PATH`).
+    /// The safety setting in effect (`off`, `oracle`, `detector:PATH` with the display path).
     pub safety: String,
     /// Overrides applied, path to RON text.
     pub overrides: BTreeMap<String, String>,
@@ -57,7 +59,7 @@ pub struct ArmPlan {
     pub episodes_per_seed: u64,
     /// Environments stepped in lockstep per unit (1 unless the policy batches inference).
     pub lanes: usize,
-    /// SHA-256 of the files the arm reads (checkpoints, detectors), by path.
+    /// SHA-256 of the files the arm reads (checkpoints, detectors), by display path.
     pub files: BTreeMap<String, String>,
 }
 

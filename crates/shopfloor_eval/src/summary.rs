@@ -40,6 +40,10 @@ pub struct ArmSummary {
     pub safety: String,
     /// Overrides applied.
     pub overrides: BTreeMap<String, String>,
+    /// SHA-256 of the checkpoint and detector files the arm read, by display path (relative to
+    /// the experiment's folder); left out when it read none.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub files: BTreeMap<String, String>,
     /// Episodes.
     pub episodes: usize,
     /// Share of episodes that passed every gate.
@@ -175,6 +179,7 @@ pub fn summarize(plan: &Plan, rows: &[Row], shard: Option<Shard>) -> Summary {
                 policy: a.policy.clone(),
                 safety: a.safety.clone(),
                 overrides: a.overrides.clone(),
+                files: a.files.clone(),
                 episodes: rs.len(),
                 success_rate: w(rate(rs, |r| r.success)),
                 collision_rate: w(rate(rs, is_collision)),

@@ -4,20 +4,34 @@
 use pyo3::PyErr;
 use pyo3::exceptions::PyValueError;
 use shopfloor_core::Env;
-use shopfloor_core::scenario::Scenario;
+use shopfloor_core::scenario::{SafetyMode, Scenario};
 
 use crate::errors::{override_error, scenario_error};
 use shopfloor_core::scenario::overrides::apply_json_overrides;
 
-/// Loads `name_or_path` and applies `overrides` (JSON text of a mapping), if any.
+/// Loads `name_or_path` and applies `overrides` (JSON text of a mapping), if any; a detector
+/// file that exists is pinned to its digest, so `scenario_hash` follows its bytes, not its path
+/// (a missing one is reported when the environment is built).
 pub fn load_scenario(name_or_path: &str, overrides: Option<&str>) -> Result<Scenario, PyErr> {
     let base = Scenario::resolve(name_or_path).map_err(|e| scenario_error(&e))?;
-    let Some(text) = overrides else {
-        return Ok(base);
+    let mut scenario = match overrides {
+        None => base,
+        Some(text) => {
+            let value: serde_json::Value = serde_json::from_str(text)
+                .map_err(|e| PyValueError::new_err(format!("overrides are not valid JSON: {e}")))?;
+            apply_json_overrides(&base, &value, name_or_path).map_err(|e| override_error(&e))?
+        }
     };
-    let value: serde_json::Value = serde_json::from_str(text)
-        .map_err(|e| PyValueError::new_err(format!("overrides are not valid JSON: {e}")))?;
-    apply_json_overrides(&base, &value, name_or_path).map_err(|e| override_error(&e))
+    if let SafetyMode::Detector(p) = &scenario.safety.mode {
+        let file = std::path::PathBuf::from(p);
+        if file.is_file() {
+            scenario
+                .safety
+                .pin_detector(&file)
+                .map_err(|e| PyValueError::new_err(format!("{name_or_path}: safety.mode: {e}")))?;
+        }
+    }
+    Ok(scenario)
 }
 
 /// Builds the standard-plugin environment of a scenario; `origin` names it in errors.

@@ -191,15 +191,16 @@ impl Scenario {
     /// A content hash of the scenario's meaning (its canonical RON, defaults written out), so two
     /// files that differ only in layout or comments hash alike. 16 hex digits.
     ///
-    /// A loaded `map` is hashed by its files' digest, not its path.
+    /// A loaded `map` is hashed by its files' digest and a pinned detector
+    /// ([`SafetyConfig::pin_detector`]) by its file's digest, not their paths.
     pub fn content_hash(&self) -> String {
-        let canonical = match &self.map {
-            Some(m) => {
-                let mut c = self.clone();
-                c.map = Some(m.canonical());
-                ron::ser::to_string(&c)
-            }
-            None => ron::ser::to_string(self),
+        let canonical = if self.map.is_some() || self.safety.detector_digest.is_some() {
+            let mut c = self.clone();
+            c.map = self.map.as_ref().map(MapConfig::canonical);
+            c.safety = self.safety.canonical();
+            ron::ser::to_string(&c)
+        } else {
+            ron::ser::to_string(self)
         }
         .expect("scenarios always serialise");
         let digest = Sha256::digest(canonical.as_bytes());

@@ -1,6 +1,12 @@
-//! Scenario section for the safety arbiter (implemented in `shopfloor_safety`).
+//! Scenario section for the safety arbiter (implemented in `shopfloor_safety`), and the pinning
+//! of a detector file to its content: [`SafetyConfig::pin_detector`] records the file's SHA-256
+//! in `detector_digest`, and `Scenario::content_hash` then hashes that digest instead of the path,
+//! so the scenario's identity follows what the detector file holds, not how its path is spelled.
+
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 
 /// The safety arbiter: brakes the robot while a person is detected near it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -18,6 +24,11 @@ pub struct SafetyConfig {
     /// A person counts as near within this distance of the camera, metres (default 2).
     #[serde(default = "default_near")]
     pub near_distance: f64,
+    /// SHA-256 (hex) of the `Detector` file, filled by [`SafetyConfig::pin_detector`] (experiments
+    /// do it for every arm) and checked when given; absent otherwise, so scenarios that do not
+    /// pin a detector serialise and hash exactly as before.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detector_digest: Option<String>,
 }
 
 /// Which detector drives the arbiter.
@@ -46,6 +57,44 @@ impl Default for SafetyConfig {
             threshold: default_threshold(),
             release_threshold: None,
             near_distance: default_near(),
+            detector_digest: None,
         }
+    }
+}
+
+/// SHA-256 of a file's bytes, as 64 hex digits.
+fn sha256_file(path: &Path) -> Result<String, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    Ok(hex::encode(Sha256::digest(&bytes)))
+}
+
+impl SafetyConfig {
+    /// Makes `file` the detector (`mode` becomes `Detector(file)`, as given) and records its
+    /// SHA-256 in `detector_digest`. When a digest was already recorded, the file must still
+    /// hash to it: the error says the detector changed since the scenario was recorded.
+    pub fn pin_detector(&mut self, file: &Path) -> Result<(), String> {
+        let digest = sha256_file(file)?;
+        if let Some(expected) = &self.detector_digest
+            && *expected != digest
+        {
+            return Err(format!(
+                "the detector file {} now hashes to {digest}, not {expected}: it changed since \
+                 this scenario was recorded",
+                file.display()
+            ));
+        }
+        self.mode = SafetyMode::Detector(file.display().to_string());
+        self.detector_digest = Some(digest);
+        Ok(())
+    }
+
+    /// The form hashed by `Scenario::content_hash`: with a pinned detector, the path left out
+    /// and the digest kept.
+    pub fn canonical(&self) -> Self {
+        let mut c = self.clone();
+        if c.detector_digest.is_some() && matches!(c.mode, SafetyMode::Detector(_)) {
+            c.mode = SafetyMode::Detector(String::new());
+        }
+        c
     }
 }
