@@ -1,4 +1,4 @@
-//! Content-addressed identities: the same experiment, with a detector arm and a checkpoint arm,
+//! Content-addressed identities: the same experiment, with a detector, a checkpoint and a map arm,
 //! gives byte-identical `episodes.csv`, `summary.json`, `manifest.json` and replay keys whether it
 //! is run from its tree with a relative path, from another directory with an absolute path, or
 //! through a `../x/..` spelling; replays and resumes work from anywhere, after the tree moved,
@@ -15,6 +15,8 @@ const EXPERIMENT: &str = r#"(
          safety: Detector("../assets/detector.safetensors"), overrides: {"timing.max_steps": 25}),
         (name: "trained", scenario: "factory_people", policy: "checkpoint:./../assets/policy.safetensors",
          safety: Off, overrides: {"timing.max_steps": 25}),
+        (name: "map", scenario: "../scenarios/./factory_map.ron", policy: "scripted",
+         overrides: {"timing.max_steps": 25}),
     ],
     plots: (trajectories: 1),
 )"#;
@@ -38,11 +40,23 @@ fn read(p: impl AsRef<Path>) -> Vec<u8> {
     std::fs::read(p.as_ref()).unwrap_or_else(|e| panic!("{}: {e}", p.as_ref().display()))
 }
 
-/// `tree/exp/identity.ron`, `tree/assets/{detector,policy}.safetensors`, `tree/x/`.
+/// `tree/exp/identity.ron`, `tree/assets/{detector,policy}.safetensors`,
+/// `tree/scenarios/factory_map.ron` and its map, `tree/x/`.
 fn make_tree(tree: &Path) -> PathBuf {
     let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
-    for d in ["exp", "assets", "x", "runs"] {
+    for d in ["exp", "assets", "x", "runs", "scenarios/maps"] {
         std::fs::create_dir_all(tree.join(d)).unwrap();
+    }
+    for f in [
+        "factory_map.ron",
+        "maps/factory_hall.yaml",
+        "maps/factory_hall.pgm",
+    ] {
+        std::fs::copy(
+            repo.join("scenarios").join(f),
+            tree.join("scenarios").join(f),
+        )
+        .unwrap();
     }
     std::fs::copy(
         repo.join("assets/detector.safetensors"),
@@ -118,7 +132,7 @@ fn results_do_not_depend_on_the_working_directory_or_the_spelling_of_paths() {
             );
         }
     }
-    assert_eq!(keys(&a).len(), 4);
+    assert_eq!(keys(&a).len(), 6);
 
     // The summary names the files by display path and content, never by a location.
     let summary = String::from_utf8(read(a.join("summary.json"))).unwrap();
@@ -176,6 +190,10 @@ fn results_do_not_depend_on_the_working_directory_or_the_spelling_of_paths() {
         sha256(&renamed["arms"][0]["files"]["../x/renamed.safetensors"]),
         detector_digest
     );
+    assert!(
+        summary.contains("\"scenario\": \"../scenarios/factory_map.ron\""),
+        "{summary}"
+    );
     // The manifest's plan holds no absolute path either (only `experiment` does).
     let manifest: serde_json::Value =
         serde_json::from_slice(&read(a.join("manifest.json"))).unwrap();
@@ -187,10 +205,18 @@ fn results_do_not_depend_on_the_working_directory_or_the_spelling_of_paths() {
         manifest["experiment_from_results"],
         "../../exp/identity.ron"
     );
+    let map_ron = manifest["plan"]["arms"][2]["scenario_ron"]
+        .as_str()
+        .unwrap();
+    assert!(
+        map_ron.contains("yaml: \"../scenarios/maps/factory_hall.yaml\""),
+        "{map_ron}"
+    );
 
     // Replays work from anywhere, with any spelling of the results folder.
     let key = keys(&a)[0].clone();
     let trained = keys(&a)[2].clone();
+    let map = keys(&a)[4].clone();
     for (cwd, from) in [(&elsewhere, out("a")), (&tree, "runs/x/../a".to_string())] {
         let _ = std::fs::create_dir_all(runs.join("x"));
         let e = ok(&shopfloor(cwd, &["replay", &key, "--from", &from]));
@@ -225,7 +251,7 @@ fn results_do_not_depend_on_the_working_directory_or_the_spelling_of_paths() {
     let moved = tmp.path().join("moved");
     std::fs::rename(&tree, &moved).unwrap();
     let moved_a = moved.join("runs/a").display().to_string();
-    for k in [&key, &trained] {
+    for k in [&key, &trained, &map] {
         let e = ok(&shopfloor(&elsewhere, &["replay", k, "--from", &moved_a]));
         assert!(e.contains("reproduces its row"), "{e}");
     }
