@@ -78,3 +78,23 @@ def test_missing_detector_checkpoint():
 def test_detector_needs_a_path():
     with pytest.raises(ValueError, match="detector:PATH"):
         shopfloor.make("factory_people", safety="detector:")
+
+
+@needs_arbiter
+def test_the_scenario_hash_follows_the_detector_bytes_not_its_path(tmp_path, monkeypatch):
+    shipped = REPO / "assets" / "detector.safetensors"
+    copy = tmp_path / "sub" / "renamed.safetensors"
+    copy.parent.mkdir()
+    copy.write_bytes(shipped.read_bytes())
+    monkeypatch.chdir(tmp_path)
+    hashes = {
+        shopfloor.make("factory_people", safety=f"detector:{spelling}").native.scenario_hash
+        for spelling in [shipped, "sub/renamed.safetensors", "./sub/../sub/renamed.safetensors"]
+    }
+    assert len(hashes) == 1, hashes
+    plain = shopfloor.make("factory_people").native.scenario_hash
+    assert plain not in hashes
+    # Other bytes, another identity.
+    copy.write_bytes(shipped.read_bytes()[:-4] + b"\0\0\0\0")
+    other = shopfloor.make("factory_people", safety="detector:sub/renamed.safetensors").native.scenario_hash
+    assert other not in hashes
