@@ -563,8 +563,11 @@ pub fn prepare_manifest(
     policies: &dyn PolicyResolver,
 ) -> Result<Prepared, EvalError> {
     let origin = dir.join("manifest.json").display().to_string();
-    let base_dir = manifest_base(manifest, &manifest_dirs(manifest, dir));
-    let dirs = [base_dir.clone()];
+    let candidates = manifest_dirs(manifest, dir);
+    let base_dir = manifest_base(manifest, &candidates);
+    let dirs: Vec<PathBuf> = std::iter::once(base_dir.clone())
+        .chain(candidates)
+        .collect();
     let mut arms = Vec::new();
     for (i, a) in manifest.plan.arms.iter().enumerate() {
         let shown = format!("arms[{i}] (`{}`)", a.name);

@@ -122,8 +122,7 @@ pub(crate) fn safety_label(mode: &SafetyMode, base_dir: &Path) -> String {
     }
 }
 
-/// The digests of the files an arm reads (`policy_files` and a pinned detector), by display
-/// path.
+/// The digests of the files an arm reads (`policy_files` and the detector), by display path.
 pub(crate) fn file_digests(
     scenario: &Scenario,
     policy_files: &[PathBuf],
@@ -134,10 +133,13 @@ pub(crate) fn file_digests(
         let digest = sha256_file(f).map_err(|m| (".policy", m))?;
         files.insert(display_path(f, base_dir), digest);
     }
-    if let (SafetyMode::Detector(p), Some(d)) =
-        (&scenario.safety.mode, &scenario.safety.detector_digest)
-    {
-        files.insert(display_path(Path::new(p), base_dir), d.clone());
+    if let SafetyMode::Detector(p) = &scenario.safety.mode {
+        let digest = match &scenario.safety.detector_digest {
+            Some(d) => d.clone(),
+            // Unpinned: a scenario of a manifest written before detectors were pinned.
+            None => sha256_file(Path::new(p)).map_err(|m| (".safety", m))?,
+        };
+        files.insert(display_path(Path::new(p), base_dir), digest);
     }
     Ok(files)
 }
