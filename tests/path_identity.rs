@@ -213,6 +213,51 @@ fn results_do_not_depend_on_the_working_directory_or_the_spelling_of_paths() {
         "{map_ron}"
     );
 
+    // Shards run from two directories (as array tasks may be) hold one plan and merge to the
+    // single run.
+    ok(&shopfloor(
+        &tree,
+        &[
+            "eval",
+            "exp/identity.ron",
+            "--shard",
+            "0/2",
+            "--out",
+            "runs/s0",
+            "--no-plots",
+        ],
+    ));
+    ok(&shopfloor(
+        &elsewhere,
+        &[
+            "eval",
+            &abs,
+            "--shard",
+            "1/2",
+            "--out",
+            &out("s1"),
+            "--no-plots",
+        ],
+    ));
+    ok(&shopfloor(
+        &elsewhere,
+        &[
+            "merge",
+            &out("s0"),
+            &out("s1"),
+            "--out",
+            &out("merged"),
+            "--no-plots",
+        ],
+    ));
+    for f in ["episodes.csv", "summary.json", "manifest.json"] {
+        assert_eq!(
+            read(a.join(f)),
+            read(runs.join("merged").join(f)),
+            "merged {f}"
+        );
+    }
+
     // Replays work from anywhere, with any spelling of the results folder.
     let key = keys(&a)[0].clone();
     let trained = keys(&a)[2].clone();
