@@ -515,3 +515,78 @@ fn without_people_only_the_collision_counters_exist() {
     assert_eq!(m.get("collision.obstacle"), Some(&0.0));
     assert!(m.keys().all(|k| !k.starts_with("people.")), "{m:?}");
 }
+
+/// A 6 x 4 hall with the robot at (1, 2) and `count` random walkers anywhere, built without
+/// validation (a struct edit), so counts validation would refuse reach the spawner too.
+fn crowded_hall(count: u32) -> Env {
+    let mut s = Scenario::from_ron_str(
+        r#"(
+        floor: (size: (6.0, 4.0), perimeter: Some(())),
+        obstacles: [(shape: Box(center: (3.5, 2.0), size: (0.6, 1.2)), height: 1.0)],
+        gates: [(posts: ((5.5, 3.0), (5.5, 1.0)), colour: (0.0, 1.0, 0.0))],
+        robot: (start: Pose(position: (1.0, 2.0), heading_deg: 0.0)),
+        sensors: (camera: (enabled: false)),
+        observation: (image: false),
+        people: (count: 1, start_clearance: 0.0),
+    )"#,
+        "crowded hall",
+    )
+    .unwrap();
+    s.people.count = count;
+    env_for(s)
+}
+
+/// No two bodies overlap: people apart from each other by the spawn gap, from the robot, and
+/// clear of every solid (or waiting off the floor after a failed reset).
+fn assert_apart(env: &mut Env) {
+    let map = env.floor_map().clone();
+    let robot = env.truth().pose.position();
+    let r_robot = env.scenario().robot.footprint_radius;
+    let ps = people(env);
+    for (i, p, _) in &ps {
+        let r = env.scenario().people.radius;
+        let at = p.position();
+        if map.contains_disc(at, r) {
+            assert!(map.is_free(at, r), "person {i} at {at} overlaps a solid");
+            assert!((at - robot).norm() >= r_robot + r, "person {i} overlaps the robot");
+        }
+        for (j, q, _) in &ps {
+            if i < j {
+                let d = (at - q.position()).norm();
+                assert!(d >= 2.0 * r + 0.1 - 1e-12, "people {i} and {j} are {d} m apart");
+            }
+        }
+    }
+}
+
+#[test]
+fn crowded_floors_spawn_people_apart_on_every_seed() {
+    // 30 people on about 22 m^2: crowded (padded discs cover ~0.39 of it) but placeable.
+    let mut env = crowded_hall(30);
+    for seed in 0..20 {
+        env.try_reset(Some(seed))
+            .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        assert_eq!(people(&mut env).len(), 30);
+        assert_apart(&mut env);
+    }
+}
+
+#[test]
+fn a_floor_too_crowded_to_spawn_fails_the_reset_naming_people_count() {
+    let mut env = crowded_hall(200);
+    let err = env.try_reset(Some(0)).map(|_| ()).unwrap_err();
+    let EnvError::Reset(message) = &err else {
+        panic!("expected a reset error, got {err:?}");
+    };
+    assert!(message.starts_with("people.count: only "), "{message}");
+    assert!(message.contains("of 200 people fit"), "{message}");
+    // The episode refuses to run, and the bodies that were placed do not overlap.
+    assert_eq!(env.step(0).map(|_| ()).unwrap_err(), err);
+    assert_apart(&mut env);
+    // The plain reset reports it through `step` too, and a feasible count recovers.
+    env.reset(Some(1));
+    assert!(matches!(env.step(0).map(|_| ()), Err(EnvError::Reset(_))));
+    let mut fine = crowded_hall(5);
+    fine.try_reset(Some(0)).unwrap();
+    fine.step(0).unwrap();
+}

@@ -52,7 +52,7 @@ fn is_bad_input(e: &anyhow::Error) -> bool {
             || c.is::<shopfloor_core::scenario::ScenarioError>()
             || matches!(
                 c.downcast_ref::<shopfloor_core::EnvError>(),
-                Some(shopfloor_core::EnvError::Build(_))
+                Some(shopfloor_core::EnvError::Build(_) | shopfloor_core::EnvError::Reset(_))
             )
     })
 }

@@ -196,6 +196,13 @@ impl SimClock {
 #[derive(Debug, Clone, Copy, PartialEq, Default, Resource)]
 pub struct PendingAction(pub Option<usize>);
 
+/// Why the current reset could not set up its episode (people that do not fit, ...): a reset
+/// system that cannot do its job writes the message here, naming the scenario field, instead
+/// of leaving a world that breaks its own rules. The Env then refuses to step (every `step`
+/// returns [`EnvError::Reset`](crate::env::EnvError::Reset)) and `Env::try_reset` returns it.
+#[derive(Debug, Clone, PartialEq, Default, Resource)]
+pub struct ResetFailure(pub Option<String>);
+
 /// Which way the robot was facing the thing it hit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum ContactSide {

@@ -58,6 +58,7 @@ impl Plugin for CorePlugin {
             .insert_resource(ScenarioConfig(scenario.clone()))
             .init_resource::<EpisodeMetrics>()
             .init_resource::<PendingAction>()
+            .init_resource::<ResetFailure>()
             .init_resource::<Messages<Collision>>();
 
         let world = sim.world_mut();

@@ -12,8 +12,8 @@ use bevy_ecs::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::components::{
-    BodyVelocity, Collision, EpisodeMetrics, PendingAction, Person, PlanarVelocity, Pose2, Robot,
-    SimClock,
+    BodyVelocity, Collision, EpisodeMetrics, PendingAction, Person, PlanarVelocity, Pose2,
+    ResetFailure, Robot, SimClock,
 };
 use crate::floor_map::FloorMap;
 use crate::mission::{MissionState, Outcome};
@@ -42,6 +42,10 @@ pub enum EnvError {
     /// The plugins do not make a working environment.
     #[error("cannot build the environment: {0}")]
     Build(String),
+    /// The last reset could not set up its episode (people that do not fit on the floor); the
+    /// message names the scenario field. Every `step` returns it until a reset succeeds.
+    #[error("cannot start the episode: {0}")]
+    Reset(String),
 }
 
 /// What `reset` and `step` report besides the observation.
@@ -129,6 +133,8 @@ enum Status {
     NeedsReset,
     Running,
     Done,
+    /// The last reset failed with this message.
+    Failed,
 }
 
 /// A simulation environment.
@@ -144,6 +150,7 @@ pub struct Env {
     observation_space: Space,
     action_space: Space,
     info: Info,
+    reset_failure: Option<String>,
 }
 
 impl Env {
@@ -170,11 +177,15 @@ impl Env {
             observation_space,
             action_space,
             info: Info::default(),
+            reset_failure: None,
         }
     }
 
     /// Starts an episode. With a seed, the episode index restarts at 0; without one, the next
     /// episode of the current seed begins (the scenario's seed before any was given).
+    ///
+    /// An episode that cannot be set up (people that do not fit on the floor) makes every
+    /// `step` fail with [`EnvError::Reset`]; [`Env::try_reset`] reports it at once.
     pub fn reset(&mut self, seed: Option<u64>) -> (&Observation, &Info) {
         match (seed, self.seed) {
             (Some(s), _) => {
@@ -190,19 +201,49 @@ impl Env {
         self.reset_episode(self.seed.unwrap_or(self.scenario.seed), self.episode)
     }
 
-    /// Starts episode `episode` of `seed` directly (what replay keys name).
+    /// [`Env::reset`], or the reason the episode could not be set up.
+    pub fn try_reset(&mut self, seed: Option<u64>) -> Result<(&Observation, &Info), EnvError> {
+        self.reset(seed);
+        self.reset_result()
+    }
+
+    /// [`Env::reset_episode`], or the reason the episode could not be set up.
+    pub fn try_reset_episode(
+        &mut self,
+        seed: u64,
+        episode: u64,
+    ) -> Result<(&Observation, &Info), EnvError> {
+        self.reset_episode(seed, episode);
+        self.reset_result()
+    }
+
+    fn reset_result(&self) -> Result<(&Observation, &Info), EnvError> {
+        match &self.reset_failure {
+            Some(m) => Err(EnvError::Reset(m.clone())),
+            None => Ok((self.world.resource::<Observation>(), &self.info)),
+        }
+    }
+
+    /// Starts episode `episode` of `seed` directly (what replay keys name). See [`Env::reset`]
+    /// for an episode that cannot be set up.
     pub fn reset_episode(&mut self, seed: u64, episode: u64) -> (&Observation, &Info) {
         self.seed = Some(seed);
         self.episode = episode;
         self.world.insert_resource(RngStreams::new(seed, episode));
         self.world.insert_resource(PendingAction(None));
+        self.world.insert_resource(ResetFailure(None));
         {
             let mut clock = self.world.resource_mut::<SimClock>();
             clock.step = 0;
             clock.time = 0.0;
         }
         self.reset.run(&mut self.world);
-        self.status = Status::Running;
+        self.reset_failure = self.world.resource_mut::<ResetFailure>().0.take();
+        self.status = if self.reset_failure.is_some() {
+            Status::Failed
+        } else {
+            Status::Running
+        };
         self.refresh_info();
         (self.world.resource::<Observation>(), &self.info)
     }
@@ -211,6 +252,11 @@ impl Env {
     pub fn step(&mut self, action: usize) -> Result<Step<'_>, EnvError> {
         match self.status {
             Status::NeedsReset => return Err(EnvError::NotReset),
+            Status::Failed => {
+                return Err(EnvError::Reset(
+                    self.reset_failure.clone().unwrap_or_default(),
+                ));
+            }
             Status::Done => {
                 return Err(EnvError::EpisodeOver(
                     self.info

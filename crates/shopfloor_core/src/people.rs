@@ -22,13 +22,18 @@
 //! [`SimBuilder::register_pedestrian_model`] and setting `PlanarVelocity` in `SimSystems::Move`
 //! for people whose scenario model is theirs (see `shopfloor_social_force`); they reuse
 //! [`sample_free_position`], [`PeopleGrid`], [`check_params`] and [`draw_range`].
+//!
+//! Spawning never puts bodies on top of each other: people keep [`SPAWN_GAP`] from each other
+//! and the robot and clear every solid; a floor too crowded for that within [`SPAWN_TRIES`]
+//! draws per person fails the reset with an error naming `people.count` (validation already
+//! rejects counts beyond what random placement can reach, see docs/scenario.md).
 
 use std::sync::Arc;
 
 use bevy_ecs::prelude::*;
 use rand::RngExt;
 
-use crate::components::{PlanarVelocity, Pose2, Robot, ScenarioConfig, SimClock};
+use crate::components::{PlanarVelocity, Pose2, ResetFailure, Robot, ScenarioConfig, SimClock};
 use crate::floor_map::FloorMap;
 use crate::geometry::Vec2;
 use crate::planning::ClearanceGrid;
@@ -261,61 +266,99 @@ pub fn draw_range(rng: &mut SimRng, range: (f64, f64)) -> f64 {
     }
 }
 
-/// Draws a free position for a person from the spawn regions (or the whole floor).
-pub fn sample_free_position(
-    cfg: &PeopleConfig,
-    map: &FloorMap,
-    rng: &mut SimRng,
-    avoid: &[(Vec2, f64)],
-) -> Vec2 {
-    let regions: Vec<(Vec2, Vec2)> = if cfg.spawn_regions.is_empty() {
+/// Draws per person (and per waypoint) before giving up: bounded, so a floor too crowded to
+/// hold everyone is an error rather than a hang.
+pub const SPAWN_TRIES: usize = 20_000;
+
+/// The gap spawning keeps between two people's bodies, and between a person and the robot,
+/// metres.
+pub const SPAWN_GAP: f64 = 0.1;
+
+/// The rectangles people spawn in: `people.spawn_regions`, or the whole floor.
+pub fn spawn_rects(cfg: &PeopleConfig, map: &FloorMap) -> Vec<(Vec2, Vec2)> {
+    if cfg.spawn_regions.is_empty() {
         vec![(Vec2::zeros(), map.size)]
     } else {
         cfg.spawn_regions
             .iter()
             .map(|r| (Vec2::new(r.min.0, r.min.1), Vec2::new(r.max.0, r.max.1)))
             .collect()
-    };
-    let margin = cfg.radius + 0.05;
-    let mut fallback = None;
-    for attempt in 0..20_000 {
-        let (lo, hi) = regions[rng.random_range(0..regions.len())];
-        let p = Vec2::new(draw_range(rng, (lo.x, hi.x)), draw_range(rng, (lo.y, hi.y)));
-        if !map.is_free(p, margin) {
-            continue;
-        }
-        if fallback.is_none() {
-            fallback = Some(p);
-        }
-        // Relax the spacing only after many tries, so crowded floors still fill.
-        let relax = if attempt > 10_000 { 0.0 } else { 1.0 };
-        if avoid.iter().all(|(q, d)| (p - q).norm() >= d * relax) {
-            return p;
-        }
     }
-    fallback.unwrap_or(map.size * 0.5)
 }
 
-/// `ResetSystems::Populate`: reseeds each person's stream and places them in free space, apart
-/// from each other and `start_clearance` away from the robot.
+/// Draws a free position for a person from the spawn regions (or the whole floor), at least
+/// `d` from every `(q, d)` of `avoid`, in at most [`SPAWN_TRIES`] draws; `None` when none was
+/// found (the floor is too crowded).
+pub fn try_sample_free_position(
+    cfg: &PeopleConfig,
+    map: &FloorMap,
+    rng: &mut SimRng,
+    avoid: &[(Vec2, f64)],
+) -> Option<Vec2> {
+    let regions = spawn_rects(cfg, map);
+    let margin = cfg.radius + SPAWN_GAP / 2.0;
+    for _ in 0..SPAWN_TRIES {
+        let (lo, hi) = regions[rng.random_range(0..regions.len())];
+        let p = Vec2::new(draw_range(rng, (lo.x, hi.x)), draw_range(rng, (lo.y, hi.y)));
+        if map.is_free(p, margin) && avoid.iter().all(|(q, d)| (p - q).norm() >= *d) {
+            return Some(p);
+        }
+    }
+    None
+}
+
+/// A waypoint for a walker: [`try_sample_free_position`], or the floor's centre when no free
+/// spot was drawn (a plan to it then fails and the walker tries again later).
+pub fn sample_free_position(
+    cfg: &PeopleConfig,
+    map: &FloorMap,
+    rng: &mut SimRng,
+    avoid: &[(Vec2, f64)],
+) -> Vec2 {
+    try_sample_free_position(cfg, map, rng, avoid).unwrap_or(map.size * 0.5)
+}
+
+/// How close a person may spawn to the robot's start, centre to centre: `start_clearance`,
+/// but never so close that the bodies touch.
+pub fn robot_spawn_distance(cfg: &PeopleConfig, robot_radius: f64) -> f64 {
+    cfg.start_clearance
+        .max(cfg.radius * 2.0)
+        .max(robot_radius + cfg.radius + SPAWN_GAP)
+}
+
+/// `ResetSystems::Populate`: reseeds each person's stream and places them in free space,
+/// [`SPAWN_GAP`] apart and [`robot_spawn_distance`] from the robot. When someone cannot be
+/// placed in [`SPAWN_TRIES`] draws, the episode fails with a [`ResetFailure`] naming
+/// `people.count`, and the people not placed wait off the floor (never on top of anyone).
 pub fn place_people(
     scenario: Res<ScenarioConfig>,
     map: Res<FloorMap>,
     streams: Res<RngStreams>,
     robot: Query<&Pose2, With<Robot>>,
+    mut failure: ResMut<ResetFailure>,
     mut people: Walkers,
 ) {
     let cfg = &scenario.0.people;
-    let mut avoid: Vec<(Vec2, f64)> = robot
-        .iter()
-        .map(|p| (p.position(), cfg.start_clearance.max(cfg.radius * 2.0)))
-        .collect();
+    let near_robot = robot_spawn_distance(cfg, scenario.0.robot.footprint_radius);
+    let mut avoid: Vec<(Vec2, f64)> = robot.iter().map(|p| (p.position(), near_robot)).collect();
     let mut sorted: Vec<_> = people.iter_mut().collect();
     sorted.sort_by_key(|(p, ..)| p.index);
+    let mut placed = 0;
     for (person, pose, vel, rng, walk) in sorted.iter_mut() {
         rng.0 = streams.stream(&format!("people.{}", person.index));
-        let p = sample_free_position(cfg, &map, &mut rng.0, &avoid);
-        avoid.push((p, cfg.radius * 2.0 + 0.1));
+        let spot = if placed == person.index {
+            try_sample_free_position(cfg, &map, &mut rng.0, &avoid)
+        } else {
+            None
+        };
+        let p = match spot {
+            Some(p) => {
+                placed += 1;
+                avoid.push((p, cfg.radius * 2.0 + SPAWN_GAP));
+                p
+            }
+            None => off_floor_spot(cfg, person.index),
+        };
         **pose = Pose2 {
             x: p.x,
             y: p.y,
@@ -326,6 +369,30 @@ pub fn place_people(
         **vel = PlanarVelocity::default();
         **walk = Walk::default();
     }
+    if placed < sorted.len() {
+        failure.0 = Some(crowded_message(cfg, placed, sorted.len(), near_robot));
+    }
+}
+
+/// Where person `index` waits when it could not be placed: outside the floor, in a row.
+fn off_floor_spot(cfg: &PeopleConfig, index: usize) -> Vec2 {
+    let pitch = cfg.radius * 2.0 + SPAWN_GAP;
+    Vec2::new(-1.0 - cfg.radius - pitch * index as f64, -1.0 - cfg.radius)
+}
+
+fn crowded_message(cfg: &PeopleConfig, placed: usize, count: usize, near_robot: f64) -> String {
+    let area = match cfg.spawn_regions.len() {
+        0 => "the free floor (people.spawn_regions is empty)".to_string(),
+        1 => "people.spawn_regions[0]".to_string(),
+        n => format!("people.spawn_regions (its {n} rectangles)"),
+    };
+    format!(
+        "people.count: only {placed} of {count} people fit in {area}: person {placed} found no \
+         free spot in {SPAWN_TRIES} draws (bodies of people.radius = {} m, {SPAWN_GAP} m apart, \
+         {near_robot} m from the robot's start, clear of every solid); lower people.count or \
+         people.radius, or enlarge the spawn area",
+        cfg.radius
+    )
 }
 
 /// The robot as the built-in walkers see it this tick (nothing when they are blind).

@@ -70,7 +70,9 @@ pub fn override_error(e: &OverrideError) -> PyErr {
 /// The Python exception for an Env error.
 pub fn env_error(e: &EnvError) -> PyErr {
     match e {
-        EnvError::InvalidAction { .. } | EnvError::Build(_) => PyValueError::new_err(e.to_string()),
+        EnvError::InvalidAction { .. } | EnvError::Build(_) | EnvError::Reset(_) => {
+            PyValueError::new_err(e.to_string())
+        }
         EnvError::NotReset | EnvError::EpisodeOver(_) => PyRuntimeError::new_err(e.to_string()),
     }
 }

@@ -1,6 +1,12 @@
 //! Semantic validation: rejects impossible worlds with messages that name the field and the
 //! allowed range (a post inside a wall, a spawn region inside an obstacle, a gate narrower than
-//! the robot, negative or NaN sizes, an empty gate list, a ROS map off the floor, ...).
+//! the robot, negative or NaN sizes, an empty gate list, a ROS map off the floor, ...), and
+//! worlds that cannot be realised: more people than fit ([`capacity`]), gates no route reaches
+//! ([`route`]), crossing gates, a camera inside the body, sub-steps too long ([`sweep`]).
+
+mod capacity;
+mod route;
+mod sweep;
 
 use crate::floor_map::{FloorMap, Solid, SolidKind};
 use crate::geometry::{Vec2, v2};
@@ -113,6 +119,11 @@ pub fn validate(s: &Scenario) -> Vec<Issue> {
     // Sizes first, so the geometric checks at the end see sane numbers.
     let mut geometry_ok = static_geometry(&mut c, s);
     let robot_ok = robot_body(&mut c, s);
+    if robot_ok {
+        sweep::wheels_inside_footprint(&mut c, s);
+        sweep::camera_outside_body(&mut c, s);
+        sweep::physics_step_short(&mut c, s);
+    }
     geometry_ok &= gates(&mut c, s);
     reward_and_timing(&mut c, s);
     actions(&mut c, s, robot_ok);
@@ -325,18 +336,35 @@ fn actions(c: &mut Checker, s: &Scenario, robot_ok: bool) {
 /// must lie in free space.
 fn placement(c: &mut Checker, s: &Scenario) {
     solids_on_floor(c, s);
+    sweep::regions_on_floor(c, s);
     let map = FloorMap::from_scenario(s);
     gate_posts(c, s, &map);
-    robot_start(c, s, &map);
+    sweep::gates_apart(c, &map);
+    if robot_start(c, s, &map) {
+        route::gate_routes(c, s, &map);
+    }
+    let mut regions_ok = true;
     for (i, region) in s.people.spawn_regions.iter().enumerate() {
         let f = format!("people.spawn_regions[{i}]");
         if c.point(&format!("{f}.min"), region.min) & c.point(&format!("{f}.max"), region.max) {
             if region.min.0 > region.max.0 || region.min.1 > region.max.1 {
                 c.push(&f, "region is reversed: min must be <= max on both axes");
+                regions_ok = false;
             } else if free_fraction(&map, v2(region.min), v2(region.max), s.people.radius) == 0.0 {
                 c.push(&f, "spawn region has no free space for a person");
             }
+        } else {
+            regions_ok = false;
         }
+    }
+    let p = &s.people;
+    let people_ok = p.radius.is_finite()
+        && p.radius > 0.0
+        && p.radius <= 10.0
+        && p.start_clearance.is_finite()
+        && p.count <= 10_000;
+    if regions_ok && people_ok {
+        capacity::people_capacity(c, s, &map);
     }
 }
 
@@ -430,9 +458,10 @@ fn gate_posts(c: &mut Checker, s: &Scenario, map: &FloorMap) {
     }
 }
 
-/// The robot's start pose or region must leave room for its footprint.
-fn robot_start(c: &mut Checker, s: &Scenario, map: &FloorMap) {
+/// The robot's start pose or region must leave room for its footprint. True when it does.
+fn robot_start(c: &mut Checker, s: &Scenario, map: &FloorMap) -> bool {
     let r = &s.robot;
+    let before = c.issues.len();
     match &r.start {
         Start::Pose {
             position,
@@ -485,6 +514,7 @@ fn robot_start(c: &mut Checker, s: &Scenario, map: &FloorMap) {
             }
         }
     }
+    c.issues.len() == before
 }
 
 /// Fraction of a grid of sample points in the rectangle where a disc of radius `r` is free.

@@ -1,0 +1,193 @@
+//! Routes: whether the robot, with its footprint's clearance, can drive from its start up to
+//! every gate and through its opening in the forward direction.
+//!
+//! The floor is the planner's [`ClearanceGrid`]; the cells the robot's centre can occupy are
+//! flooded from the start, and a gate is reachable when, somewhere along its opening, the cell
+//! behind the line, the cell on it and the cell ahead of it are all flooded. Free space is
+//! undirected, so reaching every gate this way means a route through all of them in order
+//! exists (crossings of other gates' lines on the way are not judged). The grid is coarse on
+//! purpose: a cell passes when its centre has the robot's radius less half a cell diagonal of
+//! clearance, so a real gap is never refused and only gaps narrower than the robot by less
+//! than that slip through.
+
+use std::collections::VecDeque;
+
+use crate::floor_map::{FloorMap, GateGeometry};
+use crate::geometry::{Vec2, v2};
+use crate::planning::ClearanceGrid;
+use crate::scenario::{Scenario, Start};
+
+use super::Checker;
+
+/// The most grid cells the check uses (coarser cells on huge floors).
+const MAX_CELLS: f64 = 250_000.0;
+
+/// The flooded cells, with the grid and the clearance a cell needs.
+struct Reach {
+    grid: ClearanceGrid,
+    need: f64,
+    flooded: Vec<bool>,
+}
+
+impl Reach {
+    fn passable(&self, c: (usize, usize)) -> bool {
+        self.grid.clearance(c) >= self.need
+    }
+
+    fn flooded_at(&self, p: Vec2) -> bool {
+        let inside = p.x >= 0.0 && p.y >= 0.0 && p.x <= self.grid_size().x && p.y <= self.grid_size().y;
+        let (i, j) = self.grid.cell(p);
+        inside && self.flooded[j * self.grid.width + i]
+    }
+
+    fn grid_size(&self) -> Vec2 {
+        Vec2::new(
+            self.grid.width as f64 * self.grid.resolution,
+            self.grid.height as f64 * self.grid.resolution,
+        )
+    }
+
+    /// Floods from the cell of `from` over passable 8-neighbours.
+    fn flood(&mut self, from: Vec2) {
+        let (w, h) = (self.grid.width, self.grid.height);
+        let start = self.grid.cell(from);
+        if !self.passable(start) {
+            return;
+        }
+        let mut queue = VecDeque::from([start]);
+        self.flooded[start.1 * w + start.0] = true;
+        while let Some((i, j)) = queue.pop_front() {
+            for (di, dj) in [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (1, -1), (-1, 1), (1, 1)] {
+                let (a, b) = (i as isize + di, j as isize + dj);
+                if a < 0 || b < 0 || a >= w as isize || b >= h as isize {
+                    continue;
+                }
+                let c = (a as usize, b as usize);
+                let k = c.1 * w + c.0;
+                if !self.flooded[k] && self.passable(c) {
+                    self.flooded[k] = true;
+                    queue.push_back(c);
+                }
+            }
+        }
+    }
+}
+
+/// Checks that every gate can be reached and driven through from the robot's start.
+pub(super) fn gate_routes(c: &mut Checker, s: &Scenario, map: &FloorMap) {
+    let r = s.robot.footprint_radius;
+    let starts = start_points(s, map);
+    let Some(first) = starts.first() else {
+        return; // `robot_start` already says the start has no room.
+    };
+    let res = 0.1_f64.max((map.size.x * map.size.y / MAX_CELLS).sqrt());
+    let grid = ClearanceGrid::new(map, res);
+    let cells = grid.width * grid.height;
+    let mut reach = Reach {
+        grid,
+        need: r - res * std::f64::consts::FRAC_1_SQRT_2,
+        flooded: vec![false; cells],
+    };
+    reach.flood(*first);
+    if let Some(p) = starts.iter().find(|p| !reach.flooded_at(**p)) {
+        c.push(
+            "robot.start",
+            format!(
+                "the start region is split by solids: the robot cannot drive from ({:.2}, {:.2}) \
+                 to ({:.2}, {:.2}) with its clearance (robot.footprint_radius = {r} m)",
+                first.x, first.y, p.x, p.y
+            ),
+        );
+    }
+    for (i, g) in map.gates.iter().enumerate() {
+        if g.opening <= 2.0 * r {
+            continue; // Too narrow: `gate_posts` says so.
+        }
+        if let Some(why) = gate_blocked(&reach, g, r) {
+            c.push(
+                format!("gates[{i}]"),
+                format!(
+                    "no route from the robot's start drives through this gate (robot.footprint_radius \
+                     = {r} m, gate centre ({:.2}, {:.2})): {why}",
+                    g.mid.x, g.mid.y
+                ),
+            );
+        }
+    }
+}
+
+/// Where the robot may start: its pose, or a grid of free spots of its start region.
+fn start_points(s: &Scenario, map: &FloorMap) -> Vec<Vec2> {
+    let r = s.robot.footprint_radius;
+    match &s.robot.start {
+        Start::Pose { position, .. } => vec![v2(*position)],
+        Start::Region { min, max, .. } => {
+            const N: usize = 8;
+            let (lo, hi) = (v2(*min), v2(*max));
+            (0..N * N)
+                .map(|k| {
+                    let f = |n: usize| (n as f64 + 0.5) / N as f64;
+                    lo + (hi - lo).component_mul(&Vec2::new(f(k % N), f(k / N)))
+                })
+                .filter(|p| map.is_free(*p, r))
+                .collect()
+        }
+    }
+}
+
+/// Why gate `g` cannot be driven through, or `None` when it can.
+fn gate_blocked(reach: &Reach, g: &GateGeometry, r: f64) -> Option<String> {
+    let step = reach.grid.resolution * 1.5;
+    let half = (g.opening / 2.0 - r).max(0.0);
+    let n = ((2.0 * half) / (reach.grid.resolution * 0.5)).ceil().max(1.0) as usize;
+    let (mut behind, mut ahead) = (false, false);
+    for k in 0..=n {
+        let t = -half + 2.0 * half * k as f64 / n as f64;
+        let on = g.mid + g.across() * t;
+        let b = reach.flooded_at(on - g.forward * step);
+        let a = reach.flooded_at(on + g.forward * step);
+        if a && b && reach.flooded_at(on) {
+            return None;
+        }
+        behind |= b;
+        ahead |= a;
+    }
+    Some(
+        match (behind, ahead) {
+            (true, false) => "the side ahead of the opening is walled off (the robot passes from \
+                              behind, along posts.0 -> posts.1 turned 90 degrees counter-clockwise)",
+            (false, true) => "the side behind the opening is walled off, so it cannot be passed \
+                              forward (posts.0 -> posts.1 turned 90 degrees counter-clockwise); swap \
+                              the posts to turn the gate around",
+            _ => "walls or obstacles cut the gate off from the start",
+        }
+        .to_string(),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::scenario::{Scenario, validate};
+
+    /// How long validation (and its route check) takes on the bundled factory: printed, not
+    /// asserted (run with `--nocapture` to see it).
+    #[test]
+    fn factory_validates_and_reports_the_time() {
+        let s = Scenario::bundled("factory").unwrap();
+        let t = std::time::Instant::now();
+        let issues = validate(&s);
+        let all = t.elapsed();
+        let map = crate::floor_map::FloorMap::from_scenario(&s);
+        let mut c = super::Checker { issues: Vec::new() };
+        let t = std::time::Instant::now();
+        super::gate_routes(&mut c, &s, &map);
+        let route = t.elapsed();
+        println!(
+            "factory: validate {:.2} ms, of which the route check {:.2} ms",
+            all.as_secs_f64() * 1e3,
+            route.as_secs_f64() * 1e3
+        );
+        assert!(issues.is_empty(), "{issues:?}");
+        assert!(c.issues.is_empty(), "{:?}", c.issues);
+    }
+}
