@@ -548,12 +548,18 @@ fn assert_apart(env: &mut Env) {
         let at = p.position();
         if map.contains_disc(at, r) {
             assert!(map.is_free(at, r), "person {i} at {at} overlaps a solid");
-            assert!((at - robot).norm() >= r_robot + r, "person {i} overlaps the robot");
+            assert!(
+                (at - robot).norm() >= r_robot + r,
+                "person {i} overlaps the robot"
+            );
         }
         for (j, q, _) in &ps {
             if i < j {
                 let d = (at - q.position()).norm();
-                assert!(d >= 2.0 * r + 0.1 - 1e-12, "people {i} and {j} are {d} m apart");
+                assert!(
+                    d >= 2.0 * r + 0.1 - 1e-12,
+                    "people {i} and {j} are {d} m apart"
+                );
             }
         }
     }

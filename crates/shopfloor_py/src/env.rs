@@ -53,7 +53,8 @@ impl PyEnv {
 
     /// Starts an episode and returns `(observation, info)`. With `seed`, episode `episode`
     /// (default 0) of that seed; without, `episode` of the current seed, or else the next
-    /// episode of the current seed (the scenario's seed before any was given).
+    /// episode of the current seed (the scenario's seed before any was given). An episode that
+    /// cannot be set up (people that do not fit on the floor) raises `ValueError`.
     #[pyo3(signature = (seed=None, episode=None))]
     fn reset<'py>(
         &mut self,
@@ -66,13 +67,12 @@ impl PyEnv {
             no_panic("reset", || match (seed, episode) {
                 (s, Some(e)) => {
                     let s = s.unwrap_or_else(|| env.episode_id().0);
-                    env.reset_episode(s, e);
+                    env.try_reset_episode(s, e).map(|_| ())
                 }
-                (s, None) => {
-                    env.reset(s);
-                }
+                (s, None) => env.try_reset(s).map(|_| ()),
             })
-        })?;
+        })?
+        .map_err(|e| env_error(&e))?;
         self.current(py)
     }
 

@@ -340,6 +340,7 @@ fn placement(c: &mut Checker, s: &Scenario) {
     let map = FloorMap::from_scenario(s);
     gate_posts(c, s, &map);
     sweep::gates_apart(c, &map);
+    sweep::work_spots_free(c, s, &map);
     if robot_start(c, s, &map) {
         route::gate_routes(c, s, &map);
     }

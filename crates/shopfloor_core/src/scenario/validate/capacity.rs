@@ -84,9 +84,10 @@ fn reachable_area(s: &Scenario, map: &FloorMap, rho: f64) -> f64 {
         .flat_map(|j| (0..nx).map(move |i| (i, j)))
         .map(|(i, j)| {
             let q = at(i, j);
-            rects.iter().any(|(a, b)| {
-                q.x >= a.x && q.y >= a.y && q.x <= b.x && q.y <= b.y
-            }) && map.is_free(q, rho)
+            rects
+                .iter()
+                .any(|(a, b)| q.x >= a.x && q.y >= a.y && q.x <= b.x && q.y <= b.y)
+                && map.is_free(q, rho)
                 && !near_robot(q)
         })
         .collect();

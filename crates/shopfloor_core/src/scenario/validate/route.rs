@@ -35,7 +35,8 @@ impl Reach {
     }
 
     fn flooded_at(&self, p: Vec2) -> bool {
-        let inside = p.x >= 0.0 && p.y >= 0.0 && p.x <= self.grid_size().x && p.y <= self.grid_size().y;
+        let inside =
+            p.x >= 0.0 && p.y >= 0.0 && p.x <= self.grid_size().x && p.y <= self.grid_size().y;
         let (i, j) = self.grid.cell(p);
         inside && self.flooded[j * self.grid.width + i]
     }
@@ -57,7 +58,16 @@ impl Reach {
         let mut queue = VecDeque::from([start]);
         self.flooded[start.1 * w + start.0] = true;
         while let Some((i, j)) = queue.pop_front() {
-            for (di, dj) in [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (1, -1), (-1, 1), (1, 1)] {
+            for (di, dj) in [
+                (-1, 0),
+                (1, 0),
+                (0, -1),
+                (0, 1),
+                (-1, -1),
+                (1, -1),
+                (-1, 1),
+                (1, 1),
+            ] {
                 let (a, b) = (i as isize + di, j as isize + dj);
                 if a < 0 || b < 0 || a >= w as isize || b >= h as isize {
                     continue;
@@ -139,7 +149,9 @@ fn start_points(s: &Scenario, map: &FloorMap) -> Vec<Vec2> {
 fn gate_blocked(reach: &Reach, g: &GateGeometry, r: f64) -> Option<String> {
     let step = reach.grid.resolution * 1.5;
     let half = (g.opening / 2.0 - r).max(0.0);
-    let n = ((2.0 * half) / (reach.grid.resolution * 0.5)).ceil().max(1.0) as usize;
+    let n = ((2.0 * half) / (reach.grid.resolution * 0.5))
+        .ceil()
+        .max(1.0) as usize;
     let (mut behind, mut ahead) = (false, false);
     for k in 0..=n {
         let t = -half + 2.0 * half * k as f64 / n as f64;

@@ -1,9 +1,10 @@
 //! Values that parse, lie in range, and still cannot be realised: crossing gates, a camera
 //! inside the robot's body, spawn rectangles off the floor, a physics step so long that bodies
-//! jump through posts, wheels outside the robot's footprint.
+//! jump through posts, wheels outside the robot's footprint, workers with nowhere to stand.
 
 use crate::floor_map::FloorMap;
 use crate::geometry::segment_crossing;
+use crate::people::{SPAWN_GAP, work_spot};
 use crate::scenario::{Scenario, Start};
 
 use super::{Checker, distance_off_floor};
@@ -120,5 +121,30 @@ pub(super) fn physics_step_short(c: &mut Checker, s: &Scenario) {
     need("the robot", s.robot.max_speed, s.robot.footprint_radius);
     if s.people.count > 0 {
         need("a person", s.people.speed.1, s.people.radius);
+    }
+}
+
+/// `worker` people stand beside each station's left post ([`work_spot`]): some spot there must
+/// be free, or they would walk to a place inside a solid or off the floor.
+pub(super) fn work_spots_free(c: &mut Checker, s: &Scenario, map: &FloorMap) {
+    let p = &s.people;
+    if p.count == 0 || p.model != "worker" {
+        return;
+    }
+    for (i, g) in map.gates.iter().enumerate() {
+        let spot = work_spot(map, i, p.radius, 0.0);
+        if !map.is_free(spot, p.radius + SPAWN_GAP / 2.0) {
+            // `work_spot` searches out to 1.9 m beyond its first ring.
+            let reach = g.post_radius + p.radius + 0.35 + 1.9;
+            c.push(
+                format!("gates[{i}].posts.0"),
+                format!(
+                    "people.model `worker` needs a free spot beside the left post (outside the \
+                     opening, within {reach:.2} m of it) for a person of people.radius = {} m, \
+                     but walls, obstacles or the floor's edge cover all of it",
+                    p.radius
+                ),
+            );
+        }
     }
 }
