@@ -5,6 +5,7 @@
 //! ([`route`]), crossing gates, a camera inside the body, sub-steps too long ([`sweep`]).
 
 mod capacity;
+mod raster;
 mod route;
 mod sweep;
 

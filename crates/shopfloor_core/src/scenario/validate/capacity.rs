@@ -17,6 +17,7 @@ use crate::people::{SPAWN_GAP, robot_spawn_distance, spawn_rects};
 use crate::scenario::{Scenario, Start};
 
 use super::Checker;
+use super::raster::FreeGrid;
 
 /// The largest fraction of the reachable spawn area that people's padded discs may cover.
 pub const PACKING_LIMIT: f64 = 0.547;
@@ -76,18 +77,17 @@ fn reachable_area(s: &Scenario, map: &FloorMap, rho: f64) -> f64 {
         return 0.0;
     }
     let h = (rho / 2.0).max((extent.x * extent.y / MAX_CELLS).sqrt());
-    let nx = (extent.x / h).ceil() as usize;
-    let ny = (extent.y / h).ceil() as usize;
-    let at = |i: usize, j: usize| lo + Vec2::new((i as f64 + 0.5) * h, (j as f64 + 0.5) * h);
+    let grid = FreeGrid::new(map, lo, hi, h, rho);
+    let (nx, ny) = (grid.nx, grid.ny);
     let near_robot = robot_exclusion(s);
     let centre: Vec<bool> = (0..ny)
         .flat_map(|j| (0..nx).map(move |i| (i, j)))
         .map(|(i, j)| {
-            let q = at(i, j);
-            rects
-                .iter()
-                .any(|(a, b)| q.x >= a.x && q.y >= a.y && q.x <= b.x && q.y <= b.y)
-                && map.is_free(q, rho)
+            let q = grid.centre(i, j);
+            grid.is_free(i, j)
+                && rects
+                    .iter()
+                    .any(|(a, b)| q.x >= a.x && q.y >= a.y && q.x <= b.x && q.y <= b.y)
                 && !near_robot(q)
         })
         .collect();

@@ -1,8 +1,9 @@
 //! Routes: whether the robot, with its footprint's clearance, can drive from its start up to
 //! every gate and through its opening in the forward direction.
 //!
-//! The floor is the planner's [`ClearanceGrid`]; the cells the robot's centre can occupy are
-//! flooded from the start, and a gate is reachable when, somewhere along its opening, the cell
+//! The floor is a grid of 0.1 m cells like the planner's
+//! [`ClearanceGrid`](crate::planning::ClearanceGrid), built solid by solid ([`FreeGrid`]) to
+//! stay cheap; the cells the robot's centre can occupy are flooded from the start, and a gate is reachable when, somewhere along its opening, the cell
 //! behind the line, the cell on it and the cell ahead of it are all flooded. Free space is
 //! undirected, so reaching every gate this way means a route through all of them in order
 //! exists (crossings of other gates' lines on the way are not judged). The grid is coarse on
@@ -14,45 +15,34 @@ use std::collections::VecDeque;
 
 use crate::floor_map::{FloorMap, GateGeometry};
 use crate::geometry::{Vec2, v2};
-use crate::planning::ClearanceGrid;
 use crate::scenario::{Scenario, Start};
 
 use super::Checker;
+use super::raster::FreeGrid;
 
 /// The most grid cells the check uses (coarser cells on huge floors).
 const MAX_CELLS: f64 = 250_000.0;
 
-/// The flooded cells, with the grid and the clearance a cell needs.
+/// The cells the robot's centre can reach from its start.
 struct Reach {
-    grid: ClearanceGrid,
-    need: f64,
+    grid: FreeGrid,
     flooded: Vec<bool>,
 }
 
 impl Reach {
-    fn passable(&self, c: (usize, usize)) -> bool {
-        self.grid.clearance(c) >= self.need
-    }
-
     fn flooded_at(&self, p: Vec2) -> bool {
-        let inside =
-            p.x >= 0.0 && p.y >= 0.0 && p.x <= self.grid_size().x && p.y <= self.grid_size().y;
-        let (i, j) = self.grid.cell(p);
-        inside && self.flooded[j * self.grid.width + i]
-    }
-
-    fn grid_size(&self) -> Vec2 {
-        Vec2::new(
-            self.grid.width as f64 * self.grid.resolution,
-            self.grid.height as f64 * self.grid.resolution,
-        )
+        self.grid
+            .cell(p)
+            .is_some_and(|(i, j)| self.flooded[j * self.grid.nx + i])
     }
 
     /// Floods from the cell of `from` over passable 8-neighbours.
     fn flood(&mut self, from: Vec2) {
-        let (w, h) = (self.grid.width, self.grid.height);
-        let start = self.grid.cell(from);
-        if !self.passable(start) {
+        let (w, h) = (self.grid.nx, self.grid.ny);
+        let Some(start) = self.grid.cell(from) else {
+            return;
+        };
+        if !self.grid.is_free(start.0, start.1) {
             return;
         }
         let mut queue = VecDeque::from([start]);
@@ -72,11 +62,11 @@ impl Reach {
                 if a < 0 || b < 0 || a >= w as isize || b >= h as isize {
                     continue;
                 }
-                let c = (a as usize, b as usize);
-                let k = c.1 * w + c.0;
-                if !self.flooded[k] && self.passable(c) {
+                let (a, b) = (a as usize, b as usize);
+                let k = b * w + a;
+                if !self.flooded[k] && self.grid.is_free(a, b) {
                     self.flooded[k] = true;
-                    queue.push_back(c);
+                    queue.push_back((a, b));
                 }
             }
         }
@@ -91,11 +81,11 @@ pub(super) fn gate_routes(c: &mut Checker, s: &Scenario, map: &FloorMap) {
         return; // `robot_start` already says the start has no room.
     };
     let res = 0.1_f64.max((map.size.x * map.size.y / MAX_CELLS).sqrt());
-    let grid = ClearanceGrid::new(map, res);
-    let cells = grid.width * grid.height;
+    let need = (r - res * std::f64::consts::FRAC_1_SQRT_2).max(0.0);
+    let grid = FreeGrid::new(map, Vec2::zeros(), map.size, res, need);
+    let cells = grid.nx * grid.ny;
     let mut reach = Reach {
         grid,
-        need: r - res * std::f64::consts::FRAC_1_SQRT_2,
         flooded: vec![false; cells],
     };
     reach.flood(*first);
@@ -147,11 +137,9 @@ fn start_points(s: &Scenario, map: &FloorMap) -> Vec<Vec2> {
 
 /// Why gate `g` cannot be driven through, or `None` when it can.
 fn gate_blocked(reach: &Reach, g: &GateGeometry, r: f64) -> Option<String> {
-    let step = reach.grid.resolution * 1.5;
+    let step = reach.grid.h * 1.5;
     let half = (g.opening / 2.0 - r).max(0.0);
-    let n = ((2.0 * half) / (reach.grid.resolution * 0.5))
-        .ceil()
-        .max(1.0) as usize;
+    let n = ((2.0 * half) / (reach.grid.h * 0.5)).ceil().max(1.0) as usize;
     let (mut behind, mut ahead) = (false, false);
     for k in 0..=n {
         let t = -half + 2.0 * half * k as f64 / n as f64;
@@ -201,5 +189,14 @@ mod tests {
         );
         assert!(issues.is_empty(), "{issues:?}");
         assert!(c.issues.is_empty(), "{:?}", c.issues);
+        // With people (the capacity check runs too).
+        let s = Scenario::bundled("factory_people").unwrap();
+        let t = std::time::Instant::now();
+        let issues = validate(&s);
+        println!(
+            "factory_people: validate {:.2} ms",
+            t.elapsed().as_secs_f64() * 1e3
+        );
+        assert!(issues.is_empty(), "{issues:?}");
     }
 }
