@@ -135,17 +135,29 @@ fn start_points(s: &Scenario, map: &FloorMap) -> Vec<Vec2> {
     }
 }
 
-/// Why gate `g` cannot be driven through, or `None` when it can.
+/// Why gate `g` cannot be driven through, or `None` when it can: somewhere along the opening,
+/// a flooded cell whose centre lies behind the gate's line, the cell on the line and a
+/// flooded cell whose centre lies ahead of it.
 fn gate_blocked(reach: &Reach, g: &GateGeometry, r: f64) -> Option<String> {
-    let step = reach.grid.h * 1.5;
+    let h = reach.grid.h;
     let half = (g.opening / 2.0 - r).max(0.0);
-    let n = ((2.0 * half) / (reach.grid.h * 0.5)).ceil().max(1.0) as usize;
+    let n = ((2.0 * half) / (h * 0.5)).ceil().max(1.0) as usize;
+    // A flooded cell near `on`, its centre on the `side` (+1 ahead, -1 behind) of the line.
+    let flooded_side = |on: Vec2, side: f64| {
+        [0.5, 1.0, 1.5, 2.0].iter().any(|d| {
+            let p = on + g.forward * (side * d * h);
+            reach.grid.cell(p).is_some_and(|(i, j)| {
+                reach.flooded[j * reach.grid.nx + i]
+                    && (reach.grid.centre(i, j) - on).dot(&g.forward) * side > 0.0
+            })
+        })
+    };
     let (mut behind, mut ahead) = (false, false);
     for k in 0..=n {
         let t = -half + 2.0 * half * k as f64 / n as f64;
         let on = g.mid + g.across() * t;
-        let b = reach.flooded_at(on - g.forward * step);
-        let a = reach.flooded_at(on + g.forward * step);
+        let b = flooded_side(on, -1.0);
+        let a = flooded_side(on, 1.0);
         if a && b && reach.flooded_at(on) {
             return None;
         }
@@ -154,11 +166,15 @@ fn gate_blocked(reach: &Reach, g: &GateGeometry, r: f64) -> Option<String> {
     }
     Some(
         match (behind, ahead) {
-            (true, false) => "the side ahead of the opening is walled off (the robot passes from \
-                              behind, along posts.0 -> posts.1 turned 90 degrees counter-clockwise)",
-            (false, true) => "the side behind the opening is walled off, so it cannot be passed \
-                              forward (posts.0 -> posts.1 turned 90 degrees counter-clockwise); swap \
-                              the posts to turn the gate around",
+            (true, false) => {
+                "the side ahead of the opening is walled off (the robot passes from behind, \
+                 along posts.0 -> posts.1 turned 90 degrees counter-clockwise)"
+            }
+            (false, true) => {
+                "the side behind the opening is walled off, so it cannot be passed forward \
+                 (posts.0 -> posts.1 turned 90 degrees counter-clockwise); swap the posts to \
+                 turn the gate around"
+            }
             _ => "walls or obstacles cut the gate off from the start",
         }
         .to_string(),
@@ -198,5 +214,32 @@ mod tests {
             t.elapsed().as_secs_f64() * 1e3
         );
         assert!(issues.is_empty(), "{issues:?}");
+    }
+
+    /// A wall 0.35 m behind a gate's line leaves the robot (radius 0.26 m) room to come from
+    /// behind along the wall and cross: valid. The same gate turned around is valid too, but
+    /// backed against the floor's edge it cannot be passed forward.
+    #[test]
+    fn a_wall_close_behind_a_gate_is_fine_until_the_robot_cannot_fit() {
+        let world = |posts: &str, wall: &str| {
+            let text = format!(
+                "(floor: (size: (10.0, 6.0)), walls: [{wall}], \
+                 gates: [(posts: {posts}, colour: (0.0, 1.0, 0.0))], \
+                 robot: (start: Pose(position: (1.0, 3.0), heading_deg: 0.0)))"
+            );
+            let s: Scenario = ron::from_str(&text).unwrap();
+            validate(&s)
+        };
+        let wall = "(from: (4.6, 1.0), to: (4.6, 5.0), thickness: 0.1)";
+        assert_eq!(world("((5.0, 4.0), (5.0, 2.0))", wall), vec![]);
+        assert_eq!(world("((5.0, 2.0), (5.0, 4.0))", wall), vec![]);
+        let issues = world("((9.8, 2.0), (9.8, 4.0))", "");
+        assert_eq!(issues.len(), 1, "{issues:?}");
+        assert_eq!(issues[0].field, "gates[0]");
+        assert!(
+            issues[0]
+                .message
+                .contains("the side behind the opening is walled off")
+        );
     }
 }
