@@ -132,6 +132,9 @@ fn open_folder(prepared: &Prepared, opts: &RunOptions) -> Result<(), EvalError> 
     check_folder(opts, &manifest)?;
     let out = &opts.out;
     std::fs::create_dir_all(out).map_err(|e| EvalError::io(out, "creating", e))?;
+    // Temp files of a killed run's atomic writes (the manifest, the summary, plots).
+    shopfloor_core::io::remove_stale_temps(out)
+        .map_err(|e| EvalError::io(out, "cleaning up", e))?;
     manifest.write(out)
 }
 

@@ -42,13 +42,21 @@ pub fn merge(
         ));
     };
     let out = &opts.out;
-    if out.join(MANIFEST).exists() || out.join(EPISODES_CSV).exists() {
-        return Err(EvalError::results(
-            out,
-            "already holds results; choose another --out",
-        ));
-    }
     let first = Manifest::read(first_dir)?;
+    if out.join(MANIFEST).exists() || out.join(EPISODES_CSV).exists() {
+        // A merge of these shards that was killed (or finished) is redone: every file it
+        // writes is a function of the shards, written atomically.
+        let same = Manifest::read(out)
+            .is_ok_and(|m| m.shard.is_none() && first.plan_difference(&m).is_none());
+        if !same {
+            return Err(EvalError::results(
+                out,
+                "already holds results; choose another --out",
+            ));
+        }
+        shopfloor_core::io::remove_stale_temps(out)
+            .map_err(|e| EvalError::io(out, "cleaning up", e))?;
+    }
     let plan = &first.plan;
     let episodes = plan.episodes();
     let mut slots: Vec<Option<(Row, &Path)>> = vec![None; episodes.len()];

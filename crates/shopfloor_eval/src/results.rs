@@ -9,7 +9,7 @@
 
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
-use std::io::{Read, Seek, SeekFrom};
+use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::Path;
 
 use shopfloor_core::components::{CollisionKind, ContactSide};
@@ -259,18 +259,35 @@ fn parse_rows(reader: impl Read, path: &Path, metrics: &[String]) -> Result<Vec<
     Ok(rows)
 }
 
-/// Appends rows to `episodes.csv`, flushing each one.
+/// Appends rows to `episodes.csv`, each with one write to the operating system.
 pub struct CsvAppender {
-    writer: csv::Writer<File>,
+    file: File,
+    /// The file's length after the last complete row.
+    len: u64,
     metrics: Vec<String>,
 }
 
 impl CsvAppender {
-    /// Writes one row and flushes it to the operating system.
+    /// Writes one row. When the write fails (a full disk, a file-size limit) the file is cut
+    /// back to its complete rows, so it never ends in a torn one.
     pub fn append(&mut self, row: &Row) -> std::io::Result<()> {
-        self.writer.write_record(row.to_record(&self.metrics))?;
-        self.writer.flush()
+        let bytes = record_bytes(&row.to_record(&self.metrics))?;
+        if let Err(e) = self.file.write_all(&bytes) {
+            let _ = self.file.set_len(self.len);
+            return Err(e);
+        }
+        self.len += bytes.len() as u64;
+        Ok(())
     }
+}
+
+/// One CSV line.
+fn record_bytes(cells: &[String]) -> std::io::Result<Vec<u8>> {
+    let mut w = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(Vec::new());
+    w.write_record(cells)?;
+    w.into_inner().map_err(|e| std::io::Error::other(e.to_string()))
 }
 
 /// Writes a whole `episodes.csv` (atomically) from rows.
@@ -312,14 +329,14 @@ pub fn open_append(path: &Path, metrics: &[String]) -> Result<(Vec<Row>, CsvAppe
     }
     file.seek(SeekFrom::End(0))
         .map_err(|e| EvalError::io(path, "seeking", e))?;
-    let mut writer = csv::WriterBuilder::new()
-        .has_headers(false)
-        .from_writer(file);
     let rows = if bytes.is_empty() {
-        writer
-            .write_record(columns(metrics))
-            .and_then(|_| writer.flush().map_err(csv::Error::from))
+        let header = record_bytes(&columns(metrics))
             .map_err(|e| EvalError::results(path, e.to_string()))?;
+        if let Err(e) = file.write_all(&header) {
+            let _ = file.set_len(0);
+            return Err(EvalError::io(path, "writing", e));
+        }
+        bytes = header;
         Vec::new()
     } else {
         parse_rows(bytes.as_slice(), path, metrics)?
@@ -327,7 +344,8 @@ pub fn open_append(path: &Path, metrics: &[String]) -> Result<(Vec<Row>, CsvAppe
     Ok((
         rows,
         CsvAppender {
-            writer,
+            file,
+            len: bytes.len() as u64,
             metrics: metrics.to_vec(),
         },
     ))

@@ -370,7 +370,12 @@ fn finished_run(dir: &Path, cfg: &TrainConfig) -> Option<TrainSummary> {
         return None;
     }
     summary.episode_rewards = read_rewards(dir).ok()?;
+    // The figures of the invocation that trained it, which a resumed run has other values of:
+    // not part of the result, so a collected report is the same after kills and resumes.
     summary.wall_seconds = 0.0;
+    summary.steps_per_second = 0.0;
+    summary.phase_seconds = Default::default();
+    summary.resumed_from = None;
     Some(summary)
 }
 

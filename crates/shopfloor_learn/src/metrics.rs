@@ -3,6 +3,7 @@
 //! have neither duplicate nor missing rows.
 
 use std::fs::{File, OpenOptions};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use serde::de::DeserializeOwned;
@@ -86,7 +87,9 @@ impl CsvRow for EvalRow {
 #[derive(Debug)]
 pub struct CsvLog<R: CsvRow> {
     path: PathBuf,
-    writer: csv::Writer<File>,
+    file: File,
+    /// The file's length after the last complete row.
+    len: u64,
     rows: u64,
     _row: std::marker::PhantomData<R>,
 }
@@ -146,23 +149,29 @@ impl<R: CsvRow> CsvLog<R> {
 
     fn open_append(path: &Path, rows: u64) -> std::io::Result<Self> {
         let file = OpenOptions::new().append(true).open(path)?;
-        let writer = csv::WriterBuilder::new()
-            .has_headers(false)
-            .from_writer(file);
+        let len = file.metadata()?.len();
         Ok(Self {
             path: path.to_path_buf(),
-            writer,
+            file,
+            len,
             rows,
             _row: std::marker::PhantomData,
         })
     }
 
-    /// Appends and flushes a row.
+    /// Appends a row with one write. When the write fails (a full disk, a file-size limit) the
+    /// file is cut back to its complete rows and the error names the file.
     pub fn append(&mut self, row: &R) -> std::io::Result<()> {
-        self.writer
-            .serialize(row)
-            .map_err(|e| io_err(&self.path, e))?;
-        self.writer.flush()?;
+        let mut w = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(Vec::new());
+        w.serialize(row).map_err(|e| io_err(&self.path, e))?;
+        let bytes = w.into_inner().map_err(|e| io_err(&self.path, e))?;
+        if let Err(e) = self.file.write_all(&bytes) {
+            let _ = self.file.set_len(self.len);
+            return Err(io_err(&self.path, e));
+        }
+        self.len += bytes.len() as u64;
         self.rows += 1;
         Ok(())
     }
@@ -175,12 +184,6 @@ impl<R: CsvRow> CsvLog<R> {
     /// The file.
     pub fn path(&self) -> &Path {
         &self.path
-    }
-}
-
-impl<R: CsvRow> Drop for CsvLog<R> {
-    fn drop(&mut self) {
-        let _ = self.writer.flush();
     }
 }
 

@@ -62,7 +62,16 @@ fn bounds(points: impl Iterator<Item = (f64, f64)>) -> Option<((f64, f64), (f64,
 }
 
 /// Draws lines into a PNG.
-pub fn line_chart(
+pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, lines: &[Line]) -> Result<()> {
+    let tmp = shopfloor_core::io::temp_path_keeping_extension(path);
+    let drawn = draw_line_chart(&tmp, path, title, x_label, y_label, lines);
+    shopfloor_core::io::commit_temp(&tmp, path, drawn)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+/// Draws [`line_chart`]'s picture into the temp file `tmp` (messages name `path`).
+fn draw_line_chart(
+    tmp: &Path,
     path: &Path,
     title: &str,
     x_label: &str,
@@ -72,7 +81,7 @@ pub fn line_chart(
     ensure_font();
     let ((x0, x1), (y0, y1)) = bounds(lines.iter().flat_map(|l| l.points.iter().copied()))
         .ok_or_else(|| anyhow!("nothing to plot in {}", path.display()))?;
-    let root = BitMapBackend::new(path, (960, 540)).into_drawing_area();
+    let root = BitMapBackend::new(tmp, (960, 540)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 24))
@@ -190,6 +199,15 @@ pub struct Bar {
 
 /// A bar chart with error bars.
 pub fn bar_chart(path: &Path, title: &str, y_label: &str, bars: &[Bar]) -> Result<()> {
+    let tmp = shopfloor_core::io::temp_path_keeping_extension(path);
+    let drawn = draw_bar_chart(&tmp, path, title, y_label, bars);
+    shopfloor_core::io::commit_temp(&tmp, path, drawn)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+/// Draws [`bar_chart`]'s picture into the temp file `tmp` (messages name `path`).
+fn draw_bar_chart(
+    tmp: &Path,path: &Path, title: &str, y_label: &str, bars: &[Bar]) -> Result<()> {
     ensure_font();
     if bars.is_empty() {
         return Err(anyhow!("no bars to plot in {}", path.display()));
@@ -203,7 +221,7 @@ pub fn bar_chart(path: &Path, title: &str, y_label: &str, bars: &[Bar]) -> Resul
         .map(|b| b.lo.min(b.value))
         .fold(0.0f64, f64::min);
     let span = (top - bottom).max(1e-9);
-    let root = BitMapBackend::new(path, (960, 540)).into_drawing_area();
+    let root = BitMapBackend::new(tmp, (960, 540)).into_drawing_area();
     root.fill(&WHITE)?;
     let n = bars.len();
     let mut chart = ChartBuilder::on(&root)
@@ -266,7 +284,16 @@ fn rgb(c: [u8; 3]) -> RGBColor {
 
 /// The floor map (walls, obstacles, gate posts in their colours with the gate order) with
 /// trajectories on top, like the paper's Figures 9 and 12.
-pub fn floor_plot(
+pub fn floor_plot(path: &Path, title: &str, map: &FloorMap, trajectories: &[Trajectory]) -> Result<()> {
+    let tmp = shopfloor_core::io::temp_path_keeping_extension(path);
+    let drawn = draw_floor_plot(&tmp, path, title, map, trajectories);
+    shopfloor_core::io::commit_temp(&tmp, path, drawn)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+/// Draws [`floor_plot`]'s picture into the temp file `tmp` (messages name `path`).
+fn draw_floor_plot(
+    tmp: &Path,
     path: &Path,
     title: &str,
     map: &FloorMap,
@@ -276,7 +303,7 @@ pub fn floor_plot(
     let scale = 50.0;
     let w = ((map.size.x + 1.0) * scale) as u32 + 80;
     let h = ((map.size.y + 1.0) * scale) as u32 + 80;
-    let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
+    let root = BitMapBackend::new(tmp, (w, h)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 22))

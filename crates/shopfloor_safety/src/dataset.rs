@@ -569,13 +569,25 @@ pub fn generate(
     out: &Path,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Manifest, SafetyError> {
+    generate_resumable(scenario, cfg, out, false, progress)
+}
+
+/// [`generate`], shard by shard, recording each finished shard in `dataset_progress.json`
+/// ([`PROGRESS`]); the manifest is written last. With `resume`, a folder left by an interrupted
+/// run of the same arguments keeps its complete shards (their digests checked) and gets the
+/// rest, and a finished dataset of the same arguments is returned as it is; either way the
+/// files are the bytes an uninterrupted run writes.
+pub fn generate_resumable(
+    scenario: &Scenario,
+    cfg: &DatasetConfig,
+    out: &Path,
+    resume: bool,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Manifest, SafetyError> {
     let sizes = cfg.split_sizes()?;
     let manifest_path = out.join(MANIFEST);
     if manifest_path.exists() {
-        return Err(SafetyError::Invalid(format!(
-            "{} already holds a dataset; choose another --out or delete it",
-            out.display()
-        )));
+        return finished_dataset(scenario, cfg, out, resume);
     }
     std::fs::create_dir_all(out).map_err(SafetyError::io(out))?;
     let generator = FrameGenerator::new(scenario, cfg.clone())?;
@@ -585,29 +597,49 @@ pub fn generate(
         cam.height as usize,
         cam.width as usize,
     ];
+    let mut done = GenerationProgress {
+        scenario_hash: scenario.content_hash(),
+        config: cfg.clone(),
+        shape,
+        shards: BTreeMap::new(),
+    };
+    let progress_path = out.join(PROGRESS);
+    if resume {
+        shopfloor_core::io::remove_stale_temps(out).map_err(SafetyError::io(out))?;
+        if let Some(found) = GenerationProgress::read(&progress_path)?
+            && (&found.scenario_hash, &found.config, found.shape)
+                == (&done.scenario_hash, &done.config, done.shape)
+        {
+            done.shards = found.shards;
+        }
+    }
     let mut splits = Vec::new();
     for (name, &n) in SPLITS.iter().zip(&sizes) {
-        let samples: Vec<Sample> = (0..n as u64)
-            .into_par_iter()
-            .map(|i| {
-                let s = generator.sample(name, i);
-                progress(1);
-                s
-            })
-            .collect::<Result<_, _>>()?;
-        let mut kinds = BTreeMap::new();
-        for s in &samples {
-            *kinds.entry(KINDS[s.kind as usize].to_string()).or_insert(0) += 1;
-        }
-        let positives = samples.iter().filter(|s| s.label == 1).count();
         let mut shards = Vec::new();
-        for (k, chunk) in samples.chunks(cfg.shard_frames).enumerate() {
+        let (mut positives, mut kinds) = (0, BTreeMap::new());
+        for (k, start) in (0..n).step_by(cfg.shard_frames).enumerate() {
             let file = format!("{name}-{k:03}.safetensors");
-            let sha256 = write_shard(&out.join(&file), chunk, shape)?;
+            let end = (start + cfg.shard_frames).min(n);
+            let record = match done.complete(out, &file)? {
+                Some(r) => {
+                    progress((end - start) as u64);
+                    r
+                }
+                None => {
+                    let r = make_shard(&generator, name, start..end, &out.join(&file), shape, progress)?;
+                    done.shards.insert(file.clone(), r.clone());
+                    done.write(&progress_path)?;
+                    r
+                }
+            };
+            positives += record.positives;
+            for (kind, c) in &record.kinds {
+                *kinds.entry(kind.clone()).or_insert(0) += c;
+            }
             shards.push(ShardInfo {
                 file,
-                frames: chunk.len(),
-                sha256,
+                frames: end - start,
+                sha256: record.sha256,
             });
         }
         splits.push(SplitInfo {
@@ -637,7 +669,117 @@ pub fn generate(
     json.push('\n');
     shopfloor_core::io::write_atomic(&manifest_path, json.as_bytes())
         .map_err(SafetyError::io(&manifest_path))?;
+    match std::fs::remove_file(&progress_path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            return Err(SafetyError::io(&progress_path)(e));
+        }
+        _ => {}
+    }
     Ok(manifest)
+}
+
+/// The manifest already in `out`: with `resume`, a dataset of the same scenario and
+/// arguments is done; anything else is refused.
+fn finished_dataset(
+    scenario: &Scenario,
+    cfg: &DatasetConfig,
+    out: &Path,
+    resume: bool,
+) -> Result<Manifest, SafetyError> {
+    if resume {
+        let found = Dataset::open(out)?.manifest;
+        if found.scenario_hash == scenario.content_hash() && &found.config == cfg {
+            return Ok(found);
+        }
+        return Err(SafetyError::Invalid(format!(
+            "{} holds a dataset made from another scenario or with other arguments; choose \
+             another --out or delete it",
+            out.display()
+        )));
+    }
+    Err(SafetyError::Invalid(format!(
+        "{} already holds a dataset; choose another --out or delete it",
+        out.display()
+    )))
+}
+
+/// Renders frames `range` of `split` into the shard file `path`.
+fn make_shard(
+    generator: &FrameGenerator,
+    split: &str,
+    range: std::ops::Range<usize>,
+    path: &Path,
+    shape: [usize; 3],
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<ShardRecord, SafetyError> {
+    let samples: Vec<Sample> = (range.start as u64..range.end as u64)
+        .into_par_iter()
+        .map(|i| {
+            let s = generator.sample(split, i);
+            progress(1);
+            s
+        })
+        .collect::<Result<_, _>>()?;
+    let mut kinds = BTreeMap::new();
+    for s in &samples {
+        *kinds.entry(KINDS[s.kind as usize].to_string()).or_insert(0) += 1;
+    }
+    Ok(ShardRecord {
+        sha256: write_shard(path, &samples, shape)?,
+        positives: samples.iter().filter(|s| s.label == 1).count(),
+        kinds,
+    })
+}
+
+/// Name of the file that records the finished shards of a dataset being generated (removed
+/// once the manifest is written).
+pub const PROGRESS: &str = "dataset_progress.json";
+
+/// A finished shard, as the progress file records it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct ShardRecord {
+    sha256: String,
+    positives: usize,
+    kinds: BTreeMap<String, usize>,
+}
+
+/// `dataset_progress.json`: what is being generated and the shards finished so far.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct GenerationProgress {
+    scenario_hash: String,
+    config: DatasetConfig,
+    shape: [usize; 3],
+    shards: BTreeMap<String, ShardRecord>,
+}
+
+impl GenerationProgress {
+    /// The progress file at `path`, if there is one it can read.
+    fn read(path: &Path) -> Result<Option<Self>, SafetyError> {
+        match std::fs::read_to_string(path) {
+            Ok(text) => Ok(serde_json::from_str(&text).ok()),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(SafetyError::io(path)(e)),
+        }
+    }
+
+    fn write(&self, path: &Path) -> Result<(), SafetyError> {
+        let json = serde_json::to_string(self).expect("progress serialises");
+        shopfloor_core::io::write_atomic(path, json.as_bytes()).map_err(SafetyError::io(path))
+    }
+
+    /// The record of shard `file` if it is finished and the file on disk still has its digest.
+    fn complete(&self, out: &Path, file: &str) -> Result<Option<ShardRecord>, SafetyError> {
+        let Some(r) = self.shards.get(file) else {
+            return Ok(None);
+        };
+        let path = out.join(file);
+        match std::fs::read(&path) {
+            Ok(bytes) if hex::encode(Sha256::digest(&bytes)) == r.sha256 => Ok(Some(r.clone())),
+            Ok(_) => Ok(None),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(SafetyError::io(&path)(e)),
+        }
+    }
 }
 
 /// A dataset folder.

@@ -13,7 +13,8 @@
 //! - [`model`]: the detector networks in candle (a small CNN and a ResNet-style option);
 //! - [`checkpoint`]: the detector checkpoint (safetensors) and its JSON sidecar;
 //! - [`dataset`]: labelled RGB-D frames rendered from the simulator, in safetensors shards
-//!   with a manifest; [`train`]: supervised training with curves and test metrics.
+//!   with a manifest; [`train`]: supervised training with curves and test metrics, resumable
+//!   after a kill from the per-epoch state in [`train_state`].
 //!
 //! ```
 //! use shopfloor_core::prelude::*;
@@ -38,6 +39,8 @@ mod error;
 pub mod input;
 pub mod model;
 pub mod train;
+mod train_config;
+pub mod train_state;
 
 pub use arbiter::{Arbiter, BRAKE_RULE, SafetyPlugin, SafetyState};
 pub use detector::{CnnDetector, Detector, OracleDetector};

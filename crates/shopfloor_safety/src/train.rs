@@ -8,12 +8,12 @@
 //! Figures 13 and 14), `test_metrics.json` (accuracy, precision, recall, F1, the confusion
 //! matrix and the threshold) and `detector.safetensors` with its sidecar `detector.json`.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use candle_core::{Device, Tensor};
 use rand::seq::SliceRandom;
 use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 use shopfloor_core::rng::derive_rng;
 use shopfloor_nn::Mode;
 use shopfloor_nn::ops::{AdamParams, FusedAdam};
@@ -21,55 +21,10 @@ use shopfloor_nn::ops::{AdamParams, FusedAdam};
 use crate::SafetyError;
 use crate::checkpoint::{self, DetectorMeta, TestMetrics};
 use crate::dataset::{Dataset, Manifest, Split, label_definition};
-use crate::model::{Arch, DetectorNet, DetectorSpec, bce_with_logits};
+use crate::model::{DetectorNet, DetectorSpec, bce_with_logits};
+use crate::train_state::{self, BestEpoch, Progress};
 
-/// Training settings.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TrainConfig {
-    /// The network.
-    pub arch: Arch,
-    /// Passes over the training split.
-    pub epochs: usize,
-    /// Frames per mini-batch.
-    pub batch_size: usize,
-    /// Adam's learning rate.
-    pub lr: f64,
-    /// Units of the hidden FC layer.
-    pub hidden: usize,
-    /// Seed of the initial parameters and the shuffling.
-    pub seed: u64,
-    /// Probability threshold for the accuracy figures and the arbiter.
-    pub threshold: f32,
-}
-
-impl Default for TrainConfig {
-    fn default() -> Self {
-        Self {
-            arch: Arch::Cnn,
-            epochs: 20,
-            batch_size: 64,
-            lr: 1e-3,
-            hidden: 64,
-            seed: 0,
-            threshold: 0.5,
-        }
-    }
-}
-
-/// One row of `training.csv`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct EpochRow {
-    /// Epoch, from 1.
-    pub epoch: usize,
-    /// Mean training loss over the epoch's batches.
-    pub train_loss: f64,
-    /// Training accuracy over the epoch (while it was learning).
-    pub train_accuracy: f64,
-    /// Validation loss after the epoch.
-    pub val_loss: f64,
-    /// Validation accuracy after the epoch.
-    pub val_accuracy: f64,
-}
+pub use crate::train_config::{EpochRow, TrainConfig};
 
 /// What a training run produced.
 #[derive(Debug, Clone)]
@@ -199,16 +154,9 @@ fn to_patches(net: &DetectorNet, split: &Split) -> Vec<Vec<u8>> {
         .collect()
 }
 
-/// The epoch with the best validation accuracy so far and a copy of its parameters.
-struct BestEpoch {
-    accuracy: f64,
-    epoch: usize,
-    snapshot: Vec<(String, Tensor)>,
-}
-
-/// Trains a detector on the dataset in `data` and writes the results into `out`. `progress`
-/// is called after every batch with `(batches done, batches in all, last loss)`; `command`
-/// is recorded in the checkpoint.
+/// Trains a detector on the dataset in `data` and writes the results into `out` (a fresh run:
+/// any resume state left in `out` is discarded). `progress` is called after every batch with
+/// `(batches done, batches in all, last loss)`; `command` is recorded in the checkpoint.
 pub fn train(
     data: &Path,
     cfg: &TrainConfig,
@@ -216,8 +164,24 @@ pub fn train(
     command: &str,
     progress: &mut dyn FnMut(u64, u64, f64),
 ) -> Result<TrainReport, SafetyError> {
+    train_resumable(data, cfg, out, command, false, progress)
+}
+
+/// [`train`], saving the run's state after every epoch (`train_state.safetensors`, see
+/// [`crate::train_state`]); with `resume` a run killed before it finished continues after its
+/// last finished epoch and writes the same bytes as an uninterrupted run (with no state in
+/// `out` it starts from the beginning). The state is removed once the results are written.
+pub fn train_resumable(
+    data: &Path,
+    cfg: &TrainConfig,
+    out: &Path,
+    command: &str,
+    resume: bool,
+    progress: &mut dyn FnMut(u64, u64, f64),
+) -> Result<TrainReport, SafetyError> {
     check_config(cfg)?;
     let ds = Dataset::open(data)?;
+    let dataset_id = manifest_digest(&ds.dir)?;
     let m = &ds.manifest;
     let [_, h, w] = m.shape;
     let mut spec = DetectorSpec::new(cfg.arch, w, h, m.depth_range);
@@ -238,69 +202,52 @@ pub fn train(
             ..AdamParams::default()
         },
     );
+    let state_path = train_state::state_path(out);
+    let restored = if resume {
+        shopfloor_core::io::remove_stale_temps(out).map_err(SafetyError::io(out))?;
+        train_state::restore(out, cfg, &dataset_id, &net, &mut adam)?
+    } else {
+        remove_if_present(&state_path)?;
+        None
+    };
+    let mut state = restored.unwrap_or(Progress {
+        rows: Vec::new(),
+        best: None,
+    });
     let batches_per_epoch = train.len().div_ceil(cfg.batch_size) as u64;
-    let total = batches_per_epoch * cfg.epochs as u64;
-    let mut done = 0;
-    let mut rows = Vec::new();
-    let mut best: Option<BestEpoch> = None;
-    let csv_path = out.join("training.csv");
-    let mut csv = std::fs::File::create(&csv_path).map_err(SafetyError::io(&csv_path))?;
-    writeln!(csv, "epoch,train_loss,train_accuracy,val_loss,val_accuracy")
-        .map_err(SafetyError::io(&csv_path))?;
-    let mut order: Vec<usize> = (0..train.len()).collect();
-    for epoch in 1..=cfg.epochs {
-        order.sort_unstable();
-        order.shuffle(&mut derive_rng(cfg.seed, epoch as u64, "detector.shuffle"));
-        let (mut loss_sum, mut correct) = (0.0, 0usize);
-        for idx in order.chunks(cfg.batch_size) {
-            let rows_b: Vec<&[u8]> = idx.iter().map(|&i| train_x[i].as_slice()).collect();
-            let ys: Vec<u8> = idx.iter().map(|&i| train.labels[i]).collect();
-            let x = net.patch_tensor(&rows_b)?;
-            let y = label_tensor(&ys)?;
-            let z = net.logits(&x, idx.len(), Mode::TRAIN)?;
-            let loss = bce_with_logits(&z, &y)?;
-            let grads = loss.backward()?;
-            adam.step(&grads, None)?;
-            let l = loss.to_scalar::<f32>()? as f64;
-            loss_sum += l * idx.len() as f64;
-            let zs = z.to_vec1::<f32>()?;
-            correct += zs
-                .iter()
-                .zip(&ys)
-                .filter(|(z, y)| (**z > 0.0) == (**y == 1))
-                .count();
-            done += 1;
-            progress(done, total, l);
-        }
+    let mut batches = Batches {
+        done: batches_per_epoch * state.rows.len() as u64,
+        total: batches_per_epoch * cfg.epochs as u64,
+        progress,
+    };
+    write_training_csv(out, &state.rows)?;
+    for epoch in state.rows.len() + 1..=cfg.epochs {
+        let (loss_sum, correct) = run_epoch(&net, &mut adam, &train_x, &train, cfg, epoch, &mut batches)?;
         let v = evaluate(&net, &val_x, &val.labels, cfg.threshold)?;
-        let row = EpochRow {
+        state.rows.push(EpochRow {
             epoch,
             train_loss: loss_sum / train.len() as f64,
             train_accuracy: correct as f64 / train.len() as f64,
             val_loss: v.loss,
             val_accuracy: v.accuracy,
-        };
-        writeln!(
-            csv,
-            "{},{},{},{},{}",
-            row.epoch, row.train_loss, row.train_accuracy, row.val_loss, row.val_accuracy
-        )
-        .map_err(SafetyError::io(&csv_path))?;
-        rows.push(row);
-        if best.as_ref().is_none_or(|b| v.accuracy > b.accuracy) {
+        });
+        if state.best.as_ref().is_none_or(|b| v.accuracy > b.accuracy) {
             let snapshot = net
                 .params()
                 .named_tensors("")
                 .into_iter()
                 .map(|(n, t)| Ok((n, t.copy()?)))
                 .collect::<Result<Vec<_>, candle_core::Error>>()?;
-            best = Some(BestEpoch {
+            state.best = Some(BestEpoch {
                 accuracy: v.accuracy,
                 epoch,
                 snapshot,
             });
         }
+        write_training_csv(out, &state.rows)?;
+        train_state::write(out, cfg, &dataset_id, &net, &adam, &state)?;
     }
+    let Progress { rows, best } = state;
     let BestEpoch {
         epoch: best_epoch,
         snapshot,
@@ -322,6 +269,7 @@ pub fn train(
     let meta = detector_meta(&net, cfg, command, m, best_epoch, test_m);
     let ckpt = out.join("detector.safetensors");
     checkpoint::write(&ckpt, &net, &meta)?;
+    remove_if_present(&state_path)?;
     Ok(TrainReport {
         epochs: rows,
         best_epoch,
@@ -329,6 +277,78 @@ pub fn train(
         by_kind,
         checkpoint: ckpt,
     })
+}
+
+/// The progress callback and its batch counts.
+struct Batches<'a> {
+    done: u64,
+    total: u64,
+    progress: &'a mut dyn FnMut(u64, u64, f64),
+}
+
+/// One pass over the training split in the epoch's shuffled order; returns the summed loss
+/// (weighted by batch size) and the frames classified correctly while learning.
+fn run_epoch(
+    net: &DetectorNet,
+    adam: &mut FusedAdam,
+    train_x: &[Vec<u8>],
+    train: &Split,
+    cfg: &TrainConfig,
+    epoch: usize,
+    batches: &mut Batches,
+) -> Result<(f64, usize), SafetyError> {
+    let mut order: Vec<usize> = (0..train.len()).collect();
+    order.shuffle(&mut derive_rng(cfg.seed, epoch as u64, "detector.shuffle"));
+    let (mut loss_sum, mut correct) = (0.0, 0usize);
+    for idx in order.chunks(cfg.batch_size) {
+        let rows_b: Vec<&[u8]> = idx.iter().map(|&i| train_x[i].as_slice()).collect();
+        let ys: Vec<u8> = idx.iter().map(|&i| train.labels[i]).collect();
+        let x = net.patch_tensor(&rows_b)?;
+        let y = label_tensor(&ys)?;
+        let z = net.logits(&x, idx.len(), Mode::TRAIN)?;
+        let loss = bce_with_logits(&z, &y)?;
+        let grads = loss.backward()?;
+        adam.step(&grads, None)?;
+        let l = loss.to_scalar::<f32>()? as f64;
+        loss_sum += l * idx.len() as f64;
+        let zs = z.to_vec1::<f32>()?;
+        correct += zs
+            .iter()
+            .zip(&ys)
+            .filter(|(z, y)| (**z > 0.0) == (**y == 1))
+            .count();
+        batches.done += 1;
+        (batches.progress)(batches.done, batches.total, l);
+    }
+    Ok((loss_sum, correct))
+}
+
+/// SHA-256 of the dataset's manifest (which lists every shard's digest): what a resumed run
+/// checks it trains on.
+fn manifest_digest(dir: &Path) -> Result<String, SafetyError> {
+    let path = dir.join(crate::dataset::MANIFEST);
+    let bytes = std::fs::read(&path).map_err(SafetyError::io(&path))?;
+    Ok(hex::encode(Sha256::digest(&bytes)))
+}
+
+fn remove_if_present(path: &Path) -> Result<(), SafetyError> {
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(SafetyError::io(path)(e)),
+        _ => Ok(()),
+    }
+}
+
+/// Writes `training.csv` (atomically): the header and one line per finished epoch.
+fn write_training_csv(out: &Path, rows: &[EpochRow]) -> Result<(), SafetyError> {
+    let mut csv = String::from("epoch,train_loss,train_accuracy,val_loss,val_accuracy\n");
+    for r in rows {
+        csv.push_str(&format!(
+            "{},{},{},{},{}\n",
+            r.epoch, r.train_loss, r.train_accuracy, r.val_loss, r.val_accuracy
+        ));
+    }
+    let path = out.join("training.csv");
+    shopfloor_core::io::write_atomic(&path, csv.as_bytes()).map_err(SafetyError::io(&path))
 }
 
 /// Refuses settings training cannot use.
@@ -414,8 +434,12 @@ fn plot(out: &Path, rows: &[EpochRow]) -> Result<(), SafetyError> {
         width: 2,
     };
     let (blue, orange) = (PALETTE[0], PALETTE[1]);
+    // A plot that cannot be written is an I/O failure (exit code 1), like any other file.
     let fail = |p: PathBuf| {
-        move |e: anyhow::Error| SafetyError::Invalid(format!("plotting {}: {e:#}", p.display()))
+        move |e: anyhow::Error| SafetyError::Io {
+            source: std::io::Error::other(format!("plotting: {e:#}")),
+            path: p,
+        }
     };
     let acc = out.join("accuracy.png");
     line_chart(

@@ -10,9 +10,11 @@ use shopfloor_report::Table;
 use shopfloor_report::progress::bar;
 use shopfloor_safety::SafetyError;
 use shopfloor_safety::checkpoint::{DetectorCheckpoint, TestMetrics};
-use shopfloor_safety::dataset::{Dataset, DatasetConfig, generate};
+use shopfloor_safety::dataset::{Dataset, DatasetConfig, generate_resumable};
 use shopfloor_safety::model::Arch;
-use shopfloor_safety::train::{TrainConfig, accuracy_by_kind, evaluate_with_predictions, train};
+use shopfloor_safety::train::{
+    TrainConfig, accuracy_by_kind, evaluate_with_predictions, train_resumable,
+};
 
 use crate::BadInput;
 
@@ -61,6 +63,10 @@ struct DatasetArgs {
     /// Frames per shard file.
     #[arg(long, default_value_t = 4096)]
     shard_frames: usize,
+    /// Continue a dataset in --out that an interrupted run left unfinished (keeping its complete
+    /// shards), or accept a finished one made with the same arguments.
+    #[arg(long)]
+    resume: bool,
 }
 
 #[derive(Debug, Args)]
@@ -92,6 +98,10 @@ struct TrainArgs {
     /// Probability threshold for the figures (and recorded for the arbiter).
     #[arg(long, default_value_t = 0.5)]
     threshold: f32,
+    /// Continue an interrupted run in --out after its last finished epoch
+    /// (train_state.safetensors); gives the same files as an uninterrupted run.
+    #[arg(long)]
+    resume: bool,
 }
 
 #[derive(Debug, Args)]
@@ -146,7 +156,7 @@ fn dataset(a: DatasetArgs) -> anyhow::Result<()> {
     }
     let sizes = cfg.split_sizes().map_err(bad)?;
     let pb = bar(sizes.iter().sum::<usize>() as u64, "frames");
-    let manifest = generate(&scenario, &cfg, &a.out, &|n| pb.inc(n)).map_err(bad)?;
+    let manifest = generate_resumable(&scenario, &cfg, &a.out, a.resume, &|n| pb.inc(n)).map_err(bad)?;
     pb.finish_and_clear();
     let mut t = Table::new([
         "split",
@@ -200,6 +210,16 @@ fn print_metrics(out: &mut impl Write, m: &TestMetrics, what: &str) -> anyhow::R
 }
 
 fn train_cmd(a: TrainArgs) -> anyhow::Result<()> {
+    let state = shopfloor_safety::train_state::state_path(&a.out);
+    if !a.resume && state.exists() {
+        return Err(BadInput(format!(
+            "{} holds an interrupted detector training ({}): pass --resume to continue it, or \
+             choose another --out",
+            a.out.display(),
+            shopfloor_safety::train_state::STATE_FILE
+        ))
+        .into());
+    }
     let cfg = TrainConfig {
         arch: a.model,
         epochs: a.epochs,
@@ -209,6 +229,7 @@ fn train_cmd(a: TrainArgs) -> anyhow::Result<()> {
         seed: a.seed,
         threshold: a.threshold,
     };
+    // Without --resume: an interrupted and resumed run records the same command.
     let command = format!(
         "shopfloor detector train --data {} --out {} --model {} --epochs {} --batch-size {} --lr {} --hidden {} --seed {} --threshold {}",
         a.data.display(),
@@ -222,7 +243,7 @@ fn train_cmd(a: TrainArgs) -> anyhow::Result<()> {
         a.threshold
     );
     let mut pb: Option<indicatif::ProgressBar> = None;
-    let report = train(&a.data, &cfg, &a.out, &command, &mut |done, total, loss| {
+    let report = train_resumable(&a.data, &cfg, &a.out, &command, a.resume, &mut |done, total, loss| {
         let p = pb.get_or_insert_with(|| bar(total, "batches"));
         p.set_position(done);
         if done % 20 == 0 {

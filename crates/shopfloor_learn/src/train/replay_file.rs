@@ -51,27 +51,40 @@ pub(super) fn write_replay(
         path: path.clone(),
         source,
     };
-    let file = std::fs::File::create(&tmp).map_err(io)?;
+    let written = write_hashed(&tmp, replay);
+    let (sha256, bytes) = match written.and_then(|h| std::fs::rename(&tmp, &path).map(|()| h)) {
+        Ok(h) => h,
+        Err(e) => {
+            // A full disk: the partial copy goes, the checkpoint's replay file stays.
+            let _ = std::fs::remove_file(&tmp);
+            return Err(io(e));
+        }
+    };
+    Ok(ReplayFile {
+        file: name.to_string(),
+        sha256,
+        bytes,
+    })
+}
+
+/// Writes `replay` to `tmp` and syncs it; returns its SHA-256 (hex) and size.
+fn write_hashed(tmp: &Path, replay: &ReplayBuffer) -> std::io::Result<(String, u64)> {
+    let file = std::fs::File::create(tmp)?;
     let mut w = Hashing {
         inner: BufWriter::with_capacity(1 << 20, file),
         hasher: Sha256::new(),
         bytes: 0,
     };
-    replay.write_to(&mut w).map_err(io)?;
-    w.flush().map_err(io)?;
+    replay.write_to(&mut w)?;
+    w.flush()?;
     let Hashing {
         inner,
         hasher,
         bytes,
     } = w;
-    let file = inner.into_inner().map_err(|e| io(e.into_error()))?;
-    file.sync_all().map_err(io)?;
-    std::fs::rename(&tmp, &path).map_err(io)?;
-    Ok(ReplayFile {
-        file: name.to_string(),
-        sha256: hex::encode(hasher.finalize()),
-        bytes,
-    })
+    let file = inner.into_inner().map_err(|e| e.into_error())?;
+    file.sync_all()?;
+    Ok((hex::encode(hasher.finalize()), bytes))
 }
 
 /// Reads the replay file `r` of a checkpoint in `dir`, checking its hash and size.

@@ -43,8 +43,17 @@ pub(super) fn open<'a>(
     std::fs::create_dir_all(out).map_err(io_at(out))?;
     let paths = RunPaths::in_folder(out);
     check_config(cfg)?;
-    let resumed = if opts.resume {
+    // Temp files of a killed run's atomic writes (checkpoint, replay file, plots).
+    shopfloor_core::io::remove_stale_temps(out).map_err(io_at(out))?;
+    let resumed = if opts.resume && paths.checkpoint.exists() {
         Some(read_resumable(&paths.checkpoint, scenario, cfg)?)
+    } else if opts.resume {
+        // Killed before its first checkpoint: nothing to continue, so the run starts over.
+        tracing::warn!(
+            "{}: no checkpoint yet, starting the run from the beginning",
+            out.display()
+        );
+        None
     } else {
         if paths.checkpoint.exists() {
             return Err(TrainError::RunFolder(format!(
