@@ -60,7 +60,13 @@ impl Step {
 
     /// A Slurm array task: `bash SCRIPT ARGS` with the array variables set.
     fn array_task(script: &str, args: &[&str], index: usize, count: usize) -> Self {
-        let mut a = vec![repo().join("deploy/slurm").join(script).display().to_string()];
+        let mut a = vec![
+            repo()
+                .join("deploy/slurm")
+                .join(script)
+                .display()
+                .to_string(),
+        ];
         a.extend(args.iter().map(|s| s.to_string()));
         Self {
             program: "bash".into(),
@@ -243,7 +249,13 @@ fn parse_rows(path: &Path, bytes: &[u8]) -> usize {
     let mut n = 0;
     for rec in r.records() {
         let rec = rec.unwrap_or_else(|e| panic!("{}: row {}: {e}", path.display(), n + 1));
-        assert_eq!(rec.len(), width, "{}: row {} is torn", path.display(), n + 1);
+        assert_eq!(
+            rec.len(),
+            width,
+            "{}: row {} is torn",
+            path.display(),
+            n + 1
+        );
         n += 1;
     }
     n
@@ -358,7 +370,13 @@ fn train_case(total_steps: u64) -> Case {
         name: "train",
         inputs: vec![("train.ron", train_config(total_steps))],
         steps: vec![Step::shopfloor(&[
-            "train", "corridor", "--config", "train.ron", "--out", "run", "--resume",
+            "train",
+            "corridor",
+            "--config",
+            "train.ron",
+            "--out",
+            "run",
+            "--resume",
         ])],
         csvs: vec!["run/episodes.csv".into(), "run/eval.csv".into()],
     }
@@ -461,7 +479,9 @@ fn slurm_case(seeds: u64, total_steps: u64) -> Case {
         })
         .collect();
     steps.push(Step::array_task("eval_merge.sbatch", &["eout"], 0, 1));
-    steps.extend((0..2).map(|i| Step::array_task("train_array.sbatch", &["sweep.ron", "tout"], i, 2)));
+    steps.extend(
+        (0..2).map(|i| Step::array_task("train_array.sbatch", &["sweep.ron", "tout"], i, 2)),
+    );
     steps.push(Step::shopfloor(&[
         "experiment",
         "sweep.ron",
@@ -506,7 +526,9 @@ fn run_all(kills: usize, full: bool) -> BTreeMap<&'static str, Tally> {
     }
     let total: usize = out.values().map(|t| t.kills).sum();
     let rows: usize = out.values().map(|t| t.rows_checked).sum();
-    eprintln!("chaos: {total} kills, {rows} rows checked, 0 lost, duplicated or torn, every final file identical");
+    eprintln!(
+        "chaos: {total} kills, {rows} rows checked, 0 lost, duplicated or torn, every final file identical"
+    );
     out
 }
 
@@ -559,7 +581,10 @@ fn assert_write_error(out: &std::process::Output, file: &str, os_error: &str) {
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert!(stderr.contains(file), "the message names {file}: {stderr}");
-    assert!(stderr.contains(os_error), "the message has `{os_error}`: {stderr}");
+    assert!(
+        stderr.contains(os_error),
+        "the message has `{os_error}`: {stderr}"
+    );
 }
 
 fn no_temp_files(dir: &Path) {
@@ -597,15 +622,23 @@ fn eval_write_failures_name_the_file_and_keep_the_rows() {
     let args = ["eval", "exp.ron", "--jobs", "2", "--out", "out", "--resume"];
     ok(&run_limited(&reference, &args, None));
     let csv = std::fs::read(reference.join("out/episodes.csv")).unwrap();
-    let manifest = std::fs::metadata(reference.join("out/manifest.json")).unwrap().len();
+    let manifest = std::fs::metadata(reference.join("out/manifest.json"))
+        .unwrap()
+        .len();
     // Room for the manifest and about half the rows.
     let limit = (csv.len() as u64 / 2).max(manifest + 1);
-    assert!(limit < csv.len() as u64, "the experiment is too small for this test");
+    assert!(
+        limit < csv.len() as u64,
+        "the experiment is too small for this test"
+    );
     let out = run_limited(&dir, &args, Some(limit));
     assert_write_error(&out, "episodes.csv", "File too large");
     let cut = std::fs::read(dir.join("out/episodes.csv")).unwrap();
     assert!(cut.ends_with(b"\n"), "a torn row was left in episodes.csv");
-    assert!(csv.starts_with(&cut) && cut.len() > 200, "the rows written before are intact");
+    assert!(
+        csv.starts_with(&cut) && cut.len() > 200,
+        "the rows written before are intact"
+    );
     no_temp_files(&dir);
 
     // A folder where summary.json should go: the rename fails, the rows stay.
@@ -639,7 +672,13 @@ fn train_write_failures_name_the_file_and_resume_to_the_same_bytes() {
         std::fs::write(d.join("train.ron"), train_config(1500)).unwrap();
     }
     let args = [
-        "train", "corridor", "--config", "train.ron", "--out", "run", "--resume",
+        "train",
+        "corridor",
+        "--config",
+        "train.ron",
+        "--out",
+        "run",
+        "--resume",
     ];
     ok(&run_limited(&reference, &args, None));
     let ckpt = std::fs::metadata(reference.join("run/checkpoint.safetensors"))

@@ -287,7 +287,8 @@ fn record_bytes(cells: &[String]) -> std::io::Result<Vec<u8>> {
         .has_headers(false)
         .from_writer(Vec::new());
     w.write_record(cells)?;
-    w.into_inner().map_err(|e| std::io::Error::other(e.to_string()))
+    w.into_inner()
+        .map_err(|e| std::io::Error::other(e.to_string()))
 }
 
 /// Writes a whole `episodes.csv` (atomically) from rows.
@@ -330,8 +331,8 @@ pub fn open_append(path: &Path, metrics: &[String]) -> Result<(Vec<Row>, CsvAppe
     file.seek(SeekFrom::End(0))
         .map_err(|e| EvalError::io(path, "seeking", e))?;
     let rows = if bytes.is_empty() {
-        let header = record_bytes(&columns(metrics))
-            .map_err(|e| EvalError::results(path, e.to_string()))?;
+        let header =
+            record_bytes(&columns(metrics)).map_err(|e| EvalError::results(path, e.to_string()))?;
         if let Err(e) = file.write_all(&header) {
             let _ = file.set_len(0);
             return Err(EvalError::io(path, "writing", e));

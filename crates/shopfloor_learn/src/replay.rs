@@ -351,6 +351,12 @@ impl ReplayBuffer {
             .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
             .collect();
         buf.next_obs = next_obs - stored as u64;
+        if buf.next_obs > 0 {
+            // The ring had wrapped: every slot is in use and the oldest observation is not in
+            // slot 0, so lay out the whole ring and let each one go to its own slot.
+            buf.images = vec![0; buf.obs_cap * image_bytes];
+            buf.vectors = vec![0.0; buf.obs_cap * vector_len];
+        }
         for k in 0..stored {
             buf.push_obs(
                 &images[k * image_bytes..(k + 1) * image_bytes],
@@ -450,5 +456,48 @@ mod tests {
         assert_eq!(a.rewards, c.rewards);
         assert!(ReplayBuffer::read_from(&mut bytes.as_slice(), 9, 2, 1).is_err());
         assert!(ReplayBuffer::read_from(&mut &bytes[..bytes.len() - 3], 8, 2, 1).is_err());
+    }
+
+    #[test]
+    fn a_wrapped_ring_restores_to_the_same_slots() {
+        // Found by tests/chaos.rs: a run resumed after the observation ring had wrapped put
+        // the observations in the wrong slots (and panicked on the next push).
+        let fill = |b: &mut ReplayBuffer, from: u8, to: u8| {
+            for i in from..to {
+                let s = b.push_obs(&[i, 0], &[i as f32]);
+                let s2 = b.push_obs(&[i, 1], &[i as f32 + 0.5]);
+                b.push(s, 0, i as f32, false, s2);
+            }
+        };
+        let mut b = ReplayBuffer::new(8, 2, 1);
+        fill(&mut b, 0, 23); // 46 observations through a ring of 26
+        let mut bytes = Vec::new();
+        b.write_to(&mut bytes).unwrap();
+        let mut back = ReplayBuffer::read_from(&mut bytes.as_slice(), 8, 2, 1).unwrap();
+        for id in 0..b.next_obs {
+            assert_eq!(back.obs(id), b.obs(id), "observation {id}");
+        }
+        fill(&mut b, 23, 40);
+        fill(&mut back, 23, 40);
+        let (mut x, mut y) = (Vec::new(), Vec::new());
+        b.write_to(&mut x).unwrap();
+        back.write_to(&mut y).unwrap();
+        assert_eq!(x, y);
+        let (mut r1, mut r2) = (derive_rng(3, 0, "x"), derive_rng(3, 0, "x"));
+        let (p, q) = (
+            b.sample(&mut r1, 6, None).unwrap(),
+            back.sample(&mut r2, 6, None).unwrap(),
+        );
+        assert_eq!(p.rewards, q.rewards);
+        let v = |n: &NetInput| {
+            n.vector
+                .as_ref()
+                .unwrap()
+                .flatten_all()
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap()
+        };
+        assert_eq!(v(&p.s2), v(&q.s2));
     }
 }

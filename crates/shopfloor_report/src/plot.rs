@@ -62,7 +62,13 @@ fn bounds(points: impl Iterator<Item = (f64, f64)>) -> Option<((f64, f64), (f64,
 }
 
 /// Draws lines into a PNG.
-pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, lines: &[Line]) -> Result<()> {
+pub fn line_chart(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    lines: &[Line],
+) -> Result<()> {
     let tmp = shopfloor_core::io::temp_path_keeping_extension(path);
     let drawn = draw_line_chart(&tmp, path, title, x_label, y_label, lines);
     shopfloor_core::io::commit_temp(&tmp, path, drawn)
@@ -206,8 +212,7 @@ pub fn bar_chart(path: &Path, title: &str, y_label: &str, bars: &[Bar]) -> Resul
 }
 
 /// Draws [`bar_chart`]'s picture into the temp file `tmp` (messages name `path`).
-fn draw_bar_chart(
-    tmp: &Path,path: &Path, title: &str, y_label: &str, bars: &[Bar]) -> Result<()> {
+fn draw_bar_chart(tmp: &Path, path: &Path, title: &str, y_label: &str, bars: &[Bar]) -> Result<()> {
     ensure_font();
     if bars.is_empty() {
         return Err(anyhow!("no bars to plot in {}", path.display()));
@@ -284,7 +289,12 @@ fn rgb(c: [u8; 3]) -> RGBColor {
 
 /// The floor map (walls, obstacles, gate posts in their colours with the gate order) with
 /// trajectories on top, like the paper's Figures 9 and 12.
-pub fn floor_plot(path: &Path, title: &str, map: &FloorMap, trajectories: &[Trajectory]) -> Result<()> {
+pub fn floor_plot(
+    path: &Path,
+    title: &str,
+    map: &FloorMap,
+    trajectories: &[Trajectory],
+) -> Result<()> {
     let tmp = shopfloor_core::io::temp_path_keeping_extension(path);
     let drawn = draw_floor_plot(&tmp, path, title, map, trajectories);
     shopfloor_core::io::commit_temp(&tmp, path, drawn)

@@ -626,7 +626,14 @@ pub fn generate_resumable(
                     r
                 }
                 None => {
-                    let r = make_shard(&generator, name, start..end, &out.join(&file), shape, progress)?;
+                    let r = make_shard(
+                        &generator,
+                        name,
+                        start..end,
+                        &out.join(&file),
+                        shape,
+                        progress,
+                    )?;
                     done.shards.insert(file.clone(), r.clone());
                     done.write(&progress_path)?;
                     r

@@ -222,7 +222,8 @@ pub fn train_resumable(
     };
     write_training_csv(out, &state.rows)?;
     for epoch in state.rows.len() + 1..=cfg.epochs {
-        let (loss_sum, correct) = run_epoch(&net, &mut adam, &train_x, &train, cfg, epoch, &mut batches)?;
+        let (loss_sum, correct) =
+            run_epoch(&net, &mut adam, &train_x, &train, cfg, epoch, &mut batches)?;
         let v = evaluate(&net, &val_x, &val.labels, cfg.threshold)?;
         state.rows.push(EpochRow {
             epoch,

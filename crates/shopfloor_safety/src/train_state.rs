@@ -141,11 +141,10 @@ pub(crate) fn write(
         best_accuracy: progress.best.as_ref().map_or(0, |b| b.accuracy.to_bits()),
     };
     let path = state_path(out);
-    let bytes = tensor_file::to_bytes(&meta, &tensors)
-        .map_err(|reason| SafetyError::Corrupt {
-            path: path.clone(),
-            reason,
-        })?;
+    let bytes = tensor_file::to_bytes(&meta, &tensors).map_err(|reason| SafetyError::Corrupt {
+        path: path.clone(),
+        reason,
+    })?;
     shopfloor_core::io::write_atomic(&path, &bytes).map_err(SafetyError::io(&path))
 }
 
@@ -208,7 +207,10 @@ pub(crate) fn restore(
                 .map(|(_, d)| d.clone())
                 .ok_or_else(|| corrupt(format!("tensor `{k}` is missing")))
         };
-        moments.push((get(format!("adam.m.{i:04}"))?, get(format!("adam.v.{i:04}"))?));
+        moments.push((
+            get(format!("adam.m.{i:04}"))?,
+            get(format!("adam.v.{i:04}"))?,
+        ));
     }
     adam.restore(meta.adam_step, moments)
         .map_err(|e| corrupt(e.to_string()))?;

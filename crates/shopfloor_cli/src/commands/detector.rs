@@ -156,7 +156,8 @@ fn dataset(a: DatasetArgs) -> anyhow::Result<()> {
     }
     let sizes = cfg.split_sizes().map_err(bad)?;
     let pb = bar(sizes.iter().sum::<usize>() as u64, "frames");
-    let manifest = generate_resumable(&scenario, &cfg, &a.out, a.resume, &|n| pb.inc(n)).map_err(bad)?;
+    let manifest =
+        generate_resumable(&scenario, &cfg, &a.out, a.resume, &|n| pb.inc(n)).map_err(bad)?;
     pb.finish_and_clear();
     let mut t = Table::new([
         "split",
@@ -243,13 +244,20 @@ fn train_cmd(a: TrainArgs) -> anyhow::Result<()> {
         a.threshold
     );
     let mut pb: Option<indicatif::ProgressBar> = None;
-    let report = train_resumable(&a.data, &cfg, &a.out, &command, a.resume, &mut |done, total, loss| {
-        let p = pb.get_or_insert_with(|| bar(total, "batches"));
-        p.set_position(done);
-        if done % 20 == 0 {
-            p.set_message(format!("loss {loss:.4}"));
-        }
-    })
+    let report = train_resumable(
+        &a.data,
+        &cfg,
+        &a.out,
+        &command,
+        a.resume,
+        &mut |done, total, loss| {
+            let p = pb.get_or_insert_with(|| bar(total, "batches"));
+            p.set_position(done);
+            if done % 20 == 0 {
+                p.set_message(format!("loss {loss:.4}"));
+            }
+        },
+    )
     .map_err(bad)?;
     if let Some(p) = pb {
         p.finish_and_clear();
