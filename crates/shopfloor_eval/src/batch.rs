@@ -137,6 +137,9 @@ fn open_folder(prepared: &Prepared, opts: &RunOptions) -> Result<(), EvalError> 
     if experiment.is_absolute() {
         manifest.experiment_from_results = Some(crate::paths::display_path(experiment, out));
     }
+    // Temp files of a killed run's atomic writes (the manifest, the summary, plots).
+    shopfloor_core::io::remove_stale_temps(out)
+        .map_err(|e| EvalError::io(out, "cleaning up", e))?;
     manifest.write(out)
 }
 
