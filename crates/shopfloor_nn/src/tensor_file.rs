@@ -200,6 +200,14 @@ pub fn from_bytes<M: TensorFileMeta>(bytes: &[u8]) -> Result<TensorFile<M>, Stri
             .chunks_exact(4)
             .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
             .collect();
+        // No writer stores NaN or infinite parameters; one is a corrupt file (or a diverged
+        // run) that would make every output NaN without an error.
+        if let Some(k) = data.iter().position(|x| !x.is_finite()) {
+            return Err(format!(
+                "tensor `{name}` is corrupt: value {k} is {}",
+                data[k]
+            ));
+        }
         tensors.insert(name, (view.shape().to_vec(), data));
     }
     Ok(TensorFile { meta, tensors })
@@ -331,6 +339,11 @@ mod tests {
         newer.format_version = 2;
         let b = to_bytes(&newer, &tensors).unwrap();
         assert!(err(&b).contains("format_version Some(2) is not supported"));
+
+        let mut nan = tensors.clone();
+        nan[0].2[1] = f32::NAN;
+        let b = to_bytes(&example().0, &nan).unwrap();
+        assert_eq!(err(&b), "tensor `b.bias` is corrupt: value 1 is NaN");
 
         let dir = tempfile::tempdir().unwrap();
         let missing = read::<ExampleMeta>(&dir.path().join("nope.safetensors"));
