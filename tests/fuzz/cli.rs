@@ -14,7 +14,7 @@ use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
 use crate::corpus::{CONFIGS, EXPERIMENTS, SCENARIOS, pick, scratch};
 use crate::located;
-use crate::mutate::{apply, mutations};
+use crate::mutate::{apply_bytes, mutations};
 
 fn files_per_kind() -> usize {
     std::env::var("SHOPFLOOR_FUZZ_CLI_FILES")
@@ -46,7 +46,7 @@ fn rejected_files(
         let (file, muts) = strategy.new_tree(&mut runner).unwrap().current();
         let (name, base) = pick(bases, &file);
         let path = scratch(tag, &format!("{n}_{name}"));
-        std::fs::write(&path, apply(base, &muts)).unwrap();
+        std::fs::write(&path, apply_bytes(base, &muts)).unwrap();
         if rejects(&path) {
             out.push(path);
         }
@@ -67,7 +67,7 @@ fn expect_rejected(args: &[&str], file: &Path) {
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
-    let text = std::fs::read_to_string(file).unwrap_or_default();
+    let text = String::from_utf8_lossy(&std::fs::read(file).unwrap()).into_owned();
     assert!(
         !stderr.contains("panicked"),
         "{args:?} panicked:\n{stderr}\n--- file ---\n{text}"

@@ -58,8 +58,9 @@ pub fn field_path(field: &str) -> Result<(), String> {
     }
 }
 
-/// A field path that may name a list item by its name too, as experiment errors do:
-/// `arms[0] (`plain`).scenario`.
+/// A field path that may name a list item by its name too and quote a map key, as
+/// experiment errors do: `arms[0] (`plain`).overrides."people.count"` (the key is the user's
+/// text, whatever it holds).
 pub fn named_field_path(field: &str) -> Result<(), String> {
     let mut plain = field.to_string();
     while let Some(start) = plain.find(" (`") {
@@ -67,6 +68,12 @@ pub fn named_field_path(field: &str) -> Result<(), String> {
             break;
         };
         plain.replace_range(start..start + len + 2, "");
+    }
+    if let Some(open) = plain.find(".\"")
+        && plain.ends_with('"')
+        && plain.len() > open + 2
+    {
+        plain.replace_range(open.., ".key");
     }
     field_path(&plain).map_err(|_| format!("`{field}` is not a field path"))
 }

@@ -215,8 +215,13 @@ fn check_error(e: &OverrideError, given: &[(String, String)]) -> Result<(), Stri
         .join(", ");
     match e {
         OverrideError::Path { path, message } => {
-            if !(given.iter().any(|(p, _)| p == path) || *path == joined) {
-                return Err(format!("error names `{path}`, not an override given: {e}"));
+            // The override as given, all of them, or the field inside one that is wrong (a
+            // `map` whose files do not load names `map.yaml`).
+            let named = given.iter().any(|(p, _)| p == path) || *path == joined;
+            if !named && located::field_path(path).is_err() {
+                return Err(format!(
+                    "error names `{path}`, not an override or field: {e}"
+                ));
             }
             if message.trim().is_empty() {
                 return Err(format!("override error without a message: {e:?}"));

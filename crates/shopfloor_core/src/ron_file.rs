@@ -29,6 +29,22 @@ impl RonParseError {
     }
 }
 
+/// `bytes` read from a file as text; bytes that are not UTF-8 are an error at the line and column
+/// of the first of them (rather than an I/O error that names no place).
+pub fn utf8_text(bytes: Vec<u8>, origin: &str) -> Result<String, RonParseError> {
+    String::from_utf8(bytes).map_err(|e| {
+        let good = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+        let start = good.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+        let line_text = std::str::from_utf8(&good[start..]).unwrap_or("");
+        RonParseError {
+            origin: origin.to_string(),
+            line: good.iter().filter(|&&b| b == b'\n').count() + 1,
+            col: line_text.chars().count() + 1,
+            message: "not UTF-8 text: the file is corrupt or in another encoding".into(),
+        }
+    })
+}
+
 /// Parses RON `text` with `options`; `origin` names it in errors.
 pub fn parse_ron<T: DeserializeOwned>(
     options: &ron::Options,
@@ -43,6 +59,13 @@ pub fn parse_ron<T: DeserializeOwned>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bytes_that_are_not_utf8_are_located() {
+        let e = utf8_text(b"(a: 1,\n  b: \"\xff\")".to_vec(), "f.ron").unwrap_err();
+        assert_eq!((e.line, e.col), (2, 7), "{e}");
+        assert_eq!(utf8_text(b"(\n)".to_vec(), "f.ron").unwrap(), "(\n)");
+    }
 
     #[test]
     fn errors_point_at_line_and_column() {

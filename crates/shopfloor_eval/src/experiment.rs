@@ -272,8 +272,9 @@ pub fn load_experiment(
     policies: &dyn PolicyResolver,
 ) -> Result<Prepared, EvalError> {
     let origin = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| EvalError::io(path, "cannot read experiment", e))?;
+    let bytes =
+        std::fs::read(path).map_err(|e| EvalError::io(path, "cannot read experiment", e))?;
+    let text = shopfloor_core::ron_file::utf8_text(bytes, &origin)?;
     let file = parse_experiment(&text, &origin)?;
     let base_dir = path.parent().unwrap_or(Path::new("."));
     let name = file.name.clone().unwrap_or_else(|| {

@@ -298,10 +298,11 @@ impl TrainConfig {
     pub fn from_path(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
         let path = path.as_ref();
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        let bytes = std::fs::read(path).map_err(|source| ConfigError::Io {
             origin: origin.clone(),
             source,
         })?;
+        let text = shopfloor_core::ron_file::utf8_text(bytes, &origin)?;
         Self::from_ron_str(&text, &origin)
     }
 

@@ -67,10 +67,11 @@ impl Experiment {
     /// Reads and validates an experiment file.
     pub fn from_path(path: &Path) -> Result<Self, ConfigError> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        let bytes = std::fs::read(path).map_err(|source| ConfigError::Io {
             origin: origin.clone(),
             source,
         })?;
+        let text = shopfloor_core::ron_file::utf8_text(bytes, &origin)?;
         Self::from_ron_str(&text, &origin)
     }
 

@@ -43,8 +43,9 @@ impl CheckpointPolicy {
     ) -> Result<Self, CheckpointError> {
         let file = checkpoint::resolve_policy(path.as_ref());
         let ck = checkpoint::read(&file)?;
+        let stored = ck.tensors.values().map(|(_, v)| v.len()).sum();
         let net = registry
-            .build(&ck.meta.network, 0)
+            .build_bounded(&ck.meta.network, 0, stored)
             .map_err(|source| CheckpointError::Net {
                 path: file.clone(),
                 source,

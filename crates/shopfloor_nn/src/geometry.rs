@@ -9,6 +9,10 @@ use crate::NnError;
 /// Paper Table 1: `(filters, kernel, stride)` of the three conv layers.
 pub const TABLE1: [(usize, usize, usize); 3] = [(16, 5, 5), (32, 3, 2), (32, 2, 2)];
 
+/// Most values (`C·H·W`) an input image stack may have: a 16-frame RGBD stack of the largest
+/// camera a scenario allows (1024×1024). A larger one can only come from a corrupt file.
+pub const MAX_INPUT_VALUES: usize = 16 * 4 * 1024 * 1024;
+
 /// Sizes of one conv layer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ConvShape {
@@ -45,6 +49,13 @@ impl CnnGeometry {
         let [c, h, w] = input;
         if c == 0 {
             return Err(NnError::Build("the image stack has no frames".into()));
+        }
+        let values = c.checked_mul(h).and_then(|x| x.checked_mul(w));
+        if values.is_none_or(|v| v > MAX_INPUT_VALUES) {
+            return Err(NnError::Build(format!(
+                "a {c}x{h}x{w} image stack is larger than any camera gives (at most \
+                 {MAX_INPUT_VALUES} values)"
+            )));
         }
         let mut cin = c;
         let (mut ih, mut iw) = (h, w);

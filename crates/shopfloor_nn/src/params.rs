@@ -19,12 +19,46 @@ use crate::NnError;
 pub struct ParamStore {
     entries: Vec<(String, Var)>,
     index: BTreeMap<String, usize>,
+    /// Most scalars [`ParamBuilder`] may create in this store, if bounded.
+    limit: Option<usize>,
+    /// Scalars created so far.
+    claimed: usize,
 }
 
 impl ParamStore {
     /// An empty store.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// An empty store in which [`ParamBuilder`] creates at most `max_scalars` scalars in all,
+    /// refusing a larger network before allocating it (a network a file describes cannot need
+    /// more parameters than the file holds).
+    pub fn with_limit(max_scalars: usize) -> Self {
+        Self {
+            limit: Some(max_scalars),
+            ..Self::default()
+        }
+    }
+
+    /// Counts a new parameter of `shape` against the limit; its number of scalars.
+    fn claim(&mut self, shape: &[usize]) -> Result<usize, NnError> {
+        let n = shape
+            .iter()
+            .try_fold(1usize, |a, &d| a.checked_mul(d))
+            .ok_or_else(|| {
+                NnError::Build(format!("a parameter of shape {shape:?} is too large"))
+            })?;
+        let total = self.claimed.saturating_add(n);
+        if let Some(limit) = self.limit
+            && total > limit
+        {
+            return Err(NnError::Build(format!(
+                "the network needs more than {limit} parameters"
+            )));
+        }
+        self.claimed = total;
+        Ok(n)
     }
 
     /// Adds a parameter; names must be unique.
@@ -159,7 +193,7 @@ impl<'a> ParamBuilder<'a> {
 
     /// A parameter of `shape` with values uniform in `[-bound, bound)`.
     pub fn uniform(&mut self, name: &str, shape: &[usize], bound: f32) -> Result<Var, NnError> {
-        let n: usize = shape.iter().product();
+        let n = self.store.claim(shape)?;
         let values: Vec<f32> = if bound > 0.0 {
             (0..n)
                 .map(|_| self.rng.random_range(-bound..bound))
@@ -176,7 +210,7 @@ impl<'a> ParamBuilder<'a> {
 
     /// A parameter of `shape` filled with `value` (e.g. zero-initialised heads).
     pub fn constant(&mut self, name: &str, shape: &[usize], value: f32) -> Result<Var, NnError> {
-        let n: usize = shape.iter().product();
+        let n = self.store.claim(shape)?;
         let t = Tensor::from_vec(vec![value; n], shape, &Device::Cpu)?;
         let var = Var::from_tensor(&t)?;
         self.store

@@ -129,7 +129,23 @@ impl DetectorCheckpoint {
 
     /// The network with the stored parameters.
     pub fn into_net(self) -> Result<DetectorNet, SafetyError> {
-        let net = DetectorNet::new(self.meta.spec.clone(), 0)?;
+        let channels = self.meta.spec.input[0];
+        if channels != crate::input::CHANNELS {
+            return Err(SafetyError::Corrupt {
+                path: self.path.clone(),
+                reason: format!(
+                    "its input has {channels} channels; detectors read {} (RGBD)",
+                    crate::input::CHANNELS
+                ),
+            });
+        }
+        let stored = self.tensors.values().map(|(_, v)| v.len()).sum();
+        let net = DetectorNet::new_bounded(self.meta.spec.clone(), 0, stored).map_err(|e| {
+            SafetyError::Corrupt {
+                path: self.path.clone(),
+                reason: format!("its metadata describes no usable detector: {e}"),
+            }
+        })?;
         net.params()
             .load_from("", |name| {
                 let (shape, data) = self.tensors.get(name)?;

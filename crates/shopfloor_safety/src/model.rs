@@ -116,7 +116,7 @@ impl std::fmt::Debug for DetectorNet {
 /// four columns and rows are never seen, and a person at the right edge of the view is missed.
 pub fn padded_input(input: [usize; 3]) -> [usize; 3] {
     let k = shopfloor_nn::TABLE1[0].1;
-    let up = |x: usize| x.div_ceil(k) * k;
+    let up = |x: usize| x.div_ceil(k).saturating_mul(k);
     [input[0], up(input[1]), up(input[2])]
 }
 
@@ -133,6 +133,16 @@ impl DetectorNet {
     /// A freshly initialised network (parameters from the ChaCha stream `detector.init` of
     /// `seed`).
     pub fn new(spec: DetectorSpec, seed: u64) -> Result<Self, SafetyError> {
+        Self::new_bounded(spec, seed, usize::MAX)
+    }
+
+    /// [`new`](Self::new), refusing (before allocating) a network of more than `max_scalars`
+    /// parameters: what loading a checkpoint uses, with the scalars the file holds.
+    pub fn new_bounded(
+        spec: DetectorSpec,
+        seed: u64,
+        max_scalars: usize,
+    ) -> Result<Self, SafetyError> {
         if spec.hidden == 0 {
             return Err(SafetyError::Invalid(
                 "the hidden layer needs at least 1 unit".into(),
@@ -143,7 +153,7 @@ impl DetectorNet {
         }
         let padded = padded_input(spec.input);
         let geometry = CnnGeometry::table1(padded)?;
-        let mut params = ParamStore::new();
+        let mut params = ParamStore::with_limit(max_scalars);
         let mut rng = derive_rng(seed, 0, "detector.init");
         let mut b = ParamBuilder::new(&mut params, &mut rng);
         let (body, features) = match spec.arch {

@@ -131,10 +131,11 @@ impl Scenario {
     pub fn from_path(path: impl AsRef<Path>) -> Result<Self, ScenarioError> {
         let path = path.as_ref();
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+        let bytes = std::fs::read(path).map_err(|source| ScenarioError::Io {
             origin: origin.clone(),
             source,
         })?;
+        let text = crate::ron_file::utf8_text(bytes, &origin)?;
         let base = path.parent().unwrap_or(Path::new(""));
         let base = if base.as_os_str().is_empty() {
             Path::new(".")

@@ -129,6 +129,17 @@ impl FusionRegistry {
     /// Builds the network for `spec`, with weights drawn from the stream
     /// `derive_rng(seed, 0, "learn.init")`.
     pub fn build(&self, spec: &NetSpec, seed: u64) -> Result<QNet, NetError> {
+        self.build_bounded(spec, seed, usize::MAX)
+    }
+
+    /// [`build`](Self::build), refusing (before allocating) a network of more than
+    /// `max_scalars` parameters: what loading a checkpoint uses, with the scalars the file holds.
+    pub fn build_bounded(
+        &self,
+        spec: &NetSpec,
+        seed: u64,
+        max_scalars: usize,
+    ) -> Result<QNet, NetError> {
         let entry = self
             .entries
             .get(&spec.fusion)
@@ -139,7 +150,7 @@ impl FusionRegistry {
         if spec.actions == 0 {
             return Err(NetError::Build("the action space is empty".into()));
         }
-        let mut store = ParamStore::new();
+        let mut store = ParamStore::with_limit(max_scalars);
         let mut rng = derive_rng(seed, 0, "learn.init");
         let net = {
             let mut b = ParamBuilder::new(&mut store, &mut rng);

@@ -1,0 +1,213 @@
+//! Every failure the fuzz targets (tests/fuzz/) found, kept as a fixed input:
+//!
+//! - checkpoints whose embedded metadata describes a network far larger than the file (found by
+//!   `checkpoint_policy`: an overflow panic, then an abort allocating 5.9 EB) are refused before
+//!   anything is allocated;
+//! - checkpoints with NaN or infinite weights (`checkpoint_policy`, `checkpoint_detector`)
+//!   loaded without a word and made every output NaN: now corrupt-file errors;
+//! - a detector whose metadata describes an unbuildable network (`checkpoint_detector`: a 65x5
+//!   input) gave an error that did not name the file;
+//! - scenario, config and experiment files that are not UTF-8 (the CLI files target) gave an
+//!   I/O error with no place in the file: now `file:line:col:`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use serde_json::Value;
+use shopfloor_learn::{CheckpointError, CheckpointPolicy};
+use shopfloor_safety::{CnnDetector, SafetyError};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A safetensors file's header JSON and data.
+fn split(bytes: &[u8]) -> (serde_json::Map<String, Value>, Vec<u8>) {
+    let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+    let header: Value = serde_json::from_slice(&bytes[8..8 + n]).unwrap();
+    (header.as_object().unwrap().clone(), bytes[8 + n..].to_vec())
+}
+
+fn join(header: &serde_json::Map<String, Value>, data: &[u8]) -> Vec<u8> {
+    let json = serde_json::to_vec(header).unwrap();
+    let mut out = (json.len() as u64).to_le_bytes().to_vec();
+    out.extend(json);
+    out.extend(data);
+    out
+}
+
+/// `asset` with its embedded metadata changed by `edit`, written into `dir`.
+fn with_meta(asset: &str, dir: &Path, edit: impl FnOnce(&mut Value)) -> PathBuf {
+    let bytes = std::fs::read(root().join("assets").join(asset)).unwrap();
+    let (mut header, data) = split(&bytes);
+    let slot = &mut header["__metadata__"]["shopfloor"];
+    let mut meta: Value = serde_json::from_str(slot.as_str().unwrap()).unwrap();
+    edit(&mut meta);
+    *slot = Value::String(meta.to_string());
+    let path = dir.join(asset);
+    std::fs::write(&path, join(&header, &data)).unwrap();
+    path
+}
+
+/// `asset` with the first value of its first tensor set to `x`, written into `dir`.
+fn with_first_weight(asset: &str, dir: &Path, x: f32) -> PathBuf {
+    let bytes = std::fs::read(root().join("assets").join(asset)).unwrap();
+    let (header, mut data) = split(&bytes);
+    let first = header
+        .iter()
+        .filter(|(k, _)| *k != "__metadata__")
+        .map(|(_, v)| v["data_offsets"][0].as_u64().unwrap() as usize)
+        .min()
+        .unwrap();
+    data[first..first + 4].copy_from_slice(&x.to_le_bytes());
+    let path = dir.join(asset);
+    std::fs::write(&path, join(&header, &data)).unwrap();
+    path
+}
+
+fn policy_error(path: &Path) -> String {
+    match CheckpointPolicy::load(path) {
+        Ok(_) => panic!("{} loaded", path.display()),
+        Err(e @ (CheckpointError::Corrupt { .. } | CheckpointError::Net { .. })) => {
+            let m = e.to_string();
+            assert!(m.starts_with(&path.display().to_string()), "{m}");
+            m
+        }
+        Err(e) => panic!("not a corrupt-file error: {e}"),
+    }
+}
+
+fn detector_error(path: &Path) -> String {
+    match CnnDetector::load(path) {
+        Ok(_) => panic!("{} loaded", path.display()),
+        Err(e @ SafetyError::Corrupt { .. }) => {
+            let m = e.to_string();
+            assert!(m.starts_with(&path.display().to_string()), "{m}");
+            m
+        }
+        Err(e) => panic!("not a corrupt-file error: {e}"),
+    }
+}
+
+#[test]
+fn policy_metadata_claiming_a_huge_network_is_refused_before_allocating() {
+    let dir = tempfile::tempdir().unwrap();
+    let huge = 1u64 << 40;
+    let edits: [(&str, Value); 5] = [
+        ("/network/layers/hidden", huge.into()),
+        ("/network/layers/vector_hidden", huge.into()),
+        ("/network/vector_len", u64::MAX.into()),
+        ("/network/actions", huge.into()),
+        ("/network/image", serde_json::json!([3, huge, huge])),
+    ];
+    for (field, value) in edits {
+        let path = with_meta("policy_late.safetensors", dir.path(), |m| {
+            *m.pointer_mut(field).unwrap() = value.clone();
+        });
+        let m = policy_error(&path);
+        assert!(
+            m.contains("parameters") || m.contains("too large") || m.contains("larger than"),
+            "{field}: {m}"
+        );
+    }
+}
+
+#[test]
+fn detector_metadata_claiming_a_huge_network_is_refused_before_allocating() {
+    let dir = tempfile::tempdir().unwrap();
+    let edits: [(&str, Value); 4] = [
+        ("/spec/hidden", (1u64 << 40).into()),
+        ("/spec/input", serde_json::json!([4, u64::MAX, u64::MAX])),
+        ("/spec/input", serde_json::json!([4, 1 << 20, 1 << 20])),
+        ("/spec/input", serde_json::json!([1 << 30, 64, 64])),
+    ];
+    for (field, value) in edits {
+        let path = with_meta("detector.safetensors", dir.path(), |m| {
+            *m.pointer_mut(field).unwrap() = value.clone();
+        });
+        let m = detector_error(&path);
+        assert!(
+            m.contains("no usable detector") || m.contains("channels"),
+            "{m}"
+        );
+    }
+}
+
+#[test]
+fn unbuildable_detector_spec_names_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = with_meta("detector.safetensors", dir.path(), |m| {
+        m["spec"]["input"] = serde_json::json!([4, 65, 5]);
+    });
+    let m = detector_error(&path);
+    assert!(m.contains("too small for the CNN"), "{m}");
+}
+
+#[test]
+fn non_finite_weights_are_corrupt() {
+    let dir = tempfile::tempdir().unwrap();
+    for x in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        let path = with_first_weight("policy_late.safetensors", dir.path(), x);
+        let m = policy_error(&path);
+        assert!(m.contains("is corrupt: value 0 is"), "{m}");
+        let path = with_first_weight("detector.safetensors", dir.path(), x);
+        let m = detector_error(&path);
+        assert!(m.contains("is corrupt: value 0 is"), "{m}");
+    }
+}
+
+/// `text` with its byte at `line` (1-based) and `col` (1-based, ASCII lines) replaced by 0xff.
+fn not_utf8(text: &str, line: usize, col: usize) -> Vec<u8> {
+    let mut bytes = text.as_bytes().to_vec();
+    let start: usize = text.split('\n').take(line - 1).map(|l| l.len() + 1).sum();
+    bytes[start + col - 1] = 0xff;
+    bytes
+}
+
+#[test]
+fn files_that_are_not_utf8_are_located() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: [(&str, &str, Vec<&str>); 3] = [
+        (
+            "scenarios/factory.ron",
+            "s.ron",
+            vec!["run", "@", "--episodes", "1"],
+        ),
+        (
+            "configs/factory_late.ron",
+            "c.ron",
+            vec!["train", "factory", "--config", "@", "--out", "out"],
+        ),
+        (
+            "experiments/baselines.ron",
+            "e.ron",
+            vec!["eval", "@", "--out", "out"],
+        ),
+    ];
+    for (source, name, args) in cases {
+        let text = std::fs::read_to_string(root().join(source)).unwrap();
+        let path = dir.path().join(name);
+        std::fs::write(&path, not_utf8(&text, 9, 5)).unwrap();
+        let file = path.display().to_string();
+        let args: Vec<&str> = args
+            .iter()
+            .map(|a| if *a == "@" { file.as_str() } else { a })
+            .collect();
+        let out = Command::new(env!("CARGO_BIN_EXE_shopfloor"))
+            .args(&args)
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{source}: {stderr}");
+        assert!(
+            stderr.contains(&format!("{file}:9:5: not UTF-8 text")),
+            "{source}: {stderr}"
+        );
+    }
+    let text = std::fs::read_to_string(root().join("scenarios/factory.ron")).unwrap();
+    let path = dir.path().join("lib.ron");
+    std::fs::write(&path, not_utf8(&text, 3, 1)).unwrap();
+    let e = shopfloor_core::scenario::Scenario::from_path(&path).unwrap_err();
+    assert!(e.to_string().contains("lib.ron:3:1: not UTF-8"), "{e}");
+}
