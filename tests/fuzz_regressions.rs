@@ -211,3 +211,45 @@ fn files_that_are_not_utf8_are_located() {
     let e = shopfloor_core::scenario::Scenario::from_path(&path).unwrap_err();
     assert!(e.to_string().contains("lib.ron:3:1: not UTF-8"), "{e}");
 }
+
+/// The largest seed range an experiment may have (10 million seeds, found by
+/// `eval_experiment` as a 5 s hang): it loads without checking a range for duplicates.
+#[test]
+fn largest_seed_range_loads() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("big.ron");
+    std::fs::write(
+        &path,
+        "(seeds: Range(start: 0, end: 10000000), arms: [(name: \"scripted\")])",
+    )
+    .unwrap();
+    let t = std::time::Instant::now();
+    let prepared = shopfloor_eval::load_experiment(
+        &path,
+        &shopfloor::standard_plugins(),
+        &shopfloor_eval::BuiltinPolicies,
+    )
+    .unwrap();
+    eprintln!("loaded in {:?}", t.elapsed());
+    assert_eq!(prepared.plan.arms[0].seeds.len(), 10_000_000);
+}
+
+/// A wheel of radius 1e-300 m (positive, so valid) saturates the encoder's tick count, and the
+/// tick difference overflowed (found by `scenario_struct`: a panic in debug builds).
+#[test]
+fn tiny_wheel_radius_runs() {
+    let mut s = shopfloor_core::scenario::Scenario::bundled("corridor").unwrap();
+    s.robot.wheel_radius = 1e-300;
+    assert!(shopfloor_core::scenario::validate(&s).is_empty());
+    let mut env = shopfloor::standard_plugins().build(s).unwrap();
+    env.reset(Some(0));
+    let n = env.scenario().actions.len();
+    for a in [43 % n, 2 % n, 0, 1 % n] {
+        let step = env.step(a).unwrap();
+        assert!(step.reward.is_finite());
+        assert!(step.observation.vector.iter().all(|x| x.is_finite()));
+        if step.terminated || step.truncated {
+            break;
+        }
+    }
+}

@@ -78,8 +78,11 @@ impl Seeds {
         if seeds.is_empty() {
             return Err(invalid("no seeds listed".into()));
         }
+        // A range has no duplicates; checking one of 10 million seeds took seconds.
         let mut seen = BTreeSet::new();
-        if let Some(dup) = seeds.iter().find(|s| !seen.insert(**s)) {
+        if matches!(self, Seeds::List(_))
+            && let Some(dup) = seeds.iter().find(|s| !seen.insert(**s))
+        {
             return Err(invalid(format!(
                 "seed {dup} is listed twice (every episode must be unique)"
             )));

@@ -80,9 +80,11 @@ impl EncoderModel {
             self.ticks_of(self.measured.0),
             self.ticks_of(self.measured.1),
         );
+        // The counters wrap like a hardware counter's (the same as before for any count that
+        // fits; a wheel of radius 1e-300 m saturates the i64 count and overflowed here).
         let delta = (
-            ticks.0 - self.reading.ticks.0,
-            ticks.1 - self.reading.ticks.1,
+            ticks.0.wrapping_sub(self.reading.ticks.0),
+            ticks.1.wrapping_sub(self.reading.ticks.1),
         );
         let per_tick = self.metres_per_tick();
         let speeds = if dt > 0.0 {
