@@ -27,6 +27,9 @@ fn ron_files(dir: &str) -> Vec<(String, String)> {
         .collect()
 }
 
+/// Named file texts.
+pub type Files = Vec<(String, String)>;
+
 /// `scenarios/*.ron`, with `maps/...` paths made absolute.
 pub static SCENARIOS: LazyLock<Vec<(String, String)>> = LazyLock::new(|| {
     let maps = root().join("scenarios/maps/");
@@ -44,12 +47,11 @@ pub static CONFIGS: LazyLock<Vec<(String, String)>> = LazyLock::new(|| ron_files
 
 /// The experiment files of `shopfloor experiment` (learning) and of `shopfloor eval`, told
 /// apart by whether the learning loader's schema accepts them.
-pub static EXPERIMENTS: LazyLock<(Vec<(String, String)>, Vec<(String, String)>)> =
-    LazyLock::new(|| {
-        ron_files("experiments")
-            .into_iter()
-            .partition(|(n, t)| shopfloor_learn::experiment::Experiment::from_ron_str(t, n).is_ok())
-    });
+pub static EXPERIMENTS: LazyLock<(Files, Files)> = LazyLock::new(|| {
+    ron_files("experiments")
+        .into_iter()
+        .partition(|(n, t)| shopfloor_learn::experiment::Experiment::from_ron_str(t, n).is_ok())
+});
 
 /// The folder eval experiments resolve their relative paths against.
 pub fn experiments_dir() -> PathBuf {

@@ -128,11 +128,7 @@ pub fn apply_edit(tree: &mut Value, edit: &Edit) {
                 put_back(tree, l, items);
             }
         }
-        Edit::Clear(l) => {
-            if list(tree, l).is_some() {
-                put_back(tree, l, Vec::new());
-            }
-        }
+        Edit::Clear(l) if list(tree, l).is_some() => put_back(tree, l, Vec::new()),
         _ => {}
     }
 }
