@@ -19,7 +19,11 @@ fuzz_target!(|data: &[u8]| {
         Ok(s) => {
             let back = Scenario::from_ron_str(&s.to_ron(), "canonical.ron")
                 .unwrap_or_else(|e| panic!("the canonical RON of a valid scenario fails: {e}"));
-            assert_eq!(back.content_hash(), s.content_hash(), "round trip changed the hash");
+            assert_eq!(
+                back.content_hash(),
+                s.content_hash(),
+                "round trip changed the hash"
+            );
         }
         Err(ScenarioError::Parse(e)) => {
             let lines = text.split('\n').count();
@@ -31,7 +35,10 @@ fuzz_target!(|data: &[u8]| {
         Err(ScenarioError::Invalid { issues, .. }) => {
             assert!(!issues.is_empty(), "invalid without issues");
             for i in &issues {
-                assert!(!i.field.is_empty() && !i.message.is_empty(), "unlocated issue: {i}");
+                assert!(
+                    !i.field.is_empty() && !i.message.is_empty(),
+                    "unlocated issue: {i}"
+                );
             }
         }
         Err(e) => panic!("unexpected error kind: {e}"),
