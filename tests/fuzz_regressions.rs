@@ -253,3 +253,36 @@ fn tiny_wheel_radius_runs() {
         }
     }
 }
+
+/// 1426 people on factory_people's floor (found by `scenario_struct` as a 5 s hang: the spawn
+/// took 5.5 s in a debug build and left people on top of each other, the first problem of
+/// issue 17). The placement branch (issue 17, part 1) makes this an error naming the field or a
+/// spawn without overlaps; un-ignore when it is merged.
+#[test]
+#[ignore = "needs the people-capacity validation and bounded spawn of issue 17, part 1"]
+fn crowded_floor_is_an_error_or_spawns_without_overlaps() {
+    let mut s = shopfloor_core::scenario::Scenario::bundled("factory_people").unwrap();
+    s.people.count = 1426;
+    let issues = shopfloor_core::scenario::validate(&s);
+    if !issues.is_empty() {
+        assert!(
+            issues.iter().any(|i| i.field.starts_with("people")),
+            "{issues:?}"
+        );
+        return;
+    }
+    let mut env = shopfloor::standard_plugins().build(s).unwrap();
+    env.reset(Some(1));
+    let people = env.people();
+    for (i, a) in people.iter().enumerate() {
+        for b in &people[i + 1..] {
+            let d = (a.position - b.position).norm();
+            assert!(
+                d >= a.radius + b.radius - 1e-9,
+                "people {} and {} overlap",
+                a.index,
+                b.index
+            );
+        }
+    }
+}
