@@ -82,8 +82,11 @@ impl Seeds {
         if seeds.is_empty() {
             return Err(invalid("no seeds listed".into()));
         }
+        // A range has no duplicates; checking one of 10 million seeds took seconds.
         let mut seen = BTreeSet::new();
-        if let Some(dup) = seeds.iter().find(|s| !seen.insert(**s)) {
+        if matches!(self, Seeds::List(_))
+            && let Some(dup) = seeds.iter().find(|s| !seen.insert(**s))
+        {
             return Err(invalid(format!(
                 "seed {dup} is listed twice (every episode must be unique)"
             )));
@@ -257,8 +260,9 @@ pub fn load_experiment(
     policies: &dyn PolicyResolver,
 ) -> Result<Prepared, EvalError> {
     let origin = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| EvalError::io(path, "cannot read experiment", e))?;
+    let bytes =
+        std::fs::read(path).map_err(|e| EvalError::io(path, "cannot read experiment", e))?;
+    let text = shopfloor_core::ron_file::utf8_text(bytes, &origin)?;
     let file = parse_experiment(&text, &origin)?;
     let base_dir = path.parent().unwrap_or(Path::new("."));
     let name = file.name.clone().unwrap_or_else(|| {
