@@ -256,10 +256,9 @@ fn tiny_wheel_radius_runs() {
 
 /// 1426 people on factory_people's floor (found by `scenario_struct` as a 5 s hang: the spawn
 /// took 5.5 s in a debug build and left people on top of each other, the first problem of
-/// issue 17). The placement branch (issue 17, part 1) makes this an error naming the field or a
-/// spawn without overlaps; un-ignore when it is merged.
+/// issue 17). The people-capacity validation and the bounded spawn make it an error naming the
+/// field or a spawn without overlaps.
 #[test]
-#[ignore = "needs the people-capacity validation and bounded spawn of issue 17, part 1"]
 fn crowded_floor_is_an_error_or_spawns_without_overlaps() {
     let mut s = shopfloor_core::scenario::Scenario::bundled("factory_people").unwrap();
     s.people.count = 1426;
