@@ -197,9 +197,19 @@ fn files(dir: &Path) -> Vec<PathBuf> {
     out
 }
 
-/// A file's bytes as compared: a training summary loses the invocation's timings.
+/// A file's bytes as compared: a training summary loses the invocation's timings, and an
+/// evaluation manifest where the experiment file lies (`experiment` is its absolute path and
+/// `experiment_from_results` the path to it from the results folder, so replays find it; the
+/// reference and each killed round use folders of their own).
 fn comparable(path: &Path) -> Vec<u8> {
     let bytes = std::fs::read(path).unwrap();
+    if path.file_name().is_some_and(|n| n == "manifest.json")
+        && let Ok(serde_json::Value::Object(mut m)) = serde_json::from_slice(&bytes)
+        && m.remove("experiment").is_some()
+    {
+        m.remove("experiment_from_results");
+        return serde_json::to_vec_pretty(&m).unwrap();
+    }
     if path.file_name().is_some_and(|n| n == "summary.json")
         && let Ok(serde_json::Value::Object(mut m)) = serde_json::from_slice(&bytes)
         && m.contains_key("wall_seconds")
