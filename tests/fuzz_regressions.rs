@@ -285,3 +285,43 @@ fn crowded_floor_is_an_error_or_spawns_without_overlaps() {
         }
     }
 }
+
+/// A floor of 5 by 4 km (found by `overrides_json` as a 5 s hang: the people's and the gate
+/// follower's planning grids had 0.1 m cells, 2 * 10^9 of them). Floor-wide grids are now capped
+/// at `MAX_GRID_CELLS` cells, coarser on huge floors.
+#[test]
+fn a_huge_floor_builds_bounded_planning_grids() {
+    use shopfloor_core::planning::{MAX_GRID_CELLS, PLANNER_RESOLUTION, grid_resolution};
+    let size = shopfloor_core::geometry::Vec2::new(5000.0, 4000.0);
+    let h = grid_resolution(size);
+    assert!((size.x / h).ceil() * (size.y / h).ceil() <= MAX_GRID_CELLS * 1.01);
+    let factory = shopfloor_core::geometry::Vec2::new(20.0, 14.0);
+    assert_eq!(grid_resolution(factory), PLANNER_RESOLUTION);
+    let mut s = shopfloor_core::scenario::Scenario::bundled("factory_people").unwrap();
+    s.floor.size = (5000.0, 4000.0);
+    let mut env = shopfloor::standard_plugins().build(s).unwrap();
+    env.reset(Some(0));
+    let mut policy = shopfloor_core::policy::ScriptedPolicy::default();
+    use shopfloor_core::policy::Policy;
+    let ctx = shopfloor_core::policy::PolicyContext::from_env(&env);
+    policy.reset(&ctx);
+    let a = policy.act(env.observation(), &ctx);
+    assert!(env.step(a).is_ok());
+}
+
+/// A gate post at x = 1e300 (found by `overrides_json` as a hang on factory_map: the route
+/// check walked the 1e300 m opening in grid steps). The post is reported off the floor and the
+/// route check waits for an otherwise sound world.
+#[test]
+fn a_post_far_off_the_floor_is_reported_without_a_route_search() {
+    for name in ["factory", "factory_map"] {
+        let path = format!("{}/scenarios/{name}.ron", env!("CARGO_MANIFEST_DIR"));
+        let mut s = shopfloor_core::scenario::Scenario::from_path(path).unwrap();
+        s.gates[3].posts.0.0 = 1e300;
+        let issues = shopfloor_core::scenario::validate(&s);
+        assert!(
+            issues.iter().any(|i| i.field.starts_with("gates[3].posts")),
+            "{name}: {issues:?}"
+        );
+    }
+}

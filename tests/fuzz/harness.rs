@@ -1,5 +1,6 @@
 //! The runner every fuzz target shares: proptest's `TestRunner` with a case count and seed from
-//! the environment, each case on its own thread under `catch_unwind` and a 5 s watchdog.
+//! the environment, each case on its own thread under `catch_unwind` and a watchdog (5 s in
+//! long runs).
 //!
 //! - `SHOPFLOOR_FUZZ_CASES=N` runs every target with `N` cases (default: each target's own
 //!   bounded count, a few hundred, so `cargo test` stays short);
@@ -7,7 +8,7 @@
 //!   time); `SHOPFLOOR_FUZZ_SEED=random` draws one and prints it.
 //!
 //! A panic is a failing case (proptest shrinks it and prints the smallest input). A case that
-//! runs longer than [`HANG`] is a hang: its input is printed and the process exits at once
+//! runs longer than [`hang_limit`] is a hang: its input is printed and the process exits at once
 //! (the stuck thread cannot be stopped, and shrinking would hang again). Each target prints
 //! `fuzz <target>: <cases> cases in <secs> s (seed <S>)` to stderr.
 
@@ -20,8 +21,25 @@ use std::time::{Duration, Instant};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
 
-/// A case running longer than this is a hang.
-pub const HANG: Duration = Duration::from_secs(5);
+/// A case running longer than this is a hang: `SHOPFLOOR_FUZZ_HANG_S` seconds if set; else 5 s
+/// in a long run (`SHOPFLOOR_FUZZ_CASES` set), the hang criterion; else 120 s. The
+/// bounded run in `cargo test` runs every target at once on a 2-core CI machine beside other
+/// test binaries, where wall time says little about a case's cost, so there the watchdog only
+/// turns a real hang into a failure instead of a stuck CI job.
+pub fn hang_limit() -> Duration {
+    if let Ok(v) = std::env::var("SHOPFLOOR_FUZZ_HANG_S") {
+        let s: u64 = v
+            .trim()
+            .parse()
+            .unwrap_or_else(|_| panic!("SHOPFLOOR_FUZZ_HANG_S={v} is not a number"));
+        return Duration::from_secs(s);
+    }
+    if std::env::var("SHOPFLOOR_FUZZ_CASES").is_ok() {
+        Duration::from_secs(5)
+    } else {
+        Duration::from_secs(120)
+    }
+}
 
 /// Cases for a target whose bounded count is `default`.
 pub fn cases(default: u32) -> u32 {
@@ -58,7 +76,7 @@ fn panic_message(p: Box<dyn std::any::Any + Send>) -> String {
     }
 }
 
-/// Runs `check(input)` on its own thread: its result, a panic as an error, or (past [`HANG`])
+/// Runs `check(input)` on its own thread: its result, a panic as an error, or (past [`hang_limit`])
 /// the input printed and the process ended with exit code 3.
 pub fn guarded<I, F>(target: &str, input: I, check: F) -> Result<(), String>
 where
@@ -75,7 +93,7 @@ where
             let _ = tx.send(r.map_err(panic_message));
         })
         .expect("spawning a fuzz case thread");
-    match rx.recv_timeout(HANG) {
+    match rx.recv_timeout(hang_limit()) {
         Ok(Ok(r)) => {
             let _ = worker.join();
             r
@@ -88,7 +106,7 @@ where
         Err(RecvTimeoutError::Timeout) => {
             eprintln!(
                 "HANG in fuzz target {target}: a case ran over {} s; input:\n{kept:#?}",
-                HANG.as_secs()
+                hang_limit().as_secs()
             );
             std::process::exit(3);
         }

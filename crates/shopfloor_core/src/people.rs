@@ -101,7 +101,10 @@ impl Plugin for PeoplePlugin {
             sim.fail(p);
         }
         let map = sim.world().resource::<FloorMap>().clone();
-        sim.insert_resource(PeopleGrid(Arc::new(ClearanceGrid::new(&map, 0.1))));
+        sim.insert_resource(PeopleGrid(Arc::new(ClearanceGrid::new(
+            &map,
+            crate::planning::grid_resolution(map.size),
+        ))));
         for index in 0..cfg.count as usize {
             sim.world_mut().spawn((
                 Person {

@@ -92,6 +92,19 @@ pub struct ClearanceGrid {
     clearance: Vec<f32>,
 }
 
+/// The cell size of floor-wide planning grids (people's routes, the gate follower), metres.
+pub const PLANNER_RESOLUTION: f64 = 0.1;
+
+/// The most cells a floor-wide planning grid has. Floors over 100 x 100 m get cells coarser
+/// than [`PLANNER_RESOLUTION`], so building the grid stays bounded (a 10 km floor would
+/// otherwise need 10^10 cells and never finish building).
+pub const MAX_GRID_CELLS: f64 = 1_000_000.0;
+
+/// The cell size for a floor-wide planning grid of a floor of `size` metres.
+pub fn grid_resolution(size: Vec2) -> f64 {
+    PLANNER_RESOLUTION.max((size.x * size.y / MAX_GRID_CELLS).sqrt())
+}
+
 impl ClearanceGrid {
     /// Computes the grid for a floor map.
     pub fn new(map: &FloorMap, resolution: f64) -> Self {

@@ -94,7 +94,7 @@ pub struct GateGrids {
 impl GateGrids {
     /// Computes the grids (about 10 ms for the factory; share them with `Arc`).
     pub fn new(map: &FloorMap, scenario: &Scenario) -> Self {
-        let base = ClearanceGrid::new(map, 0.1);
+        let base = ClearanceGrid::new(map, crate::planning::grid_resolution(map.size));
         let margin = scenario.mission.miss_margin + 0.3;
         let lines: Vec<(Vec2, Vec2, Vec2, Vec2)> = map
             .gates

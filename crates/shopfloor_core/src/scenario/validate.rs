@@ -342,7 +342,9 @@ fn placement(c: &mut Checker, s: &Scenario) {
     gate_posts(c, s, &map);
     sweep::gates_apart(c, &map);
     sweep::work_spots_free(c, s, &map);
-    if robot_start(c, s, &map) {
+    // Routes are judged only on a world that is otherwise sound: a post 1e300 m away would
+    // otherwise be walked along in grid steps for ever (found by fuzzing).
+    if robot_start(c, s, &map) && c.issues.is_empty() {
         route::gate_routes(c, s, &map);
     }
     let mut regions_ok = true;
