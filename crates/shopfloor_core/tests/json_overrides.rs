@@ -148,6 +148,22 @@ fn optional_sections_left_out_of_the_ron_can_be_overridden() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("`sensors.lidar` is None"), "{e}");
+    let with = apply(
+        &s,
+        &json!({"sensors.lidar": {}, "safety.separation": {"warning_m": 2.0}}),
+        "f",
+    )
+    .unwrap();
+    let separation = with
+        .safety
+        .separation
+        .as_ref()
+        .expect("set by the override");
+    assert_eq!(separation.warning_m, 2.0);
+    assert_eq!(
+        separation.protective_m, 0.3,
+        "the other fields keep their defaults"
+    );
     let e = apply(&s, &json!({"map": {"yaml": "relative/hall.yaml"}}), "f")
         .unwrap_err()
         .to_string();

@@ -185,7 +185,7 @@ impl Plugin for SafetyPlugin {
     }
 }
 
-fn reset_safety(
+pub(crate) fn reset_safety(
     mut rt: ResMut<SafetyRuntime>,
     mut metrics: ResMut<EpisodeMetrics>,
     mut q: Query<&mut SafetyState, With<Robot>>,

@@ -7,6 +7,10 @@
 //!   brakes (zero command) above `safety.threshold` and releases below
 //!   `safety.release_threshold` (hysteresis), and records interventions, false brakes and
 //!   braking time into the episode metrics;
+//! - [`separation`]: [`SeparationPlugin`], speed-and-separation monitoring from the lidar
+//!   (`safety.separation`): a warning field that slows the robot and a protective field that
+//!   stops its translation, both growing with speed, reacting to what the static map does not
+//!   explain (or to anything);
 //! - [`detector`]: the [`Detector`] trait, the ground-truth [`OracleDetector`] and the learned
 //!   [`CnnDetector`] (a checkpoint, loaded once per process and shared);
 //! - [`input`]: a camera frame as the detector reads it (`4 x H x W`: RGB and depth / range);
@@ -38,6 +42,7 @@ pub mod detector;
 mod error;
 pub mod input;
 pub mod model;
+pub mod separation;
 pub mod train;
 mod train_config;
 pub mod train_state;
@@ -45,3 +50,4 @@ pub mod train_state;
 pub use arbiter::{Arbiter, BRAKE_RULE, SafetyPlugin, SafetyState};
 pub use detector::{CnnDetector, Detector, OracleDetector};
 pub use error::SafetyError;
+pub use separation::{SeparationPlugin, SeparationState};

@@ -29,6 +29,87 @@ pub struct SafetyConfig {
     /// pin a detector serialise and hash exactly as before.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub detector_digest: Option<String>,
+    /// Speed-and-separation monitoring from the lidar (`None`, the default, for none; skipped
+    /// when `None`, so scenarios without it serialise and hash as before it existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub separation: Option<SeparationConfig>,
+}
+
+/// Speed-and-separation monitoring, as safety laser scanners on industrial AMRs do it
+/// (ISO 3691-4): two fields ahead of the robot in its direction of travel, as wide as its
+/// footprint plus `width_margin`, that grow with its speed. Something in the warning field
+/// scales the command down; something in the protective field stops translation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SeparationConfig {
+    /// Length of the protective field at standstill, metres beyond the footprint (default 0.3).
+    #[serde(default = "default_protective")]
+    pub protective_m: f64,
+    /// Length of the warning field beyond the protective one, metres (default 1.0).
+    #[serde(default = "default_warning")]
+    pub warning_m: f64,
+    /// Both fields grow by the robot's speed times this, seconds (default 0.5): the distance
+    /// it covers before a stop takes effect.
+    #[serde(default = "default_stopping_time")]
+    pub stopping_time_s: f64,
+    /// Each side of the fields lies this far outside the footprint, metres (default 0.1).
+    #[serde(default = "default_width_margin")]
+    pub width_margin_m: f64,
+    /// Speed scale at the protective field's edge, rising linearly to 1 at the warning field's
+    /// far edge (default 0.2).
+    #[serde(default = "default_min_speed_scale")]
+    pub min_speed_scale: f64,
+    /// What the fields react to (default `Unmapped`).
+    #[serde(default)]
+    pub react_to: SeparationTarget,
+    /// With `react_to: Unmapped`, a lidar hit within this distance of a solid of the static map
+    /// is the map, metres (default 0.1).
+    #[serde(default = "default_map_tolerance")]
+    pub map_tolerance_m: f64,
+}
+
+/// What the separation fields react to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum SeparationTarget {
+    /// Lidar hits the static map does not explain (people, in the bundled worlds): walls,
+    /// obstacles and gate posts are left to the policy, so the robot still threads gates.
+    #[default]
+    Unmapped,
+    /// Every lidar hit, as a safety laser scanner without field muting.
+    Anything,
+}
+
+fn default_protective() -> f64 {
+    0.3
+}
+fn default_warning() -> f64 {
+    1.0
+}
+fn default_stopping_time() -> f64 {
+    0.5
+}
+fn default_width_margin() -> f64 {
+    0.1
+}
+fn default_min_speed_scale() -> f64 {
+    0.2
+}
+fn default_map_tolerance() -> f64 {
+    0.1
+}
+
+impl Default for SeparationConfig {
+    fn default() -> Self {
+        Self {
+            protective_m: default_protective(),
+            warning_m: default_warning(),
+            stopping_time_s: default_stopping_time(),
+            width_margin_m: default_width_margin(),
+            min_speed_scale: default_min_speed_scale(),
+            react_to: SeparationTarget::default(),
+            map_tolerance_m: default_map_tolerance(),
+        }
+    }
 }
 
 /// Which detector drives the arbiter.
@@ -58,6 +139,7 @@ impl Default for SafetyConfig {
             release_threshold: None,
             near_distance: default_near(),
             detector_digest: None,
+            separation: None,
         }
     }
 }

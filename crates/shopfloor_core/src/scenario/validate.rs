@@ -741,4 +741,44 @@ fn validate_safety(c: &mut Checker, s: &Scenario) {
         );
     }
     c.positive("safety.near_distance", sf.near_distance, 1e4);
+    if let Some(sep) = &sf.separation {
+        c.range(
+            "safety.separation.protective_m",
+            sep.protective_m,
+            0.0,
+            100.0,
+        );
+        c.range("safety.separation.warning_m", sep.warning_m, 0.0, 100.0);
+        c.range(
+            "safety.separation.stopping_time_s",
+            sep.stopping_time_s,
+            0.0,
+            60.0,
+        );
+        c.range(
+            "safety.separation.width_margin_m",
+            sep.width_margin_m,
+            0.0,
+            10.0,
+        );
+        c.range(
+            "safety.separation.min_speed_scale",
+            sep.min_speed_scale,
+            0.0,
+            1.0,
+        );
+        c.range(
+            "safety.separation.map_tolerance_m",
+            sep.map_tolerance_m,
+            0.0,
+            10.0,
+        );
+        if s.sensors.lidar.is_none() {
+            c.push(
+                "safety.separation",
+                "the separation fields read the lidar, but sensors.lidar is None; add \
+                 `lidar: Some(())` to the sensors section",
+            );
+        }
+    }
 }

@@ -143,8 +143,9 @@ pub fn check_exists(root: &Value, segs: &[Seg]) -> Result<(), String> {
 
 /// The JSON tree overrides are checked against and patched into: the scenario with every
 /// default written out, including what its canonical RON leaves out while it holds the
-/// default (the `metrics` section; `map` and `sensors.lidar` while they are `None`), so those
-/// can be overridden by path too (`"metrics.nav": false`, `"sensors.lidar": {"beams": 90}`).
+/// default (the `metrics` section; `map`, `sensors.lidar` and `safety.separation` while they
+/// are `None`), so those can be overridden by path too (`"metrics.nav": false`,
+/// `"sensors.lidar": {"beams": 90}`, `"safety.separation": Some(())`).
 pub fn override_base(scenario: &Scenario) -> Value {
     let mut root = serde_json::to_value(scenario).expect("scenarios always serialise to JSON");
     if let Value::Object(map) = &mut root {
@@ -155,6 +156,9 @@ pub fn override_base(scenario: &Scenario) -> Value {
         map.entry("map").or_insert(Value::Null);
         if let Some(Value::Object(sensors)) = map.get_mut("sensors") {
             sensors.entry("lidar").or_insert(Value::Null);
+        }
+        if let Some(Value::Object(safety)) = map.get_mut("safety") {
+            safety.entry("separation").or_insert(Value::Null);
         }
     }
     root
