@@ -91,6 +91,9 @@ pub struct SafetyRequest {
     pub v: f64,
     /// Angular velocity, rad/s.
     pub w: f64,
+    /// An escape from a collision that standing still would not avoid (a person walking into
+    /// the robot): it outranks stops and slow-downs, see [`SafetyRequests::most_restrictive`].
+    pub evasive: bool,
 }
 
 /// The safety rules' requests of this tick, on the robot. Rules push in
@@ -106,16 +109,31 @@ impl SafetyRequests {
             rule: rule.into(),
             v,
             w,
+            evasive: false,
+        });
+    }
+
+    /// Adds a rule's evasive manoeuvre: a command that escapes a collision which stopping
+    /// would not avoid.
+    pub fn push_evasive(&mut self, rule: impl Into<String>, v: f64, w: f64) {
+        self.0.push(SafetyRequest {
+            rule: rule.into(),
+            v,
+            w,
+            evasive: true,
         });
     }
 
     /// The most restrictive request: the slowest, by `|v|`, then `|w|` (a stop wins over
-    /// everything), then by `v`, `w` and the rule's name, so the choice never depends on the
-    /// order the rules ran in. `None` without requests.
+    /// every other command), then by `v`, `w` and the rule's name, so the choice never depends
+    /// on the order the rules ran in. An evasive request outranks the others: a rule that
+    /// finds a person about to walk into the robot claims that a stop is not the safe command
+    /// (the slowest evasive one wins among several). `None` without requests.
     pub fn most_restrictive(&self) -> Option<&SafetyRequest> {
         self.0.iter().min_by(|a, b| {
-            a.v.abs()
-                .total_cmp(&b.v.abs())
+            b.evasive
+                .cmp(&a.evasive)
+                .then(a.v.abs().total_cmp(&b.v.abs()))
                 .then(a.w.abs().total_cmp(&b.w.abs()))
                 .then(a.v.total_cmp(&b.v))
                 .then(a.w.total_cmp(&b.w))
@@ -330,5 +348,9 @@ mod tests {
         assert_eq!(f, backward.most_restrictive().unwrap());
         assert_eq!((f.rule.as_str(), f.v, f.w), ("d", 0.0, -0.1));
         assert!(SafetyRequests::default().most_restrictive().is_none());
+        forward.push_evasive("escape", -0.3, 0.0);
+        forward.push_evasive("faster escape", -0.5, 0.0);
+        let e = forward.most_restrictive().unwrap();
+        assert_eq!((e.rule.as_str(), e.evasive), ("escape", true));
     }
 }

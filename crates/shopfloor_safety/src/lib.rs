@@ -11,6 +11,8 @@
 //!   (`safety.separation`): a warning field that slows the robot and a protective field that
 //!   stops its translation, both growing with speed, reacting to what the static map does not
 //!   explain (or to anything);
+//! - [`evasion`]: [`EvasionPlugin`], the evasive rule (`safety.evasion`): moves out of the way
+//!   of a person walking into the robot, tracked from the lidar by [`tracking`];
 //! - [`detector`]: the [`Detector`] trait, the ground-truth [`OracleDetector`] and the learned
 //!   [`CnnDetector`] (a checkpoint, loaded once per process and shared);
 //! - [`input`]: a camera frame as the detector reads it (`4 x H x W`: RGB and depth / range);
@@ -40,9 +42,11 @@ pub mod checkpoint;
 pub mod dataset;
 pub mod detector;
 mod error;
+pub mod evasion;
 pub mod input;
 pub mod model;
 pub mod separation;
+pub mod tracking;
 pub mod train;
 mod train_config;
 pub mod train_state;
@@ -50,4 +54,5 @@ pub mod train_state;
 pub use arbiter::{Arbiter, BRAKE_RULE, SafetyPlugin, SafetyState};
 pub use detector::{CnnDetector, Detector, OracleDetector};
 pub use error::SafetyError;
+pub use evasion::{EvasionPlugin, EvasionState};
 pub use separation::{SeparationPlugin, SeparationState};

@@ -170,7 +170,7 @@ impl Plugin for SeparationPlugin {
     }
 }
 
-fn reset_separation(
+pub(crate) fn reset_separation(
     mut metrics: ResMut<EpisodeMetrics>,
     mut q: Query<&mut SeparationState, With<Robot>>,
 ) {

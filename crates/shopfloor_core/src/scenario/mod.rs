@@ -25,7 +25,7 @@ pub use map::MapConfig;
 pub use metrics::MetricsConfig;
 pub use observation::{GATE_FRAME_SCALE, ObservationSpec, PoseSource, VectorField, default_vector};
 pub use people::{PeopleConfig, Region};
-pub use safety::{SafetyConfig, SafetyMode, SeparationConfig, SeparationTarget};
+pub use safety::{EvasionConfig, SafetyConfig, SafetyMode, SeparationConfig, SeparationTarget};
 pub use schema::*;
 pub use sensors::{
     CameraConfig, EncoderConfig, EstimatorConfig, GpsConfig, GpsDropout, ImuConfig, LIDAR_FIELD,

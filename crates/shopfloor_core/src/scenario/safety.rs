@@ -33,6 +33,69 @@ pub struct SafetyConfig {
     /// when `None`, so scenarios without it serialise and hash as before it existed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub separation: Option<SeparationConfig>,
+    /// Evasion of people walking into the robot, from lidar tracks (`None`, the default, for
+    /// none; skipped when `None`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub evasion: Option<EvasionConfig>,
+}
+
+/// The evasive rule: people are tracked from the lidar's hits that the static map does not
+/// explain; when a tracked person walking at `min_person_speed` or more will pass within
+/// `margin_m` of the robot's footprint in the next `horizon_s` if the robot stands still, the
+/// rule searches a small set of commands (forward, back, turning) for the one that keeps the
+/// most distance from every track over the horizon without coming within `map_margin_m` of the
+/// static map, and requests it as an evasive manoeuvre, which outranks stops.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EvasionConfig {
+    /// Look-ahead, seconds (default 2).
+    #[serde(default = "default_horizon")]
+    pub horizon_s: f64,
+    /// A pass nearer than this to the footprint is a threat, metres (default 0.2).
+    #[serde(default = "default_evasion_margin")]
+    pub margin_m: f64,
+    /// Slower tracks are no threat, m/s (default 0.2).
+    #[serde(default = "default_min_person_speed")]
+    pub min_person_speed: f64,
+    /// Radius assumed for a tracked person, metres (default 0.25).
+    #[serde(default = "default_person_radius")]
+    pub person_radius_m: f64,
+    /// Escapes keep at least this much clearance from the static map, metres (default 0.05).
+    #[serde(default = "default_map_margin")]
+    pub map_margin_m: f64,
+    /// A lidar hit within this distance of a solid of the static map is the map, metres
+    /// (default 0.1).
+    #[serde(default = "default_map_tolerance")]
+    pub map_tolerance_m: f64,
+}
+
+fn default_horizon() -> f64 {
+    2.0
+}
+fn default_evasion_margin() -> f64 {
+    0.2
+}
+fn default_min_person_speed() -> f64 {
+    0.2
+}
+fn default_person_radius() -> f64 {
+    0.25
+}
+fn default_map_margin() -> f64 {
+    0.05
+}
+
+impl Default for EvasionConfig {
+    fn default() -> Self {
+        Self {
+            horizon_s: default_horizon(),
+            margin_m: default_evasion_margin(),
+            min_person_speed: default_min_person_speed(),
+            person_radius_m: default_person_radius(),
+            map_margin_m: default_map_margin(),
+            map_tolerance_m: default_map_tolerance(),
+        }
+    }
 }
 
 /// Speed-and-separation monitoring, as safety laser scanners on industrial AMRs do it
@@ -140,6 +203,7 @@ impl Default for SafetyConfig {
             near_distance: default_near(),
             detector_digest: None,
             separation: None,
+            evasion: None,
         }
     }
 }

@@ -781,4 +781,29 @@ fn validate_safety(c: &mut Checker, s: &Scenario) {
             );
         }
     }
+    if let Some(ev) = &sf.evasion {
+        c.positive("safety.evasion.horizon_s", ev.horizon_s, 60.0);
+        c.range("safety.evasion.margin_m", ev.margin_m, 0.0, 10.0);
+        c.range(
+            "safety.evasion.min_person_speed",
+            ev.min_person_speed,
+            0.0,
+            100.0,
+        );
+        c.positive("safety.evasion.person_radius_m", ev.person_radius_m, 10.0);
+        c.range("safety.evasion.map_margin_m", ev.map_margin_m, 0.0, 10.0);
+        c.range(
+            "safety.evasion.map_tolerance_m",
+            ev.map_tolerance_m,
+            0.0,
+            10.0,
+        );
+        if s.sensors.lidar.is_none() {
+            c.push(
+                "safety.evasion",
+                "the evasive rule tracks people with the lidar, but sensors.lidar is None; add \
+                 `lidar: Some(())` to the sensors section",
+            );
+        }
+    }
 }

@@ -143,8 +143,8 @@ pub fn check_exists(root: &Value, segs: &[Seg]) -> Result<(), String> {
 
 /// The JSON tree overrides are checked against and patched into: the scenario with every
 /// default written out, including what its canonical RON leaves out while it holds the
-/// default (the `metrics` section; `map`, `sensors.lidar` and `safety.separation` while they
-/// are `None`), so those can be overridden by path too (`"metrics.nav": false`,
+/// default (the `metrics` section; `map`, `sensors.lidar`, `safety.separation` and
+/// `safety.evasion` while they are `None`), so those can be overridden by path too (`"metrics.nav": false`,
 /// `"sensors.lidar": {"beams": 90}`, `"safety.separation": Some(())`).
 pub fn override_base(scenario: &Scenario) -> Value {
     let mut root = serde_json::to_value(scenario).expect("scenarios always serialise to JSON");
@@ -159,6 +159,7 @@ pub fn override_base(scenario: &Scenario) -> Value {
         }
         if let Some(Value::Object(safety)) = map.get_mut("safety") {
             safety.entry("separation").or_insert(Value::Null);
+            safety.entry("evasion").or_insert(Value::Null);
         }
     }
     root

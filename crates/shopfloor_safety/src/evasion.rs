@@ -1,0 +1,388 @@
+//! The evasive rule (`safety.evasion`): a person walking into the robot is not avoided by a
+//! stop, so this rule moves out of the way.
+//!
+//! Every tick it tracks the people the lidar sees ([`crate::tracking`]: hits the static map does
+//! not explain, no ground truth). A track is a **threat** when it has been seen twice, walks at
+//! `min_person_speed` or more, is closing in, and, with the robot standing still, will pass
+//! within `margin_m` of the footprint in the next `horizon_s`. Then the rule rolls out each
+//! command of a small set ([`ESCAPES`], scaled to the robot's top speed, and the proposed one):
+//! the robot holds it for the horizon and then stands, every track walks on in a straight line
+//! for twice the horizon (so backing away in a person's path, which only delays the collision,
+//! scores as badly as it ends). It discards commands that come within `map_margin_m` of the
+//! static map and requests the one that keeps the largest distance from every track, when it
+//! beats the proposed command, as an **evasive** request (named `evasion`): the core lets it
+//! outrank stops and slow-downs, since standing still is what gets the robot hit. The escape of
+//! the last tick is kept while it scores within [`COMMITMENT`] of the best, so the robot does
+//! not dither between two escapes.
+//!
+//! **Metrics** (per episode, when `safety.evasion` is set): `evasion.manoeuvres` (onsets),
+//! `evasion.time_s` (control periods evading), `evasion.threats` (ticks with a threat).
+
+use bevy_ecs::prelude::*;
+use shopfloor_core::components::{
+    EpisodeMetrics, Pose2, ProposedCommand, Robot, SafetyRequests, SimClock,
+};
+use shopfloor_core::floor_map::FloorMap;
+use shopfloor_core::geometry::Vec2;
+use shopfloor_core::scenario::EvasionConfig;
+use shopfloor_core::schedule::{Plugin, ResetSystems, SafetySystems, SimBuilder};
+use shopfloor_sensors::LidarScan;
+use shopfloor_sensors::lidar::LidarSensor;
+
+use crate::tracking::{PerceivedPeople, Track, estimates};
+
+/// Metric names.
+pub mod metrics {
+    /// Onsets of an evasive manoeuvre.
+    pub const MANOEUVRES: &str = "evasion.manoeuvres";
+    /// Seconds evading.
+    pub const TIME: &str = "evasion.time_s";
+    /// Ticks with a threat.
+    pub const THREATS: &str = "evasion.threats";
+}
+
+/// The name of the rule's requests in [`SafetyRequests`].
+pub const EVASION_RULE: &str = "evasion";
+
+/// Candidate escapes `(v as a fraction of the top speed, w in rad/s)`: back, forward, and both
+/// on tight and wide arcs either way, turning in place, standing.
+pub const ESCAPES: [(f64, f64); 15] = [
+    (-0.4, 0.0),
+    (0.4, 0.0),
+    (-0.4, 0.8),
+    (-0.4, -0.8),
+    (0.4, 0.8),
+    (0.4, -0.8),
+    (-0.25, 1.0),
+    (-0.25, -1.0),
+    (0.25, 1.0),
+    (0.25, -1.0),
+    (-0.15, 0.0),
+    (0.15, 0.0),
+    (0.0, 1.0),
+    (0.0, -1.0),
+    (0.0, 0.0),
+];
+
+/// The last tick's escape is kept while it scores within this of the best, metres.
+pub const COMMITMENT: f64 = 0.05;
+
+/// Step of the roll-outs, seconds.
+const ROLLOUT_DT: f64 = 0.1;
+
+/// The rule's state on the robot, for recorders and tests.
+#[derive(Component, Debug, Clone, Copy, PartialEq, Default)]
+pub struct EvasionState {
+    /// A track threatens the robot this tick.
+    pub threat: bool,
+    /// The rule requested an escape this tick.
+    pub evading: bool,
+    /// The escape requested this tick, `(v, w)`.
+    pub escape: Option<(f64, f64)>,
+}
+
+/// Whether `track` will pass within `reach` of a robot standing at `robot` within `horizon`
+/// seconds, closing in (and has been seen twice, walking at `min_speed` or more).
+pub fn is_threat(track: &Track, robot: Vec2, reach: f64, horizon: f64, min_speed: f64) -> bool {
+    let speed = track.velocity.norm();
+    if track.seen < 2 || speed < min_speed {
+        return false;
+    }
+    let p = track.position - robot;
+    let closing = p.dot(&track.velocity);
+    if closing >= 0.0 {
+        return false;
+    }
+    let t = (-closing / (speed * speed)).min(horizon);
+    (p + track.velocity * t).norm() < reach
+}
+
+/// The smallest distance between the robot's footprint and any track (of radius
+/// `person_radius_m`, walking straight on) over twice the horizon, the robot driving `(v, w)`
+/// from `pose` for the horizon and then standing; `None` when its arc comes within
+/// `map_margin_m` of the static map.
+pub fn rollout(
+    pose: Pose2,
+    (v, w): (f64, f64),
+    tracks: &[Track],
+    map: &FloorMap,
+    cfg: &EvasionConfig,
+    robot_radius: f64,
+) -> Option<f64> {
+    let hold = (cfg.horizon_s / ROLLOUT_DT).ceil() as usize;
+    let (mut x, mut y, mut th) = (pose.x, pose.y, pose.theta);
+    let mut nearest = f64::INFINITY;
+    for k in 0..=2 * hold {
+        let t = k as f64 * ROLLOUT_DT;
+        let here = Vec2::new(x, y);
+        if k > 0 && k <= hold && map.clearance(here) < robot_radius + cfg.map_margin_m {
+            return None;
+        }
+        for tr in tracks {
+            let q = tr.position + tr.velocity * t;
+            nearest = nearest.min((q - here).norm() - robot_radius - cfg.person_radius_m);
+        }
+        if k < hold {
+            th += w * ROLLOUT_DT * 0.5;
+            x += v * ROLLOUT_DT * th.cos();
+            y += v * ROLLOUT_DT * th.sin();
+            th += w * ROLLOUT_DT * 0.5;
+        }
+    }
+    Some(nearest)
+}
+
+/// Where the robot is and what it may do, for [`choose_escape`].
+#[derive(Debug, Clone, Copy)]
+pub struct EscapeContext<'a> {
+    /// The robot's pose.
+    pub pose: Pose2,
+    /// The policy's command.
+    pub proposed: (f64, f64),
+    /// Last tick's escape, kept while nearly as good as the best.
+    pub previous: Option<(f64, f64)>,
+    /// The static map.
+    pub map: &'a FloorMap,
+    /// The rule's settings.
+    pub cfg: &'a EvasionConfig,
+    /// The robot's footprint radius, metres.
+    pub robot_radius: f64,
+    /// The robot's top speed, m/s.
+    pub top_speed: f64,
+}
+
+/// The escape to request, if any: the candidate (of [`ESCAPES`] at the top speed) that keeps
+/// the most distance from the tracks without touching the map (last tick's escape while it
+/// scores within [`COMMITMENT`] of it), when it keeps more than the proposed command does.
+pub fn choose_escape(ctx: &EscapeContext, tracks: &[Track]) -> Option<(f64, f64)> {
+    let score = |cmd| rollout(ctx.pose, cmd, tracks, ctx.map, ctx.cfg, ctx.robot_radius);
+    let keep = score(ctx.proposed).unwrap_or(f64::NEG_INFINITY);
+    let mut best: Option<((f64, f64), f64)> = None;
+    for (fv, fw) in ESCAPES {
+        let cmd = (fv * ctx.top_speed, fw);
+        if let Some(d) = score(cmd)
+            && best.is_none_or(|(_, b)| d > b)
+        {
+            best = Some((cmd, d));
+        }
+    }
+    let (mut cmd, mut d) = best?;
+    if let Some(prev) = ctx.previous
+        && let Some(p) = score(prev)
+        && p >= d - COMMITMENT
+    {
+        (cmd, d) = (prev, p);
+    }
+    (d > keep + 1e-9).then_some(cmd)
+}
+
+/// The rule's settings in a world.
+#[derive(Resource, Debug, Clone)]
+struct EvasionRuntime {
+    cfg: EvasionConfig,
+    robot_radius: f64,
+    top_speed: f64,
+}
+
+/// Adds the evasive rule when the scenario's `safety.evasion` is set (nothing otherwise). Needs
+/// the lidar: add it after `shopfloor_sensors::SensorsPlugin`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct EvasionPlugin;
+
+impl Plugin for EvasionPlugin {
+    fn build(&self, sim: &mut SimBuilder) {
+        let s = sim.scenario_arc();
+        let Some(cfg) = s.safety.evasion.clone() else {
+            return;
+        };
+        let world = sim.world_mut();
+        let robot = world
+            .query_filtered::<Entity, (With<Robot>, With<LidarScan>)>()
+            .iter(world)
+            .next();
+        let Some(robot) = robot else {
+            sim.fail(
+                "safety.evasion: the robot has no lidar; set sensors.lidar and add \
+                 shopfloor_sensors::SensorsPlugin before EvasionPlugin",
+            );
+            return;
+        };
+        world
+            .entity_mut(robot)
+            .insert((EvasionState::default(), PerceivedPeople::default()));
+        sim.insert_resource(EvasionRuntime {
+            cfg,
+            robot_radius: s.robot.footprint_radius,
+            top_speed: s.robot.max_speed,
+        })
+        // Every reset of this crate writes the episode's metrics; ordered, so the schedule has
+        // no ambiguity.
+        .add_reset_systems(
+            ResetSystems::Init,
+            reset_evasion
+                .after(crate::arbiter::reset_safety)
+                .after(crate::separation::reset_separation),
+        )
+        .add_safety_systems(SafetySystems::Detect, track_people)
+        .add_safety_systems(SafetySystems::Decide, evade);
+    }
+
+    fn name(&self) -> &str {
+        "evasion"
+    }
+}
+
+fn reset_evasion(
+    mut metrics: ResMut<EpisodeMetrics>,
+    mut q: Query<(&mut EvasionState, &mut PerceivedPeople), With<Robot>>,
+) {
+    for name in [metrics::MANOEUVRES, metrics::TIME, metrics::THREATS] {
+        metrics.set(name, 0.0);
+    }
+    for (mut s, mut people) in &mut q {
+        *s = EvasionState::default();
+        people.clear();
+    }
+}
+
+/// `SafetySystems::Detect`: the tracks, from each fresh scan.
+fn track_people(
+    rt: Res<EvasionRuntime>,
+    map: Res<FloorMap>,
+    mut q: Query<(&Pose2, &LidarSensor, &LidarScan, &mut PerceivedPeople), With<Robot>>,
+) {
+    for (pose, sensor, scan, mut people) in &mut q {
+        if !scan.fresh {
+            continue;
+        }
+        let found = estimates(
+            sensor.0.lidar(),
+            scan,
+            *pose,
+            &map,
+            rt.cfg.map_tolerance_m,
+            rt.cfg.person_radius_m,
+        );
+        people.update(&found, scan.time);
+    }
+}
+
+/// `SafetySystems::Decide`: the escape's request and the metrics.
+fn evade(
+    rt: Res<EvasionRuntime>,
+    map: Res<FloorMap>,
+    clock: Res<SimClock>,
+    mut metrics: ResMut<EpisodeMetrics>,
+    mut q: Query<
+        (
+            &Pose2,
+            &ProposedCommand,
+            &PerceivedPeople,
+            &mut SafetyRequests,
+            &mut EvasionState,
+        ),
+        With<Robot>,
+    >,
+) {
+    for (pose, proposed, people, mut requests, mut state) in &mut q {
+        let reach = rt.robot_radius + rt.cfg.person_radius_m + rt.cfg.margin_m;
+        let threat = people.tracks.iter().any(|t| {
+            is_threat(
+                t,
+                pose.position(),
+                reach,
+                rt.cfg.horizon_s,
+                rt.cfg.min_person_speed,
+            )
+        });
+        let escape = if threat {
+            let ctx = EscapeContext {
+                pose: *pose,
+                proposed: (proposed.v, proposed.w),
+                previous: state.escape,
+                map: &map,
+                cfg: &rt.cfg,
+                robot_radius: rt.robot_radius,
+                top_speed: rt.top_speed,
+            };
+            choose_escape(&ctx, &people.tracks)
+        } else {
+            None
+        };
+        if threat {
+            metrics.add(metrics::THREATS, 1.0);
+        }
+        if let Some((v, w)) = escape {
+            requests.push_evasive(EVASION_RULE, v, w);
+            metrics.add(metrics::TIME, clock.control_period);
+            if !state.evading {
+                metrics.add(metrics::MANOEUVRES, 1.0);
+            }
+        }
+        *state = EvasionState {
+            threat,
+            evading: escape.is_some(),
+            escape,
+        };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn track(p: (f64, f64), v: (f64, f64)) -> Track {
+        Track {
+            position: Vec2::new(p.0, p.1),
+            velocity: Vec2::new(v.0, v.1),
+            seen: 2,
+        }
+    }
+
+    #[test]
+    fn a_person_walking_at_the_robot_is_a_threat_one_walking_past_or_away_is_not() {
+        let robot = Vec2::new(0.0, 0.0);
+        let reach = 0.26 + 0.25 + 0.2;
+        assert!(is_threat(
+            &track((2.0, 0.0), (-1.0, 0.0)),
+            robot,
+            reach,
+            2.0,
+            0.2
+        ));
+        // Passes 1.5 m to the side.
+        assert!(!is_threat(
+            &track((2.0, 1.5), (-1.0, 0.0)),
+            robot,
+            reach,
+            2.0,
+            0.2
+        ));
+        // Walks away, or too slowly, or arrives after the horizon.
+        assert!(!is_threat(
+            &track((2.0, 0.0), (1.0, 0.0)),
+            robot,
+            reach,
+            2.0,
+            0.2
+        ));
+        assert!(!is_threat(
+            &track((2.0, 0.0), (-0.1, 0.0)),
+            robot,
+            reach,
+            2.0,
+            0.2
+        ));
+        assert!(!is_threat(
+            &track((5.0, 0.0), (-1.0, 0.0)),
+            robot,
+            reach,
+            2.0,
+            0.2
+        ));
+        // Seen once: no velocity yet.
+        let mut once = track((2.0, 0.0), (-1.0, 0.0));
+        once.seen = 1;
+        assert!(!is_threat(&once, robot, reach, 2.0, 0.2));
+    }
+}
