@@ -223,8 +223,7 @@ fn separation_without_a_lidar_is_rejected_naming_the_field() {
         safety: (separation: Some(())),
     )"#;
     let err = Scenario::from_ron_str(text, "no_lidar")
-        .err()
-        .expect("must be rejected")
+        .expect_err("must be rejected")
         .to_string();
     assert!(
         err.contains("safety.separation") && err.contains("sensors.lidar"),
@@ -232,8 +231,7 @@ fn separation_without_a_lidar_is_rejected_naming_the_field() {
     );
     let text = text.replace("Some(())", "Some((min_speed_scale: 1.5))");
     let err = Scenario::from_ron_str(&text, "no_lidar")
-        .err()
-        .expect("must be rejected")
+        .expect_err("must be rejected")
         .to_string();
     assert!(err.contains("safety.separation.min_speed_scale"), "{err}");
 }
