@@ -24,8 +24,10 @@ pub use shopfloor_core as core;
 pub use shopfloor_core::{Env, Plugin, PluginSet, SimBuilder, SimSystems};
 pub use shopfloor_report as report;
 
-/// Sensors (GPS, IMU, encoders, camera, EKF, observation assembly), the safety arbiter and
-/// the social-force and ORCA pedestrians, on top of the core (physics, mission, people).
+/// Sensors (GPS, IMU, encoders, camera, lidar, EKF, observation assembly), the safety rules
+/// (the detector's brake, speed-and-separation monitoring, the evasive rule; each on only when
+/// the scenario's `safety` section asks for it) and the social-force and ORCA pedestrians, on
+/// top of the core (physics, mission, people).
 pub fn standard_plugins() -> PluginSet {
     PluginSet::new()
         .with(shopfloor_sensors::SensorsPlugin)
