@@ -1,7 +1,7 @@
 //! # shopfloor_cli
 //!
 //! The `shopfloor` command line: `run`, `snapshot`, `train`, `experiment`, `eval`, `replay`,
-//! `merge`, `detector`. Exit code 0 on success, 1 when a run fails, 2 for bad input (a broken
+//! `merge`, `detector`, `scenario`. Exit code 0 on success, 1 when a run fails, 2 for bad input (a broken
 //! scenario, experiment or checkpoint, or a bad argument), always with a message that says
 //! where the problem is.
 //!

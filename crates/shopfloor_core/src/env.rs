@@ -151,6 +151,15 @@ pub struct Env {
     action_space: Space,
     info: Info,
     reset_failure: Option<String>,
+    /// For an environment of a scenario distribution: the distribution, the plugins that build
+    /// each drawn world, and the `(seed, episode)` whose world is built now.
+    redraw: Option<Redraw>,
+}
+
+struct Redraw {
+    distribution: Arc<Scenario>,
+    plugins: crate::schedule::PluginSet,
+    built_for: (u64, u64),
 }
 
 impl Env {
@@ -178,7 +187,61 @@ impl Env {
             action_space,
             info: Info::default(),
             reset_failure: None,
+            redraw: None,
         }
+    }
+
+    /// Makes this environment draw its world from `distribution` at every reset; its current
+    /// world is the one of the distribution's seed and episode 0.
+    pub(crate) fn set_distribution(
+        &mut self,
+        distribution: Arc<Scenario>,
+        plugins: crate::schedule::PluginSet,
+    ) {
+        let built_for = (distribution.seed, 0);
+        self.redraw = Some(Redraw {
+            distribution,
+            plugins,
+            built_for,
+        });
+    }
+
+    /// The scenario distribution this environment draws its worlds from, if it does.
+    pub fn distribution(&self) -> Option<&Scenario> {
+        self.redraw.as_ref().map(|r| r.distribution.as_ref())
+    }
+
+    /// Draws and builds the world of `(seed, episode)` when it is not the one built now.
+    fn rebuild_world(&mut self, seed: u64, episode: u64) -> Result<(), String> {
+        let Some(redraw) = &self.redraw else {
+            return Ok(());
+        };
+        if redraw.built_for == (seed, episode) {
+            return Ok(());
+        }
+        let world = redraw.distribution.draw_world(seed, episode).map_err(|e| {
+            e.issues
+                .iter()
+                .map(|i| i.to_string())
+                .collect::<Vec<_>>()
+                .join("; ")
+        })?;
+        let fresh = redraw.plugins.build_world(world).map_err(|e| e.to_string())?;
+        if fresh.observation_space != self.observation_space {
+            return Err(format!(
+                "the world drawn for seed {seed}, episode {episode} has another observation \
+                 space ({:?}) than the first ({:?}): list only fields whose size does not \
+                 depend on the floor",
+                fresh.observation_space, self.observation_space
+            ));
+        }
+        let redraw = self.redraw.as_mut().expect("checked above");
+        redraw.built_for = (seed, episode);
+        self.world = fresh.world;
+        self.tick = fresh.tick;
+        self.reset = fresh.reset;
+        self.scenario = fresh.scenario;
+        Ok(())
     }
 
     /// Starts an episode. With a seed, the episode index restarts at 0; without one, the next
@@ -229,6 +292,12 @@ impl Env {
     pub fn reset_episode(&mut self, seed: u64, episode: u64) -> (&Observation, &Info) {
         self.seed = Some(seed);
         self.episode = episode;
+        if let Err(message) = self.rebuild_world(seed, episode) {
+            self.reset_failure = Some(message);
+            self.status = Status::Failed;
+            self.refresh_info();
+            return (self.world.resource::<Observation>(), &self.info);
+        }
         self.world.insert_resource(RngStreams::new(seed, episode));
         self.world.insert_resource(PendingAction(None));
         self.world.insert_resource(ResetFailure(None));
@@ -350,7 +419,8 @@ impl Env {
         Value::Dict(items)
     }
 
-    /// The scenario.
+    /// The scenario of the current world (for a distribution, the world drawn for the current
+    /// episode; [`Env::distribution`] is the file).
     pub fn scenario(&self) -> &Scenario {
         &self.scenario
     }

@@ -89,6 +89,9 @@ impl Policy for RandomPolicy {
 #[derive(Debug, Clone)]
 pub struct GateGrids {
     grids: Vec<ClearanceGrid>,
+    /// The map they were computed for: a policy drops grids of another world (a scenario
+    /// distribution draws a new one each episode).
+    map: FloorMap,
 }
 
 impl GateGrids {
@@ -117,7 +120,10 @@ impl GateGrids {
                 base.with_virtual_walls(&walls)
             })
             .collect();
-        Self { grids }
+        Self {
+            grids,
+            map: map.clone(),
+        }
     }
 
     /// The grid for planning toward gate `gate` (virtual walls on every other gate's line and
@@ -183,6 +189,11 @@ impl ScriptedPolicy {
         }
     }
 
+    /// Whether the follower holds planning grids of another world than `map`'s.
+    pub fn holds_grids_of_another_map(&self, map: &FloorMap) -> bool {
+        self.grids.as_ref().is_some_and(|g| g.map != *map)
+    }
+
     fn plan(&mut self, ctx: &PolicyContext, gate: usize) {
         let grids = self
             .grids
@@ -196,13 +207,25 @@ impl ScriptedPolicy {
         // Already lined up in front of the gate: drive straight through.
         let ahead = (pos - g.mid).dot(&g.forward);
         let lateral = (pos - g.mid).dot(&g.across()).abs();
+        // Just through the previous gate: leave it straight ahead to its exit point before
+        // turning, so a sharp turn toward the next gate does not swing into its posts.
+        let leaving = gate.checked_sub(1).map(|k| &ctx.map.gates[k]).and_then(|prev| {
+            let past = (pos - prev.mid).dot(&prev.forward);
+            let side = (pos - prev.mid).dot(&prev.across()).abs();
+            (past >= 0.0 && past < self.exit - 0.1 && side < prev.opening * 0.5)
+                .then(|| prev.mid + prev.forward * self.exit)
+        });
+        let from = leaving.unwrap_or(pos);
         self.path = if ahead > -self.approach - 0.2 && ahead < 0.0 && lateral < 0.25 {
             vec![exit]
         } else {
             let mut p = grids.grids[gate]
-                .plan(pos, approach, r, 0.35)
+                .plan(from, approach, r, 0.35)
                 .unwrap_or_else(|| vec![approach]);
             p.push(exit);
+            if let Some(out) = leaving {
+                p.insert(0, out);
+            }
             p
         };
         self.anchor = pos;
@@ -260,9 +283,12 @@ impl Policy for ScriptedPolicy {
         "scripted".into()
     }
 
-    fn reset(&mut self, _ctx: &PolicyContext) {
+    fn reset(&mut self, ctx: &PolicyContext) {
         self.path.clear();
         self.planned_for = None;
+        if self.holds_grids_of_another_map(ctx.map) {
+            self.grids = None;
+        }
     }
 
     fn act(&mut self, _observation: &Observation, ctx: &PolicyContext) -> usize {

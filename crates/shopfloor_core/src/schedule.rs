@@ -143,11 +143,44 @@ pub struct SimBuilder {
     pedestrian_models: BTreeSet<String>,
     plugins: Vec<String>,
     errors: Vec<String>,
+    /// The plugins added so far, kept to rebuild the world of each episode of a distribution.
+    recipe: PluginSet,
+    /// A plugin was added by reference, so `recipe` cannot rebuild the world.
+    recipe_incomplete: bool,
+    /// How many plugins' `build` are running now: only top-level plugins enter the recipe (a
+    /// plugin that adds others adds them again when the recipe rebuilds).
+    depth: usize,
+    /// The scenario distribution the world was drawn from, if it was.
+    distribution: Option<Arc<Scenario>>,
 }
 
 impl SimBuilder {
     /// A builder for a (validated) scenario with the core plugin already added.
+    ///
+    /// For a scenario distribution ([`Scenario::is_distribution`]) the builder works on the
+    /// world drawn for the scenario's seed and episode 0, and the environment it builds draws
+    /// and rebuilds the world at every reset (with the plugins added here, which must then be
+    /// added by value or shared: [`SimBuilder::add_plugin`], [`SimBuilder::add_shared_plugin`]).
     pub fn new(scenario: Scenario) -> Self {
+        if !scenario.is_distribution() {
+            return Self::for_world(scenario);
+        }
+        let distribution = Arc::new(scenario);
+        let mut b = match distribution.draw_world(distribution.seed, 0) {
+            Ok(world) => Self::for_world(world),
+            Err(e) => {
+                let mut b = Self::for_world((*distribution).clone());
+                let reasons: Vec<String> = e.issues.iter().map(|i| i.to_string()).collect();
+                b.fail(reasons.join("; "));
+                b
+            }
+        };
+        b.distribution = Some(distribution);
+        b
+    }
+
+    /// A builder for one plain world (no distribution), with the core plugin added.
+    pub(crate) fn for_world(scenario: Scenario) -> Self {
         let mut tick = new_schedule(TickSchedule);
         tick.configure_sets(
             (
@@ -193,8 +226,16 @@ impl SimBuilder {
             pedestrian_models: BTreeSet::new(),
             plugins: Vec::new(),
             errors: Vec::new(),
+            recipe: PluginSet::new(),
+            recipe_incomplete: false,
+            depth: 0,
+            distribution: None,
         };
-        b.add_plugin(crate::CorePlugin);
+        // The core plugin is added by every builder, so the recipe leaves it out.
+        b.plugins.push(crate::CorePlugin.name().to_string());
+        b.depth += 1;
+        crate::CorePlugin.build(&mut b);
+        b.depth -= 1;
         b
     }
 
@@ -210,15 +251,29 @@ impl SimBuilder {
 
     /// Adds a plugin (runs its `build` now).
     pub fn add_plugin(&mut self, plugin: impl Plugin) -> &mut Self {
+        self.add_shared_plugin(Arc::new(plugin))
+    }
+
+    /// Adds a shared plugin (runs its `build` now).
+    pub fn add_shared_plugin(&mut self, plugin: Arc<dyn Plugin>) -> &mut Self {
         self.plugins.push(plugin.name().to_string());
+        self.depth += 1;
         plugin.build(self);
+        self.depth -= 1;
+        if self.depth == 0 {
+            self.recipe.push(plugin);
+        }
         self
     }
 
-    /// Adds a boxed plugin.
+    /// Adds a plugin by reference. The builder cannot keep it, so an environment of a scenario
+    /// distribution built this way fails: use [`SimBuilder::add_shared_plugin`] there.
     pub fn add_boxed_plugin(&mut self, plugin: &dyn Plugin) -> &mut Self {
         self.plugins.push(plugin.name().to_string());
+        self.depth += 1;
         plugin.build(self);
+        self.depth -= 1;
+        self.recipe_incomplete |= self.depth == 0;
         self
     }
 
@@ -338,13 +393,24 @@ impl SimBuilder {
                 ))
             })?;
         }
-        Ok(Env::from_parts(
+        if self.distribution.is_some() && self.recipe_incomplete {
+            return Err(EnvError::Build(
+                "a scenario distribution rebuilds its world every episode, so its plugins must \
+                 be added by value or shared (add_plugin, add_shared_plugin), not by reference"
+                    .into(),
+            ));
+        }
+        let mut env = Env::from_parts(
             self.world,
             self.tick,
             self.reset,
             self.scenario,
             self.plugins,
-        ))
+        );
+        if let Some(distribution) = self.distribution {
+            env.set_distribution(distribution, self.recipe);
+        }
+        Ok(env)
     }
 }
 
@@ -381,7 +447,17 @@ impl PluginSet {
     pub fn build(&self, scenario: Scenario) -> Result<Env, EnvError> {
         let mut b = SimBuilder::new(scenario);
         for p in &self.plugins {
-            b.add_boxed_plugin(p.as_ref());
+            b.add_shared_plugin(p.clone());
+        }
+        b.build()
+    }
+
+    /// Builds an environment for one plain world (what a distribution's environment does at
+    /// each reset).
+    pub(crate) fn build_world(&self, world: Scenario) -> Result<Env, EnvError> {
+        let mut b = SimBuilder::for_world(world);
+        for p in &self.plugins {
+            b.add_shared_plugin(p.clone());
         }
         b.build()
     }

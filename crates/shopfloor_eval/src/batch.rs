@@ -400,6 +400,7 @@ pub fn run(
             fill_trajectories(prepared, plugins, opts.jobs, &rows, &mut trajectories)?;
             Some(PlotData {
                 maps: prepared.arms.iter().map(|a| &a.map).collect(),
+                scenarios: prepared.arms.iter().map(|a| &a.scenario).collect(),
                 trajectories,
             })
         }

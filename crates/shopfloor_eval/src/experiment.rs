@@ -496,6 +496,10 @@ fn arm_scenario(
         scenario.safety.mode = mode;
     }
     pin_detector(&mut scenario, base_dir).map_err(|m| invalid(".safety", m))?;
+    if let Ok(spec) = a.policy.parse::<crate::spec::PolicySpec>() {
+        spec.adopt_observation(&mut scenario, base_dir)
+            .map_err(|m| invalid(".policy", m))?;
+    }
     let issues = shopfloor_core::scenario::validate(&scenario);
     if !issues.is_empty() {
         let listed: Vec<String> = issues.iter().map(|i| format!("  - {i}")).collect();

@@ -140,6 +140,7 @@ pub fn merge(
             fill_trajectories(p, plugins, opts.jobs, &rows, &mut trajectories)?;
             Some(PlotData {
                 maps: p.arms.iter().map(|a| &a.map).collect(),
+                scenarios: p.arms.iter().map(|a| &a.scenario).collect(),
                 trajectories,
             })
         }

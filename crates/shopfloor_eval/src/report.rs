@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use shopfloor_report::Table;
-use shopfloor_report::plot::{Bar, PALETTE, Trajectory, bar_chart, floor_plot};
+use shopfloor_report::plot::{Bar, PALETTE, Trajectory, bar_chart, floor_gallery, floor_plot};
 use shopfloor_report::stats::Interval;
 
 use crate::error::EvalError;
@@ -387,6 +387,29 @@ fn write_trajectory_plots(
             .collect();
         let name = format!("trajectories_{}.png", a.name);
         let path = out.join(&name);
+        if let Some(scenario) = data.scenarios.get(arm).filter(|s| s.is_distribution()) {
+            // Every episode ran in its own drawn world: one panel each.
+            let mut panels = Vec::new();
+            for (e, t) in episodes.iter().zip(trajectories) {
+                let world = scenario
+                    .draw_world(e.seed, e.episode)
+                    .map_err(|err| report_error(&path, anyhow::anyhow!("{:?}", err.issues)))?;
+                let caption = format!(
+                    "seed {} episode {}: {}",
+                    e.seed,
+                    e.episode,
+                    if e.success { "success" } else { "failure" }
+                );
+                panels.push((caption, shopfloor_core::floor_map::FloorMap::from_scenario(&world), vec![t]));
+            }
+            let title = format!(
+                "{}: {} on worlds drawn from {} (x = failure)",
+                a.name, a.policy, a.scenario_name
+            );
+            floor_gallery(&path, &title, &panels, 4).map_err(|e| report_error(&path, e))?;
+            written.push(name);
+            continue;
+        }
         let title = format!(
             "{}: {} on {} (first {} episodes; x = failure)",
             a.name,

@@ -14,6 +14,7 @@ use std::str::FromStr;
 use std::sync::Arc;
 
 use shopfloor_core::Env;
+use shopfloor_core::scenario::Scenario;
 use shopfloor_core::orca::OrcaPolicy;
 use shopfloor_core::policy::{Policy, RandomPolicy, ScriptedPolicy};
 use shopfloor_learn::CheckpointPolicy;
@@ -86,6 +87,21 @@ pub fn load_checkpoint(path: &Path) -> Result<CheckpointPolicy, String> {
 }
 
 impl PolicySpec {
+    /// For a checkpoint: gives `scenario` the observation section the network was trained with
+    /// when the scenario does not set its own (see `ObservationMeta::adopt_into`), so a plain
+    /// scenario file runs with a policy trained elsewhere. True when it did. A relative path is
+    /// looked up in `base_dir` first, then as given.
+    pub fn adopt_observation(&self, scenario: &mut Scenario, base_dir: &Path) -> Result<bool, String> {
+        let Self::Checkpoint(path) = self else {
+            return Ok(false);
+        };
+        if scenario.observation != shopfloor_core::scenario::ObservationSpec::default() {
+            return Ok(false);
+        }
+        let policy = load_checkpoint(&resolve_path(base_dir, path))?;
+        Ok(policy.meta().observation.adopt_into(scenario))
+    }
+
     /// A fresh policy for `env`; a checkpoint must have been trained on `env`'s observation
     /// (image shape, vector fields, action count). A relative path is taken as given.
     pub fn load_for(&self, env: &Env) -> Result<Box<dyn Policy>, String> {

@@ -22,6 +22,10 @@ pub struct PlottedEpisode {
     pub points: Vec<(f64, f64)>,
     /// Whether every gate was passed in order.
     pub success: bool,
+    /// Seed of the episode (a scenario distribution's plot redraws its world from it).
+    pub seed: u64,
+    /// Episode index within the seed.
+    pub episode: u64,
 }
 
 /// The plotted episodes of every arm, by plan position, with what was recorded of them so far.
@@ -84,6 +88,8 @@ impl TrajectoryPlots {
             *slot = Some(PlottedEpisode {
                 points: result.trajectory.clone().unwrap_or_default(),
                 success: result.success(),
+                seed: result.seed,
+                episode: result.episode,
             });
         }
     }
@@ -112,6 +118,8 @@ impl TrajectoryPlots {
 pub struct PlotData<'a> {
     /// Floor maps, one per plan arm.
     pub maps: Vec<&'a FloorMap>,
+    /// Scenarios, one per plan arm: a distribution's episodes are drawn each on its own world.
+    pub scenarios: Vec<&'a shopfloor_core::scenario::Scenario>,
     /// The plotted episodes.
     pub trajectories: TrajectoryPlots,
 }

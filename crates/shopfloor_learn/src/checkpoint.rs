@@ -18,6 +18,7 @@
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
+use shopfloor_core::scenario::{ObservationSpec, Scenario};
 use shopfloor_core::{Env, ObservationLayout};
 use shopfloor_nn::tensor_file::{self, NamedTensor, TensorFile, TensorFileError, TensorFileMeta};
 
@@ -90,9 +91,25 @@ pub struct ObservationMeta {
     pub vector_names: Vec<String>,
     /// Names of the actions, in order.
     pub actions: Vec<String>,
+    /// The scenario's observation section it was trained with: a scenario that does not set
+    /// its own adopts it ([`ObservationMeta::adopt_into`]). Absent in older checkpoints.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spec: Option<ObservationSpec>,
 }
 
 impl ObservationMeta {
+    /// Gives `scenario` the observation section the network was trained with when the scenario
+    /// does not set its own (its `observation` is the default one). True when it did.
+    pub fn adopt_into(&self, scenario: &mut Scenario) -> bool {
+        match &self.spec {
+            Some(spec) if scenario.observation == ObservationSpec::default() => {
+                scenario.observation = spec.clone();
+                true
+            }
+            _ => false,
+        }
+    }
+
     /// The observation of an environment.
     pub fn of_env(env: &Env) -> Self {
         let layout = env.world().resource::<ObservationLayout>();
@@ -105,6 +122,7 @@ impl ObservationMeta {
                 .iter()
                 .map(|a| a.name.clone())
                 .collect(),
+            spec: Some(env.scenario().observation.clone()),
         }
     }
 

@@ -1,6 +1,7 @@
 //! PNG plots (plotters, bitmap backend) with an embedded DejaVu Sans font, so text renders the
 //! same on every machine: line charts (learning curves), bar charts with confidence intervals,
-//! and trajectories drawn over the floor map.
+//! trajectories drawn over the floor map, and galleries of floor maps (a scenario
+//! distribution's drawn worlds).
 
 use std::path::Path;
 use std::sync::Once;
@@ -301,31 +302,65 @@ pub fn floor_plot(
         .with_context(|| format!("writing {}", path.display()))
 }
 
-/// Draws [`floor_plot`]'s picture into the temp file `tmp` (messages name `path`).
-fn draw_floor_plot(
+/// One panel of a [`floor_gallery`]: a caption, a floor map and trajectories on it.
+pub type Panel = (String, FloorMap, Vec<Trajectory>);
+
+/// A grid of floor maps, each with its caption and trajectories (the drawn worlds of a scenario
+/// distribution), `columns` wide, every panel at the same scale so sizes compare.
+pub fn floor_gallery(path: &Path, title: &str, maps: &[Panel], columns: usize) -> Result<()> {
+    if maps.is_empty() {
+        return Err(anyhow!("a gallery needs at least one map"));
+    }
+    let tmp = shopfloor_core::io::temp_path_keeping_extension(path);
+    let drawn = draw_floor_gallery(&tmp, path, title, maps, columns.max(1));
+    shopfloor_core::io::commit_temp(&tmp, path, drawn)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+fn draw_floor_gallery(
     tmp: &Path,
     path: &Path,
     title: &str,
-    map: &FloorMap,
-    trajectories: &[Trajectory],
+    maps: &[Panel],
+    columns: usize,
 ) -> Result<()> {
     ensure_font();
-    let scale = 50.0;
-    let w = ((map.size.x + 1.0) * scale) as u32 + 80;
-    let h = ((map.size.y + 1.0) * scale) as u32 + 80;
-    let root = BitMapBackend::new(tmp, (w, h)).into_drawing_area();
+    let columns = columns.min(maps.len());
+    let rows = maps.len().div_ceil(columns);
+    let (max_x, max_y) = maps.iter().fold((0.0f64, 0.0f64), |(x, y), (_, m, _)| {
+        (x.max(m.size.x), y.max(m.size.y))
+    });
+    let scale = 16.0;
+    let panel = (
+        ((max_x + 1.0) * scale) as u32 + 20,
+        ((max_y + 1.0) * scale) as u32 + 36,
+    );
+    let root = BitMapBackend::new(tmp, (panel.0 * columns as u32, panel.1 * rows as u32 + 40))
+        .into_drawing_area();
     root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(40)
-        .build_cartesian_2d(-0.5..map.size.x + 0.5, -0.5..map.size.y + 0.5)?;
-    chart
-        .configure_mesh()
-        .light_line_style(RGBColor(235, 235, 235))
-        .label_style(("sans-serif", 12))
-        .draw()?;
+    let (head, body) = root.split_vertically(40);
+    head.draw_text(title, &("sans-serif", 22).into_font().color(&BLACK), (10, 8))?;
+    for (area, (caption, map, trajectories)) in body.split_evenly((rows, columns)).iter().zip(maps) {
+        let mut chart = ChartBuilder::on(area)
+            .caption(caption, ("sans-serif", 14))
+            .margin(6)
+            .build_cartesian_2d(-0.5..max_x + 0.5, -0.5..max_y + 0.5)?;
+        draw_map(&mut chart, map, 11)?;
+        draw_trajectories(&mut chart, trajectories)?;
+    }
+    root.present()
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+type MapChart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// Draws the floor, its solids and the numbered gates on a chart.
+fn draw_map(chart: &mut MapChart<'_, '_>, map: &FloorMap, label_size: u32) -> Result<()> {
     chart.draw_series(std::iter::once(Rectangle::new(
         [(0.0, 0.0), (map.size.x, map.size.y)],
         rgb(map.floor_colour.to_u8()).mix(0.25).filled(),
@@ -359,13 +394,18 @@ fn draw_floor_plot(
         chart.draw_series(std::iter::once(Text::new(
             format!("{}", g + 1),
             (label_at.x, label_at.y),
-            ("sans-serif", 16).into_font().color(&BLACK),
+            ("sans-serif", label_size).into_font().color(&BLACK),
         )))?;
         chart.draw_series(std::iter::once(PathElement::new(
             vec![(gate.left.x, gate.left.y), (gate.right.x, gate.right.y)],
             RGBColor(120, 120, 120).stroke_width(1),
         )))?;
     }
+    Ok(())
+}
+
+/// Draws trajectories: a line each, a dot at the start, a dot or (failure) a cross at the end.
+fn draw_trajectories(chart: &mut MapChart<'_, '_>, trajectories: &[Trajectory]) -> Result<()> {
     for t in trajectories {
         chart.draw_series(std::iter::once(PathElement::new(
             t.points.clone(),
@@ -382,6 +422,36 @@ fn draw_floor_plot(
             chart.draw_series(std::iter::once(Circle::new(start, 3, BLACK.filled())))?;
         }
     }
+    Ok(())
+}
+
+/// Draws [`floor_plot`]'s picture into the temp file `tmp` (messages name `path`).
+fn draw_floor_plot(
+    tmp: &Path,
+    path: &Path,
+    title: &str,
+    map: &FloorMap,
+    trajectories: &[Trajectory],
+) -> Result<()> {
+    ensure_font();
+    let scale = 50.0;
+    let w = ((map.size.x + 1.0) * scale) as u32 + 80;
+    let h = ((map.size.y + 1.0) * scale) as u32 + 80;
+    let root = BitMapBackend::new(tmp, (w, h)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(40)
+        .build_cartesian_2d(-0.5..map.size.x + 0.5, -0.5..map.size.y + 0.5)?;
+    chart
+        .configure_mesh()
+        .light_line_style(RGBColor(235, 235, 235))
+        .label_style(("sans-serif", 12))
+        .draw()?;
+    draw_map(&mut chart, map, 16)?;
+    draw_trajectories(&mut chart, trajectories)?;
     root.present()
         .with_context(|| format!("writing {}", path.display()))?;
     Ok(())

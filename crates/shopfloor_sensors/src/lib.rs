@@ -48,7 +48,7 @@ pub use encoders::{EncoderPlugin, EncoderReading};
 pub use estimator::{EstimatorPlugin, PoseEstimate};
 pub use gps::{GpsFix, GpsPlugin};
 pub use imu::{ImuPlugin, ImuReading};
-pub use lidar::{Lidar, LidarPlugin, LidarScan, scan_reference};
+pub use lidar::{Lidar, LidarPlugin, LidarScan, RANGE_FAN, scan_reference};
 pub use sets::SensorSystems;
 pub use stack::FrameStack;
 
@@ -64,8 +64,8 @@ pub struct SensorReadings {
 }
 
 /// All sensors, the estimator (when `sensors.estimator.enabled`), the camera (when
-/// `sensors.camera.enabled`), the lidar (when `sensors.lidar` is `Some`) and the observation
-/// assembly.
+/// `sensors.camera.enabled`), the lidar (when `sensors.lidar` is `Some`), the `RangeFan` field
+/// ([`lidar::range_fan`]) and the observation assembly.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct SensorsPlugin;
 
@@ -89,6 +89,7 @@ impl Plugin for SensorsPlugin {
                  add `lidar: Some(())` to the sensors section"
             ));
         }
+        sim.register_observation_field(lidar::range_fan_field());
         sim.add_plugin(ObservationAssemblyPlugin);
     }
 }

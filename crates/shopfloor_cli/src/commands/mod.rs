@@ -6,6 +6,7 @@ mod experiment;
 mod merge;
 mod replay;
 mod run;
+mod scenario;
 mod snapshot;
 mod train;
 
@@ -32,6 +33,9 @@ pub enum Command {
     Experiment(experiment::ExperimentArgs),
     /// The person detector: render a dataset, train, score a checkpoint.
     Detector(detector::DetectorArgs),
+    /// Check a scenario file, or draw worlds of a scenario distribution (one as a file, or a
+    /// dozen as a picture).
+    Scenario(scenario::ScenarioArgs),
 }
 
 /// Runs a subcommand with the binary's plugins (and recorder).
@@ -45,6 +49,7 @@ pub fn dispatch(cmd: Command, setup: &Setup) -> anyhow::Result<()> {
         Command::Train(a) => train::run(a, setup),
         Command::Experiment(a) => experiment::run(a, setup),
         Command::Detector(a) => detector::run(a),
+        Command::Scenario(a) => scenario::run(a, setup),
     }
 }
 

@@ -75,6 +75,9 @@ pub fn run(args: RunArgs, setup: &Setup) -> anyhow::Result<()> {
     if let Some(SafetySpec(mode)) = &args.safety {
         scenario.safety.mode = mode.clone();
     }
+    args.policy
+        .adopt_observation(&mut scenario, std::path::Path::new("."))
+        .map_err(BadInput)?;
     let seed = args.seed.unwrap_or(scenario.seed);
     let name = scenario.name.clone();
     let mut env = (setup.plugins)()
@@ -83,12 +86,15 @@ pub fn run(args: RunArgs, setup: &Setup) -> anyhow::Result<()> {
     let mut policy = args.policy.load_for(&env).map_err(BadInput)?;
     let pb = bar(args.episodes, "episodes");
     let mut results = Vec::new();
+    // A scenario distribution draws each episode's world, and with it the gate count.
+    let mut gates_total = Vec::new();
     for e in 0..args.episodes {
         let r = run_episode(&mut env, policy.as_mut(), seed, e, false, &mut ())
             .with_context(|| format!("episode {e} of seed {seed}"))?;
         pb.set_message(format!("last: {}", r.outcome.label()));
         pb.inc(1);
         results.push(r);
+        gates_total.push(env.scenario().gates.len());
     }
     pb.finish_and_clear();
 
@@ -145,13 +151,13 @@ pub fn run(args: RunArgs, setup: &Setup) -> anyhow::Result<()> {
         return Ok(());
     }
     let mut t = Table::new(["episode", "outcome", "reward", "steps", "gates", "path (m)"]);
-    for r in &results {
+    for (r, total) in results.iter().zip(&gates_total) {
         t.row([
             r.episode.to_string(),
             r.outcome.label(),
             format!("{:.2}", r.reward),
             r.steps.to_string(),
-            format!("{}/{}", r.gates_passed, env.scenario().gates.len()),
+            format!("{}/{}", r.gates_passed, total),
             format!("{:.1}", r.path_length),
         ]);
     }

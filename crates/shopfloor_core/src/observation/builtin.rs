@@ -11,8 +11,15 @@
 //! | `NextGate` | `next_gate.0` .. `next_gate.{gates}`: one-hot of the next gate, last = all passed | `[0, 1]` |
 //! | `GateRange` | `gate_range.distance` (/ floor diagonal), `.bearing_sin`, `.bearing_cos` | `[0, 1]`, `[-1, 1]` |
 //! | `GateFrame` | `gate_frame.along`, `.across` (/ [`GATE_FRAME_SCALE`]), `.heading_sin`, `.heading_cos` | `[-1, 1]` |
+//! | `GateAhead` | `gate_ahead.distance` (/ [`GATE_AHEAD_RANGE`]), `.bearing_sin`, `.bearing_cos`, `.width` (/ [`GATE_WIDTH_SCALE`]), `.axis_sin`, `.axis_cos` | `[0, 1]`, `[-1, 1]` |
+//! | `GateAfter` | `gate_after.*`: `GateAhead` for the gate after the due one | as `GateAhead` |
+//! | `GatesLeft` | `gates_left`: gates not yet passed / gates | `[0, 1]` |
 //!
-//! `GateRange` and `GateFrame` are zeros once every gate is passed. The fields' documentation in
+//! `GateRange`, `GateFrame` and `GateAhead` are zeros once every gate is passed, `GateAfter`
+//! once the last gate is due. `Position`, `NextGate` and `GateRange` depend on the floor (its
+//! size, its gate count); `GateAhead`, `GateAfter`, `GatesLeft` and `GateFrame` mean the same
+//! on every floor, so a policy that reads only those (and the robot's own readings) runs on a
+//! floor it was not trained on. The fields' documentation in
 //! full is on the names, [`VectorField`].
 
 use bevy_ecs::prelude::*;
@@ -21,7 +28,9 @@ use super::{FieldElement, Observation, ObservationField};
 use crate::components::{Pose2, ScenarioConfig};
 use crate::floor_map::FloorMap;
 use crate::geometry::{Vec2, wrap_angle};
-use crate::scenario::{GATE_FRAME_SCALE, Scenario, VectorField};
+use crate::scenario::{
+    GATE_AHEAD_RANGE, GATE_FRAME_SCALE, GATE_WIDTH_SCALE, Scenario, VectorField,
+};
 use crate::schedule::{Plugin, SimBuilder};
 
 /// The readings the built-in fields are computed from, written by the assembler in
@@ -110,8 +119,21 @@ pub fn builtin_fields() -> Vec<ObservationField> {
             ]),
             gate_frame,
         ),
+        builtin(VectorField::GateAhead, fixed(&GATE_IN_FRAME), gate_ahead),
+        builtin(VectorField::GateAfter, fixed(&GATE_IN_FRAME), gate_after),
+        builtin(VectorField::GatesLeft, fixed(&[("", 0.0, 1.0)]), gates_left),
     ]
 }
+
+/// The elements of `GateAhead` and `GateAfter`.
+const GATE_IN_FRAME: [(&str, f32, f32); 6] = [
+    ("distance", 0.0, 1.0),
+    ("bearing_sin", -1.0, 1.0),
+    ("bearing_cos", -1.0, 1.0),
+    ("width", 0.0, 1.0),
+    ("axis_sin", -1.0, 1.0),
+    ("axis_cos", -1.0, 1.0),
+];
 
 /// A built-in field: its values come from the readings, the scenario and the floor map.
 fn builtin(
@@ -182,6 +204,36 @@ fn gate_frame(_: &Scenario, map: &FloorMap, r: &VectorReadings, out: &mut [f32])
         }
         None => out.fill(0.0),
     }
+}
+
+/// A gate in the robot's frame (the `GateAhead` layout); zeros for no gate.
+fn gate_in_frame(gate: Option<&crate::floor_map::GateGeometry>, pose: Pose2, out: &mut [f32]) {
+    let Some(g) = gate else {
+        out.fill(0.0);
+        return;
+    };
+    let d: Vec2 = g.mid - pose.position();
+    let bearing = wrap_angle(d.y.atan2(d.x) - pose.theta);
+    let axis = wrap_angle(g.forward.y.atan2(g.forward.x) - pose.theta);
+    out[0] = (d.norm() / GATE_AHEAD_RANGE).clamp(0.0, 1.0) as f32;
+    out[1] = bearing.sin() as f32;
+    out[2] = bearing.cos() as f32;
+    out[3] = (g.opening / GATE_WIDTH_SCALE).clamp(0.0, 1.0) as f32;
+    out[4] = axis.sin() as f32;
+    out[5] = axis.cos() as f32;
+}
+
+fn gate_ahead(_: &Scenario, map: &FloorMap, r: &VectorReadings, out: &mut [f32]) {
+    gate_in_frame(map.gates.get(r.next_gate), r.pose, out);
+}
+
+fn gate_after(_: &Scenario, map: &FloorMap, r: &VectorReadings, out: &mut [f32]) {
+    gate_in_frame(map.gates.get(r.next_gate + 1), r.pose, out);
+}
+
+fn gates_left(_: &Scenario, map: &FloorMap, r: &VectorReadings, out: &mut [f32]) {
+    let total = map.gates.len().max(1);
+    out[0] = (total.saturating_sub(r.next_gate) as f64 / total as f64) as f32;
 }
 
 #[cfg(test)]
@@ -256,5 +308,41 @@ mod tests {
         gate_range(&s, &map, &done, &mut out[..3]);
         gate_frame(&s, &map, &done, &mut out[3..]);
         assert_eq!(out, vec![0.0; 7]);
+    }
+
+    #[test]
+    fn gate_ahead_and_after_are_in_the_robot_frame() {
+        let s = Scenario::bundled("factory").unwrap();
+        let map = FloorMap::from_scenario(&s);
+        let g = &map.gates[1];
+        let axis = g.forward.y.atan2(g.forward.x);
+        // 3 m before gate 1 on its axis, facing along it: bearing 0, axis 0.
+        let at = g.mid - g.forward * 3.0;
+        let r = readings(at.x, at.y, axis, 1);
+        let mut out = [9.0f32; 6];
+        gate_ahead(&s, &map, &r, &mut out);
+        let want = [
+            3.0 / GATE_AHEAD_RANGE,
+            0.0,
+            1.0,
+            g.opening / GATE_WIDTH_SCALE,
+            0.0,
+            1.0,
+        ];
+        for (got, want) in out.iter().zip(want) {
+            assert!((*got as f64 - want).abs() < 1e-5, "{out:?}");
+        }
+        // Turned 90 degrees left, the gate is on the right: bearing -90, axis -90.
+        let r = readings(at.x, at.y, axis + std::f64::consts::FRAC_PI_2, 1);
+        gate_ahead(&s, &map, &r, &mut out);
+        assert!((out[1] + 1.0).abs() < 1e-5 && (out[4] + 1.0).abs() < 1e-5, "{out:?}");
+        // The gate after the last is none; the gates left count down.
+        gate_after(&s, &map, &readings(1.0, 1.0, 0.0, 3), &mut out);
+        assert_eq!(out, [0.0; 6]);
+        let mut left = [0.0f32];
+        gates_left(&s, &map, &readings(1.0, 1.0, 0.0, 1), &mut left);
+        assert_eq!(left[0], 0.75);
+        gates_left(&s, &map, &readings(1.0, 1.0, 0.0, 4), &mut left);
+        assert_eq!(left[0], 0.0);
     }
 }

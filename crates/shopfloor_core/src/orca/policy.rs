@@ -152,6 +152,10 @@ impl Policy for OrcaPolicy {
     }
 
     fn reset(&mut self, ctx: &PolicyContext) {
+        if self.route.holds_grids_of_another_map(ctx.map) {
+            // Another world (a scenario distribution's): its obstacles are rebuilt lazily.
+            self.obstacles = None;
+        }
         self.route.reset(ctx);
     }
 

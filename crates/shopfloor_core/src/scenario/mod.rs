@@ -7,6 +7,8 @@
 //! assert_eq!(s.gates.len(), 4);
 //! ```
 
+pub mod distribution;
+pub mod generator;
 mod map;
 mod metrics;
 mod observation;
@@ -21,9 +23,12 @@ use std::fmt;
 use std::path::Path;
 
 pub use crate::ros_map::UnknownCells;
+pub use distribution::{DrawError, GateJitter, LAYOUT_STREAM, ObstacleJitter, Variation};
+pub use generator::Generator;
 pub use map::MapConfig;
 pub use metrics::MetricsConfig;
-pub use observation::{GATE_FRAME_SCALE, ObservationSpec, PoseSource, VectorField, default_vector};
+pub use observation::{
+    GATE_AHEAD_RANGE, GATE_FRAME_SCALE, GATE_WIDTH_SCALE, ObservationSpec, PoseSource, VectorField, default_vector};
 pub use people::{PeopleConfig, Region};
 pub use safety::{EvasionConfig, SafetyConfig, SafetyMode, SeparationConfig, SeparationTarget};
 pub use schema::*;
@@ -49,6 +54,10 @@ pub const BUNDLED: &[(&str, &str)] = &[
     (
         "factory_lidar",
         include_str!("../../../../scenarios/factory_lidar.ron"),
+    ),
+    (
+        "procedural",
+        include_str!("../../../../scenarios/procedural.ron"),
     ),
 ];
 

@@ -84,15 +84,32 @@ impl VectorField {
     /// (`[-1, 1]`), from the pose source. Zeros when done. Not in the paper: it tells the policy
     /// how the opening is oriented, which distance and bearing alone do not.
     pub const GateFrame: VectorField = VectorField("GateFrame");
+    /// 6 values that mean the same on every floor: the due gate in the robot's frame: distance
+    /// to its midpoint / [`GATE_AHEAD_RANGE`] (clamped to `[0, 1]`), sin and cos of its bearing
+    /// relative to the heading, the opening between the posts / [`GATE_WIDTH_SCALE`] (`[0, 1]`),
+    /// and sin and cos of the gate's forward axis relative to the heading. Zeros when done.
+    pub const GateAhead: VectorField = VectorField("GateAhead");
+    /// 6 values: [`VectorField::GateAhead`] for the gate after the due one; zeros when there is
+    /// none.
+    pub const GateAfter: VectorField = VectorField("GateAfter");
+    /// 1 value: the fraction of the mission's gates not yet passed, `[0, 1]`.
+    pub const GatesLeft: VectorField = VectorField("GatesLeft");
 }
+
+/// Distance that `GateAhead` and `GateAfter` scale by, metres.
+pub const GATE_AHEAD_RANGE: f64 = 20.0;
+/// Opening width that `GateAhead` and `GateAfter` scale by, metres.
+pub const GATE_WIDTH_SCALE: f64 = 4.0;
 
 impl VectorField {
     /// The fields that read the pose from `observation.pose_source`.
-    pub const POSE_DERIVED: [VectorField; 4] = [
+    pub const POSE_DERIVED: [VectorField; 6] = [
         VectorField::Position,
         VectorField::Heading,
         VectorField::GateRange,
         VectorField::GateFrame,
+        VectorField::GateAhead,
+        VectorField::GateAfter,
     ];
 
     /// A field name known at compile time, for a plugin's constant:

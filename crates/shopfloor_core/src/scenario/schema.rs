@@ -7,7 +7,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{MapConfig, MetricsConfig, ObservationSpec, PeopleConfig, SafetyConfig, SensorsConfig};
+use super::{
+    Generator, MapConfig, MetricsConfig, ObservationSpec, PeopleConfig, SafetyConfig, SensorsConfig,
+    Variation,
+};
 
 /// A point or vector on the floor plane, `(x, y)` in metres.
 pub type Xy = (f64, f64);
@@ -45,7 +48,8 @@ pub struct Scenario {
     /// Base seed of episodes run from this scenario when no seed is given.
     #[serde(default)]
     pub seed: u64,
-    /// The floor rectangle.
+    /// The floor rectangle (required unless a `generator` draws it).
+    #[serde(default)]
     pub floor: Floor,
     /// Wall segments.
     #[serde(default)]
@@ -57,7 +61,8 @@ pub struct Scenario {
     /// the walls and obstacles; left out of the RON when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub map: Option<MapConfig>,
-    /// The workstations, in the order the robot must pass them.
+    /// The workstations, in the order the robot must pass them (drawn by a `generator`).
+    #[serde(default)]
     pub gates: Vec<Gate>,
     /// The robot's body and where it starts.
     #[serde(default)]
@@ -89,6 +94,15 @@ pub struct Scenario {
     /// The navigation metric suite; left out of the canonical RON while it holds the defaults.
     #[serde(default, skip_serializing_if = "MetricsConfig::is_default")]
     pub metrics: MetricsConfig,
+    /// Jitter drawn anew each episode on the world above, which makes the file a distribution
+    /// of worlds (`shopfloor_core::scenario::distribution`); left out of the RON when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub variation: Option<Variation>,
+    /// A procedural floor drawn anew each episode in place of the file's floor size, walls,
+    /// obstacles, gates and start (`shopfloor_core::scenario::generator`); left out of the RON
+    /// when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub generator: Option<Generator>,
 }
 
 fn default_name() -> String {
@@ -102,7 +116,8 @@ fn default_version() -> u32 {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Floor {
-    /// Extent along x and y, metres.
+    /// Extent along x and y, metres (required unless a `generator` draws it).
+    #[serde(default)]
     pub size: Xy,
     /// Floor colour seen by the camera.
     #[serde(default = "default_floor_colour")]
@@ -111,6 +126,17 @@ pub struct Floor {
     /// on the outside of the floor rectangle.
     #[serde(default)]
     pub perimeter: Option<Perimeter>,
+}
+
+impl Default for Floor {
+    /// No floor: a size of zero, which validation refuses unless a generator draws the size.
+    fn default() -> Self {
+        Self {
+            size: (0.0, 0.0),
+            colour: default_floor_colour(),
+            perimeter: None,
+        }
+    }
 }
 
 fn default_floor_colour() -> Rgb {

@@ -115,7 +115,21 @@ fn describe(solid: &Solid) -> String {
 const BIG: f64 = 10_000.0;
 
 /// Checks a parsed scenario; an empty list means it is valid.
+///
+/// A distribution ([`Scenario::is_distribution`]) is checked by its own ranges and by drawing
+/// the world of its seed's first episode, whose problems (or the reasons no world could be
+/// drawn) are reported.
 pub fn validate(s: &Scenario) -> Vec<Issue> {
+    if s.is_distribution() {
+        let mut issues = Vec::new();
+        super::distribution::validate_distribution(s, &mut issues);
+        if issues.is_empty()
+            && let Err(e) = s.draw_world(s.seed, 0)
+        {
+            issues = e.issues;
+        }
+        return issues;
+    }
     let mut c = Checker { issues: Vec::new() };
     // Sizes first, so the geometric checks at the end see sane numbers.
     let mut geometry_ok = static_geometry(&mut c, s);
@@ -141,6 +155,13 @@ pub fn validate(s: &Scenario) -> Vec<Issue> {
 
 /// Floor, walls and obstacles: finite, positive sizes. True when all are usable.
 fn static_geometry(c: &mut Checker, s: &Scenario) -> bool {
+    if s.floor.size == (0.0, 0.0) {
+        c.push(
+            "floor.size",
+            "missing: write `floor: (size: (x, y))` in metres (only a `generator` draws it)",
+        );
+        return false;
+    }
     let floor_ok = c.positive("floor.size.0", s.floor.size.0, BIG)
         & c.positive("floor.size.1", s.floor.size.1, BIG);
     if let Some(p) = &s.floor.perimeter {

@@ -17,6 +17,7 @@
 pub mod fan;
 pub mod field;
 pub mod model;
+pub mod range_fan;
 pub mod reference;
 pub mod scan;
 
@@ -28,6 +29,7 @@ use shopfloor_core::rng::derive_rng;
 pub use fan::Lidar;
 pub use field::lidar_field;
 pub use model::LidarModel;
+pub use range_fan::{RANGE_FAN, range_fan_field};
 pub use reference::{reference_beam, scan_reference};
 
 use crate::ensure_robot_component;
