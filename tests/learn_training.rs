@@ -47,6 +47,7 @@ fn config(total_steps: u64) -> TrainConfig {
             end: 0.05,
             decay_steps: 1_500,
             shape: DecayShape::Linear,
+            guide: 0.0,
         },
         eval: EvalConfig {
             every_steps: 500,
@@ -380,4 +381,64 @@ fn summary_json_reports_the_phase_split() {
     );
     assert_eq!(split.len(), phases.len() + 1, "{split:?}");
     assert_eq!(s.phase_seconds.total, total);
+}
+
+/// Guided exploration (`exploration.guide`): exploratory steps take the scripted follower's
+/// action, so with epsilon 1 and guide 1 every training episode passes the gate; the run is
+/// reproducible, and resumed from a checkpoint it logs the same episodes as uninterrupted.
+#[test]
+fn guided_exploration_fills_the_buffer_with_passes_and_resumes_exactly() {
+    let (scenario, plugins) = corridor();
+    let reg = FusionRegistry::builtin();
+    let mut cfg = config(1_000);
+    cfg.eval.every_steps = 0;
+    cfg.eval.final_episodes = 0;
+    cfg.eval.keep_best = false;
+    cfg.exploration.end = 1.0;
+    cfg.exploration.guide = 1.0;
+    let whole = tempfile::tempdir().unwrap();
+    train(
+        &scenario,
+        &plugins,
+        &cfg,
+        &reg,
+        &TrainOptions::new(whole.path()),
+    )
+    .unwrap();
+    let guided = rows(whole.path());
+    assert!(guided.len() >= 5);
+    assert!(guided.iter().all(|r| r.success), "{guided:?}");
+    // Without the guide the same budget passes the gate rarely.
+    cfg.exploration.guide = 0.0;
+    let plain = tempfile::tempdir().unwrap();
+    train(
+        &scenario,
+        &plugins,
+        &cfg,
+        &reg,
+        &TrainOptions::new(plain.path()),
+    )
+    .unwrap();
+    let random = rows(plain.path());
+    let rate = |r: &[EpisodeRow]| r.iter().filter(|e| e.success).count() as f64 / r.len() as f64;
+    assert!(rate(&random) < 0.5, "{}", rate(&random));
+    // Half guided, interrupted after a checkpoint and resumed: the same episodes.
+    cfg.exploration.guide = 0.5;
+    let half = tempfile::tempdir().unwrap();
+    train(
+        &scenario,
+        &plugins,
+        &cfg,
+        &reg,
+        &TrainOptions::new(half.path()),
+    )
+    .unwrap();
+    let cut = tempfile::tempdir().unwrap();
+    let mut opts = TrainOptions::new(cut.path());
+    opts.interrupt_at = Some(700);
+    train(&scenario, &plugins, &cfg, &reg, &opts).unwrap();
+    opts.interrupt_at = None;
+    opts.resume = true;
+    train(&scenario, &plugins, &cfg, &reg, &opts).unwrap();
+    assert_eq!(rows(half.path()), rows(cut.path()));
 }

@@ -116,8 +116,8 @@ fn a_scenario_naming_an_unregistered_field_fails_to_build_with_its_path() {
         .to_string();
     assert!(
         err.contains(
-            "observation.vector[3]: unknown field `foo` (known: GateFrame, GateRange, Heading, \
-             NextGate, Position, WheelSpeeds, YawRate)"
+            "observation.vector[3]: unknown field `foo` (known: GateAfter, GateAhead, GateFrame, \
+             GateRange, GatesLeft, Heading, NextGate, Position, RangeFan, WheelSpeeds, YawRate)"
         ),
         "{err}"
     );

@@ -156,9 +156,12 @@ pub struct Env {
     redraw: Option<Redraw>,
 }
 
+/// Builds the environment of one drawn world (with the plugins the first world was built with).
+pub(crate) type WorldBuilder = Arc<dyn Fn(Scenario) -> Result<Env, EnvError> + Send + Sync>;
+
 struct Redraw {
     distribution: Arc<Scenario>,
-    plugins: crate::schedule::PluginSet,
+    build: WorldBuilder,
     built_for: (u64, u64),
 }
 
@@ -193,15 +196,11 @@ impl Env {
 
     /// Makes this environment draw its world from `distribution` at every reset; its current
     /// world is the one of the distribution's seed and episode 0.
-    pub(crate) fn set_distribution(
-        &mut self,
-        distribution: Arc<Scenario>,
-        plugins: crate::schedule::PluginSet,
-    ) {
+    pub(crate) fn set_distribution(&mut self, distribution: Arc<Scenario>, build: WorldBuilder) {
         let built_for = (distribution.seed, 0);
         self.redraw = Some(Redraw {
             distribution,
-            plugins,
+            build,
             built_for,
         });
     }
@@ -226,7 +225,7 @@ impl Env {
                 .collect::<Vec<_>>()
                 .join("; ")
         })?;
-        let fresh = redraw.plugins.build_world(world).map_err(|e| e.to_string())?;
+        let fresh = (redraw.build)(world).map_err(|e| e.to_string())?;
         if fresh.observation_space != self.observation_space {
             return Err(format!(
                 "the world drawn for seed {seed}, episode {episode} has another observation \

@@ -209,12 +209,15 @@ impl ScriptedPolicy {
         let lateral = (pos - g.mid).dot(&g.across()).abs();
         // Just through the previous gate: leave it straight ahead to its exit point before
         // turning, so a sharp turn toward the next gate does not swing into its posts.
-        let leaving = gate.checked_sub(1).map(|k| &ctx.map.gates[k]).and_then(|prev| {
-            let past = (pos - prev.mid).dot(&prev.forward);
-            let side = (pos - prev.mid).dot(&prev.across()).abs();
-            (past >= 0.0 && past < self.exit - 0.1 && side < prev.opening * 0.5)
-                .then(|| prev.mid + prev.forward * self.exit)
-        });
+        let leaving = gate
+            .checked_sub(1)
+            .map(|k| &ctx.map.gates[k])
+            .and_then(|prev| {
+                let past = (pos - prev.mid).dot(&prev.forward);
+                let side = (pos - prev.mid).dot(&prev.across()).abs();
+                (past >= 0.0 && past < self.exit - 0.1 && side < prev.opening * 0.5)
+                    .then(|| prev.mid + prev.forward * self.exit)
+            });
         let from = leaving.unwrap_or(pos);
         self.path = if ahead > -self.approach - 0.2 && ahead < 0.0 && lateral < 0.25 {
             vec![exit]

@@ -408,7 +408,11 @@ impl SimBuilder {
             self.plugins,
         );
         if let Some(distribution) = self.distribution {
-            env.set_distribution(distribution, self.recipe);
+            let recipe = self.recipe;
+            env.set_distribution(
+                distribution,
+                Arc::new(move |world| recipe.build_world(world)),
+            );
         }
         Ok(env)
     }

@@ -400,7 +400,11 @@ fn write_trajectory_plots(
                     e.episode,
                     if e.success { "success" } else { "failure" }
                 );
-                panels.push((caption, shopfloor_core::floor_map::FloorMap::from_scenario(&world), vec![t]));
+                panels.push((
+                    caption,
+                    shopfloor_core::floor_map::FloorMap::from_scenario(&world),
+                    vec![t],
+                ));
             }
             let title = format!(
                 "{}: {} on worlds drawn from {} (x = failure)",

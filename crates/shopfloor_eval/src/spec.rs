@@ -14,9 +14,9 @@ use std::str::FromStr;
 use std::sync::Arc;
 
 use shopfloor_core::Env;
-use shopfloor_core::scenario::Scenario;
 use shopfloor_core::orca::OrcaPolicy;
 use shopfloor_core::policy::{Policy, RandomPolicy, ScriptedPolicy};
+use shopfloor_core::scenario::Scenario;
 use shopfloor_learn::CheckpointPolicy;
 
 use crate::policies::{
@@ -91,7 +91,11 @@ impl PolicySpec {
     /// when the scenario does not set its own (see `ObservationMeta::adopt_into`), so a plain
     /// scenario file runs with a policy trained elsewhere. True when it did. A relative path is
     /// looked up in `base_dir` first, then as given.
-    pub fn adopt_observation(&self, scenario: &mut Scenario, base_dir: &Path) -> Result<bool, String> {
+    pub fn adopt_observation(
+        &self,
+        scenario: &mut Scenario,
+        base_dir: &Path,
+    ) -> Result<bool, String> {
         let Self::Checkpoint(path) = self else {
             return Ok(false);
         };

@@ -96,6 +96,12 @@ pub struct Exploration {
     pub decay_steps: u64,
     /// Linear or exponential decay.
     pub shape: DecayShape,
+    /// Guided exploration: the probability that an exploratory step takes the scripted gate
+    /// follower's action (it plans on the map with the true pose) instead of a uniformly random
+    /// one, so the replay buffer holds passes through gates from the start. Only the behaviour
+    /// policy changes: the network still learns from the rewards, and the greedy policy that is
+    /// evaluated and exported never reads the map. Default 0 (plain epsilon-greedy).
+    pub guide: f64,
 }
 
 impl Default for Exploration {
@@ -105,6 +111,7 @@ impl Default for Exploration {
             end: 0.05,
             decay_steps: 60_000,
             shape: DecayShape::Linear,
+            guide: 0.0,
         }
     }
 }
@@ -399,6 +406,7 @@ impl TrainConfig {
         let e = &self.exploration;
         check(unit(e.start), "exploration.start", "must lie in [0, 1]");
         check(unit(e.end), "exploration.end", "must lie in [0, 1]");
+        check(unit(e.guide), "exploration.guide", "must lie in [0, 1]");
         check(self.num_envs > 0, "num_envs", "must be at least 1");
         check(self.threads > 0, "threads", "must be at least 1");
         check(
@@ -487,6 +495,7 @@ mod tests {
             end: 0.1,
             decay_steps: 100,
             shape: DecayShape::Linear,
+            guide: 0.0,
         };
         assert_eq!(e.epsilon(0), 1.0);
         assert!((e.epsilon(50) - 0.55).abs() < 1e-12);

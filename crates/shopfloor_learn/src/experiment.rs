@@ -57,6 +57,10 @@ pub struct Experiment {
     /// Runs trained at the same time (each on one math thread).
     #[serde(default = "one")]
     pub jobs: usize,
+    /// Scenario fields to override for every arm, by path, as in evaluation experiments:
+    /// `{"observation.image": true, "sensors.camera.enabled": true}`.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub overrides: std::collections::BTreeMap<String, ron::Value>,
 }
 
 fn one() -> usize {
@@ -64,6 +68,31 @@ fn one() -> usize {
 }
 
 impl Experiment {
+    /// The experiment's scenario: `base` (what `scenario` names) with the `overrides` applied
+    /// and validated; the error names the override.
+    pub fn apply_overrides(&self, base: &Scenario) -> Result<Scenario, String> {
+        if self.overrides.is_empty() {
+            return Ok(base.clone());
+        }
+        let pairs: Vec<(String, String)> = self
+            .overrides
+            .iter()
+            .map(|(k, v)| (k.clone(), ron::to_string(v).unwrap_or_default()))
+            .collect();
+        let s = shopfloor_core::scenario::overrides::apply_ron_overrides(base, &pairs)
+            .map_err(|e| format!("overrides: {e}"))?;
+        let issues = shopfloor_core::scenario::validate(&s);
+        if issues.is_empty() {
+            Ok(s)
+        } else {
+            let listed: Vec<String> = issues.iter().map(|i| i.to_string()).collect();
+            Err(format!(
+                "with the overrides the scenario is invalid: {}",
+                listed.join("; ")
+            ))
+        }
+    }
+
     /// Reads and validates an experiment file.
     pub fn from_path(path: &Path) -> Result<Self, ConfigError> {
         let origin = path.display().to_string();

@@ -339,8 +339,13 @@ fn draw_floor_gallery(
         .into_drawing_area();
     root.fill(&WHITE)?;
     let (head, body) = root.split_vertically(40);
-    head.draw_text(title, &("sans-serif", 22).into_font().color(&BLACK), (10, 8))?;
-    for (area, (caption, map, trajectories)) in body.split_evenly((rows, columns)).iter().zip(maps) {
+    head.draw_text(
+        title,
+        &("sans-serif", 22).into_font().color(&BLACK),
+        (10, 8),
+    )?;
+    for (area, (caption, map, trajectories)) in body.split_evenly((rows, columns)).iter().zip(maps)
+    {
         let mut chart = ChartBuilder::on(area)
             .caption(caption, ("sans-serif", 14))
             .margin(6)

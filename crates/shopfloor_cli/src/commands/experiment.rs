@@ -86,6 +86,9 @@ pub fn run(args: ExperimentArgs, setup: &Setup) -> anyhow::Result<()> {
         return Ok(());
     }
     let scenario = super::load_scenario(Some(&exp.scenario))?;
+    let scenario = exp
+        .apply_overrides(&scenario)
+        .map_err(|m| crate::BadInput(format!("{}: {m}", args_origin(&exp))))?;
     std::fs::create_dir_all(&out).map_err(|e| anyhow::anyhow!("{}: {e}", out.display()))?;
     let plugins = (setup.plugins)();
     if let Some(i) = args.cell {
@@ -146,4 +149,8 @@ fn print_report(
         )?;
     }
     Ok(())
+}
+
+fn args_origin(exp: &shopfloor_learn::experiment::Experiment) -> String {
+    format!("experiment `{}`", exp.name)
 }

@@ -104,7 +104,10 @@ fn check(file: &str, worlds: u64, seed: Option<u64>, setup: &Setup) -> anyhow::R
         .build(s.clone())
         .map_err(|e| BadInput(format!("{file}: {e}")))?;
     if !s.is_distribution() {
-        println!("{file}: valid; the environment builds ({} gates)", s.gates.len());
+        println!(
+            "{file}: valid; the environment builds ({} gates)",
+            s.gates.len()
+        );
         return Ok(());
     }
     let seed = seed.unwrap_or(s.seed);
@@ -125,7 +128,12 @@ fn check(file: &str, worlds: u64, seed: Option<u64>, setup: &Setup) -> anyhow::R
     Ok(())
 }
 
-fn sample(file: &str, seed: Option<u64>, episode: u64, out: &std::path::Path) -> anyhow::Result<()> {
+fn sample(
+    file: &str,
+    seed: Option<u64>,
+    episode: u64,
+    out: &std::path::Path,
+) -> anyhow::Result<()> {
     let s = super::load_scenario(Some(file))?;
     let seed = seed.unwrap_or(s.seed);
     let world = draw(&s, seed, episode)?;

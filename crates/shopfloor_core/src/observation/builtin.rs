@@ -11,7 +11,7 @@
 //! | `NextGate` | `next_gate.0` .. `next_gate.{gates}`: one-hot of the next gate, last = all passed | `[0, 1]` |
 //! | `GateRange` | `gate_range.distance` (/ floor diagonal), `.bearing_sin`, `.bearing_cos` | `[0, 1]`, `[-1, 1]` |
 //! | `GateFrame` | `gate_frame.along`, `.across` (/ [`GATE_FRAME_SCALE`]), `.heading_sin`, `.heading_cos` | `[-1, 1]` |
-//! | `GateAhead` | `gate_ahead.distance` (/ [`GATE_AHEAD_RANGE`]), `.bearing_sin`, `.bearing_cos`, `.width` (/ [`GATE_WIDTH_SCALE`]), `.axis_sin`, `.axis_cos` | `[0, 1]`, `[-1, 1]` |
+//! | `GateAhead` | `gate_ahead.distance` (/ [`GATE_AHEAD_RANGE`]), `.bearing_sin`, `.bearing_cos`, `.width` (/ [`GATE_WIDTH_SCALE`]), `.axis_sin`, `.axis_cos`, `.left_sin`, `.left_cos`, `.right_sin`, `.right_cos` (bearings of the posts) | `[0, 1]`, `[-1, 1]` |
 //! | `GateAfter` | `gate_after.*`: `GateAhead` for the gate after the due one | as `GateAhead` |
 //! | `GatesLeft` | `gates_left`: gates not yet passed / gates | `[0, 1]` |
 //!
@@ -126,13 +126,17 @@ pub fn builtin_fields() -> Vec<ObservationField> {
 }
 
 /// The elements of `GateAhead` and `GateAfter`.
-const GATE_IN_FRAME: [(&str, f32, f32); 6] = [
+const GATE_IN_FRAME: [(&str, f32, f32); 10] = [
     ("distance", 0.0, 1.0),
     ("bearing_sin", -1.0, 1.0),
     ("bearing_cos", -1.0, 1.0),
     ("width", 0.0, 1.0),
     ("axis_sin", -1.0, 1.0),
     ("axis_cos", -1.0, 1.0),
+    ("left_sin", -1.0, 1.0),
+    ("left_cos", -1.0, 1.0),
+    ("right_sin", -1.0, 1.0),
+    ("right_cos", -1.0, 1.0),
 ];
 
 /// A built-in field: its values come from the readings, the scenario and the floor map.
@@ -221,6 +225,13 @@ fn gate_in_frame(gate: Option<&crate::floor_map::GateGeometry>, pose: Pose2, out
     out[3] = (g.opening / GATE_WIDTH_SCALE).clamp(0.0, 1.0) as f32;
     out[4] = axis.sin() as f32;
     out[5] = axis.cos() as f32;
+    // The bearings of the posts: heading between them is heading through the opening.
+    for (k, post) in [g.left, g.right].into_iter().enumerate() {
+        let d: Vec2 = post - pose.position();
+        let b = wrap_angle(d.y.atan2(d.x) - pose.theta);
+        out[6 + 2 * k] = b.sin() as f32;
+        out[7 + 2 * k] = b.cos() as f32;
+    }
 }
 
 fn gate_ahead(_: &Scenario, map: &FloorMap, r: &VectorReadings, out: &mut [f32]) {
@@ -319,8 +330,11 @@ mod tests {
         // 3 m before gate 1 on its axis, facing along it: bearing 0, axis 0.
         let at = g.mid - g.forward * 3.0;
         let r = readings(at.x, at.y, axis, 1);
-        let mut out = [9.0f32; 6];
+        let mut out = [9.0f32; 10];
         gate_ahead(&s, &map, &r, &mut out);
+        // The left post is half the post spacing to the left at 3 m: bearing atan(h / 3).
+        let h = (g.left - g.right).norm() / 2.0;
+        let post = h.atan2(3.0);
         let want = [
             3.0 / GATE_AHEAD_RANGE,
             0.0,
@@ -328,6 +342,10 @@ mod tests {
             g.opening / GATE_WIDTH_SCALE,
             0.0,
             1.0,
+            post.sin(),
+            post.cos(),
+            -post.sin(),
+            post.cos(),
         ];
         for (got, want) in out.iter().zip(want) {
             assert!((*got as f64 - want).abs() < 1e-5, "{out:?}");
@@ -335,10 +353,13 @@ mod tests {
         // Turned 90 degrees left, the gate is on the right: bearing -90, axis -90.
         let r = readings(at.x, at.y, axis + std::f64::consts::FRAC_PI_2, 1);
         gate_ahead(&s, &map, &r, &mut out);
-        assert!((out[1] + 1.0).abs() < 1e-5 && (out[4] + 1.0).abs() < 1e-5, "{out:?}");
+        assert!(
+            (out[1] + 1.0).abs() < 1e-5 && (out[4] + 1.0).abs() < 1e-5,
+            "{out:?}"
+        );
         // The gate after the last is none; the gates left count down.
         gate_after(&s, &map, &readings(1.0, 1.0, 0.0, 3), &mut out);
-        assert_eq!(out, [0.0; 6]);
+        assert_eq!(out, [0.0; 10]);
         let mut left = [0.0f32];
         gates_left(&s, &map, &readings(1.0, 1.0, 0.0, 1), &mut left);
         assert_eq!(left[0], 0.75);

@@ -89,7 +89,14 @@ pub struct DrawError {
 /// The section prefixes whose problems a redraw may cure; any other problem is in the fixed
 /// part of the file and fails at once.
 const DRAWN_SECTIONS: [&str; 8] = [
-    "floor", "walls", "obstacles", "gates", "robot.start", "people", "map", "generator",
+    "floor",
+    "walls",
+    "obstacles",
+    "gates",
+    "robot.start",
+    "people",
+    "map",
+    "generator",
 ];
 
 fn is_drawn_field(field: &str) -> bool {
@@ -116,9 +123,15 @@ impl Scenario {
         }
         let mut rng = derive_rng(seed, episode, LAYOUT_STREAM);
         let budget = self.draw_budget();
+        // The station count is drawn once: redrawing it with the layout would favour the
+        // counts that fit most easily.
+        let stations = self
+            .generator
+            .as_ref()
+            .map(|g| rng.random_range(g.stations.0..=g.stations.1.max(g.stations.0)));
         let mut reasons: BTreeMap<String, (u32, Issue)> = BTreeMap::new();
         for _ in 0..budget {
-            let (world, issues) = match self.draw_candidate(&mut rng) {
+            let (world, issues) = match self.draw_candidate(&mut rng, stations) {
                 Ok(world) => {
                     let issues = validate(&world);
                     (world, issues)
@@ -168,12 +181,12 @@ impl Scenario {
     }
 
     /// One unchecked draw.
-    fn draw_candidate(&self, rng: &mut SimRng) -> Result<Scenario, Issue> {
+    fn draw_candidate(&self, rng: &mut SimRng, stations: Option<u32>) -> Result<Scenario, Issue> {
         let mut world = self.clone();
         world.variation = None;
         world.generator = None;
         if let Some(g) = &self.generator {
-            generate(g, &mut world, rng)?;
+            generate(g, stations.unwrap_or(g.stations.0), &mut world, rng)?;
         }
         if let Some(v) = &self.variation {
             apply_variation(v, &mut world, rng);
@@ -287,12 +300,25 @@ pub(super) fn validate_distribution(s: &Scenario, issues: &mut Vec<Issue>) {
     if let Some(v) = &s.variation {
         let mut check = |field: &str, value: f64, lo: f64, hi: f64| {
             if !(value.is_finite() && (lo..=hi).contains(&value)) {
-                push(field, format!("{value} is out of range: allowed {lo} to {hi}"));
+                push(
+                    field,
+                    format!("{value} is out of range: allowed {lo} to {hi}"),
+                );
             }
         };
-        check("variation.obstacles.shift_m", v.obstacles.shift_m, 0.0, 100.0);
+        check(
+            "variation.obstacles.shift_m",
+            v.obstacles.shift_m,
+            0.0,
+            100.0,
+        );
         check("variation.obstacles.resize", v.obstacles.resize, 0.0, 0.9);
-        check("variation.obstacles.yaw_deg", v.obstacles.yaw_deg, 0.0, 180.0);
+        check(
+            "variation.obstacles.yaw_deg",
+            v.obstacles.yaw_deg,
+            0.0,
+            180.0,
+        );
         check("variation.obstacles.drop", v.obstacles.drop, 0.0, 1.0);
         check("variation.gates.shift_m", v.gates.shift_m, 0.0, 100.0);
         check("variation.gates.yaw_deg", v.gates.yaw_deg, 0.0, 180.0);

@@ -151,8 +151,16 @@ const PLACEMENT_TRIES: usize = 40;
 
 /// An area nothing may be placed in: the start, and each station's approach.
 enum KeepOut {
-    Disc { centre: Vec2, radius: f64 },
-    Lane { mid: Vec2, forward: Vec2, half_length: f64, half_width: f64 },
+    Disc {
+        centre: Vec2,
+        radius: f64,
+    },
+    Lane {
+        mid: Vec2,
+        forward: Vec2,
+        half_length: f64,
+        half_width: f64,
+    },
 }
 
 impl KeepOut {
@@ -188,9 +196,14 @@ fn pick<T: Copy>(rng: &mut SimRng, items: &[T]) -> T {
     items[rng.random_range(0..items.len())]
 }
 
-/// Draws one world into `world` (whose other sections stay as the file wrote them). An error
-/// names what could not be placed; validation judges everything else.
-pub(super) fn generate(g: &Generator, world: &mut Scenario, rng: &mut SimRng) -> Result<(), Issue> {
+/// Draws one world of `stations` stations into `world` (whose other sections stay as the file
+/// wrote them). An error names what could not be placed; validation judges everything else.
+pub(super) fn generate(
+    g: &Generator,
+    stations: u32,
+    world: &mut Scenario,
+    rng: &mut SimRng,
+) -> Result<(), Issue> {
     let size = (uniform(rng, g.hall.0), uniform(rng, g.hall.1));
     world.floor.size = size;
     let inner = |rng: &mut SimRng, margin: f64| {
@@ -204,7 +217,6 @@ pub(super) fn generate(g: &Generator, world: &mut Scenario, rng: &mut SimRng) ->
         centre: start,
         radius: START_KEEP_OUT,
     }];
-    let stations = rng.random_range(g.stations.0..=g.stations.1.max(g.stations.0));
     let mut gates = Vec::with_capacity(stations as usize);
     let mut mids: Vec<Vec2> = Vec::new();
     let mut from = start;
@@ -215,8 +227,8 @@ pub(super) fn generate(g: &Generator, world: &mut Scenario, rng: &mut SimRng) ->
             let mid = inner(rng, EDGE_MARGIN);
             let far = (mid - start).norm() >= g.station_spacing
                 && mids.iter().all(|m| (mid - m).norm() >= g.station_spacing);
-            let ahead = previous_forward
-                .is_none_or(|f| (mid - from).normalize().dot(&f) >= bend - 1e-12);
+            let ahead =
+                previous_forward.is_none_or(|f| (mid - from).normalize().dot(&f) >= bend - 1e-12);
             (far && ahead).then_some(mid)
         });
         let Some(mid) = placed else {
@@ -268,7 +280,12 @@ fn clear_of(keep_out: &[KeepOut], p: Vec2, r: f64) -> bool {
     keep_out.iter().all(|k| k.distance(p) > r)
 }
 
-fn machines(g: &Generator, size: (f64, f64), keep_out: &[KeepOut], rng: &mut SimRng) -> Vec<Obstacle> {
+fn machines(
+    g: &Generator,
+    size: (f64, f64),
+    keep_out: &[KeepOut],
+    rng: &mut SimRng,
+) -> Vec<Obstacle> {
     let count = (g.obstacle_density * size.0 * size.1).round() as usize;
     let mut out = Vec::with_capacity(count);
     for k in 0..count {
@@ -323,7 +340,11 @@ fn aisles(g: &Generator, size: (f64, f64), keep_out: &[KeepOut], rng: &mut SimRn
         let spot = (0..PLACEMENT_TRIES).find_map(|_| {
             let length = uniform(rng, g.wall_length);
             let horizontal = rng.random::<bool>();
-            let (span, other) = if horizontal { (size.0, size.1) } else { (size.1, size.0) };
+            let (span, other) = if horizontal {
+                (size.0, size.1)
+            } else {
+                (size.1, size.0)
+            };
             if span <= length + 1.0 || other <= 2.0 {
                 return None;
             }
@@ -370,12 +391,27 @@ pub(super) fn validate_generator(g: &Generator, issues: &mut Vec<Issue>) {
     };
     range("hall.0", g.hall.0, 4.0, 500.0);
     range("hall.1", g.hall.1, 4.0, 500.0);
-    range("stations", (g.stations.0 as f64, g.stations.1 as f64), 1.0, 64.0);
+    range(
+        "stations",
+        (g.stations.0 as f64, g.stations.1 as f64),
+        1.0,
+        64.0,
+    );
     range("gate_width", g.gate_width, 0.5, 10.0);
-    range("station_spacing", (g.station_spacing, g.station_spacing), 0.5, 100.0);
+    range(
+        "station_spacing",
+        (g.station_spacing, g.station_spacing),
+        0.5,
+        100.0,
+    );
     range("turn_deg", (g.turn_deg, g.turn_deg), 0.0, 180.0);
     range("bend_deg", (g.bend_deg, g.bend_deg), 0.0, 180.0);
-    range("obstacle_density", (g.obstacle_density, g.obstacle_density), 0.0, 0.5);
+    range(
+        "obstacle_density",
+        (g.obstacle_density, g.obstacle_density),
+        0.0,
+        0.5,
+    );
     range("obstacle_size", g.obstacle_size, 0.05, 20.0);
     range("obstacle_height", g.obstacle_height, 0.05, 20.0);
     range("walls", (g.walls.0 as f64, g.walls.1 as f64), 0.0, 64.0);

@@ -28,7 +28,9 @@ pub use generator::Generator;
 pub use map::MapConfig;
 pub use metrics::MetricsConfig;
 pub use observation::{
-    GATE_AHEAD_RANGE, GATE_FRAME_SCALE, GATE_WIDTH_SCALE, ObservationSpec, PoseSource, VectorField, default_vector};
+    GATE_AHEAD_RANGE, GATE_FRAME_SCALE, GATE_WIDTH_SCALE, ObservationSpec, PoseSource, VectorField,
+    default_vector,
+};
 pub use people::{PeopleConfig, Region};
 pub use safety::{EvasionConfig, SafetyConfig, SafetyMode, SeparationConfig, SeparationTarget};
 pub use schema::*;

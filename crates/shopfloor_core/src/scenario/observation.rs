@@ -84,12 +84,13 @@ impl VectorField {
     /// (`[-1, 1]`), from the pose source. Zeros when done. Not in the paper: it tells the policy
     /// how the opening is oriented, which distance and bearing alone do not.
     pub const GateFrame: VectorField = VectorField("GateFrame");
-    /// 6 values that mean the same on every floor: the due gate in the robot's frame: distance
+    /// 10 values that mean the same on every floor: the due gate in the robot's frame: distance
     /// to its midpoint / [`GATE_AHEAD_RANGE`] (clamped to `[0, 1]`), sin and cos of its bearing
     /// relative to the heading, the opening between the posts / [`GATE_WIDTH_SCALE`] (`[0, 1]`),
-    /// and sin and cos of the gate's forward axis relative to the heading. Zeros when done.
+    /// sin and cos of the gate's forward axis relative to the heading, and sin and cos of the
+    /// bearings of its left and right posts. Zeros when done.
     pub const GateAhead: VectorField = VectorField("GateAhead");
-    /// 6 values: [`VectorField::GateAhead`] for the gate after the due one; zeros when there is
+    /// 10 values: [`VectorField::GateAhead`] for the gate after the due one; zeros when there is
     /// none.
     pub const GateAfter: VectorField = VectorField("GateAfter");
     /// 1 value: the fraction of the mission's gates not yet passed, `[0, 1]`.

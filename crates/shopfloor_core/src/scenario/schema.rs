@@ -8,8 +8,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::{
-    Generator, MapConfig, MetricsConfig, ObservationSpec, PeopleConfig, SafetyConfig, SensorsConfig,
-    Variation,
+    Generator, MapConfig, MetricsConfig, ObservationSpec, PeopleConfig, SafetyConfig,
+    SensorsConfig, Variation,
 };
 
 /// A point or vector on the floor plane, `(x, y)` in metres.

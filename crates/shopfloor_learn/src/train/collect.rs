@@ -50,12 +50,19 @@ fn choose_actions(
 ) -> Result<(), TrainError> {
     let eps = ctx.cfg.exploration.epsilon(state.counters.env_steps);
     let n_actions = ctx.spec.actions;
+    let guide = ctx.cfg.exploration.guide;
     let greedy = &mut scratch.greedy;
     greedy.clear();
     for (i, s) in state.slots.iter_mut().enumerate() {
         let u: f64 = state.explore.random();
         if u < eps {
-            s.action = state.explore.random_range(0..n_actions);
+            // The guide's draw is taken only when guiding is on, so plain runs keep their
+            // streams.
+            if guide > 0.0 && state.explore.random::<f64>() < guide {
+                s.action = s.guide_action();
+            } else {
+                s.action = state.explore.random_range(0..n_actions);
+            }
         } else {
             greedy.push(i);
         }

@@ -2,6 +2,9 @@
 //! as the replay buffer stores them), the last transition, and its unfinished episode's
 //! running figures and actions (saved in checkpoints so resume can replay the episode).
 
+use std::sync::Arc;
+
+use shopfloor_core::policy::{GateGrids, Policy, PolicyContext, ScriptedPolicy};
 use shopfloor_core::{Env, EnvError};
 
 use crate::checkpoint::SlotState;
@@ -29,6 +32,9 @@ pub(super) struct Slot {
     pub(super) loss_sum: f64,
     pub(super) loss_n: u64,
     pub(super) actions: Vec<u8>,
+    /// The guide's planning grids and the `(seed, episode)` world they are of (guided
+    /// exploration, `exploration.guide`).
+    guide_grids: Option<((u64, u64), Arc<GateGrids>)>,
 }
 
 /// Copies `env`'s observation: the image encoded into `enc` (when there is an encoder), the
@@ -68,7 +74,27 @@ impl Slot {
             loss_sum: 0.0,
             loss_n: 0,
             actions: Vec::new(),
+            guide_grids: None,
         }
+    }
+
+    /// The scripted gate follower's action now. The follower is fresh at every call (it plans
+    /// from the current pose), so the action depends only on the environment's state: a resumed
+    /// run, which rebuilds the state by replaying actions, guides exactly as the first did.
+    pub(super) fn guide_action(&mut self) -> usize {
+        let id = self.env.episode_id();
+        let grids = match &self.guide_grids {
+            Some((built_for, grids)) if *built_for == id => grids.clone(),
+            _ => {
+                let grids = Arc::new(GateGrids::new(self.env.floor_map(), self.env.scenario()));
+                self.guide_grids = Some((id, grids.clone()));
+                grids
+            }
+        };
+        let mut follower = ScriptedPolicy::with_grids(grids);
+        let ctx = PolicyContext::from_env(&self.env);
+        follower.reset(&ctx);
+        follower.act(self.env.observation(), &ctx)
     }
 
     /// Steps the env with `self.action`, keeping the transition and the next observation (or

@@ -1,10 +1,10 @@
 //! The `RangeFan` observation field: a coarse ring of range readings around the robot, like the
-//! Pioneer 3-DX's ring of 16 sonars, that every scenario can observe without configuring a
+//! Pioneer 3-DX's ring of sonars, that every scenario can observe without configuring a
 //! sensor. [`RANGE_FAN_BEAMS`] beams spread evenly over the full circle (the first straight
 //! behind, counter-clockwise), [`RANGE_FAN_RANGE`] metres long at [`RANGE_FAN_HEIGHT`] above the
 //! floor, from the robot's centre and true pose; each value is the exact distance to the
 //! nearest wall, obstacle, post or person on the beam / [`RANGE_FAN_RANGE`], in `[0, 1]`
-//! (`range_fan.0` .. `range_fan.15`). Unlike `Lidar`, it has no noise and needs no
+//! (`range_fan.0` .. `range_fan.31`; 32 beams, 11.25 degrees apart, so a post 1 m off falls on a beam). Unlike `Lidar`, it has no noise and needs no
 //! `sensors.lidar`: it says what is around the robot in a way that means the same on every
 //! floor.
 
@@ -20,7 +20,7 @@ use crate::sets::SensorSystems;
 /// The field's name.
 pub const RANGE_FAN: VectorField = VectorField::named("RangeFan");
 /// Number of beams.
-pub const RANGE_FAN_BEAMS: u32 = 16;
+pub const RANGE_FAN_BEAMS: u32 = 32;
 /// Longest reading, metres.
 pub const RANGE_FAN_RANGE: f64 = 5.0;
 /// Height of the beams above the floor, metres.
