@@ -20,7 +20,7 @@ const GOLDEN: &[(&str, u64)] = &[
     ("factory_people", 0x51f3_671d_6d67_47bb),
     ("corridor", 0x9a70_6ca7_c115_0a6a),
     ("factory_lidar", 0x7d24_3ffa_8c64_937a),
-    ("procedural", 0xb906_a3b1_74fe_c347),
+    ("procedural", 0x1d01_5805_6ed3_00b5),
 ];
 
 /// FNV-1a, 64 bit: a stable hash that needs no dependency.

@@ -100,8 +100,14 @@ pub struct Exploration {
     /// follower's action (it plans on the map with the true pose) instead of a uniformly random
     /// one, so the replay buffer holds passes through gates from the start. Only the behaviour
     /// policy changes: the network still learns from the rewards, and the greedy policy that is
-    /// evaluated and exported never reads the map. Default 0 (plain epsilon-greedy).
+    /// evaluated and exported never reads the map. Default 0 (plain epsilon-greedy), left out
+    /// of written configs then, so files written before it existed stay byte-identical.
+    #[serde(skip_serializing_if = "is_zero")]
     pub guide: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Default for Exploration {
