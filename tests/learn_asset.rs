@@ -93,3 +93,28 @@ fn shipped_policy_rewrites_to_the_same_bytes() {
         "the rewritten sidecar differs from assets/policy_late.json"
     );
 }
+
+/// The shipped generalist (`assets/policy_general.safetensors`, trained on procedural.ron's
+/// drawn halls only): its sidecar carries procedural.ron's observation section, factory.ron (no
+/// observation section of its own, never in its training) adopts it, and the greedy policy
+/// passes the first episodes of the generalization experiment's seeds on it (300 of 300 there,
+/// docs/learning.md "The generalist").
+#[test]
+fn shipped_generalist_adopts_its_observation_and_passes_factory() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/policy_general.safetensors");
+    let policy = CheckpointPolicy::load(&path).expect("the shipped generalist loads");
+    let procedural = Scenario::bundled("procedural").unwrap();
+    assert_eq!(
+        policy.meta().observation.spec.as_ref(),
+        Some(&procedural.observation)
+    );
+    let mut factory = Scenario::bundled("factory").unwrap();
+    assert!(policy.meta().observation.adopt_into(&mut factory));
+    let mut env = shopfloor::default_plugins().build(factory).unwrap();
+    policy.check_compatible(&env).unwrap();
+    let mut policy = policy;
+    for e in 0..4 {
+        let r = run_episode(&mut env, &mut policy, 3_000_000 + e, 0, false, &mut ()).unwrap();
+        assert_eq!(r.outcome, Outcome::Success, "seed {}", 3_000_000 + e);
+    }
+}
