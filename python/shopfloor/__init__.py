@@ -58,7 +58,10 @@ def make(scenario: str | os.PathLike = "factory", **overrides: Any) -> Shopfloor
     """A ``gymnasium.Env`` of ``scenario`` (a file path or a bundled name).
 
     ``overrides`` change scenario fields by path before the world is built:
-    ``make("factory", timing__max_steps=300, safety="oracle")``. A broken scenario or override
+    ``make("factory", timing__max_steps=300, safety="oracle")``. ``observation_from=PATH`` (a
+    checkpoint) gives a scenario that sets no ``observation`` section the one that checkpoint
+    was trained with, as ``shopfloor run --policy checkpoint:PATH`` does:
+    ``make("factory", observation_from="assets/policy_general.safetensors")``. A broken scenario or override
     raises ``shopfloor.ScenarioError`` (a ``ValueError``) with the Rust message, which names the
     file, line and column or the field.
     """

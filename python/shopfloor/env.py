@@ -109,13 +109,18 @@ class ShopfloorEnv(gymnasium.Env[ObsType, int]):
         *,
         render_size: tuple[int, int] = (480, 480),
         render_view: str = "top",
+        observation_from: str | os.PathLike | None = None,
         **overrides: Any,
     ):
         self.render_mode = check_render_mode(render_mode)
         self.render_size = check_render_size(render_size)
         self.render_view = check_render_view(render_view)
         self.scenario = os.fspath(scenario)
-        self.native = _native.Env(self.scenario, overrides_json(overrides))
+        self.native = _native.Env(
+            self.scenario,
+            overrides_json(overrides),
+            None if observation_from is None else os.fspath(observation_from),
+        )
         self.observation_space: spaces.Dict = to_gym_space(self.native.observation_space)
         self.action_space: spaces.Discrete = spaces.Discrete(self.native.n_actions)
         self.metadata = {**type(self).metadata, "render_fps": round(1.0 / self.native.control_period)}

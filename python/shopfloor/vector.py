@@ -79,6 +79,7 @@ class ShopfloorVecEnv(gymnasium.vector.VectorEnv):
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 480),
         render_view: str = "top",
+        observation_from: str | os.PathLike | None = None,
         **overrides: Any,
     ):
         self.render_mode = check_render_mode(render_mode)
@@ -91,7 +92,13 @@ class ShopfloorVecEnv(gymnasium.vector.VectorEnv):
         if not 0 <= num_threads <= MAX_NUM_THREADS:
             raise ValueError(f"num_threads must be >= 0 (0: one per core) and <= {MAX_NUM_THREADS}, got {num_threads}")
         self.scenario = os.fspath(scenario)
-        self.native = _native.VecEnv(self.scenario, num_envs, overrides_json(overrides), num_threads)
+        self.native = _native.VecEnv(
+            self.scenario,
+            num_envs,
+            overrides_json(overrides),
+            num_threads,
+            None if observation_from is None else os.fspath(observation_from),
+        )
         self.num_envs = num_envs
         self.single_observation_space: spaces.Dict = to_gym_space(self.native.observation_space)
         self.single_action_space: spaces.Discrete = spaces.Discrete(self.native.n_actions)

@@ -10,7 +10,7 @@ use shopfloor_core::Env;
 
 use crate::convert::{image_shape, info_dict, observation_dict, space_to_py};
 use crate::errors::{env_error, invalid_action, no_panic};
-use crate::world::build_env;
+use crate::world::{build_env, build_scenario, load_scenario_for};
 
 /// One shopfloor environment (the native half of `shopfloor.ShopfloorEnv`).
 #[pyclass(name = "Env", module = "shopfloor._native")]
@@ -43,11 +43,23 @@ pub fn checked_action(action: i64, n: usize) -> PyResult<usize> {
 #[pymethods]
 impl PyEnv {
     /// Builds the environment of `scenario` (a file path or a bundled name) with the standard
-    /// plugins, after applying `overrides` (JSON text of a mapping of field path to value).
+    /// plugins, after applying `overrides` (JSON text of a mapping of field path to value) and,
+    /// with `observation_from` (a checkpoint path), the observation section that checkpoint was
+    /// trained with when the scenario sets none of its own.
     #[new]
-    #[pyo3(signature = (scenario, overrides=None))]
-    fn new(py: Python<'_>, scenario: &str, overrides: Option<&str>) -> PyResult<Self> {
-        let env = py.detach(|| build_env(scenario, overrides))?;
+    #[pyo3(signature = (scenario, overrides=None, observation_from=None))]
+    fn new(
+        py: Python<'_>,
+        scenario: &str,
+        overrides: Option<&str>,
+        observation_from: Option<&str>,
+    ) -> PyResult<Self> {
+        let env = py.detach(|| {
+            build_scenario(
+                load_scenario_for(scenario, overrides, observation_from)?,
+                scenario,
+            )
+        })?;
         Ok(Self::from_env(env, scenario.to_string()))
     }
 

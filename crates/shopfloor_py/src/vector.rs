@@ -25,7 +25,7 @@ use shopfloor_core::mission::Outcome;
 use crate::convert::{image_shape, space_to_py};
 use crate::env::checked_action;
 use crate::errors::{catch, env_error};
-use crate::world::{build_scenario, load_scenario};
+use crate::world::{build_scenario, load_scenario_for};
 
 /// One sub-environment and whether its next step is an autoreset.
 /// Most sub-environments one vector env holds (each world takes about a megabyte with the
@@ -272,13 +272,14 @@ impl PyVecEnv {
     /// Builds `num_envs` environments of `scenario` (path or bundled name, `overrides` as JSON
     /// text) and a pool of `num_threads` threads (0: one per core).
     #[new]
-    #[pyo3(signature = (scenario, num_envs, overrides=None, num_threads=0))]
+    #[pyo3(signature = (scenario, num_envs, overrides=None, num_threads=0, observation_from=None))]
     fn new(
         py: Python<'_>,
         scenario: &str,
         num_envs: usize,
         overrides: Option<&str>,
         num_threads: usize,
+        observation_from: Option<&str>,
     ) -> PyResult<Self> {
         if !(1..=MAX_NUM_ENVS).contains(&num_envs) {
             return Err(PyValueError::new_err(format!(
@@ -309,7 +310,7 @@ impl PyVecEnv {
             None
         };
         let origin = scenario;
-        let scenario = py.detach(|| load_scenario(origin, overrides))?;
+        let scenario = py.detach(|| load_scenario_for(origin, overrides, observation_from))?;
         let base_seed = scenario.seed;
         let build = |_| build_scenario(scenario.clone(), origin);
         let envs: Vec<Env> = py.detach(|| match &pool {

@@ -34,6 +34,29 @@ pub fn load_scenario(name_or_path: &str, overrides: Option<&str>) -> Result<Scen
     Ok(scenario)
 }
 
+/// Gives `scenario` the observation section the checkpoint at `path` was trained with, when
+/// the scenario sets none of its own (what `shopfloor run --policy checkpoint:PATH` does); a
+/// checkpoint that cannot be read is a `ValueError` naming it.
+pub fn adopt_observation(scenario: &mut Scenario, path: &str) -> Result<bool, PyErr> {
+    let policy = shopfloor_learn::CheckpointPolicy::load(path)
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(policy.meta().observation.adopt_into(scenario))
+}
+
+/// [`load_scenario`], then the observation section of the checkpoint at `observation_from`
+/// when given ([`adopt_observation`]).
+pub fn load_scenario_for(
+    name_or_path: &str,
+    overrides: Option<&str>,
+    observation_from: Option<&str>,
+) -> Result<Scenario, PyErr> {
+    let mut scenario = load_scenario(name_or_path, overrides)?;
+    if let Some(path) = observation_from {
+        adopt_observation(&mut scenario, path)?;
+    }
+    Ok(scenario)
+}
+
 /// Builds the standard-plugin environment of a scenario; `origin` names it in errors.
 pub fn build_scenario(scenario: Scenario, origin: &str) -> Result<Env, PyErr> {
     shopfloor::standard_plugins()
