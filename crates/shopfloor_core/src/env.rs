@@ -475,7 +475,9 @@ impl Env {
         &self.world
     }
 
-    /// The world, mutably (for tests and tools that place things by hand).
+    /// The world, mutably (for tests and tools that place things by hand). An environment of a
+    /// scenario distribution builds a new world when a reset starts another (seed, episode), so
+    /// what is placed here lasts until then.
     pub fn world_mut(&mut self) -> &mut World {
         &mut self.world
     }
