@@ -339,3 +339,30 @@ fn the_range_fan_sees_walls_and_obstacles_around_the_robot() {
         step.observation.vector
     );
 }
+
+#[test]
+fn a_distribution_built_with_changes_outside_plugins_fails_with_a_reason() {
+    use shopfloor::core::schedule::{SimBuilder, SimSystems};
+    // A system added on the builder itself would be lost when the next world is built.
+    let mut sim = SimBuilder::new(procedural_fast());
+    sim.add_systems(SimSystems::Record, || {});
+    let err = sim.build().err().expect("refused").to_string();
+    assert!(err.contains("inside a plugin's build"), "{err}");
+    // The same system in a plugin is kept and replayed for every world.
+    struct Recorder;
+    impl shopfloor::core::Plugin for Recorder {
+        fn build(&self, sim: &mut SimBuilder) {
+            sim.add_systems(SimSystems::Record, || {});
+        }
+    }
+    let mut sim = SimBuilder::new(procedural_fast());
+    sim.add_plugin(shopfloor_sensors::SensorsPlugin)
+        .add_plugin(Recorder);
+    let mut env = sim.build().unwrap();
+    env.reset_episode(0, 1);
+    env.reset_episode(0, 2);
+    assert_eq!(
+        env.plugins().last().map(String::as_str),
+        Some(std::any::type_name::<Recorder>())
+    );
+}

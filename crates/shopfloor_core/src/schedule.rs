@@ -249,6 +249,14 @@ impl SimBuilder {
         self.scenario.clone()
     }
 
+    /// Notes a change made on the builder itself, outside any plugin's `build`: a scenario
+    /// distribution's rebuild, which replays the plugins, would lose it.
+    fn touched_outside_plugins(&mut self) {
+        if self.depth == 0 {
+            self.recipe_incomplete = true;
+        }
+    }
+
     /// Adds a plugin (runs its `build` now).
     pub fn add_plugin(&mut self, plugin: impl Plugin) -> &mut Self {
         self.add_shared_plugin(Arc::new(plugin))
@@ -267,7 +275,8 @@ impl SimBuilder {
     }
 
     /// Adds a plugin by reference. The builder cannot keep it, so an environment of a scenario
-    /// distribution built this way fails: use [`SimBuilder::add_shared_plugin`] there.
+    /// distribution built this way fails: use [`SimBuilder::add_shared_plugin`] there. (So does
+    /// one whose builder got systems, resources or fields outside any plugin's `build`.)
     pub fn add_boxed_plugin(&mut self, plugin: &dyn Plugin) -> &mut Self {
         self.plugins.push(plugin.name().to_string());
         self.depth += 1;
@@ -288,6 +297,7 @@ impl SimBuilder {
         set: SimSystems,
         systems: impl IntoScheduleConfigs<ScheduleSystem, M>,
     ) -> &mut Self {
+        self.touched_outside_plugins();
         self.tick.add_systems(systems.in_set(set));
         self
     }
@@ -299,6 +309,7 @@ impl SimBuilder {
         set: SafetySystems,
         systems: impl IntoScheduleConfigs<ScheduleSystem, M>,
     ) -> &mut Self {
+        self.touched_outside_plugins();
         self.tick.add_systems(systems.in_set(set));
         self
     }
@@ -309,6 +320,7 @@ impl SimBuilder {
         set: ResetSystems,
         systems: impl IntoScheduleConfigs<ScheduleSystem, M>,
     ) -> &mut Self {
+        self.touched_outside_plugins();
         self.reset.add_systems(systems.in_set(set));
         self
     }
@@ -319,6 +331,7 @@ impl SimBuilder {
         &mut self,
         make: impl Fn() -> S,
     ) -> &mut Self {
+        self.touched_outside_plugins();
         self.tick.add_systems(make().in_set(SimSystems::Perceive));
         self.reset
             .add_systems(make().in_set(ResetSystems::Perceive));
@@ -327,12 +340,14 @@ impl SimBuilder {
 
     /// Inserts a resource.
     pub fn insert_resource<R: Resource>(&mut self, r: R) -> &mut Self {
+        self.touched_outside_plugins();
         self.world.insert_resource(r);
         self
     }
 
     /// Initialises a resource from its `Default`/`FromWorld`.
     pub fn init_resource<R: Resource + FromWorld>(&mut self) -> &mut Self {
+        self.touched_outside_plugins();
         self.world.init_resource::<R>();
         self
     }
@@ -344,6 +359,7 @@ impl SimBuilder {
 
     /// The world being built, mutably.
     pub fn world_mut(&mut self) -> &mut World {
+        self.touched_outside_plugins();
         &mut self.world
     }
 
@@ -368,6 +384,15 @@ impl SimBuilder {
 
     /// Checks the assembly and builds the environment.
     pub fn build(mut self) -> Result<Env, EnvError> {
+        if self.distribution.is_some() && self.recipe_incomplete {
+            return Err(EnvError::Build(
+                "a scenario distribution rebuilds its world every episode from its plugins: add \
+                 plugins by value or shared (add_plugin, add_shared_plugin), not by reference, \
+                 and add systems, resources and fields inside a plugin's build, not on the \
+                 builder itself"
+                    .into(),
+            ));
+        }
         if !self.errors.is_empty() {
             return Err(EnvError::Build(self.errors.join("; ")));
         }
@@ -392,13 +417,6 @@ impl SimBuilder {
                     e.to_string(schedule.graph(), &self.world)
                 ))
             })?;
-        }
-        if self.distribution.is_some() && self.recipe_incomplete {
-            return Err(EnvError::Build(
-                "a scenario distribution rebuilds its world every episode, so its plugins must \
-                 be added by value or shared (add_plugin, add_shared_plugin), not by reference"
-                    .into(),
-            ));
         }
         let mut env = Env::from_parts(
             self.world,
