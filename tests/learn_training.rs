@@ -396,43 +396,30 @@ fn guided_exploration_fills_the_buffer_with_passes_and_resumes_exactly() {
     cfg.eval.keep_best = false;
     cfg.exploration.end = 1.0;
     cfg.exploration.guide = 1.0;
-    let whole = tempfile::tempdir().unwrap();
-    train(
-        &scenario,
-        &plugins,
-        &cfg,
-        &reg,
-        &TrainOptions::new(whole.path()),
-    )
-    .unwrap();
-    let guided = rows(whole.path());
+    // A whole run of `cfg` in a fresh folder: its training episodes.
+    let run = |cfg: &TrainConfig| {
+        let dir = tempfile::tempdir().unwrap();
+        train(
+            &scenario,
+            &plugins,
+            cfg,
+            &reg,
+            &TrainOptions::new(dir.path()),
+        )
+        .unwrap();
+        rows(dir.path())
+    };
+    let guided = run(&cfg);
     assert!(guided.len() >= 5);
     assert!(guided.iter().all(|r| r.success), "{guided:?}");
     // Without the guide the same budget passes the gate rarely.
     cfg.exploration.guide = 0.0;
-    let plain = tempfile::tempdir().unwrap();
-    train(
-        &scenario,
-        &plugins,
-        &cfg,
-        &reg,
-        &TrainOptions::new(plain.path()),
-    )
-    .unwrap();
-    let random = rows(plain.path());
+    let random = run(&cfg);
     let rate = |r: &[EpisodeRow]| r.iter().filter(|e| e.success).count() as f64 / r.len() as f64;
     assert!(rate(&random) < 0.5, "{}", rate(&random));
     // Half guided, interrupted after a checkpoint and resumed: the same episodes.
     cfg.exploration.guide = 0.5;
-    let half = tempfile::tempdir().unwrap();
-    train(
-        &scenario,
-        &plugins,
-        &cfg,
-        &reg,
-        &TrainOptions::new(half.path()),
-    )
-    .unwrap();
+    let half = run(&cfg);
     let cut = tempfile::tempdir().unwrap();
     let mut opts = TrainOptions::new(cut.path());
     opts.interrupt_at = Some(700);
@@ -440,5 +427,5 @@ fn guided_exploration_fills_the_buffer_with_passes_and_resumes_exactly() {
     opts.interrupt_at = None;
     opts.resume = true;
     train(&scenario, &plugins, &cfg, &reg, &opts).unwrap();
-    assert_eq!(rows(half.path()), rows(cut.path()));
+    assert_eq!(half, rows(cut.path()));
 }

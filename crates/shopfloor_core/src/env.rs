@@ -218,13 +218,10 @@ impl Env {
         if redraw.built_for == (seed, episode) {
             return Ok(());
         }
-        let world = redraw.distribution.draw_world(seed, episode).map_err(|e| {
-            e.issues
-                .iter()
-                .map(|i| i.to_string())
-                .collect::<Vec<_>>()
-                .join("; ")
-        })?;
+        let world = redraw
+            .distribution
+            .draw_world(seed, episode)
+            .map_err(|e| e.to_string())?;
         let fresh = (redraw.build)(world).map_err(|e| e.to_string())?;
         if fresh.observation_space != self.observation_space {
             return Err(format!(

@@ -170,8 +170,7 @@ impl SimBuilder {
             Ok(world) => Self::for_world(world),
             Err(e) => {
                 let mut b = Self::for_world((*distribution).clone());
-                let reasons: Vec<String> = e.issues.iter().map(|i| i.to_string()).collect();
-                b.fail(reasons.join("; "));
+                b.fail(e.to_string());
                 b
             }
         };

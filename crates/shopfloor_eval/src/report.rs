@@ -393,7 +393,7 @@ fn write_trajectory_plots(
             for (e, t) in episodes.iter().zip(trajectories) {
                 let world = scenario
                     .draw_world(e.seed, e.episode)
-                    .map_err(|err| report_error(&path, anyhow::anyhow!("{:?}", err.issues)))?;
+                    .map_err(|err| report_error(&path, anyhow::Error::new(err)))?;
                 let caption = format!(
                     "seed {} episode {}: {}",
                     e.seed,

@@ -86,6 +86,20 @@ pub struct DrawError {
     pub issues: Vec<Issue>,
 }
 
+impl std::fmt::Display for DrawError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (k, issue) in self.issues.iter().enumerate() {
+            if k > 0 {
+                f.write_str("; ")?;
+            }
+            write!(f, "{issue}")?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for DrawError {}
+
 /// The section prefixes whose problems a redraw may cure; any other problem is in the fixed
 /// part of the file and fails at once.
 const DRAWN_SECTIONS: [&str; 8] = [
