@@ -1,6 +1,8 @@
 //! The RGB-D camera at 64 x 64 on factory.ron poses along the scripted route: the column
 //! renderer against the per-pixel 3-D ray-cast reference (after checking that they render the
-//! same images).
+//! same images); and the cost of people's bodies: the same poses with three people placed in
+//! view (1.2, 2 and 3 m ahead), seen as plain cylinders and as human silhouettes
+//! (`people.appearance.body: Human`, seven prisms each).
 //!
 //! Run: `cargo bench --bench camera`
 
@@ -8,11 +10,17 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use criterion::Criterion;
+use shopfloor::core::geometry::Vec2;
+use shopfloor::core::person_look::{PersonLook, draw_look};
 use shopfloor::core::physics::Physics;
 use shopfloor::core::policy::{Policy, PolicyContext, ScriptedPolicy};
 use shopfloor::core::prelude::*;
+use shopfloor::core::rng::derive_rng;
+use shopfloor::core::scenario::{Appearance, BodyShape};
 use shopfloor_sensors::SensorsPlugin;
-use shopfloor_sensors::camera::{CameraFrame, ColumnCamera, SceneColours, render_reference};
+use shopfloor_sensors::camera::{
+    CameraFrame, ColumnCamera, PeopleBodies, SceneColours, render_reference,
+};
 
 /// Robot poses every 5 steps along the scripted route of factory.ron (seed 0, episode 0).
 fn route_poses(env: &mut Env) -> Vec<Pose2> {
@@ -62,6 +70,40 @@ fn check_equal(
         "images differ: {frac} labels, {worst} depth"
     );
     (frac, worst)
+}
+
+/// For every pose, a physics world with three people in view and their human bodies.
+fn people_in_view(map: &FloorMap, poses: &[Pose2]) -> Vec<(Physics, PeopleBodies, Pose2)> {
+    let appearance = Appearance {
+        body: BodyShape::Human,
+        ..Appearance::default()
+    };
+    let mut rng = derive_rng(0, 0, "bench.people");
+    poses
+        .iter()
+        .map(|&pose| {
+            let mut physics = Physics::new(map, 0.25, 0.3, &[(0.25, 1.75); 3]);
+            physics.set_robot_pose(pose);
+            let mut bodies = PeopleBodies::default();
+            for (i, (ahead, side)) in [(1.2, 0.3), (2.0, -0.5), (3.0, 0.6)]
+                .into_iter()
+                .enumerate()
+            {
+                let (s, c) = pose.theta.sin_cos();
+                let p = Vec2::new(pose.x + ahead * c - side * s, pose.y + ahead * s + side * c);
+                physics.set_person_position(i, p);
+                let look = PersonLook {
+                    look: draw_look(&appearance, &mut rng),
+                    phase: 1.0 + i as f64,
+                    heading: pose.theta + 1.5,
+                    speed: 1.0,
+                };
+                bodies.set(i, look.body(p));
+            }
+            physics.refresh();
+            (physics, bodies, pose)
+        })
+        .collect()
 }
 
 /// Seconds per call of `f` over `n` calls (after one warm-up call): `(CPU time, wall time)`.
@@ -116,6 +158,23 @@ fn main() {
                 poses[i],
                 &mut frame,
             );
+            black_box(&frame);
+        })
+    });
+    let scenes = people_in_view(world.resource::<FloorMap>(), &poses);
+    group.bench_function("column_three_people_cylinders", |b| {
+        b.iter(|| {
+            i = (i + 1) % scenes.len();
+            let (physics, _, pose) = &scenes[i];
+            camera.render(physics, &|k| colours.colour(k), *pose, &mut frame);
+            black_box(&frame);
+        })
+    });
+    group.bench_function("column_three_people_human", |b| {
+        b.iter(|| {
+            i = (i + 1) % scenes.len();
+            let (physics, bodies, pose) = &scenes[i];
+            camera.render_with_bodies(physics, &|k| colours.colour(k), bodies, *pose, &mut frame);
             black_box(&frame);
         })
     });

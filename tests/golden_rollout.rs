@@ -17,7 +17,7 @@ const STEPS: usize = 240;
 /// The expected hash of each bundled scenario's rollout.
 const GOLDEN: &[(&str, u64)] = &[
     ("factory", 0xf9e7_8501_0299_8243),
-    ("factory_people", 0x51f3_671d_6d67_47bb),
+    ("factory_people", 0x2f64_77d8_057f_eac8),
     ("corridor", 0x9a70_6ca7_c115_0a6a),
     ("factory_lidar", 0x7d24_3ffa_8c64_937a),
     ("procedural", 0x1d01_5805_6ed3_00b5),

@@ -596,3 +596,58 @@ fn a_floor_too_crowded_to_spawn_fails_the_reset_naming_people_count() {
     fine.try_reset(Some(0)).unwrap();
     fine.step(0).unwrap();
 }
+
+/// `reward.person_intrusion`: the same episode with and without the penalty differs by exactly
+/// the penalty on the steps a person is within `reward.personal_space_m` of the robot's body
+/// (surface to surface) and nowhere else; the people walk the same either way.
+#[test]
+fn the_personal_space_penalty_is_paid_exactly_while_a_person_is_close() {
+    let mut base = factory_with("random_walk", 1);
+    base.people.start_clearance = 0.0;
+    base.robot.start = Start::Pose {
+        position: (2.0, 2.0),
+        heading_deg: 0.0,
+    };
+    base.people.spawn_regions = vec![shopfloor::core::scenario::Region {
+        min: (1.0, 2.7),
+        max: (3.5, 4.5),
+    }];
+    base.timing.max_steps = 300;
+    let mut penalised = base.clone();
+    penalised.reward.person_intrusion = -0.1;
+    penalised.reward.personal_space_m = 1.0;
+    let (mut a, mut b) = (env_for(base.clone()), env_for(penalised));
+    a.reset(Some(4));
+    b.reset(Some(4));
+    let robot = base.robot.footprint_radius;
+    let (mut close, mut far) = (0, 0);
+    for _ in 0..300 {
+        let (ra, done) = a
+            .step(0)
+            .map(|s| (s.reward, s.terminated || s.truncated))
+            .unwrap();
+        let rb = b.step(0).unwrap().reward;
+        let person = people(&mut b)[0].1.position();
+        assert_eq!(
+            person,
+            people(&mut a)[0].1.position(),
+            "people walk the same"
+        );
+        let gap = (person - b.truth().pose.position()).norm() - base.people.radius - robot;
+        let diff = rb - ra;
+        if gap < 1.0 {
+            assert!(
+                (diff + 0.1).abs() < 1e-12,
+                "gap {gap}: reward differs by {diff}"
+            );
+            close += 1;
+        } else {
+            assert_eq!(diff, 0.0, "gap {gap}: no penalty");
+            far += 1;
+        }
+        if done {
+            break;
+        }
+    }
+    assert!(close > 5 && far > 5, "close {close}, far {far}");
+}

@@ -61,7 +61,10 @@ fn dataset_generation_is_deterministic_and_balanced() {
 
 #[test]
 fn training_on_a_small_dataset_beats_chance() {
-    let scenario = Scenario::bundled("factory_people").unwrap();
+    // The training pipeline on a task 700 frames can teach: the first release's plain bodies
+    // (colour tells); the shipped detector's human silhouettes need tens of thousands of frames.
+    let mut scenario = Scenario::bundled("factory_people").unwrap();
+    scenario.people.appearance = Default::default();
     let data = tempfile::tempdir().unwrap();
     let out = tempfile::tempdir().unwrap();
     let mut cfg = DatasetConfig::new(700, 1, 2.0);

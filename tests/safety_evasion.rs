@@ -4,8 +4,9 @@
 //!   follower driving, 6 episodes): of the tracks seen twice, half lie within 0.02 m of a real
 //!   person's centre, 95% within 0.2 m and all within 0.35 m (a person partly hidden or beside
 //!   a mapped solid shows only a sliver); the velocity of tracks seen five times is within
-//!   0.3 m/s of the person's for 90% of them. Measured when written: median 0.000 m, p95 0.164
-//!   m, max 0.282 m, velocity p90 0.217 m/s.
+//!   0.3 m/s of the person's for 90% of them. Measured when written: median 0.000 m, p95 0.168
+//!   m, max 0.279 m, velocity p90 0.243 m/s (tracks and truth both after the step; the first
+//!   release compared the tracks of the scan before: 0.164, 0.282, 0.217).
 //! - A person walking straight at the robot while the oracle's brake holds it: without the rule
 //!   the person walks into it; with it the robot gets out of the way, its evasive request
 //!   outranking the brake's stop.
@@ -30,9 +31,9 @@ fn percentile(mut v: Vec<f64>, q: f64) -> f64 {
 
 #[test]
 fn lidar_tracks_match_the_people_within_the_stated_bounds() {
+    // The tracker runs whenever the robot has a lidar, with or without the evasive rule.
     let mut scenario = Scenario::bundled("factory_people").unwrap();
     scenario.sensors.lidar = Some(Default::default());
-    scenario.safety.evasion = Some(EvasionConfig::default());
     let mut env = shopfloor::standard_plugins().build(scenario).unwrap();
     let mut policy = ScriptedPolicy::default();
     let (mut position_errors, mut velocity_errors) = (Vec::new(), Vec::new());
@@ -40,14 +41,13 @@ fn lidar_tracks_match_the_people_within_the_stated_bounds() {
         env.reset_episode(7, episode);
         policy.reset(&PolicyContext::from_env(&env));
         for _ in 0..250 {
-            // The tracks of a step come from the scan taken at the end of the step before.
-            let truth = env.people();
-
             let action = policy.act(env.observation(), &PolicyContext::from_env(&env));
             let done = env
                 .step(action)
                 .map(|s| s.terminated || s.truncated)
                 .unwrap();
+            // The tracks after a step come from the scan taken at its end, with the observation.
+            let truth = env.people();
             let world = env.world_mut();
             let mut q = world.query_filtered::<&PerceivedPeople, With<Robot>>();
             for track in &q.single(world).unwrap().tracks {

@@ -29,6 +29,8 @@ struct Diff {
     max_rgb: u8,
     /// Pixels on which the reference sees a person.
     person: usize,
+    /// Pixels both see whose depths differ by more than 1e-4 relative.
+    depth_off: usize,
     /// Pixel index, column depth, reference depth, label of the largest depth difference.
     worst: (usize, f32, f32, u8),
     worst_pose: Pose2,
@@ -47,6 +49,7 @@ fn compare(a: &CameraFrame, b: &CameraFrame, d: &mut Diff, pose: Pose2) {
         if a.depth[i] > 0.0 && b.depth[i] > 0.0 {
             d.both_hit += 1;
             let rel = ((a.depth[i] - b.depth[i]).abs() / b.depth[i]) as f64;
+            d.depth_off += usize::from(rel > 1e-4);
             if rel > d.max_rel_depth {
                 d.max_rel_depth = rel;
                 d.worst = (i, a.depth[i], b.depth[i], a.label[i]);
@@ -242,4 +245,121 @@ fn a_red_post_appears_in_the_expected_columns() {
     }
     assert!(seen >= 4, "both posts are a few columns wide ({seen})");
     assert_eq!(PixelLabel::Post(0).to_u8(), 16);
+}
+
+/// Human bodies (`people.appearance.body: Human`): the column renderer, given each person's
+/// parts, sees what the per-pixel reference sees when every part is a rapier collider of its
+/// own. One colour per body, so the shading can be compared too.
+#[test]
+fn human_bodies_render_as_the_reference_renders_their_parts() {
+    use shopfloor::core::external::rapier3d::prelude::{ColliderBuilder, Pose, Rotation, Vector};
+    use shopfloor::core::person_look::{PartShape, PersonLook, draw_look};
+    use shopfloor::core::physics::upright;
+    use shopfloor::core::scenario::{Appearance, BodyShape};
+    use shopfloor_sensors::camera::PeopleBodies;
+
+    let s = Scenario::from_ron_str(SHORT_AND_TALL, "short_and_tall").unwrap();
+    let map = FloorMap::from_scenario(&s);
+    let camera = ColumnCamera::from_scenario(&s);
+    let colours = SceneColours::new(&s, &map);
+    let person_colour = colours.colour(SolidKind::Person(0));
+    let appearance = Appearance {
+        body: BodyShape::Human,
+        ..Appearance::default()
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut d = Diff::default();
+    let mut views = 0;
+    while views < 40 {
+        // A robot pose and up to four people near it, in view or not.
+        let p = Vec2::new(rng.random_range(1.0..11.0), rng.random_range(1.0..9.0));
+        if !map.is_free(p, 0.3) {
+            continue;
+        }
+        let pose = Pose2 {
+            x: p.x,
+            y: p.y,
+            theta: rng.random_range(-std::f64::consts::PI..std::f64::consts::PI),
+        };
+        let mut centres: Vec<Vec2> = Vec::new();
+        for _ in 0..4 {
+            let a = pose.theta + rng.random_range(-0.8..0.8);
+            let r = rng.random_range(0.7..4.0);
+            let c = p + Vec2::new(a.cos(), a.sin()) * r;
+            if map.is_free(c, 0.25) && centres.iter().all(|q| (q - c).norm() > 0.55) {
+                centres.push(c);
+            }
+        }
+        let bodies_of: Vec<PersonLook> = centres
+            .iter()
+            .map(|_| {
+                let mut look = draw_look(&appearance, &mut rng);
+                (look.top, look.legs, look.skin) = (person_colour, person_colour, person_colour);
+                PersonLook {
+                    look,
+                    phase: rng.random_range(0.0..6.3),
+                    heading: rng.random_range(0.0..6.3),
+                    speed: rng.random_range(0.0..1.3),
+                }
+            })
+            .collect();
+        // What runs: people are cylinders to the physics, bodies to the camera.
+        let cylinders: Vec<(f64, f64)> = centres.iter().map(|_| (0.25, 1.75)).collect();
+        let mut runtime = Physics::new(&map, 0.2, 0.3, &cylinders);
+        runtime.set_robot_pose(pose);
+        let mut bodies = PeopleBodies::default();
+        for (i, (c, look)) in centres.iter().zip(&bodies_of).enumerate() {
+            runtime.set_person_position(i, *c);
+            bodies.set(i, look.body(*c));
+        }
+        runtime.refresh();
+        // The reference: every part a collider.
+        let mut parts = Physics::new(&map, 0.2, 0.3, &[]);
+        parts.set_robot_pose(pose);
+        for (i, (c, look)) in centres.iter().zip(&bodies_of).enumerate() {
+            for part in look.body(*c) {
+                let half_h = ((part.z.1 - part.z.0) * 0.5) as f32;
+                let z = ((part.z.0 + part.z.1) * 0.5) as f32;
+                let builder = match part.shape {
+                    PartShape::Disc { centre, radius } => {
+                        ColliderBuilder::cylinder(half_h, radius as f32).position(Pose::from_parts(
+                            Vector::new(centre.x as f32, centre.y as f32, z),
+                            upright(),
+                        ))
+                    }
+                    PartShape::Box {
+                        centre,
+                        forward,
+                        half_along,
+                        half_across,
+                    } => ColliderBuilder::cuboid(half_along as f32, half_across as f32, half_h)
+                        .position(Pose::from_parts(
+                            Vector::new(centre.x as f32, centre.y as f32, z),
+                            Rotation::from_rotation_z(forward.y.atan2(forward.x) as f32),
+                        )),
+                };
+                parts
+                    .world
+                    .insert_collider(builder.user_data(SolidKind::Person(i).to_user_data()), None);
+            }
+        }
+        parts.refresh();
+        let (mut a, mut b) = (camera.new_frame(), camera.new_frame());
+        camera.render_with_bodies(&runtime, &|k| colours.colour(k), &bodies, pose, &mut a);
+        render_reference(&camera, &parts, &|k| colours.colour(k), pose, &mut b);
+        compare(&a, &b, &mut d, pose);
+        views += 1;
+    }
+    eprintln!("human bodies: {d:?}");
+    assert!(d.person > 2000, "people should fill many pixels: {d:?}");
+    // The reference's polishing of parry's GJK hits on cylinders (see its module docs) loses a
+    // few grazing hits on the tops of the thin legs and arms seen from above; the column
+    // renderer's are exact. So a handful of pixels may differ; none may elsewhere.
+    assert!(
+        d.depth_off <= d.pixels / 2000,
+        "depths differ on {} pixels: {d:?}",
+        d.depth_off
+    );
+    d.max_rel_depth = 0.0;
+    assert_equal_images(&d);
 }

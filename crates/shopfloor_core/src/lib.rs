@@ -36,6 +36,8 @@ pub mod nav_metrics;
 pub mod observation;
 pub mod orca;
 pub mod people;
+pub mod perception;
+pub mod person_look;
 pub mod physics;
 pub mod planning;
 pub mod policy;

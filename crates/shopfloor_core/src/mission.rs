@@ -241,6 +241,7 @@ pub fn mission_system(
     mut state: ResMut<MissionState>,
     mut collisions: MessageReader<Collision>,
     paths: Query<&TickPath>,
+    people: Query<(&crate::components::Person, &crate::components::Pose2)>,
 ) {
     if state.outcome.is_some() {
         collisions.clear();
@@ -264,6 +265,16 @@ pub fn mission_system(
     }
     state.next_gate += events.passed.len();
     state.prev_distance = d_end;
+
+    if s.reward.person_intrusion != 0.0 {
+        let robot = s.robot.footprint_radius;
+        let intruded = people.iter().any(|(p, pose)| {
+            (pose.position() - end).norm() - p.radius - robot < s.reward.personal_space_m
+        });
+        if intruded {
+            reward += s.reward.person_intrusion;
+        }
+    }
 
     let collision = collisions.read().next().copied();
     collisions.clear();

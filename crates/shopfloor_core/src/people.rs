@@ -36,8 +36,9 @@ use rand::RngExt;
 use crate::components::{PlanarVelocity, Pose2, ResetFailure, Robot, ScenarioConfig, SimClock};
 use crate::floor_map::FloorMap;
 use crate::geometry::Vec2;
+use crate::person_look::{PersonLook, draw_look};
 use crate::planning::ClearanceGrid;
-use crate::rng::{RngStreams, SimRng};
+use crate::rng::{RngStreams, SimRng, derive_rng};
 use crate::scenario::PeopleConfig;
 use crate::schedule::{Plugin, ResetSystems, SimBuilder, SimSystems};
 
@@ -119,6 +120,23 @@ impl Plugin for PeoplePlugin {
             ));
         }
         sim.add_reset_systems(ResetSystems::Populate, place_people);
+        if cfg.appearance.is_human() {
+            let entities: Vec<Entity> = sim
+                .world_mut()
+                .query_filtered::<Entity, With<Person>>()
+                .iter(sim.world())
+                .collect();
+            let look = PersonLook::new(
+                draw_look(&cfg.appearance, &mut derive_rng(0, 0, "unseeded")),
+                0.0,
+            );
+            for e in entities {
+                sim.world_mut().entity_mut(e).insert(look);
+            }
+            sim.add_reset_systems(ResetSystems::Populate, draw_looks.after(place_people));
+            // After the physics moved people, so the gait follows the velocity they really had.
+            sim.add_systems(SimSystems::Mission, advance_gait);
+        }
         match cfg.model.as_str() {
             "random_walk" => {
                 sim.add_systems(SimSystems::Move, random_walk);
@@ -374,6 +392,32 @@ pub fn place_people(
     }
     if placed < sorted.len() {
         failure.0 = Some(crowded_message(cfg, placed, sorted.len(), near_robot));
+    }
+}
+
+/// `ResetSystems::Populate` (human bodies): each person's look for the episode, drawn from its
+/// own stream `people.<index>.look` (so the walkers' motion does not depend on how they look),
+/// standing and facing its spawn heading.
+pub fn draw_looks(
+    scenario: Res<ScenarioConfig>,
+    streams: Res<RngStreams>,
+    mut people: Query<(&Person, &Pose2, &mut PersonLook), Without<Robot>>,
+) {
+    let appearance = &scenario.0.people.appearance;
+    for (person, pose, mut look) in &mut people {
+        let mut rng = streams.stream(&format!("people.{}.look", person.index));
+        *look = PersonLook::new(draw_look(appearance, &mut rng), pose.theta);
+    }
+}
+
+/// `SimSystems::Mission` (human bodies): the gait follows each person's velocity.
+pub fn advance_gait(
+    scenario: Res<ScenarioConfig>,
+    mut people: Query<(&PlanarVelocity, &mut PersonLook), Without<Robot>>,
+) {
+    let dt = scenario.0.timing.control_period;
+    for (vel, mut look) in &mut people {
+        look.advance(Vec2::new(vel.x, vel.y), dt);
     }
 }
 

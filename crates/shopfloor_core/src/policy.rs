@@ -10,6 +10,7 @@ use crate::env::{Env, PersonTruth, Truth};
 use crate::floor_map::FloorMap;
 use crate::geometry::{Vec2, wrap_angle};
 use crate::observation::Observation;
+use crate::perception::PerceivedPeople;
 use crate::planning::{ClearanceGrid, point_segment_distance};
 use crate::rng::{RngStreams, SimRng};
 use crate::scenario::Scenario;
@@ -45,6 +46,22 @@ impl<'a> PolicyContext<'a> {
     /// privileged policies such as `orca` use it.
     pub fn people(&self) -> Vec<PersonTruth> {
         crate::env::people_truth(self.world)
+    }
+
+    /// The people the robot's sensors track (no ground truth; see
+    /// [`crate::perception`]), or `None` when no tracker runs (the bundled one needs
+    /// `sensors.lidar`).
+    pub fn perceived_people(&self) -> Option<&'a PerceivedPeople> {
+        self.robot_component::<PerceivedPeople>()
+    }
+
+    /// A component of the robot entity, read only: what sensors and plugins put on the robot
+    /// (a custom policy can read its own plugin's perception this way).
+    pub fn robot_component<T: bevy_ecs::component::Component>(&self) -> Option<&'a T> {
+        let mut q = self
+            .world
+            .try_query_filtered::<&T, bevy_ecs::query::With<crate::components::Robot>>()?;
+        q.iter(self.world).next()
     }
 }
 

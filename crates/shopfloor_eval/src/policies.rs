@@ -1,6 +1,7 @@
 //! How an arm's policy is made: a [`PolicyFactory`] builds fresh policies for the evaluator
 //! (one per episode, so no state leaks between episodes), a [`PolicyResolver`] turns an
-//! experiment's policy spec (`scripted`, `orca`, `random`, `checkpoint:PATH`) into a factory, and the
+//! experiment's policy spec (`scripted`, `orca`, `orca:perceived`, `random`, `checkpoint:PATH`)
+//! into a factory, and the
 //! [`BatchPolicy`] hook lets a policy choose actions for several environments stepped in
 //! lockstep with one call (batched network inference).
 //!
@@ -161,11 +162,26 @@ impl PolicyFactory for ScriptedFactory {
     }
 }
 
-/// The `orca` policy, sharing one set of planning grids and ORCA obstacles across all its
-/// policies.
+/// The `orca` policy (or `orca:perceived`), sharing one set of planning grids and ORCA
+/// obstacles across all its policies.
 pub struct OrcaFactory {
     grids: Arc<GateGrids>,
     obstacles: Arc<Obstacles>,
+    perceived: bool,
+}
+
+/// Fails unless `env`'s robot has a people tracker (for `orca:perceived`).
+pub fn check_tracker(env: &Env) -> Result<(), String> {
+    if PolicyContext::from_env(env).perceived_people().is_some() {
+        Ok(())
+    } else {
+        Err(
+            "policy orca:perceived avoids the people the lidar tracks, but the robot has no \
+             lidar: set sensors.lidar (in an experiment arm, overrides: {\"sensors.lidar\": \
+             Some(())})"
+                .into(),
+        )
+    }
 }
 
 impl OrcaFactory {
@@ -174,15 +190,34 @@ impl OrcaFactory {
         Self {
             grids: Arc::new(GateGrids::new(map, scenario)),
             obstacles: Arc::new(OrcaPolicy::obstacles_for(map, scenario)),
+            perceived: false,
+        }
+    }
+
+    /// The factory of `orca:perceived` policies.
+    pub fn perceived(self) -> Self {
+        Self {
+            perceived: true,
+            ..self
         }
     }
 }
 
 impl PolicyFactory for OrcaFactory {
     fn make(&self) -> Result<Box<dyn Policy>, String> {
-        Ok(Box::new(OrcaPolicy::with_shared(
-            self.grids.clone(),
-            self.obstacles.clone(),
-        )))
+        let policy = OrcaPolicy::with_shared(self.grids.clone(), self.obstacles.clone());
+        Ok(Box::new(if self.perceived {
+            policy.perceived()
+        } else {
+            policy
+        }))
+    }
+
+    fn check(&self, env: &Env) -> Result<(), String> {
+        if self.perceived {
+            check_tracker(env)
+        } else {
+            Ok(())
+        }
     }
 }

@@ -1,5 +1,6 @@
 //! Policy specs, the one way a policy is named everywhere (`shopfloor run --policy`, experiment
-//! arms, replays, Python): `scripted`, `orca`, `random` or `checkpoint:PATH`, where `PATH` is a
+//! arms, replays, Python): `scripted`, `orca`, `orca:perceived`, `random` or `checkpoint:PATH`,
+//! where `PATH` is a
 //! `.safetensors` file or a training run folder, which means its kept parameters
 //! (`best.safetensors` when the run kept a best validation, else `checkpoint.safetensors`).
 //!
@@ -25,7 +26,7 @@ use crate::policies::{
 };
 
 /// The specs [`PolicySpec`] knows, for error messages.
-pub const BUILTIN_SPECS: &str = "scripted, orca, random or checkpoint:PATH";
+pub const BUILTIN_SPECS: &str = "scripted, orca, orca:perceived, random or checkpoint:PATH";
 
 /// A policy named by its spec.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -34,6 +35,8 @@ pub enum PolicySpec {
     Scripted,
     /// `orca`: the scripted route with ORCA avoidance of people and solids (ground truth).
     Orca,
+    /// `orca:perceived`: the same, avoiding the people the robot's lidar tracker perceives.
+    OrcaPerceived,
     /// `random`: uniformly random actions.
     Random,
     /// `checkpoint:PATH`: a trained network, from a checkpoint file or a run folder.
@@ -52,6 +55,7 @@ impl FromStr for PolicySpec {
         match s {
             "scripted" => Ok(Self::Scripted),
             "orca" => Ok(Self::Orca),
+            "orca:perceived" => Ok(Self::OrcaPerceived),
             "random" => Ok(Self::Random),
             _ => match s.strip_prefix("checkpoint:") {
                 Some(path) if !path.is_empty() => Ok(Self::Checkpoint(path.to_string())),
@@ -66,6 +70,7 @@ impl fmt::Display for PolicySpec {
         match self {
             Self::Scripted => f.write_str("scripted"),
             Self::Orca => f.write_str("orca"),
+            Self::OrcaPerceived => f.write_str("orca:perceived"),
             Self::Random => f.write_str("random"),
             Self::Checkpoint(path) => write!(f, "checkpoint:{path}"),
         }
@@ -112,6 +117,10 @@ impl PolicySpec {
         Ok(match self {
             Self::Scripted => Box::new(ScriptedPolicy::default()),
             Self::Orca => Box::new(OrcaPolicy::default()),
+            Self::OrcaPerceived => {
+                crate::policies::check_tracker(env)?;
+                Box::new(OrcaPolicy::default().perceived())
+            }
             Self::Random => Box::new(RandomPolicy::default()),
             Self::Checkpoint(path) => {
                 let policy = load_checkpoint(Path::new(path))?;
@@ -130,6 +139,9 @@ impl PolicySpec {
                 request.scenario,
             ))),
             Self::Orca => Ok(Arc::new(OrcaFactory::new(request.map, request.scenario))),
+            Self::OrcaPerceived => Ok(Arc::new(
+                OrcaFactory::new(request.map, request.scenario).perceived(),
+            )),
             Self::Random => Ok(Arc::new(FnFactory(|| {
                 Ok(Box::new(RandomPolicy::default()) as Box<dyn Policy>)
             }))),
@@ -141,7 +153,7 @@ impl PolicySpec {
     }
 }
 
-/// The built-in specs: `scripted`, `orca`, `random`, and `checkpoint:PATH` (a trained network, loaded
+/// The built-in specs: `scripted`, `orca`, `orca:perceived`, `random`, and `checkpoint:PATH` (a trained network, loaded
 /// once per arm and shared), as [`PolicySpec`] parses them.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct BuiltinPolicies;
@@ -165,6 +177,7 @@ mod tests {
         for s in [
             "scripted",
             "orca",
+            "orca:perceived",
             "random",
             "checkpoint:runs/late",
             "checkpoint:assets/policy_late.safetensors",
@@ -179,7 +192,7 @@ mod tests {
             assert_eq!(
                 err,
                 format!(
-                    "unknown policy `{bad}`: expected scripted, orca, random or checkpoint:PATH"
+                    "unknown policy `{bad}`: expected scripted, orca, orca:perceived, random or checkpoint:PATH"
                 )
             );
         }

@@ -175,14 +175,22 @@ impl PyPolicy {
 
     /// The policy a spec names, read as experiment arms and `shopfloor run --policy` read it:
     /// `scripted`, `orca` (the scripted route with ORCA avoidance of people, ground truth),
-    /// `random` or `checkpoint:PATH` (then as [`Self::checkpoint`]). An unknown
-    /// spec raises `ValueError`.
+    /// `orca:perceived` (the same avoiding the people the lidar tracks; with `env`, checks that
+    /// it has a lidar), `random` or `checkpoint:PATH` (then as [`Self::checkpoint`]). An
+    /// unknown spec raises `ValueError`.
     #[staticmethod]
     #[pyo3(signature = (spec, env=None))]
     fn from_spec(py: Python<'_>, spec: &str, env: Option<PyRef<'_, PyEnv>>) -> PyResult<Self> {
         match spec.parse::<PolicySpec>() {
             Ok(PolicySpec::Scripted) => Ok(Self::scripted()),
             Ok(PolicySpec::Orca) => Ok(Self::new(Box::new(OrcaPolicy::default()))),
+            Ok(PolicySpec::OrcaPerceived) => {
+                if let Some(env) = env {
+                    shopfloor_eval::policies::check_tracker(&env.env)
+                        .map_err(PyValueError::new_err)?;
+                }
+                Ok(Self::new(Box::new(OrcaPolicy::default().perceived())))
+            }
             Ok(PolicySpec::Random) => Ok(Self::random()),
             Ok(PolicySpec::Checkpoint(path)) => Self::checkpoint(py, path.into(), env),
             Err(e) => Err(PyValueError::new_err(e.to_string())),

@@ -10,7 +10,8 @@
 //! `safety.release_threshold` (default: the threshold itself, no hysteresis). A release
 //! threshold below the brake threshold keeps the robot stopped until the detector is clearly
 //! sure the person has gone, so a probability that hovers around the threshold does not make
-//! the robot lurch.
+//! the robot lurch. With `safety.confirm_frames: k` (default 1) it brakes only once the
+//! probability has been above the threshold in `k` consecutive frames (a NaN brakes at once).
 //!
 //! **Metrics** (per episode, in `EpisodeMetrics`; only when `safety.mode` is not `Off`):
 //!
@@ -52,7 +53,10 @@ pub struct Arbiter {
     pub threshold: f32,
     /// Release below this probability (at most `threshold`).
     pub release_threshold: f32,
+    /// Consecutive frames above `threshold` before braking (at least 1).
+    pub confirm_frames: u32,
     braking: bool,
+    above: u32,
 }
 
 /// What one update of the [`Arbiter`] decided.
@@ -70,7 +74,9 @@ impl Arbiter {
         Self {
             threshold: cfg.threshold,
             release_threshold: cfg.release_threshold.unwrap_or(cfg.threshold),
+            confirm_frames: cfg.confirm_frames.max(1),
             braking: false,
+            above: 0,
         }
     }
 
@@ -82,15 +88,21 @@ impl Arbiter {
     /// Forgets the last episode.
     pub fn reset(&mut self) {
         self.braking = false;
+        self.above = 0;
     }
 
     /// Decides from this tick's probability.
     pub fn update(&mut self, probability: f32) -> Decision {
         let was = self.braking;
+        self.above = if probability > self.threshold {
+            self.above.saturating_add(1)
+        } else {
+            0
+        };
         self.braking = if was {
             probability >= self.release_threshold || probability.is_nan()
         } else {
-            probability > self.threshold || probability.is_nan()
+            self.above >= self.confirm_frames || probability.is_nan()
         };
         Decision {
             brake: self.braking,
@@ -324,6 +336,23 @@ mod tests {
                 onset: true
             }
         );
+    }
+
+    #[test]
+    fn confirmation_needs_consecutive_frames_above_the_threshold() {
+        let mut c = cfg(0.5, None);
+        c.confirm_frames = 3;
+        let mut a = Arbiter::new(&c);
+        assert!(
+            !a.update(0.9).brake && !a.update(0.9).brake,
+            "two frames are not enough"
+        );
+        assert!(!a.update(0.1).brake, "a frame below resets the count");
+        assert!(!a.update(0.9).brake && !a.update(0.9).brake);
+        let d = a.update(0.9);
+        assert!(d.brake && d.onset, "the third consecutive frame brakes");
+        assert!(!a.update(0.2).brake, "releases below the threshold at once");
+        assert!(a.update(f32::NAN).brake, "a NaN brakes at once");
     }
 
     #[test]

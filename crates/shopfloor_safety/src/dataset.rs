@@ -6,10 +6,15 @@
 //! `(seed, frame index)`: the splits' streams are disjoint, so no scene of the test split is
 //! seen in training, and a frame does not depend on how many frames come before it or on the
 //! thread count. A frame places the robot at a random free pose of the scenario's floor, a few
-//! people at random free spots, a few *look-alikes* (upright cylinders and posts of person
-//! size in random colours whose hue differs from the person colour: a chromaticity distance of
-//! at least 0.12, so that no shading makes one a person) and then one thing its kind asks for,
-//! in view of the camera:
+//! people at random free spots, a few *look-alikes* and then one thing its kind asks for, in
+//! view of the camera. With the paper's plain bodies (`people.appearance.body: Cylinder`),
+//! look-alikes are upright cylinders and posts of person size in random colours whose hue
+//! differs from the person colour (a chromaticity distance of at least 0.12, so that no shading
+//! makes one a person). With `Human` bodies every person gets a look drawn from
+//! `people.appearance` (sizes, clothing, skin; facing, gait phase and walking speed drawn too),
+//! and look-alikes wear the people's colours: plain cylinders and boxes and two-tone stacks (a
+//! wide lower block under a narrower upper one) in clothing or skin colours drawn from the same
+//! ranges, so colour alone cannot tell them apart and the detector must read shape:
 //!
 //! | kind | label | what is placed in view |
 //! |---|---|---|
@@ -27,8 +32,9 @@
 //! definition, the scenario's name and content hash) and `<split>-<k>.safetensors` shards with
 //! `images` (u8 `[n, 4, H, W]`, see [`crate::input`]), `labels` (u8 `[n]`), `kinds` (u8 `[n]`,
 //! index into [`KINDS`]), `person_depth` (f32 `[n]`, the nearest visible person pixel's
-//! depth, -1 when none is in view) and `person_pixels` (u16 `[n]`, the pixels of people within
-//! `near_distance`). Generation is deterministic: the same arguments give the
+//! depth, -1 when none is in view), `person_pixels` (u16 `[n]`, the pixels of people within
+//! `near_distance`) and `person_hue` (f32 `[n]`, the top's hue in degrees of the person the
+//! kind placed, -1 for `empty` and `lookalike` frames and for plain or pinned bodies). Generation is deterministic: the same arguments give the
 //! same bytes.
 
 use std::collections::BTreeMap;
@@ -42,10 +48,11 @@ use sha2::{Digest, Sha256};
 use shopfloor_core::components::Pose2;
 use shopfloor_core::floor_map::FloorMap;
 use shopfloor_core::geometry::Vec2;
+use shopfloor_core::person_look::{PersonLook, draw_clothing, draw_look};
 use shopfloor_core::physics::Physics;
 use shopfloor_core::rng::{SimRng, derive_rng};
 use shopfloor_core::scenario::{Obstacle, Rgb, Scenario, Shape};
-use shopfloor_sensors::camera::SceneColours;
+use shopfloor_sensors::camera::{PeopleBodies, SceneColours};
 use shopfloor_sensors::{CameraFrame, ColumnCamera};
 
 use crate::SafetyError;
@@ -82,6 +89,10 @@ pub struct DatasetConfig {
     pub max_lookalikes: usize,
     /// Depth normalisation of the D channel, metres (see [`crate::input`]).
     pub depth_range: f64,
+    /// Scenario fields the command line set (`--set PATH=RON`), recorded for the record; the
+    /// scenario hash already covers their effect.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub overrides: Vec<(String, String)>,
 }
 
 impl DatasetConfig {
@@ -98,6 +109,7 @@ impl DatasetConfig {
             max_people: 3,
             max_lookalikes: 4,
             depth_range: 2.0 * near_distance,
+            overrides: Vec::new(),
         }
     }
 
@@ -207,6 +219,8 @@ pub struct Sample {
     pub person_depth: f32,
     /// Pixels of people within the near distance.
     pub person_pixels: u16,
+    /// Top hue of the person the kind placed, degrees; -1 when none or not drawn.
+    pub person_hue: f32,
 }
 
 /// A split loaded into memory.
@@ -222,6 +236,9 @@ pub struct Split {
     pub person_depth: Vec<f32>,
     /// Pixels of people within the near distance, per frame.
     pub person_pixels: Vec<u16>,
+    /// Top hue of the placed person per frame, degrees, -1 when none (empty for datasets
+    /// written before hues were recorded).
+    pub person_hue: Vec<f32>,
     /// Bytes per frame.
     pub frame_len: usize,
 }
@@ -362,6 +379,64 @@ impl FrameGenerator {
         None
     }
 
+    /// A look-alike at `at`: one obstacle, or two for a two-tone stack (human bodies only).
+    fn lookalikes(&self, rng: &mut SimRng, at: Vec2) -> Vec<Obstacle> {
+        let appearance = &self.scenario.people.appearance;
+        if !appearance.is_human() {
+            return vec![self.lookalike(rng, at)];
+        }
+        // Clothing colours most of the time, skin tones sometimes: the colours people wear.
+        let colour = |rng: &mut SimRng| {
+            if rng.random_range(0.0..1.0) < 0.8 || appearance.skin.is_empty() {
+                draw_clothing(appearance, rng).0
+            } else {
+                appearance.skin[rng.random_range(0..appearance.skin.len())]
+            }
+        };
+        let height = uniform(rng, 1.2, 2.0);
+        let bottom = self.lookalike_shape(rng, at);
+        let first = Obstacle {
+            name: "lookalike".into(),
+            shape: bottom,
+            height,
+            colour: colour(rng),
+        };
+        if rng.random_range(0.0..1.0) < 0.5 {
+            return vec![first];
+        }
+        // A two-tone stack: the lower block to 35-60% of the height, a narrower column on top.
+        let lower = Obstacle {
+            height: height * uniform(rng, 0.35, 0.6),
+            ..first
+        };
+        let upper = Obstacle {
+            name: "lookalike".into(),
+            shape: Shape::Cylinder {
+                center: (at.x, at.y),
+                radius: uniform(rng, 0.06, 0.14),
+            },
+            height,
+            colour: colour(rng),
+        };
+        vec![lower, upper]
+    }
+
+    fn lookalike_shape(&self, rng: &mut SimRng, at: Vec2) -> Shape {
+        if rng.random_range(0.0..1.0) < 0.6 {
+            Shape::Cylinder {
+                center: (at.x, at.y),
+                radius: uniform(rng, 0.15, 0.35),
+            }
+        } else {
+            let s = uniform(rng, 0.25, 0.6);
+            Shape::Box {
+                center: (at.x, at.y),
+                size: (s, s),
+                yaw_deg: uniform(rng, 0.0, 90.0),
+            }
+        }
+    }
+
     fn lookalike(&self, rng: &mut SimRng, at: Vec2) -> Obstacle {
         let person = self.scenario.people.colour;
         let colour = loop {
@@ -375,19 +450,7 @@ impl FrameGenerator {
             }
         };
         let height = uniform(rng, 1.2, 2.0);
-        let shape = if rng.random_range(0.0..1.0) < 0.6 {
-            Shape::Cylinder {
-                center: (at.x, at.y),
-                radius: uniform(rng, 0.15, 0.35),
-            }
-        } else {
-            let s = uniform(rng, 0.25, 0.6);
-            Shape::Box {
-                center: (at.x, at.y),
-                size: (s, s),
-                yaw_deg: uniform(rng, 0.0, 90.0),
-            }
-        };
+        let shape = self.lookalike_shape(rng, at);
         Obstacle {
             name: "lookalike".into(),
             shape,
@@ -418,7 +481,7 @@ impl FrameGenerator {
         for _ in 0..extra {
             if let Some(p) = self.free_spot(rng, base, 0.4, &taken) {
                 taken.push((p, 0.8));
-                scenario.obstacles.push(self.lookalike(rng, p));
+                scenario.obstacles.extend(self.lookalikes(rng, p));
             }
         }
         let mut person_spot: Option<Vec2> = None;
@@ -458,7 +521,7 @@ impl FrameGenerator {
                 None => self.in_view(rng, base, pose, (0.6, near), 0.4, &taken),
             }?;
             taken.push((q, 0.8));
-            scenario.obstacles.push(self.lookalike(rng, q));
+            scenario.obstacles.extend(self.lookalikes(rng, q));
         }
         let map = FloorMap::from_scenario(&scenario);
         let mut people: Vec<Vec2> = person_spot.into_iter().collect();
@@ -474,8 +537,15 @@ impl FrameGenerator {
                 people.push(p);
             }
         }
-        let frame = self.render(&scenario, &map, pose, &people);
+        let looks = self.draw_bodies(rng, &people);
+        let frame = self.render(&scenario, &map, pose, &people, &looks);
         let label = u8::from(person_near(&frame, near));
+        let person_hue = match (person_spot, looks.first()) {
+            (Some(_), Some(look)) if look.look.top_hue_deg.is_finite() => {
+                look.look.top_hue_deg as f32
+            }
+            _ => -1.0,
+        };
         let mut image = Vec::new();
         encode_frame(&frame, self.cfg.depth_range, &mut image);
         Some(Sample {
@@ -484,7 +554,34 @@ impl FrameGenerator {
             kind,
             person_depth: nearest_person_depth(&frame).unwrap_or(-1.0),
             person_pixels: near_person_pixels(&frame, near).min(u16::MAX as usize) as u16,
+            person_hue,
         })
+    }
+
+    /// Looks of the placed people (human bodies only; none for plain ones): drawn from
+    /// `people.appearance`, facing any way, standing or walking at 0.3-1.3 m/s at any phase.
+    fn draw_bodies(&self, rng: &mut SimRng, people: &[Vec2]) -> Vec<PersonLook> {
+        let appearance = &self.scenario.people.appearance;
+        if !appearance.is_human() {
+            return Vec::new();
+        }
+        people
+            .iter()
+            .map(|_| {
+                let look = draw_look(appearance, rng);
+                let tau = std::f64::consts::TAU;
+                PersonLook {
+                    look,
+                    phase: uniform(rng, 0.0, tau),
+                    heading: uniform(rng, 0.0, tau),
+                    speed: if rng.random_range(0.0..1.0) < 0.3 {
+                        0.0
+                    } else {
+                        uniform(rng, 0.3, 1.3)
+                    },
+                }
+            })
+            .collect()
     }
 
     fn render(
@@ -493,6 +590,7 @@ impl FrameGenerator {
         map: &FloorMap,
         pose: Pose2,
         people: &[Vec2],
+        looks: &[PersonLook],
     ) -> CameraFrame {
         let s = scenario;
         let bodies: Vec<(f64, f64)> = people
@@ -506,9 +604,13 @@ impl FrameGenerator {
         }
         physics.refresh();
         let colours = SceneColours::new(s, map);
+        let mut bodies = PeopleBodies::default();
+        for (i, (p, look)) in people.iter().zip(looks).enumerate() {
+            bodies.set(i, look.body(*p));
+        }
         let mut frame = self.camera.new_frame();
         self.camera
-            .render(&physics, &|k| colours.colour(k), pose, &mut frame);
+            .render_with_bodies(&physics, &|k| colours.colour(k), &bodies, pose, &mut frame);
         frame
     }
 }
@@ -528,6 +630,10 @@ fn write_shard(path: &Path, samples: &[Sample], shape: [usize; 3]) -> Result<Str
     let pixels: Vec<u8> = samples
         .iter()
         .flat_map(|s| s.person_pixels.to_le_bytes())
+        .collect();
+    let hues: Vec<u8> = samples
+        .iter()
+        .flat_map(|s| s.person_hue.to_le_bytes())
         .collect();
     let corrupt = |e: safetensors::SafeTensorError| SafetyError::Corrupt {
         path: path.to_path_buf(),
@@ -554,6 +660,10 @@ fn write_shard(path: &Path, samples: &[Sample], shape: [usize; 3]) -> Result<Str
         (
             "person_pixels",
             TensorView::new(Dtype::U16, vec![n], &pixels).map_err(corrupt)?,
+        ),
+        (
+            "person_hue",
+            TensorView::new(Dtype::F32, vec![n], &hues).map_err(corrupt)?,
         ),
     ];
     let bytes = safetensors::serialize(views, None).map_err(corrupt)?;
@@ -884,6 +994,13 @@ impl Dataset {
                     t.data()
                         .chunks_exact(2)
                         .map(|c| u16::from_le_bytes([c[0], c[1]])),
+                );
+            }
+            if let Ok(t) = st.tensor("person_hue") {
+                out.person_hue.extend(
+                    t.data()
+                        .chunks_exact(4)
+                        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])),
                 );
             }
         }

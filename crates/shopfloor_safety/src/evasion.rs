@@ -26,10 +26,8 @@ use shopfloor_core::floor_map::FloorMap;
 use shopfloor_core::geometry::Vec2;
 use shopfloor_core::scenario::EvasionConfig;
 use shopfloor_core::schedule::{Plugin, ResetSystems, SafetySystems, SimBuilder};
-use shopfloor_sensors::LidarScan;
-use shopfloor_sensors::lidar::LidarSensor;
 
-use crate::tracking::{PerceivedPeople, Track, estimates};
+use crate::tracking::{PerceivedPeople, Track};
 
 /// Metric names.
 pub mod metrics {
@@ -195,11 +193,8 @@ impl Plugin for EvasionPlugin {
         let Some(cfg) = s.safety.evasion.clone() else {
             return;
         };
+        let robot = crate::tracking::robot_with_lidar(sim.world_mut());
         let world = sim.world_mut();
-        let robot = world
-            .query_filtered::<Entity, (With<Robot>, With<LidarScan>)>()
-            .iter(world)
-            .next();
         let Some(robot) = robot else {
             sim.fail(
                 "safety.evasion: the robot has no lidar; set sensors.lidar and add \
@@ -207,9 +202,14 @@ impl Plugin for EvasionPlugin {
             );
             return;
         };
-        world
-            .entity_mut(robot)
-            .insert((EvasionState::default(), PerceivedPeople::default()));
+        if world.get::<PerceivedPeople>(robot).is_none() {
+            sim.fail(
+                "safety.evasion: nobody tracks the people the lidar sees; add \
+                 shopfloor_safety::PeopleTrackingPlugin before EvasionPlugin",
+            );
+            return;
+        }
+        world.entity_mut(robot).insert(EvasionState::default());
         sim.insert_resource(EvasionRuntime {
             cfg,
             robot_radius: s.robot.footprint_radius,
@@ -223,7 +223,6 @@ impl Plugin for EvasionPlugin {
                 .after(crate::arbiter::reset_safety)
                 .after(crate::separation::reset_separation),
         )
-        .add_safety_systems(SafetySystems::Detect, track_people)
         .add_safety_systems(SafetySystems::Decide, evade);
     }
 
@@ -234,36 +233,14 @@ impl Plugin for EvasionPlugin {
 
 fn reset_evasion(
     mut metrics: ResMut<EpisodeMetrics>,
-    mut q: Query<(&mut EvasionState, &mut PerceivedPeople), With<Robot>>,
+    mut q: Query<&mut EvasionState, With<Robot>>,
 ) {
     for name in [metrics::MANOEUVRES, metrics::TIME, metrics::THREATS] {
         metrics.set(name, 0.0);
     }
-    for (mut s, mut people) in &mut q {
+    // The tracks are the tracker's to clear (PeopleTrackingPlugin).
+    for mut s in &mut q {
         *s = EvasionState::default();
-        people.clear();
-    }
-}
-
-/// `SafetySystems::Detect`: the tracks, from each fresh scan.
-fn track_people(
-    rt: Res<EvasionRuntime>,
-    map: Res<FloorMap>,
-    mut q: Query<(&Pose2, &LidarSensor, &LidarScan, &mut PerceivedPeople), With<Robot>>,
-) {
-    for (pose, sensor, scan, mut people) in &mut q {
-        if !scan.fresh {
-            continue;
-        }
-        let found = estimates(
-            sensor.0.lidar(),
-            scan,
-            *pose,
-            &map,
-            rt.cfg.map_tolerance_m,
-            rt.cfg.person_radius_m,
-        );
-        people.update(&found, scan.time);
     }
 }
 

@@ -12,7 +12,8 @@
 //!   stops its translation, both growing with speed, reacting to what the static map does not
 //!   explain (or to anything);
 //! - [`evasion`]: [`EvasionPlugin`], the evasive rule (`safety.evasion`): moves out of the way
-//!   of a person walking into the robot, tracked from the lidar by [`tracking`];
+//!   of a person walking into the robot, tracked from the lidar by [`tracking`]
+//!   ([`PeopleTrackingPlugin`], on whenever the robot has a lidar);
 //! - [`detector`]: the [`Detector`] trait, the ground-truth [`OracleDetector`] and the learned
 //!   [`CnnDetector`] (a checkpoint, loaded once per process and shared);
 //! - [`input`]: a camera frame as the detector reads it (`4 x H x W`: RGB and depth / range);
@@ -56,3 +57,4 @@ pub use detector::{CnnDetector, Detector, OracleDetector};
 pub use error::SafetyError;
 pub use evasion::{EvasionPlugin, EvasionState};
 pub use separation::{SeparationPlugin, SeparationState};
+pub use tracking::PeopleTrackingPlugin;

@@ -140,11 +140,8 @@ impl Plugin for SeparationPlugin {
         let Some(cfg) = s.safety.separation.clone() else {
             return;
         };
+        let robot = crate::tracking::robot_with_lidar(sim.world_mut());
         let world = sim.world_mut();
-        let robot = world
-            .query_filtered::<Entity, (With<Robot>, With<LidarScan>)>()
-            .iter(world)
-            .next();
         let Some(robot) = robot else {
             sim.fail(
                 "safety.separation: the robot has no lidar; set sensors.lidar and add \

@@ -7,43 +7,109 @@
 //! association within [`ASSOCIATION_GATE`], the velocity from consecutive positions
 //! (exponentially smoothed). A track is dropped when no estimate matches it.
 //!
-//! Used by the evasive rule ([`crate::evasion`]); the robot's [`PerceivedPeople`] holds the
-//! tracks for recorders and tests. `tests/safety_evasion.rs` measures the estimates against
+//! [`PeopleTrackingPlugin`] runs the tracker on every robot with a lidar, after each scan (in
+//! `SimSystems::Perceive`, so a policy acting on the new observation sees the tracks of the same
+//! scan), into the robot's [`PerceivedPeople`]. The evasive rule ([`crate::evasion`]) and the
+//! `orca:perceived` baseline policy read them; `tests/safety_evasion.rs` measures them against
 //! the ground truth.
 
 use bevy_ecs::prelude::*;
-use shopfloor_core::components::Pose2;
+use shopfloor_core::components::{Pose2, Robot};
 use shopfloor_core::floor_map::FloorMap;
 use shopfloor_core::geometry::Vec2;
+use shopfloor_core::scenario::EvasionConfig;
+use shopfloor_core::schedule::{Plugin, ResetSystems, SimBuilder};
 use shopfloor_sensors::LidarScan;
-use shopfloor_sensors::lidar::Lidar;
+use shopfloor_sensors::SensorSystems;
+use shopfloor_sensors::lidar::{Lidar, LidarSensor};
+
+pub use shopfloor_core::perception::{ASSOCIATION_GATE, PerceivedPeople, Track};
+
+/// Tracks the people the lidar sees (see the module docs) whenever the robot has a lidar; the
+/// map tolerance and person radius are `safety.evasion`'s (its defaults when it is not set).
+/// Add it after `shopfloor_sensors::SensorsPlugin`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PeopleTrackingPlugin;
+
+/// What the tracker assumes.
+#[derive(Resource, Debug, Clone, Copy)]
+struct TrackerSettings {
+    map_tolerance: f64,
+    person_radius: f64,
+}
+
+impl Plugin for PeopleTrackingPlugin {
+    fn build(&self, sim: &mut SimBuilder) {
+        let cfg = sim.scenario().safety.evasion.clone().unwrap_or_default();
+        let robot = crate::tracking::robot_with_lidar(sim.world_mut());
+        let world = sim.world_mut();
+        let Some(robot) = robot else {
+            return;
+        };
+        let settings = settings(&cfg);
+        world.entity_mut(robot).insert(PerceivedPeople {
+            person_radius: settings.person_radius,
+            ..PerceivedPeople::default()
+        });
+        sim.insert_resource(settings)
+            .add_reset_systems(ResetSystems::Init, clear_tracks)
+            .add_perceive_systems(|| {
+                track_people
+                    .after(SensorSystems::Lidar)
+                    .before(SensorSystems::Assemble)
+            });
+    }
+
+    fn name(&self) -> &str {
+        "people_tracking"
+    }
+}
+
+/// The robot entity when it carries a lidar (what the lidar rules and the tracker need).
+pub(crate) fn robot_with_lidar(world: &mut World) -> Option<Entity> {
+    world
+        .query_filtered::<Entity, (With<Robot>, With<LidarScan>)>()
+        .iter(world)
+        .next()
+}
+
+fn settings(cfg: &EvasionConfig) -> TrackerSettings {
+    TrackerSettings {
+        map_tolerance: cfg.map_tolerance_m,
+        person_radius: cfg.person_radius_m,
+    }
+}
+
+fn clear_tracks(mut q: Query<&mut PerceivedPeople, With<Robot>>) {
+    for mut people in &mut q {
+        people.clear();
+    }
+}
+
+/// After each fresh scan: its estimates continue the tracks.
+fn track_people(
+    settings: Res<TrackerSettings>,
+    map: Res<FloorMap>,
+    mut q: Query<(&Pose2, &LidarSensor, &LidarScan, &mut PerceivedPeople), With<Robot>>,
+) {
+    for (pose, sensor, scan, mut people) in &mut q {
+        if !scan.fresh {
+            continue;
+        }
+        let found = estimates(
+            sensor.0.lidar(),
+            scan,
+            *pose,
+            &map,
+            settings.map_tolerance,
+            settings.person_radius,
+        );
+        people.update(&found, scan.time);
+    }
+}
 
 /// Points of one person lie within this of their neighbours, metres.
 pub const CLUSTER_GAP: f64 = 0.3;
-/// An estimate continues a track when it lies within this of the track, metres.
-pub const ASSOCIATION_GATE: f64 = 0.6;
-/// Weight of the newest velocity in the smoothed one.
-const VELOCITY_WEIGHT: f64 = 0.5;
-
-/// One tracked person.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Track {
-    /// Estimated centre, world frame, metres.
-    pub position: Vec2,
-    /// Estimated velocity, world frame, m/s (zero until seen twice).
-    pub velocity: Vec2,
-    /// Scans this track has been seen in.
-    pub seen: u32,
-}
-
-/// The tracks of the people the lidar sees, on the robot.
-#[derive(Component, Debug, Clone, Default, PartialEq)]
-pub struct PerceivedPeople {
-    /// Current tracks.
-    pub tracks: Vec<Track>,
-    /// Time of the scan they come from, seconds.
-    pub time: f64,
-}
 
 /// Person-centre estimates from a scan: the unmapped hits, clustered.
 pub fn estimates(
@@ -136,95 +202,4 @@ fn fit_person(points: &[Vec2], sensor: Vec2, r: f64) -> Vec2 {
     }
     // A fit that wandered (points on a nearly straight arc) falls back to the first guess.
     if (c - start).norm() > r { start } else { c }
-}
-
-impl PerceivedPeople {
-    /// Forgets every track.
-    pub fn clear(&mut self) {
-        self.tracks.clear();
-        self.time = 0.0;
-    }
-
-    /// Continues the tracks with the estimates of a scan taken at `time`.
-    pub fn update(&mut self, estimates: &[Vec2], time: f64) {
-        let dt = time - self.time;
-        let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
-        for (t, track) in self.tracks.iter().enumerate() {
-            for (e, p) in estimates.iter().enumerate() {
-                let d = (p - track.position).norm();
-                if d <= ASSOCIATION_GATE {
-                    pairs.push((d, t, e));
-                }
-            }
-        }
-        pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
-        let mut track_used = vec![false; self.tracks.len()];
-        let mut estimate_used = vec![false; estimates.len()];
-        let mut next = Vec::with_capacity(estimates.len());
-        for (_, t, e) in pairs {
-            if track_used[t] || estimate_used[e] {
-                continue;
-            }
-            track_used[t] = true;
-            estimate_used[e] = true;
-            let old = self.tracks[t];
-            let measured = if dt > 0.0 {
-                (estimates[e] - old.position) / dt
-            } else {
-                old.velocity
-            };
-            let velocity = if old.seen == 1 {
-                measured
-            } else {
-                old.velocity * (1.0 - VELOCITY_WEIGHT) + measured * VELOCITY_WEIGHT
-            };
-            next.push(Track {
-                position: estimates[e],
-                velocity,
-                seen: old.seen + 1,
-            });
-        }
-        for (e, p) in estimates.iter().enumerate() {
-            if !estimate_used[e] {
-                next.push(Track {
-                    position: *p,
-                    velocity: Vec2::zeros(),
-                    seen: 1,
-                });
-            }
-        }
-        self.tracks = next;
-        self.time = time;
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn tracks_follow_estimates_and_learn_their_velocity() {
-        let mut people = PerceivedPeople::default();
-        people.update(&[Vec2::new(1.0, 0.0), Vec2::new(5.0, 5.0)], 0.0);
-        assert_eq!(people.tracks.len(), 2);
-        assert!(people.tracks.iter().all(|t| t.seen == 1));
-        people.update(&[Vec2::new(5.0, 5.1), Vec2::new(1.1, 0.0)], 0.1);
-        let near = people
-            .tracks
-            .iter()
-            .find(|t| t.position.x < 2.0)
-            .expect("tracked");
-        assert_eq!(near.seen, 2);
-        assert!((near.velocity - Vec2::new(1.0, 0.0)).norm() < 1e-9);
-        // Too far from every track: a new one; the unmatched old one is dropped.
-        people.update(&[Vec2::new(1.2, 0.0), Vec2::new(9.0, 1.0)], 0.2);
-        assert_eq!(people.tracks.len(), 2);
-        assert!(people.tracks.iter().any(|t| t.seen == 3));
-        assert!(
-            people
-                .tracks
-                .iter()
-                .any(|t| t.seen == 1 && t.position.x == 9.0)
-        );
-    }
 }

@@ -91,6 +91,44 @@ pub fn accuracy_by_kind(
         .collect()
 }
 
+/// Width of the hue bins of [`accuracy_by_hue`], degrees.
+pub const HUE_BIN_DEG: f64 = 30.0;
+
+/// Accuracy on the frames whose placed person wears a top of each hue bin (`[0, 30)`,
+/// `[30, 60)`, ... degrees, named by their lower edge), from a split's `person_hue`; frames
+/// without a hue (-1: no person placed, or plain or pinned bodies) are left out. Empty when the
+/// split records no hues.
+pub fn accuracy_by_hue(
+    probabilities: &[f32],
+    labels: &[u8],
+    hues: &[f32],
+    threshold: f32,
+) -> std::collections::BTreeMap<String, KindAccuracy> {
+    let mut counts: std::collections::BTreeMap<u32, (u64, u64)> = Default::default();
+    for ((&p, &y), &h) in probabilities.iter().zip(labels).zip(hues) {
+        if !(0.0..360.0).contains(&h) {
+            continue;
+        }
+        let bin = (f64::from(h) / HUE_BIN_DEG).floor() as u32;
+        let e = counts.entry(bin).or_default();
+        e.0 += 1;
+        e.1 += u64::from((p > threshold) == (y == 1));
+    }
+    counts
+        .into_iter()
+        .map(|(b, (n, c))| {
+            let lo = f64::from(b) * HUE_BIN_DEG;
+            (
+                format!("{lo:03.0}-{:03.0}", lo + HUE_BIN_DEG),
+                KindAccuracy {
+                    frames: n,
+                    accuracy: c as f64 / n.max(1) as f64,
+                },
+            )
+        })
+        .collect()
+}
+
 /// Figures of a network on a split and its probability for every frame.
 pub fn evaluate_with_predictions(
     net: &DetectorNet,
@@ -418,6 +456,7 @@ fn detector_meta(
                 "scenario": m.scenario,
                 "scenario_hash": m.scenario_hash,
                 "seed": m.config.seed,
+                "overrides": m.config.overrides,
                 "frames": m.splits.iter().map(|s| (s.name.clone(), s.frames)).collect::<std::collections::BTreeMap<_, _>>(),
             },
             "pretrained": false,

@@ -13,7 +13,7 @@ use shopfloor_safety::checkpoint::{DetectorCheckpoint, TestMetrics};
 use shopfloor_safety::dataset::{Dataset, DatasetConfig, generate_resumable};
 use shopfloor_safety::model::Arch;
 use shopfloor_safety::train::{
-    TrainConfig, accuracy_by_kind, evaluate_with_predictions, train_resumable,
+    TrainConfig, accuracy_by_hue, accuracy_by_kind, evaluate_with_predictions, train_resumable,
 };
 
 use crate::BadInput;
@@ -67,6 +67,11 @@ struct DatasetArgs {
     /// shards), or accept a finished one made with the same arguments.
     #[arg(long)]
     resume: bool,
+    /// Set a scenario field for this dataset, `PATH=RON` as in an experiment's overrides (e.g.
+    /// `--set 'people.appearance.clothing.hue_deg=[(0.0, 180.0), (260.0, 360.0)]'`); repeatable,
+    /// recorded in the manifest.
+    #[arg(long = "set", value_name = "PATH=RON")]
+    set: Vec<String>,
 }
 
 #[derive(Debug, Args)]
@@ -143,6 +148,24 @@ pub fn run(args: DetectorArgs) -> anyhow::Result<()> {
 
 fn dataset(a: DatasetArgs) -> anyhow::Result<()> {
     let scenario = super::load_scenario(Some(a.scenario.as_deref().unwrap_or("factory_people")))?;
+    let overrides = parse_sets(&a.set)?;
+    let scenario = if overrides.is_empty() {
+        scenario
+    } else {
+        let patched =
+            shopfloor_core::scenario::overrides::apply_ron_overrides(&scenario, &overrides)
+                .map_err(|e| BadInput(format!("--set: {e}")))?;
+        let issues = shopfloor_core::scenario::validate(&patched);
+        if !issues.is_empty() {
+            let lines: Vec<String> = issues.iter().map(|i| format!("  {i}")).collect();
+            return Err(BadInput(format!(
+                "--set makes an invalid scenario:\n{}",
+                lines.join("\n")
+            ))
+            .into());
+        }
+        patched
+    };
     let mut cfg = DatasetConfig::new(
         a.frames,
         a.seed,
@@ -151,6 +174,7 @@ fn dataset(a: DatasetArgs) -> anyhow::Result<()> {
     cfg.val_fraction = a.val_fraction;
     cfg.test_fraction = a.test_fraction;
     cfg.shard_frames = a.shard_frames;
+    cfg.overrides = overrides;
     if let Some(r) = a.depth_range {
         cfg.depth_range = r;
     }
@@ -182,6 +206,44 @@ fn dataset(a: DatasetArgs) -> anyhow::Result<()> {
     writeln!(out, "{t}")?;
     writeln!(out, "label: {}", manifest.label)?;
     writeln!(out, "dataset in {}", a.out.display())?;
+    Ok(())
+}
+
+/// `PATH=RON` pairs of `--set`.
+fn parse_sets(sets: &[String]) -> anyhow::Result<Vec<(String, String)>> {
+    sets.iter()
+        .map(|s| match s.split_once('=') {
+            Some((path, ron)) if !path.trim().is_empty() => {
+                Ok((path.trim().to_string(), ron.trim().to_string()))
+            }
+            _ => Err(BadInput(format!(
+                "--set `{s}`: expected PATH=RON, e.g. people.count=3"
+            ))
+            .into()),
+        })
+        .collect()
+}
+
+/// Prints accuracy per top hue bin, when the split recorded hues.
+fn print_by_hue(
+    out: &mut impl Write,
+    by_hue: &std::collections::BTreeMap<String, shopfloor_safety::train::KindAccuracy>,
+) -> anyhow::Result<()> {
+    if by_hue.is_empty() {
+        return Ok(());
+    }
+    let mut t = Table::new(["top hue (deg)", "frames", "accuracy"]);
+    for (name, a) in by_hue {
+        t.row([
+            name.clone(),
+            a.frames.to_string(),
+            format!("{:.2}%", 100.0 * a.accuracy),
+        ]);
+    }
+    writeln!(
+        out,
+        "accuracy by the placed person's top hue (near, near_clutter and far frames)\n{t}"
+    )?;
     Ok(())
 }
 
@@ -319,8 +381,10 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
     let (m, p) =
         evaluate_with_predictions(&net, &patches, &split.labels, threshold).map_err(bad)?;
     let by_kind = accuracy_by_kind(&p, &split.labels, &split.kinds, threshold);
+    let by_hue = accuracy_by_hue(&p, &split.labels, &split.person_hue, threshold);
     if let Some(path) = &a.predictions {
-        let mut csv = String::from("frame,label,kind,probability,person_depth,person_pixels\n");
+        let mut csv =
+            String::from("frame,label,kind,probability,person_depth,person_pixels,person_hue\n");
         for (i, prob) in p.iter().enumerate() {
             let kind = shopfloor_safety::dataset::KINDS
                 .get(split.kinds[i] as usize)
@@ -334,8 +398,12 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
                 .person_pixels
                 .get(i)
                 .map_or(String::new(), |n| n.to_string());
+            let hue = split
+                .person_hue
+                .get(i)
+                .map_or(String::new(), |h| h.to_string());
             csv.push_str(&format!(
-                "{i},{},{kind},{prob},{depth},{pixels}\n",
+                "{i},{},{kind},{prob},{depth},{pixels},{hue}\n",
                 split.labels[i]
             ));
         }
@@ -345,7 +413,7 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
     if a.json {
         serde_json::to_writer_pretty(
             &mut out,
-            &serde_json::json!({"metrics": m, "by_kind": by_kind}),
+            &serde_json::json!({"metrics": m, "by_kind": by_kind, "by_hue": by_hue}),
         )?;
         writeln!(out)?;
     } else {
@@ -363,6 +431,7 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
             ]);
         }
         writeln!(out, "accuracy by kind\n{k}")?;
+        print_by_hue(&mut out, &by_hue)?;
     }
     Ok(())
 }

@@ -39,5 +39,5 @@ pub mod solver;
 
 pub use lp::Line;
 pub use obstacles::{Disc, Near, Obstacles, Vertex};
-pub use policy::OrcaPolicy;
+pub use policy::{OrcaPolicy, PeopleSource};
 pub use solver::{Agent, OrcaParams, OrcaSolver};

@@ -2,8 +2,13 @@
 //! (`ScriptedPolicy::route_target`), with ORCA between the robot and the people and static
 //! obstacles, mapped onto the scenario's discrete action table.
 //!
-//! A ground-truth policy, like `scripted`: it reads the true pose and, through
-//! `PolicyContext::people`, every person's true position and velocity. Each step:
+//! `orca` is a ground-truth policy, like `scripted`: it reads the true pose and, through
+//! `PolicyContext::people`, every person's true position and velocity. `orca:perceived`
+//! ([`OrcaPolicy::perceived`]) is the same planner reading the people the robot's sensors
+//! track instead (`PolicyContext::perceived_people`, the lidar tracker of the bundled plugins:
+//! positions and velocities estimated from the scans, people hidden from the lidar unknown, a
+//! track's velocity zero until it has been seen twice); it still localises with the true pose,
+//! as the scripted route does. Each step:
 //!
 //! 1. preferred velocity: toward the route's pure-pursuit point at the table's top speed;
 //! 2. ORCA: the robot is the one responsive agent (radius `footprint_radius + margin`, speed
@@ -24,10 +29,21 @@ use crate::observation::Observation;
 use crate::policy::{GateGrids, Policy, PolicyContext, ScriptedPolicy};
 use crate::scenario::Scenario;
 
+/// Where the policy learns about people.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PeopleSource {
+    /// Every person's true position and velocity (`orca`).
+    #[default]
+    Truth,
+    /// The tracks of the robot's people tracker (`orca:perceived`).
+    Perceived,
+}
+
 /// The route follower with ORCA avoidance (see the module docs).
 #[derive(Debug, Clone)]
 pub struct OrcaPolicy {
     route: ScriptedPolicy,
+    people: PeopleSource,
     obstacles: Option<Arc<Obstacles>>,
     solver: OrcaSolver,
     /// Time to turn through the heading error, seconds (sets `w*`).
@@ -40,6 +56,7 @@ impl Default for OrcaPolicy {
     fn default() -> Self {
         Self {
             route: ScriptedPolicy::default(),
+            people: PeopleSource::Truth,
             obstacles: None,
             solver: OrcaSolver::new(Self::default_params()),
             turn_time: 0.25,
@@ -69,6 +86,19 @@ impl OrcaPolicy {
         }
     }
 
+    /// The same planner reading people from the robot's tracker (`orca:perceived`).
+    pub fn perceived(self) -> Self {
+        Self {
+            people: PeopleSource::Perceived,
+            ..self
+        }
+    }
+
+    /// Where the policy learns about people.
+    pub fn people_source(&self) -> PeopleSource {
+        self.people
+    }
+
     /// The static obstacles of a scenario as the policy sees them.
     pub fn obstacles_for(map: &crate::floor_map::FloorMap, scenario: &Scenario) -> Obstacles {
         let p = Self::default_params();
@@ -96,14 +126,30 @@ impl OrcaPolicy {
             max_speed: speed,
             responsive: true,
         }];
-        agents.extend(ctx.people().into_iter().map(|p| Agent {
-            position: p.position,
-            velocity: p.velocity,
-            preferred: p.velocity,
-            radius: p.radius,
-            max_speed: p.velocity.norm(),
+        let person = |position: Vec2, velocity: Vec2, radius: f64| Agent {
+            position,
+            velocity,
+            preferred: velocity,
+            radius,
+            max_speed: velocity.norm(),
             responsive: false,
-        }));
+        };
+        match self.people {
+            PeopleSource::Truth => agents.extend(
+                ctx.people()
+                    .into_iter()
+                    .map(|p| person(p.position, p.velocity, p.radius)),
+            ),
+            PeopleSource::Perceived => {
+                if let Some(seen) = ctx.perceived_people() {
+                    agents.extend(
+                        seen.tracks
+                            .iter()
+                            .map(|t| person(t.position, t.velocity, seen.person_radius)),
+                    );
+                }
+            }
+        }
         let dt = ctx.scenario.timing.control_period;
         self.solver.velocity_of(0, &agents, &obstacles, dt)
     }
@@ -148,7 +194,10 @@ pub fn nearest_action(s: &Scenario, theta: f64, u: Vec2, turn_time: f64) -> usiz
 
 impl Policy for OrcaPolicy {
     fn name(&self) -> String {
-        "orca".into()
+        match self.people {
+            PeopleSource::Truth => "orca".into(),
+            PeopleSource::Perceived => "orca:perceived".into(),
+        }
     }
 
     fn reset(&mut self, ctx: &PolicyContext) {

@@ -7,6 +7,7 @@
 //! assert_eq!(s.gates.len(), 4);
 //! ```
 
+mod appearance;
 pub mod distribution;
 pub mod generator;
 mod map;
@@ -23,6 +24,7 @@ use std::fmt;
 use std::path::Path;
 
 pub use crate::ros_map::UnknownCells;
+pub use appearance::{Appearance, BodyShape, Clothing};
 pub use distribution::{DrawError, GateJitter, LAYOUT_STREAM, ObstacleJitter, Variation};
 pub use generator::Generator;
 pub use map::MapConfig;

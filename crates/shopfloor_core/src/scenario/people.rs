@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use super::{Rgb, Xy};
+use super::{Appearance, Rgb, Xy};
 
 /// People walking on the floor.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -33,9 +33,15 @@ pub struct PeopleConfig {
     /// Body height, metres (default 1.75).
     #[serde(default = "default_height")]
     pub height: f64,
-    /// Clothing colour seen by the camera.
+    /// Colour of `Cylinder` bodies seen by the camera (`appearance.body: Human` draws clothing
+    /// from `appearance.clothing` instead).
     #[serde(default = "default_colour")]
     pub colour: Rgb,
+    /// How the camera sees people: plain cylinders (default) or human silhouettes with drawn
+    /// sizes and colours (skipped when default, so scenarios without it serialise and hash as
+    /// before it existed).
+    #[serde(default, skip_serializing_if = "Appearance::is_default")]
+    pub appearance: Appearance,
     /// People never spawn closer than this to the robot's start, metres (default 2).
     #[serde(default = "default_clearance")]
     pub start_clearance: f64,
@@ -87,6 +93,7 @@ impl Default for PeopleConfig {
             radius: default_radius(),
             height: default_height(),
             colour: default_colour(),
+            appearance: Appearance::default(),
             start_clearance: default_clearance(),
             params: BTreeMap::new(),
         }

@@ -21,6 +21,12 @@ pub struct SafetyConfig {
     /// Release when the probability falls below this; `None` uses `threshold` (no hysteresis).
     #[serde(default)]
     pub release_threshold: Option<f32>,
+    /// Brake only after this many consecutive frames above `threshold` (default 1: at the
+    /// first). A debounce: a single frame's false alarm does not stop the robot, at the cost of
+    /// `confirm_frames - 1` control periods of reaction (skipped when 1, so scenarios without it
+    /// serialise and hash as before it existed).
+    #[serde(default = "default_confirm", skip_serializing_if = "is_one")]
+    pub confirm_frames: u32,
     /// A person counts as near within this distance of the camera, metres (default 2).
     #[serde(default = "default_near")]
     pub near_distance: f64,
@@ -190,6 +196,12 @@ pub enum SafetyMode {
 fn default_threshold() -> f32 {
     0.5
 }
+fn default_confirm() -> u32 {
+    1
+}
+fn is_one(v: &u32) -> bool {
+    *v == 1
+}
 fn default_near() -> f64 {
     2.0
 }
@@ -200,6 +212,7 @@ impl Default for SafetyConfig {
             mode: SafetyMode::Off,
             threshold: default_threshold(),
             release_threshold: None,
+            confirm_frames: 1,
             near_distance: default_near(),
             detector_digest: None,
             separation: None,

@@ -479,6 +479,26 @@ pub struct RewardConfig {
     /// Reward added every step (default 0; a negative value is a time penalty).
     #[serde(default)]
     pub step: f64,
+    /// Reward added every step on which a person is within `personal_space_m` of the robot's
+    /// body (surface to surface; default 0, off, so paper Eq. 4 stays the reward; a negative
+    /// value, e.g. -0.05, is a personal-space intrusion penalty). Skipped when 0, so scenarios
+    /// without it serialise and hash as before it existed.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub person_intrusion: f64,
+    /// The personal space `person_intrusion` guards, metres between the robot's and a person's
+    /// body (default 0.5; skipped when 0.5).
+    #[serde(default = "half", skip_serializing_if = "is_half")]
+    pub personal_space_m: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+fn half() -> f64 {
+    0.5
+}
+fn is_half(v: &f64) -> bool {
+    *v == 0.5
 }
 
 fn one() -> f64 {
@@ -497,6 +517,8 @@ impl Default for RewardConfig {
             miss: -1.0,
             success: 0.0,
             step: 0.0,
+            person_intrusion: 0.0,
+            personal_space_m: half(),
         }
     }
 }

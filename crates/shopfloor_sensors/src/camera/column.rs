@@ -22,6 +22,7 @@ use std::cell::RefCell;
 use rapier3d::prelude::*;
 use shopfloor_core::components::Pose2;
 use shopfloor_core::floor_map::SolidKind;
+use shopfloor_core::person_look::{BodyPart, PARTS};
 use shopfloor_core::physics::Physics;
 use shopfloor_core::scenario::{CameraConfig, Rgb, Scenario};
 
@@ -92,6 +93,38 @@ struct Scratch {
 
 thread_local! {
     static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
+}
+
+/// The bodies the camera shows for people, by person index (see
+/// [`shopfloor_core::person_look`]); a person without one is seen as its collider.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PeopleBodies {
+    bodies: Vec<Option<[BodyPart; PARTS]>>,
+}
+
+impl PeopleBodies {
+    /// No bodies (everyone is seen as a collider).
+    pub fn clear(&mut self) {
+        self.bodies.clear();
+    }
+
+    /// Person `index` is seen as `parts`.
+    pub fn set(&mut self, index: usize, parts: [BodyPart; PARTS]) {
+        if self.bodies.len() <= index {
+            self.bodies.resize(index + 1, None);
+        }
+        self.bodies[index] = Some(parts);
+    }
+
+    /// The parts of person `index`, if it has a body.
+    pub fn get(&self, index: usize) -> Option<&[BodyPart; PARTS]> {
+        self.bodies.get(index).and_then(Option::as_ref)
+    }
+
+    /// Whether no person has a body.
+    pub fn is_empty(&self) -> bool {
+        self.bodies.iter().all(Option::is_none)
+    }
 }
 
 /// Colour of colliders whose `user_data` names no solid.
@@ -206,6 +239,8 @@ impl ColumnCamera {
 
     /// Renders the view from a robot at `pose` into `out` (resized as needed). The robot's
     /// own collider is not seen; `colours` gives the material colour of solids and people.
+    /// People are seen as their colliders (plain cylinders); [`Self::render_with_bodies`] shows
+    /// human bodies instead.
     pub fn render(
         &self,
         physics: &Physics,
@@ -213,10 +248,23 @@ impl ColumnCamera {
         pose: Pose2,
         out: &mut CameraFrame,
     ) {
+        self.render_with_bodies(physics, colours, &PeopleBodies::default(), pose, out);
+    }
+
+    /// [`Self::render`], with the person of index `i` seen as `bodies`' parts where it has them
+    /// (its collider where it has none).
+    pub fn render_with_bodies(
+        &self,
+        physics: &Physics,
+        colours: &impl Fn(SolidKind) -> Rgb,
+        bodies: &PeopleBodies,
+        pose: Pose2,
+        out: &mut CameraFrame,
+    ) {
         out.resize(self.width as u32, self.height as u32);
         SCRATCH.with(|s| {
             let s = &mut *s.borrow_mut();
-            self.cull(physics, colours, pose, s);
+            self.cull(physics, colours, bodies, pose, s);
             self.cast(pose, s);
             let cz = self.mount.2;
             for u in 0..self.width {
@@ -232,6 +280,7 @@ impl ColumnCamera {
         &self,
         physics: &Physics,
         colours: &impl Fn(SolidKind) -> Rgb,
+        bodies: &PeopleBodies,
         pose: Pose2,
         s: &mut Scratch,
     ) {
@@ -259,13 +308,31 @@ impl ColumnCamera {
         let qp = physics.world.query_pipeline_with_filter(filter);
         s.candidates.clear();
         for (_, co) in qp.intersect_aabb_conservative(Aabb::new(lo, hi)) {
+            let kind = SolidKind::from_user_data(co.user_data);
+            if let Some(SolidKind::Person(i)) = kind
+                && let Some(parts) = bodies.get(i)
+            {
+                for part in parts {
+                    let prism = Prism::of_part(part);
+                    if let Some((u0, u1)) = self.columns_of(&prism, o, fwd, right) {
+                        s.candidates.push(Candidate {
+                            prism,
+                            label: PixelLabel::Person.to_u8(),
+                            colour: part.colour,
+                            u0,
+                            u1,
+                        });
+                    }
+                }
+                continue;
+            }
             let Some(prism) = Prism::of(co) else {
                 continue;
             };
             let Some((u0, u1)) = self.columns_of(&prism, o, fwd, right) else {
                 continue;
             };
-            let (label, colour) = match SolidKind::from_user_data(co.user_data) {
+            let (label, colour) = match kind {
                 Some(k) => (PixelLabel::of(k).to_u8(), colours(k)),
                 None => (PixelLabel::Obstacle.to_u8(), UNKNOWN_COLOUR),
             };

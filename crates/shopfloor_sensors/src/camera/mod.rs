@@ -22,11 +22,12 @@ pub mod shading;
 
 use bevy_ecs::prelude::*;
 use shopfloor_core::floor_map::{FloorMap, SolidKind};
+use shopfloor_core::person_look::PersonLook;
 use shopfloor_core::physics::Physics;
 use shopfloor_core::prelude::*;
 use shopfloor_core::scenario::Rgb;
 
-pub use column::{ColumnCamera, UNKNOWN_COLOUR};
+pub use column::{ColumnCamera, PeopleBodies, UNKNOWN_COLOUR};
 pub use label::{POST_BASE, PixelLabel};
 pub use reference::render_reference;
 
@@ -185,11 +186,21 @@ impl Plugin for CameraPlugin {
 fn camera_system(
     physics: Res<Physics>,
     colours: Res<SceneColours>,
+    people: Query<(&Person, &Pose2, &PersonLook), Without<Robot>>,
+    mut bodies: Local<PeopleBodies>,
     mut q: Query<(&Pose2, &RgbdCamera, &mut CameraFrame), With<Robot>>,
 ) {
+    bodies.clear();
+    for (person, pose, look) in &people {
+        bodies.set(person.index, look.body(pose.position()));
+    }
     for (pose, camera, mut frame) in &mut q {
-        camera
-            .0
-            .render(&physics, &|k| colours.colour(k), *pose, frame.as_mut());
+        camera.0.render_with_bodies(
+            &physics,
+            &|k| colours.colour(k),
+            &bodies,
+            *pose,
+            frame.as_mut(),
+        );
     }
 }

@@ -3,6 +3,7 @@
 //! its footprint.
 
 use rapier3d::prelude::*;
+use shopfloor_core::person_look::{BodyPart, PartShape};
 
 /// A footprint on the floor plane, in f64 world coordinates.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -40,6 +41,33 @@ pub(crate) struct Crossing {
 const UPRIGHT: f32 = 0.9999;
 
 impl Prism {
+    /// The prism of one part of a human body.
+    pub fn of_part(part: &BodyPart) -> Prism {
+        let fp = match part.shape {
+            PartShape::Disc { centre, radius } => Footprint2::Circle {
+                c: [centre.x, centre.y],
+                r: radius,
+            },
+            PartShape::Box {
+                centre,
+                forward,
+                half_along,
+                half_across,
+            } => Footprint2::Rect {
+                c: [centre.x, centre.y],
+                ux: [forward.x, forward.y],
+                uy: [-forward.y, forward.x],
+                hx: half_along,
+                hy: half_across,
+            },
+        };
+        Prism {
+            fp,
+            z_lo: part.z.0,
+            z_hi: part.z.1,
+        }
+    }
+
     /// The prism a collider is, when it is an upright cylinder or a cuboid turned about z.
     pub fn of(collider: &Collider) -> Option<Prism> {
         let pose = collider.position();

@@ -144,7 +144,9 @@ pub fn check_exists(root: &Value, segs: &[Seg]) -> Result<(), String> {
 /// The JSON tree overrides are checked against and patched into: the scenario with every
 /// default written out, including what its canonical RON leaves out while it holds the
 /// default (the `metrics` section; `map`, `sensors.lidar`, `safety.separation` and
-/// `safety.evasion` while they are `None`), so those can be overridden by path too (`"metrics.nav": false`,
+/// `safety.evasion` while they are `None`; `safety.confirm_frames`, `reward.person_intrusion`,
+/// `reward.personal_space_m` and `people.appearance` while they hold their defaults), so those can
+/// be overridden by path too (`"metrics.nav": false`,
 /// `"sensors.lidar": {"beams": 90}`, `"safety.separation": Some(())`).
 pub fn override_base(scenario: &Scenario) -> Value {
     let mut root = serde_json::to_value(scenario).expect("scenarios always serialise to JSON");
@@ -157,9 +159,19 @@ pub fn override_base(scenario: &Scenario) -> Value {
         if let Some(Value::Object(sensors)) = map.get_mut("sensors") {
             sensors.entry("lidar").or_insert(Value::Null);
         }
+        if let Some(Value::Object(people)) = map.get_mut("people") {
+            people.entry("appearance").or_insert_with(|| {
+                serde_json::to_value(crate::scenario::Appearance::default()).expect("plain data")
+            });
+        }
+        if let Some(Value::Object(reward)) = map.get_mut("reward") {
+            reward.entry("person_intrusion").or_insert(Value::from(0.0));
+            reward.entry("personal_space_m").or_insert(Value::from(0.5));
+        }
         if let Some(Value::Object(safety)) = map.get_mut("safety") {
             safety.entry("separation").or_insert(Value::Null);
             safety.entry("evasion").or_insert(Value::Null);
+            safety.entry("confirm_frames").or_insert(Value::from(1u32));
         }
     }
     root
