@@ -21,6 +21,12 @@ use crate::model::DetectorNet;
 pub trait Detector: Send + Sync {
     /// Probability in `[0, 1]` that a person is near in `frame`.
     fn probability(&mut self, frame: &CameraFrame) -> Result<f32, SafetyError>;
+    /// A score that grows with the same evidence and does not saturate (a network's logit),
+    /// for attributing the evidence to parts of the frame ([`crate::localise`]); by default the
+    /// probability.
+    fn evidence(&mut self, frame: &CameraFrame) -> Result<f32, SafetyError> {
+        self.probability(frame)
+    }
     /// A short name for logs and reports (`oracle`, `detector:PATH`).
     fn name(&self) -> String;
 }
@@ -157,6 +163,12 @@ impl Detector for CnnDetector {
         encode_frame(frame, self.net.spec().depth_range, &mut self.bytes);
         let p = self.net.probabilities(&[&self.bytes])?;
         Ok(p[0])
+    }
+
+    fn evidence(&mut self, frame: &CameraFrame) -> Result<f32, SafetyError> {
+        self.check_frame_size(frame.width, frame.height)?;
+        encode_frame(frame, self.net.spec().depth_range, &mut self.bytes);
+        Ok(self.net.logits_of(&[&self.bytes])?[0])
     }
 
     fn name(&self) -> String {

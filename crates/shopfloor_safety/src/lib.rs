@@ -16,6 +16,8 @@
 //!   ([`PeopleTrackingPlugin`], on whenever the robot has a lidar);
 //! - [`detector`]: the [`Detector`] trait, the ground-truth [`OracleDetector`] and the learned
 //!   [`CnnDetector`] (a checkpoint, loaded once per process and shared);
+//! - [`localise`]: where the person a detector fires on is (bearing and range), from the camera
+//!   through the detector by occlusion attribution;
 //! - [`input`]: a camera frame as the detector reads it (`4 x H x W`: RGB and depth / range);
 //! - [`model`]: the detector networks in candle (a small CNN and a ResNet-style option);
 //! - [`checkpoint`]: the detector checkpoint (safetensors) and its JSON sidecar;
@@ -45,6 +47,7 @@ pub mod detector;
 mod error;
 pub mod evasion;
 pub mod input;
+pub mod localise;
 pub mod model;
 pub mod separation;
 pub mod tracking;

@@ -298,6 +298,20 @@ impl DetectorNet {
         if inputs.is_empty() {
             return Ok(Vec::new());
         }
+        let z = self.logit_tensor(inputs)?;
+        Ok(candle_nn::ops::sigmoid(&z)?.to_vec1::<f32>()?)
+    }
+
+    /// The logits (log-odds of a person near) of `C x H x W` input byte frames (no gradients):
+    /// the probabilities before the sigmoid, which do not saturate at 0 or 1.
+    pub fn logits_of(&self, inputs: &[&[u8]]) -> Result<Vec<f32>, SafetyError> {
+        if inputs.is_empty() {
+            return Ok(Vec::new());
+        }
+        Ok(self.logit_tensor(inputs)?.to_vec1::<f32>()?)
+    }
+
+    fn logit_tensor(&self, inputs: &[&[u8]]) -> Result<Tensor, SafetyError> {
         let n = self.input_len();
         let mut rows = Vec::with_capacity(inputs.len());
         for x in inputs {
@@ -314,8 +328,7 @@ impl DetectorNet {
         }
         let refs: Vec<&[u8]> = rows.iter().map(Vec::as_slice).collect();
         let patches = self.patch_tensor(&refs)?;
-        let z = self.logits(&patches, inputs.len(), Mode::INFER)?;
-        Ok(candle_nn::ops::sigmoid(&z)?.to_vec1::<f32>()?)
+        Ok(self.logits(&patches, inputs.len(), Mode::INFER)?)
     }
 }
 

@@ -1,0 +1,208 @@
+//! Where the person a detector sees is, from the camera through the learned model (no ground
+//! truth): occlusion attribution. The frame is scored once as it is and once with each of
+//! [`STRIPS`] vertical strips blanked (depth 0 and black, what the camera shows where it sees
+//! nothing); the strip whose blanking lowers the detector's evidence most (its logit:
+//! `Detector::evidence`, which does not saturate as the probability does) holds what the
+//! detector fired on. When no single strip lowers it, the frame is scored with only three
+//! neighbouring strips kept, and the window that keeps the probability highest (above 0.5) is
+//! the one. In that strip and its neighbours whose drop is at least half the
+//! largest, the nearest pixel above the floor (its height from the depth and the row's slope
+//! is above [`FLOOR_Z`]) gives the estimate: its bearing (left positive, from the column) and
+//! its range (the distance from the camera along the pixel's horizontal ray).
+//!
+//! A rule that needs to know whether the person is ahead, beside or how far (rather than only
+//! whether one is near) calls [`locate`] with the robot's detector and frame: `1 + STRIPS`
+//! detector passes, `1 + 2 STRIPS` with the fallback (1.5 to 3 ms with the shipped CNN), so
+//! call it when the detector fires.
+//! `tests/safety_localise.rs` measures it against the labels' ground truth on episodes the
+//! detector never trained on.
+
+use shopfloor_sensors::{CameraFrame, ColumnCamera};
+
+use crate::SafetyError;
+use crate::detector::Detector;
+
+/// Vertical strips the frame is blanked in, one at a time.
+pub const STRIPS: usize = 8;
+/// Pixels whose surface lies lower than this above the floor are floor, metres.
+pub const FLOOR_Z: f64 = 0.05;
+
+/// Where the detected person is, as the camera sees it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PersonEstimate {
+    /// Bearing from the optical axis, radians, left positive.
+    pub bearing: f64,
+    /// Horizontal distance from the camera to the nearest surface point, metres.
+    pub range: f64,
+    /// The image column of that point.
+    pub column: usize,
+    /// The detector's probability on the whole frame.
+    pub probability: f32,
+    /// The largest drop of the evidence when a strip was blanked (the kept window's probability
+    /// when the fallback chose it).
+    pub drop: f32,
+}
+
+/// The estimate for `frame` (see the module docs); `None` when no strip holds evidence (no
+/// blanking lowers the probability and no window keeps it above 0.5) or no pixel above the
+/// floor is in the chosen strips.
+pub fn locate(
+    detector: &mut dyn Detector,
+    camera: &ColumnCamera,
+    frame: &CameraFrame,
+) -> Result<Option<PersonEstimate>, SafetyError> {
+    let (w, h) = (frame.width as usize, frame.height as usize);
+    let probability = detector.probability(frame)?;
+    let evidence = detector.evidence(frame)?;
+    let strip = w.div_ceil(STRIPS).max(1);
+    let mut drops = Vec::with_capacity(STRIPS);
+    let mut blanked = frame.clone();
+    for k in 0..STRIPS {
+        let (u0, u1) = ((k * strip).min(w), ((k + 1) * strip).min(w));
+        for v in 0..h {
+            for u in u0..u1 {
+                let i = v * w + u;
+                blanked.depth[i] = 0.0;
+                blanked.rgb[3 * i..3 * i + 3].fill(0);
+            }
+        }
+        drops.push(evidence - detector.evidence(&blanked)?);
+        for v in 0..h {
+            let row = v * w;
+            blanked.depth[row + u0..row + u1].copy_from_slice(&frame.depth[row + u0..row + u1]);
+            blanked.rgb[3 * (row + u0)..3 * (row + u1)]
+                .copy_from_slice(&frame.rgb[3 * (row + u0)..3 * (row + u1)]);
+        }
+    }
+    let (mut best, &drop) = drops
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1).then(b.0.cmp(&a.0)))
+        .expect("STRIPS > 0");
+    if drop <= 0.0 {
+        // A person wide enough that no single strip matters: keep three strips at a time
+        // instead, blank the rest, and take the window the detector still fires on most.
+        let mut kept = Vec::with_capacity(STRIPS);
+        for k in 0..STRIPS {
+            let (u0, u1) = (
+                (k.saturating_sub(1) * strip).min(w),
+                ((k + 2) * strip).min(w),
+            );
+            blanked.clone_from(frame);
+            for v in 0..h {
+                for u in (0..u0).chain(u1..w) {
+                    let i = v * w + u;
+                    blanked.depth[i] = 0.0;
+                    blanked.rgb[3 * i..3 * i + 3].fill(0);
+                }
+            }
+            kept.push(detector.probability(&blanked)?);
+        }
+        let (k, &p) = kept
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1).then(b.0.cmp(&a.0)))
+            .expect("STRIPS > 0");
+        if p <= 0.5 {
+            return Ok(None);
+        }
+        best = k;
+        drops.fill(0.0);
+        drops[k] = p;
+    }
+    let drop = drops[best];
+    // The best strip and the neighbours that carry at least half its evidence.
+    let mut lo = best;
+    while lo > 0 && drops[lo - 1] >= 0.5 * drop {
+        lo -= 1;
+    }
+    let mut hi = best;
+    while hi + 1 < STRIPS && drops[hi + 1] >= 0.5 * drop {
+        hi += 1;
+    }
+    let fx = camera.focal_length();
+    let cz = camera.frame(Default::default()).0[2];
+    let mut nearest: Option<(f64, usize)> = None;
+    for u in (lo * strip).min(w)..((hi + 1) * strip).min(w) {
+        let x = (u as f64 + 0.5 - w as f64 * 0.5) / fx;
+        for v in 0..h {
+            let d = f64::from(frame.depth[v * w + u]);
+            if d <= 0.0 {
+                continue;
+            }
+            let slope = -(v as f64 + 0.5 - h as f64 * 0.5) / fx;
+            if cz + slope * d < FLOOR_Z {
+                continue;
+            }
+            let range = d * (1.0 + x * x).sqrt();
+            if nearest.is_none_or(|(r, _)| range < r) {
+                nearest = Some((range, u));
+            }
+        }
+    }
+    Ok(nearest.map(|(range, column)| PersonEstimate {
+        bearing: -((column as f64 + 0.5 - w as f64 * 0.5) / fx).atan(),
+        range,
+        column,
+        probability,
+        drop,
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shopfloor_core::scenario::CameraConfig;
+    use shopfloor_sensors::PixelLabel;
+
+    /// A stand-in detector: the probability is the share of person pixels still visible.
+    struct CountsPeople;
+
+    impl Detector for CountsPeople {
+        fn probability(&mut self, frame: &CameraFrame) -> Result<f32, SafetyError> {
+            let person = PixelLabel::Person.to_u8();
+            let seen = frame
+                .label
+                .iter()
+                .zip(&frame.depth)
+                .filter(|(l, d)| **l == person && **d > 0.0)
+                .count();
+            Ok(seen as f32 / 100.0)
+        }
+        fn name(&self) -> String {
+            "counts".into()
+        }
+    }
+
+    #[test]
+    fn the_blanked_strip_that_hides_the_person_gives_its_bearing_and_range() {
+        let cfg = CameraConfig::default();
+        let camera = ColumnCamera::new(&cfg, shopfloor_core::scenario::Rgb(0.5, 0.5, 0.5));
+        let mut frame = camera.new_frame();
+        let (w, h) = (frame.width as usize, frame.height as usize);
+        // A wall at 3 m everywhere, a person at 1.5 m in columns 44..48, rows 10..40.
+        for v in 0..h {
+            for u in 0..w {
+                let i = v * w + u;
+                frame.depth[i] = 3.0;
+                frame.label[i] = PixelLabel::Wall.to_u8();
+                if (44..48).contains(&u) && (10..40).contains(&v) {
+                    frame.depth[i] = 1.5;
+                    frame.label[i] = PixelLabel::Person.to_u8();
+                }
+            }
+        }
+        let e = locate(&mut CountsPeople, &camera, &frame).unwrap().unwrap();
+        assert!((44..48).contains(&e.column), "{e:?}");
+        let x = (e.column as f64 + 0.5 - 32.0) / camera.focal_length();
+        assert!((e.range - 1.5 * (1.0 + x * x).sqrt()).abs() < 1e-6, "{e:?}");
+        assert!(e.bearing < 0.0, "right of the axis: {e:?}");
+        // Nothing to attribute: no estimate.
+        frame.label.fill(PixelLabel::Wall.to_u8());
+        assert!(
+            locate(&mut CountsPeople, &camera, &frame)
+                .unwrap()
+                .is_none()
+        );
+    }
+}
