@@ -101,6 +101,40 @@ fn oracle_brakes_for_a_person_one_metre_in_front() {
     assert_eq!(m["safety.probability_max"], 1.0);
 }
 
+/// `safety.range_check`: a detector that fires on every frame (threshold 0) brakes when what it
+/// looked at is near (a wall 0.5 m ahead) and is vetoed when everything in view lies beyond
+/// `near_distance` (a person 3.5 m ahead, the far wall), counted in `safety.range_vetoes`.
+#[test]
+fn the_range_check_vetoes_a_detection_of_something_far() {
+    let asset =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/detector.safetensors");
+    let detector = SafetyMode::Detector(asset.display().to_string());
+    let run = |wall: bool, range_check: bool| {
+        let mut s = scenario(wall, detector.clone());
+        s.safety.threshold = 0.0;
+        s.safety.range_check = range_check;
+        let mut env = env_for(s);
+        env.reset(Some(0));
+        place_person(&mut env, (5.5, 3.0));
+        let (overridden, state) = step_forward(&mut env);
+        let vetoes = env.info().metrics.get("safety.range_vetoes").copied();
+        (overridden, state, vetoes)
+    };
+    let (braked, _, vetoes) = run(false, false);
+    assert!(
+        braked && vetoes.is_none(),
+        "without the check a firing detector brakes"
+    );
+    let (braked, state, vetoes) = run(false, true);
+    assert!(!braked, "nothing within 2 m: vetoed ({state:?})");
+    assert!(state.depth.is_some_and(|d| d > 2.0), "{state:?}");
+    assert_eq!(vetoes, Some(1.0));
+    let (braked, state, vetoes) = run(true, true);
+    assert!(braked, "the wall 0.5 m ahead is near ({state:?})");
+    assert!(state.depth.is_some_and(|d| d < 1.0), "{state:?}");
+    assert_eq!(vetoes, Some(0.0));
+}
+
 #[test]
 fn oracle_does_not_brake_for_a_person_behind_a_wall() {
     let mut env = env_for(scenario(true, SafetyMode::Oracle));

@@ -31,8 +31,10 @@ use shopfloor_core::components::{EpisodeMetrics, Robot, SafetyRequests, SimClock
 use shopfloor_core::scenario::{SafetyConfig, SafetyMode};
 use shopfloor_core::schedule::{Plugin, ResetSystems, SafetySystems, SimBuilder};
 use shopfloor_sensors::CameraFrame;
+use shopfloor_sensors::camera::RgbdCamera;
 
 use crate::detector::{CnnDetector, Detector, OracleDetector, person_near};
+use crate::localise::locate;
 
 /// Metric names.
 pub mod metrics {
@@ -44,6 +46,8 @@ pub mod metrics {
     pub const BRAKING_TIME: &str = "safety.braking_time_s";
     /// Largest probability of the episode.
     pub const PROBABILITY_MAX: &str = "safety.probability_max";
+    /// Frames the range check kept from braking (`safety.range_check`).
+    pub const RANGE_VETOES: &str = "safety.range_vetoes";
 }
 
 /// The brake/release state machine, apart from the ECS.
@@ -120,6 +124,8 @@ pub struct SafetyState {
     pub braking: bool,
     /// Whether the oracle sees a person near this tick.
     pub person_near: bool,
+    /// The depth of what the detector looked at, when the range check ran this tick.
+    pub depth: Option<f64>,
 }
 
 /// The detector and arbiter of a world.
@@ -128,6 +134,7 @@ pub struct SafetyRuntime {
     detector: Box<dyn Detector>,
     arbiter: Arbiter,
     near_distance: f64,
+    range_check: bool,
     failed: bool,
 }
 
@@ -189,6 +196,7 @@ impl Plugin for SafetyPlugin {
             detector,
             arbiter: Arbiter::new(cfg),
             near_distance: cfg.near_distance,
+            range_check: cfg.range_check,
             failed: false,
         })
         .add_reset_systems(ResetSystems::Init, reset_safety)
@@ -211,6 +219,9 @@ pub(crate) fn reset_safety(
     ] {
         metrics.set(name, 0.0);
     }
+    if rt.range_check {
+        metrics.set(metrics::RANGE_VETOES, 0.0);
+    }
     for mut s in &mut q {
         *s = SafetyState::default();
     }
@@ -229,10 +240,11 @@ pub const BRAKE_RULE: &str = "brake";
 /// `SafetySystems::Detect`: the detector's probability and the oracle's answer for this frame.
 fn detect(
     mut rt: ResMut<SafetyRuntime>,
-    mut q: Query<(&CameraFrame, &mut SafetyState), With<Robot>>,
+    mut metrics: ResMut<EpisodeMetrics>,
+    mut q: Query<(&CameraFrame, &RgbdCamera, &mut SafetyState), With<Robot>>,
 ) {
-    for (frame, mut state) in &mut q {
-        let p = match rt.detector.probability(frame) {
+    for (frame, camera, mut state) in &mut q {
+        let mut p = match rt.detector.probability(frame) {
             Ok(p) => p,
             Err(e) => {
                 if !rt.failed {
@@ -242,6 +254,18 @@ fn detect(
                 1.0
             }
         };
+        state.depth = None;
+        if rt.range_check && p > rt.arbiter.release_threshold.min(rt.arbiter.threshold) {
+            let near = rt.near_distance;
+            if let Ok(Some(e)) = locate(rt.detector.as_mut(), &camera.0, frame) {
+                state.depth = Some(e.depth);
+                if e.depth > near {
+                    // Whatever the detector says, what it looked at is not near.
+                    p = 0.0;
+                    bump(&mut metrics, metrics::RANGE_VETOES, 1.0);
+                }
+            }
+        }
         state.probability = p;
         state.person_near = person_near(frame, rt.near_distance);
     }

@@ -34,6 +34,9 @@ pub struct PersonEstimate {
     pub bearing: f64,
     /// Horizontal distance from the camera to the nearest surface point, metres.
     pub range: f64,
+    /// That point's depth along the optical axis, metres (what "a person is near" is defined
+    /// by).
+    pub depth: f64,
     /// The image column of that point.
     pub column: usize,
     /// The detector's probability on the whole frame.
@@ -140,12 +143,16 @@ pub fn locate(
             }
         }
     }
-    Ok(nearest.map(|(range, column)| PersonEstimate {
-        bearing: -((column as f64 + 0.5 - w as f64 * 0.5) / fx).atan(),
-        range,
-        column,
-        probability,
-        drop,
+    Ok(nearest.map(|(range, column)| {
+        let x = (column as f64 + 0.5 - w as f64 * 0.5) / fx;
+        PersonEstimate {
+            bearing: -x.atan(),
+            range,
+            depth: range / (1.0 + x * x).sqrt(),
+            column,
+            probability,
+            drop,
+        }
     }))
 }
 

@@ -27,6 +27,12 @@ pub struct SafetyConfig {
     /// serialise and hash as before it existed).
     #[serde(default = "default_confirm", skip_serializing_if = "is_one")]
     pub confirm_frames: u32,
+    /// Check the range before braking (default false): when the detector fires, find where in
+    /// the frame it looked (`shopfloor_safety::localise`) and do not brake when the nearest
+    /// surface there lies beyond `near_distance` (the person is not near, whatever the detector
+    /// says). Skipped when false, so scenarios without it serialise and hash as before.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub range_check: bool,
     /// A person counts as near within this distance of the camera, metres (default 2).
     #[serde(default = "default_near")]
     pub near_distance: f64,
@@ -213,6 +219,7 @@ impl Default for SafetyConfig {
             threshold: default_threshold(),
             release_threshold: None,
             confirm_frames: 1,
+            range_check: false,
             near_distance: default_near(),
             detector_digest: None,
             separation: None,
