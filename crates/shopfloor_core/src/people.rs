@@ -278,14 +278,7 @@ fn check_worker(cfg: &PeopleConfig) -> Vec<String> {
     out
 }
 
-/// A uniform draw from `range` (its lower end when the range is empty).
-pub fn draw_range(rng: &mut SimRng, range: (f64, f64)) -> f64 {
-    if range.1 > range.0 {
-        rng.random_range(range.0..range.1)
-    } else {
-        range.0
-    }
-}
+pub use crate::rng::draw_range;
 
 /// Draws per person (and per waypoint) before giving up: bounded, so a floor too crowded to
 /// hold everyone is an error rather than a hang.

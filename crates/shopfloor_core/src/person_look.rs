@@ -164,13 +164,8 @@ pub fn hsv_to_rgb(hue_deg: f64, s: f64, v: f64) -> Rgb {
     Rgb((r + m) as f32, (g + m) as f32, (b + m) as f32)
 }
 
-/// Uniform in `[r.0, r.1)`, or `r.0` when the range is empty.
 fn draw(rng: &mut SimRng, r: (f64, f64)) -> f64 {
-    if r.1 > r.0 {
-        rng.random_range(r.0..r.1)
-    } else {
-        r.0
-    }
+    crate::rng::draw_range(rng, r)
 }
 
 impl Look {

@@ -12,7 +12,7 @@
 //! ```
 
 use bevy_ecs::prelude::Resource;
-use rand::SeedableRng;
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// The RNG type used everywhere in shopfloor.
@@ -56,6 +56,15 @@ pub struct RngStreams {
     pub seed: u64,
     /// Episode index since the seed was set.
     pub episode: u64,
+}
+
+/// A uniform draw from `range` (its lower end when the range is empty).
+pub fn draw_range(rng: &mut SimRng, range: (f64, f64)) -> f64 {
+    if range.1 > range.0 {
+        rng.random_range(range.0..range.1)
+    } else {
+        range.0
+    }
 }
 
 impl RngStreams {

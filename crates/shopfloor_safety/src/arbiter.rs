@@ -95,6 +95,15 @@ impl Arbiter {
         self.above = 0;
     }
 
+    /// Whether `probability` would brake (or keep braking) this tick, confirmation aside.
+    pub fn could_brake(&self, probability: f32) -> bool {
+        if self.braking {
+            probability >= self.release_threshold
+        } else {
+            probability > self.threshold
+        }
+    }
+
     /// Decides from this tick's probability.
     pub fn update(&mut self, probability: f32) -> Decision {
         let was = self.braking;
@@ -255,7 +264,7 @@ fn detect(
             }
         };
         state.depth = None;
-        if rt.range_check && p > rt.arbiter.release_threshold.min(rt.arbiter.threshold) {
+        if rt.range_check && rt.arbiter.could_brake(p) {
             let near = rt.near_distance;
             if let Ok(Some(e)) = locate(rt.detector.as_mut(), &camera.0, frame) {
                 state.depth = Some(e.depth);

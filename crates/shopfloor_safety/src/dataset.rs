@@ -275,11 +275,7 @@ pub struct FrameGenerator {
 }
 
 fn uniform(rng: &mut SimRng, lo: f64, hi: f64) -> f64 {
-    if hi > lo {
-        rng.random_range(lo..hi)
-    } else {
-        lo
-    }
+    shopfloor_core::rng::draw_range(rng, (lo, hi))
 }
 
 /// Distance between two colours' chromaticities (each scaled to a unit channel sum), which

@@ -157,17 +157,23 @@ impl CnnDetector {
     }
 }
 
-impl Detector for CnnDetector {
-    fn probability(&mut self, frame: &CameraFrame) -> Result<f32, SafetyError> {
+impl CnnDetector {
+    /// Checks `frame`'s size and encodes it into the input buffer.
+    fn encode(&mut self, frame: &CameraFrame) -> Result<(), SafetyError> {
         self.check_frame_size(frame.width, frame.height)?;
         encode_frame(frame, self.net.spec().depth_range, &mut self.bytes);
-        let p = self.net.probabilities(&[&self.bytes])?;
-        Ok(p[0])
+        Ok(())
+    }
+}
+
+impl Detector for CnnDetector {
+    fn probability(&mut self, frame: &CameraFrame) -> Result<f32, SafetyError> {
+        self.encode(frame)?;
+        Ok(self.net.probabilities(&[&self.bytes])?[0])
     }
 
     fn evidence(&mut self, frame: &CameraFrame) -> Result<f32, SafetyError> {
-        self.check_frame_size(frame.width, frame.height)?;
-        encode_frame(frame, self.net.spec().depth_range, &mut self.bytes);
+        self.encode(frame)?;
         Ok(self.net.logits_of(&[&self.bytes])?[0])
     }
 

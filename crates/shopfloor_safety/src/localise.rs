@@ -39,8 +39,6 @@ pub struct PersonEstimate {
     pub depth: f64,
     /// The image column of that point.
     pub column: usize,
-    /// The detector's probability on the whole frame.
-    pub probability: f32,
     /// The largest drop of the evidence when a strip was blanked (the kept window's probability
     /// when the fallback chose it).
     pub drop: f32,
@@ -55,7 +53,6 @@ pub fn locate(
     frame: &CameraFrame,
 ) -> Result<Option<PersonEstimate>, SafetyError> {
     let (w, h) = (frame.width as usize, frame.height as usize);
-    let probability = detector.probability(frame)?;
     let evidence = detector.evidence(frame)?;
     let strip = w.div_ceil(STRIPS).max(1);
     let mut drops = Vec::with_capacity(STRIPS);
@@ -150,7 +147,6 @@ pub fn locate(
             range,
             depth: range / (1.0 + x * x).sqrt(),
             column,
-            probability,
             drop,
         }
     }))
