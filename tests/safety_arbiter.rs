@@ -1,7 +1,7 @@
 //! The safety arbiter through the Env API: with the oracle detector it brakes for a person 1 m
 //! in front of the robot, not for one behind a wall, and not when nobody is near; its metrics
 //! count the intervention and the braking time, and the `detector:` mode refuses a missing or
-//! mismatched checkpoint at build time. Several rules at once (the arbiter and plugin rules in
+//! mismatched checkpoint at build time; the range and lidar checks veto what they cannot confirm. Several rules at once (the arbiter and plugin rules in
 //! `SafetySystems::Decide`) give the most restrictive command, whatever order they were added in.
 
 use bevy_ecs::prelude::With;
@@ -133,6 +133,58 @@ fn the_range_check_vetoes_a_detection_of_something_far() {
     assert!(braked, "the wall 0.5 m ahead is near ({state:?})");
     assert!(state.depth.is_some_and(|d| d < 1.0), "{state:?}");
     assert_eq!(vetoes, Some(0.0));
+}
+
+/// `safety.lidar_check`: the oracle's brake for a person 1.2 m ahead is confirmed by the lidar's
+/// track (its near surface within 2 m); a person the camera sees 1.6 m ahead and 22 degrees to
+/// the left, in a blind spot of a lidar that looks only 10 degrees wide, is not confirmed and
+/// the brake is vetoed (`safety.lidar_vetoes`). Without a lidar the field is a validation error.
+#[test]
+fn the_lidar_check_confirms_tracked_people_and_vetoes_what_it_cannot_see() {
+    let run = |person: (f64, f64), lidar_fov_deg: f64| {
+        let mut s = scenario(false, SafetyMode::Oracle);
+        let mut lidar = shopfloor::core::scenario::LidarConfig::default();
+        lidar.fov_deg = lidar_fov_deg;
+        s.sensors.lidar = Some(lidar);
+        s.safety.lidar_check = Some(shopfloor::core::scenario::LidarCheckConfig::default());
+        let mut b = SimBuilder::new(s);
+        b.add_plugin(SensorsPlugin)
+            .add_plugin(shopfloor_safety::SafetyPlugin)
+            .add_plugin(shopfloor_safety::PeopleTrackingPlugin);
+        let mut env = b.build().unwrap();
+        env.reset(Some(0));
+        place_person(&mut env, person);
+        // The first step scans and tracks the person where it now stands; the second decides
+        // on a frame and tracks that agree.
+        step_forward(&mut env);
+        let (overridden, state) = step_forward(&mut env);
+        let vetoes = env.info().metrics["safety.lidar_vetoes"];
+        (overridden, state, vetoes)
+    };
+    let (braked, state, _) = run((3.2, 3.0), 360.0);
+    assert!(braked && state.person_near, "{state:?}");
+    assert!(
+        state.track_depth.is_some_and(|d| d < 1.2),
+        "the track's near surface: {state:?}"
+    );
+    let (braked, state, vetoes) = run((3.6, 3.65), 10.0);
+    assert!(
+        state.person_near,
+        "the camera sees the person near: {state:?}"
+    );
+    assert!(!braked, "the lidar cannot confirm: {state:?}");
+    assert_eq!(state.track_depth, None);
+    assert!(vetoes >= 1.0, "{vetoes}");
+
+    let mut s = scenario(false, SafetyMode::Oracle);
+    s.safety.lidar_check = Some(shopfloor::core::scenario::LidarCheckConfig::default());
+    let issues = shopfloor::core::scenario::validate(&s);
+    assert!(
+        issues
+            .iter()
+            .any(|i| i.field == "safety.lidar_check" && i.message.contains("sensors.lidar")),
+        "{issues:?}"
+    );
 }
 
 #[test]

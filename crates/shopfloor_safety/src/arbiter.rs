@@ -21,19 +21,29 @@
 //! | `safety.false_brakes` | count | brake onsets while the oracle says no person is near |
 //! | `safety.braking_time_s` | s | control periods spent braking |
 //! | `safety.probability_max` | 1 | the largest probability of the episode |
+//! | `safety.range_vetoes` | count | frames the range check kept from braking (with `safety.range_check`) |
+//! | `safety.lidar_vetoes` | count | frames the lidar check kept from braking (with `safety.lidar_check`) |
+//!
+//! **Checks before braking.** With `safety.range_check`, the brake needs what the detector
+//! looked at ([`crate::localise`]) to lie within `near_distance` by the depth image; with
+//! `safety.lidar_check`, it needs a lidar track ([`crate::lidar_check`]) within
+//! `near_distance + margin_m` in the camera's view. Either vetoes the frame (probability 0)
+//! while braking too, so the brake releases once what it braked for has gone.
 //!
 //! The current probability and state are on the robot in [`SafetyState`] (what a recorder logs
 //! as `safety/probability`). A detector that fails on a frame (it cannot once the build checks
 //! passed) is treated as probability 1: the arbiter fails safe.
 
 use bevy_ecs::prelude::*;
-use shopfloor_core::components::{EpisodeMetrics, Robot, SafetyRequests, SimClock};
+use shopfloor_core::components::{EpisodeMetrics, Pose2, Robot, SafetyRequests, SimClock};
+use shopfloor_core::perception::PerceivedPeople;
 use shopfloor_core::scenario::{SafetyConfig, SafetyMode};
 use shopfloor_core::schedule::{Plugin, ResetSystems, SafetySystems, SimBuilder};
-use shopfloor_sensors::CameraFrame;
 use shopfloor_sensors::camera::RgbdCamera;
+use shopfloor_sensors::{CameraFrame, LidarScan};
 
-use crate::detector::{CnnDetector, Detector, OracleDetector, person_near};
+use crate::detector::{CnnDetector, Detector, OracleDetector, nearest_person_depth};
+use crate::lidar_check::nearest_track_depth;
 use crate::localise::locate;
 
 /// Metric names.
@@ -48,6 +58,8 @@ pub mod metrics {
     pub const PROBABILITY_MAX: &str = "safety.probability_max";
     /// Frames the range check kept from braking (`safety.range_check`).
     pub const RANGE_VETOES: &str = "safety.range_vetoes";
+    /// Frames the lidar check kept from braking (`safety.lidar_check`).
+    pub const LIDAR_VETOES: &str = "safety.lidar_vetoes";
 }
 
 /// The brake/release state machine, apart from the ECS.
@@ -135,6 +147,12 @@ pub struct SafetyState {
     pub person_near: bool,
     /// The depth of what the detector looked at, when the range check ran this tick.
     pub depth: Option<f64>,
+    /// The depth of the nearest person pixel in view (ground truth, for metrics and logs).
+    pub nearest_person: Option<f32>,
+    /// The pixel label of what the detector looked at, when the range check ran this tick.
+    pub looked_at: Option<u8>,
+    /// The depth of the nearest lidar track in view, when the lidar check ran this tick.
+    pub track_depth: Option<f64>,
 }
 
 /// The detector and arbiter of a world.
@@ -144,7 +162,10 @@ pub struct SafetyRuntime {
     arbiter: Arbiter,
     near_distance: f64,
     range_check: bool,
+    /// `safety.lidar_check`'s reach: near distance plus margin.
+    lidar_reach: Option<f64>,
     failed: bool,
+    untracked: bool,
 }
 
 impl SafetyRuntime {
@@ -200,13 +221,26 @@ impl Plugin for SafetyPlugin {
             );
             return;
         };
+        if cfg.lidar_check.is_some() && world.get::<LidarScan>(robot).is_none() {
+            sim.fail(
+                "safety.lidar_check: the robot has no lidar; set sensors.lidar and add \
+                 shopfloor_sensors::SensorsPlugin before SafetyPlugin",
+            );
+            return;
+        }
+        let world = sim.world_mut();
         world.entity_mut(robot).insert(SafetyState::default());
         sim.insert_resource(SafetyRuntime {
             detector,
             arbiter: Arbiter::new(cfg),
             near_distance: cfg.near_distance,
             range_check: cfg.range_check,
+            lidar_reach: cfg
+                .lidar_check
+                .as_ref()
+                .map(|c| cfg.near_distance + c.margin_m),
             failed: false,
+            untracked: false,
         })
         .add_reset_systems(ResetSystems::Init, reset_safety)
         .add_safety_systems(SafetySystems::Detect, detect)
@@ -231,6 +265,9 @@ pub(crate) fn reset_safety(
     if rt.range_check {
         metrics.set(metrics::RANGE_VETOES, 0.0);
     }
+    if rt.lidar_reach.is_some() {
+        metrics.set(metrics::LIDAR_VETOES, 0.0);
+    }
     for mut s in &mut q {
         *s = SafetyState::default();
     }
@@ -250,9 +287,18 @@ pub const BRAKE_RULE: &str = "brake";
 fn detect(
     mut rt: ResMut<SafetyRuntime>,
     mut metrics: ResMut<EpisodeMetrics>,
-    mut q: Query<(&CameraFrame, &RgbdCamera, &mut SafetyState), With<Robot>>,
+    mut q: Query<
+        (
+            &CameraFrame,
+            &RgbdCamera,
+            &Pose2,
+            Option<&PerceivedPeople>,
+            &mut SafetyState,
+        ),
+        With<Robot>,
+    >,
 ) {
-    for (frame, camera, mut state) in &mut q {
+    for (frame, camera, pose, people, mut state) in &mut q {
         let mut p = match rt.detector.probability(frame) {
             Ok(p) => p,
             Err(e) => {
@@ -264,10 +310,12 @@ fn detect(
             }
         };
         state.depth = None;
+        state.looked_at = None;
         if rt.range_check && rt.arbiter.could_brake(p) {
             let near = rt.near_distance;
             if let Ok(Some(e)) = locate(rt.detector.as_mut(), &camera.0, frame) {
                 state.depth = Some(e.depth);
+                state.looked_at = label_at_depth(frame, e.column, e.depth);
                 if e.depth > near {
                     // Whatever the detector says, what it looked at is not near.
                     p = 0.0;
@@ -275,9 +323,50 @@ fn detect(
                 }
             }
         }
+        state.track_depth = None;
+        if let Some(reach) = rt.lidar_reach
+            && rt.arbiter.could_brake(p)
+        {
+            match people {
+                Some(people) => {
+                    state.track_depth = nearest_track_depth(&camera.0, *pose, people);
+                    if state.track_depth.is_none_or(|d| d > reach) {
+                        // Nothing the map does not explain stands near in view.
+                        p = 0.0;
+                        bump(&mut metrics, metrics::LIDAR_VETOES, 1.0);
+                    }
+                }
+                None if !rt.untracked => {
+                    tracing::error!(
+                        "safety.lidar_check: nobody tracks the people the lidar sees (add \
+                         shopfloor_safety::PeopleTrackingPlugin); braking on the camera alone"
+                    );
+                    rt.untracked = true;
+                }
+                None => {}
+            }
+        }
         state.probability = p;
-        state.person_near = person_near(frame, rt.near_distance);
+        state.nearest_person = nearest_person_depth(frame);
+        state.person_near = state
+            .nearest_person
+            .is_some_and(|d| f64::from(d) <= rt.near_distance);
     }
+}
+
+/// The label of the pixel in `column` whose depth is nearest to `depth` (what the estimate
+/// names), for logs.
+fn label_at_depth(frame: &CameraFrame, column: usize, depth: f64) -> Option<u8> {
+    let w = frame.width as usize;
+    (0..frame.height as usize)
+        .map(|row| row * w + column)
+        .filter(|&i| i < frame.depth.len())
+        .min_by(|&a, &b| {
+            let da = (f64::from(frame.depth[a]) - depth).abs();
+            let db = (f64::from(frame.depth[b]) - depth).abs();
+            da.total_cmp(&db)
+        })
+        .map(|i| frame.label[i])
 }
 
 /// `SafetySystems::Decide`: the brake decision, its request and the metrics.
@@ -298,6 +387,15 @@ fn brake(
             bump(&mut metrics, metrics::INTERVENTIONS, 1.0);
             if !state.person_near {
                 bump(&mut metrics, metrics::FALSE_BRAKES, 1.0);
+                tracing::debug!(
+                    time_s = clock.time,
+                    probability = p,
+                    looked_at_depth = ?state.depth,
+                    looked_at_label = ?state.looked_at,
+                    nearest_person_depth = ?state.nearest_person,
+                    track_depth = ?state.track_depth,
+                    "false brake"
+                );
             }
         }
         let pmax = metrics

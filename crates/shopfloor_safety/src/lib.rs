@@ -47,6 +47,7 @@ pub mod detector;
 mod error;
 pub mod evasion;
 pub mod input;
+pub mod lidar_check;
 pub mod localise;
 pub mod model;
 pub mod separation;

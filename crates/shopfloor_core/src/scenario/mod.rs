@@ -34,7 +34,9 @@ pub use observation::{
     default_vector,
 };
 pub use people::{PeopleConfig, Region};
-pub use safety::{EvasionConfig, SafetyConfig, SafetyMode, SeparationConfig, SeparationTarget};
+pub use safety::{
+    EvasionConfig, LidarCheckConfig, SafetyConfig, SafetyMode, SeparationConfig, SeparationTarget,
+};
 pub use schema::*;
 pub use sensors::{
     CameraConfig, EncoderConfig, EstimatorConfig, GpsConfig, GpsDropout, ImuConfig, LIDAR_FIELD,

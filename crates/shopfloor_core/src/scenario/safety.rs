@@ -33,6 +33,12 @@ pub struct SafetyConfig {
     /// says). Skipped when false, so scenarios without it serialise and hash as before.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub range_check: bool,
+    /// Confirm the detector's brake with the lidar (`None`, the default, for no confirmation;
+    /// skipped when `None`): brake only while the lidar tracker sees an unmapped object within
+    /// `near_distance + margin_m` in the camera's view (`shopfloor_safety::lidar_check`). Needs
+    /// `sensors.lidar`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lidar_check: Option<LidarCheckConfig>,
     /// A person counts as near within this distance of the camera, metres (default 2).
     #[serde(default = "default_near")]
     pub near_distance: f64,
@@ -49,6 +55,31 @@ pub struct SafetyConfig {
     /// none; skipped when `None`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub evasion: Option<EvasionConfig>,
+}
+
+/// The lidar's confirmation of a camera brake (`safety.lidar_check`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LidarCheckConfig {
+    /// How far beyond `near_distance` a track's near surface may lie and still confirm, metres
+    /// (default 0; negative: how far within). The lidar sees a person's physical body, which
+    /// encloses the silhouette the camera sees, so a track's near surface lies nearer than the
+    /// person's nearest pixel (by 0.08-0.17 m for people at the 2 m boundary on
+    /// factory_people, docs/safety.md), and the bundled experiments set -0.1.
+    #[serde(default = "default_lidar_check_margin")]
+    pub margin_m: f64,
+}
+
+fn default_lidar_check_margin() -> f64 {
+    0.0
+}
+
+impl Default for LidarCheckConfig {
+    fn default() -> Self {
+        Self {
+            margin_m: default_lidar_check_margin(),
+        }
+    }
 }
 
 /// The evasive rule: people are tracked from the lidar's hits that the static map does not
@@ -220,6 +251,7 @@ impl Default for SafetyConfig {
             release_threshold: None,
             confirm_frames: 1,
             range_check: false,
+            lidar_check: None,
             near_distance: default_near(),
             detector_digest: None,
             separation: None,

@@ -838,6 +838,16 @@ fn validate_safety(c: &mut Checker, s: &Scenario) {
         );
     }
     c.positive("safety.near_distance", sf.near_distance, 1e4);
+    if let Some(check) = &sf.lidar_check {
+        c.range("safety.lidar_check.margin_m", check.margin_m, -1.0, 10.0);
+        if s.sensors.lidar.is_none() {
+            c.push(
+                "safety.lidar_check",
+                "the lidar check reads the lidar's tracks, but sensors.lidar is None; add \
+                 `lidar: Some(())` to the sensors section",
+            );
+        }
+    }
     if let Some(sep) = &sf.separation {
         c.range(
             "safety.separation.protective_m",

@@ -202,6 +202,12 @@ impl ColumnCamera {
         self.fx
     }
 
+    /// The tangent of half the horizontal field of view (the view's edge rays lie at this
+    /// lateral offset per metre forward).
+    pub fn half_fov_tan(&self) -> f64 {
+        self.width as f64 * 0.5 / self.fx
+    }
+
     /// Range beyond which the camera sees nothing, metres of depth.
     pub fn max_range(&self) -> f64 {
         self.max_range

@@ -143,8 +143,8 @@ pub fn check_exists(root: &Value, segs: &[Seg]) -> Result<(), String> {
 
 /// The JSON tree overrides are checked against and patched into: the scenario with every
 /// default written out, including what its canonical RON leaves out while it holds the
-/// default (the `metrics` section; `map`, `sensors.lidar`, `safety.separation` and
-/// `safety.evasion` while they are `None`; `safety.confirm_frames`, `safety.range_check`,
+/// default (the `metrics` section; `map`, `sensors.lidar`, `safety.separation`,
+/// `safety.evasion` and `safety.lidar_check` while they are `None`; `safety.confirm_frames`, `safety.range_check`,
 /// `reward.person_intrusion`, `reward.personal_space_m` and `people.appearance` while they hold
 /// their defaults), so those can be overridden by path too (`"metrics.nav": false`,
 /// `"sensors.lidar": {"beams": 90}`, `"safety.separation": Some(())`).
@@ -171,6 +171,7 @@ pub fn override_base(scenario: &Scenario) -> Value {
         if let Some(Value::Object(safety)) = map.get_mut("safety") {
             safety.entry("separation").or_insert(Value::Null);
             safety.entry("evasion").or_insert(Value::Null);
+            safety.entry("lidar_check").or_insert(Value::Null);
             safety.entry("confirm_frames").or_insert(Value::from(1u32));
             safety.entry("range_check").or_insert(Value::from(false));
         }

@@ -1,0 +1,116 @@
+//! The lidar's confirmation of a camera brake (`safety.lidar_check`): the detector fires on
+//! what looks like a person; the lidar tracker ([`crate::tracking`]) says whether something
+//! the static map does not explain stands within the near distance in the camera's view. A
+//! person the camera sees near is such a thing; a post, a machine or a person beyond the near
+//! distance is not, so requiring both removes the camera's false alarms on mapped objects and
+//! its range errors at the boundary.
+
+use shopfloor_core::components::Pose2;
+use shopfloor_core::perception::PerceivedPeople;
+use shopfloor_sensors::camera::ColumnCamera;
+
+/// The depth along the camera's optical axis of the nearest point of the nearest tracked person
+/// inside the camera's horizontal field of view, metres; `None` when no track is in view. A
+/// track counts as in view when any part of its disc (the tracker's person radius) is.
+pub fn nearest_track_depth(
+    camera: &ColumnCamera,
+    pose: Pose2,
+    people: &PerceivedPeople,
+) -> Option<f64> {
+    let (centre, fwd, right) = camera.frame(pose);
+    let half_tan = camera.half_fov_tan();
+    let r = people.person_radius;
+    people
+        .tracks
+        .iter()
+        .filter_map(|t| {
+            let dx = t.position.x - centre[0];
+            let dy = t.position.y - centre[1];
+            let forward = dx * fwd[0] + dy * fwd[1];
+            let side = (dx * right[0] + dy * right[1]).abs();
+            // The disc touches the view when its centre lies within r of the view's edge ray.
+            let edge_distance = (side - forward * half_tan) / (1.0 + half_tan * half_tan).sqrt();
+            (forward + r > 0.0 && edge_distance <= r).then_some((forward - r).max(0.0))
+        })
+        .reduce(f64::min)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shopfloor_core::geometry::Vec2;
+    use shopfloor_core::perception::Track;
+    use shopfloor_core::scenario::{CameraConfig, Rgb};
+
+    fn people(points: &[(f64, f64)]) -> PerceivedPeople {
+        PerceivedPeople {
+            tracks: points
+                .iter()
+                .map(|&(x, y)| Track {
+                    position: Vec2::new(x, y),
+                    velocity: Vec2::zeros(),
+                    seen: 3,
+                })
+                .collect(),
+            time: 0.0,
+            person_radius: 0.25,
+        }
+    }
+
+    fn camera() -> ColumnCamera {
+        ColumnCamera::new(&CameraConfig::default(), Rgb(0.5, 0.5, 0.5))
+    }
+
+    #[test]
+    fn a_track_ahead_gives_its_near_surface_depth_and_one_behind_none() {
+        let cam = camera();
+        let pose = Pose2 {
+            x: 0.0,
+            y: 0.0,
+            theta: 0.0,
+        };
+        let (c, _, _) = cam.frame(pose);
+        let ahead = people(&[(c[0] + 1.5, c[1])]);
+        let d = nearest_track_depth(&cam, pose, &ahead).expect("in view");
+        assert!((d - 1.25).abs() < 1e-9, "{d}");
+        assert_eq!(
+            nearest_track_depth(&cam, pose, &people(&[(c[0] - 1.5, c[1])])),
+            None
+        );
+        let both = people(&[(c[0] + 3.0, c[1]), (c[0] + 1.0, c[1] + 0.1)]);
+        let d = nearest_track_depth(&cam, pose, &both).expect("in view");
+        assert!((d - 0.75).abs() < 1e-9, "the nearest: {d}");
+    }
+
+    #[test]
+    fn a_track_beside_the_view_is_out_and_one_grazing_its_edge_is_in() {
+        let cam = camera();
+        let pose = Pose2 {
+            x: 2.0,
+            y: -1.0,
+            theta: 0.7,
+        };
+        let (c, fwd, right) = cam.frame(pose);
+        let t = cam.half_fov_tan();
+        // A point on the right edge ray at 2 m forward, pushed outward by 0.2 m or 0.3 m.
+        let norm = (1.0 + t * t).sqrt();
+        let out = [
+            right[0] * 1.0 / norm - fwd[0] * t / norm,
+            right[1] / norm - fwd[1] * t / norm,
+        ];
+        let at = |push: f64| {
+            let x = c[0] + 2.0 * (fwd[0] + t * right[0]) + push * out[0];
+            let y = c[1] + 2.0 * (fwd[1] + t * right[1]) + push * out[1];
+            people(&[(x, y)])
+        };
+        assert!(
+            nearest_track_depth(&cam, pose, &at(0.2)).is_some(),
+            "the disc overlaps the view"
+        );
+        assert_eq!(
+            nearest_track_depth(&cam, pose, &at(0.3)),
+            None,
+            "clear of the view"
+        );
+    }
+}
