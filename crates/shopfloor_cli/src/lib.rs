@@ -66,6 +66,21 @@ fn init_logging(level: &str) {
         .try_init();
 }
 
+/// The error and its causes joined by `: `, leaving out a cause whose text the message
+/// already holds (errors that write their source into their own message, as `thiserror`
+/// messages with `{source}` do, would otherwise print it twice).
+fn error_message(e: &anyhow::Error) -> String {
+    let mut out = e.to_string();
+    for cause in e.chain().skip(1) {
+        let text = cause.to_string();
+        if !out.contains(&text) {
+            out.push_str(": ");
+            out.push_str(&text);
+        }
+    }
+    out
+}
+
 /// Runs the CLI with the process arguments.
 pub fn main_entry(setup: Setup) -> ExitCode {
     let cli = match Cli::try_parse() {
@@ -80,12 +95,32 @@ pub fn main_entry(setup: Setup) -> ExitCode {
     match commands::dispatch(cli.command, &setup) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", error_message(&e));
             if is_bad_input(&e) {
                 ExitCode::from(2)
             } else {
                 ExitCode::from(1)
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod error_message_tests {
+    use super::error_message;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("cannot read scenario: {source}")]
+    struct Repeats {
+        source: std::io::Error,
+    }
+
+    #[test]
+    fn a_cause_already_in_the_message_is_not_repeated_and_new_context_is_kept() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
+        let e = anyhow::Error::new(Repeats { source: io }).context("x.ron");
+        assert_eq!(error_message(&e), "x.ron: cannot read scenario: no such file");
+        let e = anyhow::anyhow!("inner cause").context("outer");
+        assert_eq!(error_message(&e), "outer: inner cause");
     }
 }

@@ -18,6 +18,8 @@
 //!   [`CnnDetector`] (a checkpoint, loaded once per process and shared);
 //! - [`localise`]: where the person a detector fires on is (bearing and range), from the camera
 //!   through the detector by occlusion attribution;
+//! - [`lidar_check`]: the lidar's confirmation of the detector's brake (`safety.lidar_check`):
+//!   a tracked, unmapped object within reach in the camera's view;
 //! - [`input`]: a camera frame as the detector reads it (`4 x H x W`: RGB and depth / range);
 //! - [`model`]: the detector networks in candle (a small CNN and a ResNet-style option);
 //! - [`checkpoint`]: the detector checkpoint (safetensors) and its JSON sidecar;

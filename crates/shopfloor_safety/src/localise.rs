@@ -6,14 +6,17 @@
 //! detector fired on. When no single strip lowers it, the frame is scored with only three
 //! neighbouring strips kept, and the window that keeps the probability highest (above 0.5) is
 //! the one. In that strip and its neighbours whose drop is at least half the
-//! largest, the nearest pixel above the floor (its height from the depth and the row's slope
-//! is above [`FLOOR_Z`]) gives the estimate: its bearing (left positive, from the column) and
-//! its range (the distance from the camera along the pixel's horizontal ray).
+//! largest, the pixels above the floor (their height from the depth and the row's slope is
+//! above [`FLOOR_Z`]) are split into depth layers (ranges apart by more than [`LAYER_GAP`]);
+//! with more than one (a machine in front of a person), each of the nearest [`MAX_LAYERS`] is
+//! blanked in turn and the one whose blanking lowers the evidence most is kept. Its nearest
+//! pixel gives the estimate: its bearing (left positive, from the column) and its range (the
+//! distance from the camera along the pixel's horizontal ray).
 //!
 //! A rule that needs to know whether the person is ahead, beside or how far (rather than only
 //! whether one is near) calls [`locate`] with the robot's detector and frame: `1 + STRIPS`
-//! detector passes, `1 + 2 STRIPS` with the fallback (1.5 to 3 ms with the shipped CNN), so
-//! call it when the detector fires.
+//! detector passes, `1 + 2 STRIPS` with the fallback, and up to [`MAX_LAYERS`] more for the
+//! layers (1.5 to 3.5 ms with the shipped CNN), so call it when the detector fires.
 //! `tests/safety_localise.rs` measures it against the labels' ground truth on episodes the
 //! detector never trained on.
 
@@ -26,6 +29,29 @@ use crate::detector::Detector;
 pub const STRIPS: usize = 8;
 /// Pixels whose surface lies lower than this above the floor are floor, metres.
 pub const FLOOR_Z: f64 = 0.05;
+
+/// Surfaces of the chosen strips lie in different layers when their ranges differ by more than
+/// this, metres.
+pub const LAYER_GAP: f64 = 0.3;
+/// At most this many layers (the nearest) are tried, one detector pass each.
+pub const MAX_LAYERS: usize = 3;
+
+/// The index ranges of `solid` (sorted by range) that form depth layers: runs without a gap
+/// above [`LAYER_GAP`], the nearest [`MAX_LAYERS`] of them.
+fn depth_layers(solid: &[(f64, usize, usize)]) -> Vec<std::ops::Range<usize>> {
+    let mut layers = Vec::new();
+    let mut start = 0;
+    for k in 1..=solid.len() {
+        if k == solid.len() || solid[k].0 - solid[k - 1].0 > LAYER_GAP {
+            layers.push(start..k);
+            start = k;
+            if layers.len() == MAX_LAYERS {
+                break;
+            }
+        }
+    }
+    layers
+}
 
 /// Where the detected person is, as the camera sees it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -122,8 +148,10 @@ pub fn locate(
     }
     let fx = camera.focal_length();
     let cz = camera.frame(Default::default()).0[2];
-    let mut nearest: Option<(f64, usize)> = None;
-    for u in (lo * strip).min(w)..((hi + 1) * strip).min(w) {
+    let columns = (lo * strip).min(w)..((hi + 1) * strip).min(w);
+    // The solid pixels of the chosen strips: (range, pixel index, column).
+    let mut solid: Vec<(f64, usize, usize)> = Vec::new();
+    for u in columns {
         let x = (u as f64 + 0.5 - w as f64 * 0.5) / fx;
         for v in 0..h {
             let d = f64::from(frame.depth[v * w + u]);
@@ -134,12 +162,31 @@ pub fn locate(
             if cz + slope * d < FLOOR_Z {
                 continue;
             }
-            let range = d * (1.0 + x * x).sqrt();
-            if nearest.is_none_or(|(r, _)| range < r) {
-                nearest = Some((range, u));
-            }
+            solid.push((d * (1.0 + x * x).sqrt(), v * w + u, u));
         }
     }
+    solid.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let layers = depth_layers(&solid);
+    let layer = if layers.len() > 1 {
+        // Several surfaces one behind another (a machine in front, a person behind it): the
+        // one whose blanking lowers the evidence most is what the detector fired on.
+        let mut best_layer = (0, f32::NEG_INFINITY);
+        for (n, range) in layers.iter().enumerate() {
+            blanked.clone_from(frame);
+            for &(_, i, _) in &solid[range.clone()] {
+                blanked.depth[i] = 0.0;
+                blanked.rgb[3 * i..3 * i + 3].fill(0);
+            }
+            let drop = evidence - detector.evidence(&blanked)?;
+            if drop > best_layer.1 {
+                best_layer = (n, drop);
+            }
+        }
+        layers[best_layer.0].clone()
+    } else {
+        0..solid.len()
+    };
+    let nearest = solid[layer].first().map(|&(range, _, u)| (range, u));
     Ok(nearest.map(|(range, column)| {
         let x = (column as f64 + 0.5 - w as f64 * 0.5) / fx;
         PersonEstimate {
@@ -206,6 +253,37 @@ mod tests {
             locate(&mut CountsPeople, &camera, &frame)
                 .unwrap()
                 .is_none()
+        );
+    }
+
+    #[test]
+    fn a_nearer_surface_in_the_same_strip_does_not_take_the_persons_range() {
+        let cfg = CameraConfig::default();
+        let camera = ColumnCamera::new(&cfg, shopfloor_core::scenario::Rgb(0.5, 0.5, 0.5));
+        let mut frame = camera.new_frame();
+        let (w, h) = (frame.width as usize, frame.height as usize);
+        // A wall at 3 m, a machine at 1 m in columns 40..48, rows 30..36, and a person at
+        // 2.2 m above it in the same columns, rows 8..30: what the detector counts is the
+        // person, the nearest surface of the strip is the machine.
+        for v in 0..h {
+            for u in 0..w {
+                let i = v * w + u;
+                frame.depth[i] = 3.0;
+                frame.label[i] = PixelLabel::Wall.to_u8();
+                if (40..48).contains(&u) && (30..36).contains(&v) {
+                    frame.depth[i] = 1.0;
+                    frame.label[i] = PixelLabel::Obstacle.to_u8();
+                } else if (40..48).contains(&u) && (8..30).contains(&v) {
+                    frame.depth[i] = 2.2;
+                    frame.label[i] = PixelLabel::Person.to_u8();
+                }
+            }
+        }
+        let e = locate(&mut CountsPeople, &camera, &frame).unwrap().unwrap();
+        assert!((40..48).contains(&e.column), "{e:?}");
+        assert!(
+            (e.depth - 2.2).abs() < 1e-6,
+            "the person's depth, not the machine's: {e:?}"
         );
     }
 }
