@@ -143,9 +143,10 @@ fn the_range_check_vetoes_a_detection_of_something_far() {
 fn the_lidar_check_confirms_tracked_people_and_vetoes_what_it_cannot_see() {
     let run = |person: (f64, f64), lidar_fov_deg: f64| {
         let mut s = scenario(false, SafetyMode::Oracle);
-        let mut lidar = shopfloor::core::scenario::LidarConfig::default();
-        lidar.fov_deg = lidar_fov_deg;
-        s.sensors.lidar = Some(lidar);
+        s.sensors.lidar = Some(shopfloor::core::scenario::LidarConfig {
+            fov_deg: lidar_fov_deg,
+            ..Default::default()
+        });
         s.safety.lidar_check = Some(shopfloor::core::scenario::LidarCheckConfig::default());
         let mut b = SimBuilder::new(s);
         b.add_plugin(SensorsPlugin)

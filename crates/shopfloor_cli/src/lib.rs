@@ -119,7 +119,10 @@ mod error_message_tests {
     fn a_cause_already_in_the_message_is_not_repeated_and_new_context_is_kept() {
         let io = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
         let e = anyhow::Error::new(Repeats { source: io }).context("x.ron");
-        assert_eq!(error_message(&e), "x.ron: cannot read scenario: no such file");
+        assert_eq!(
+            error_message(&e),
+            "x.ron: cannot read scenario: no such file"
+        );
         let e = anyhow::anyhow!("inner cause").context("outer");
         assert_eq!(error_message(&e), "outer: inner cause");
     }

@@ -283,20 +283,20 @@ fn bump(metrics: &mut EpisodeMetrics, name: &str, by: f64) {
 /// The name of the arbiter's requests in [`SafetyRequests`].
 pub const BRAKE_RULE: &str = "brake";
 
+/// What the detector and the checks read on the robot.
+type DetectInputs<'a> = (
+    &'a CameraFrame,
+    &'a RgbdCamera,
+    &'a Pose2,
+    Option<&'a PerceivedPeople>,
+    &'a mut SafetyState,
+);
+
 /// `SafetySystems::Detect`: the detector's probability and the oracle's answer for this frame.
 fn detect(
     mut rt: ResMut<SafetyRuntime>,
     mut metrics: ResMut<EpisodeMetrics>,
-    mut q: Query<
-        (
-            &CameraFrame,
-            &RgbdCamera,
-            &Pose2,
-            Option<&PerceivedPeople>,
-            &mut SafetyState,
-        ),
-        With<Robot>,
-    >,
+    mut q: Query<DetectInputs, With<Robot>>,
 ) {
     for (frame, camera, pose, people, mut state) in &mut q {
         let mut p = match rt.detector.probability(frame) {
