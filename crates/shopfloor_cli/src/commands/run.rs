@@ -80,9 +80,7 @@ pub fn run(args: RunArgs, setup: &Setup) -> anyhow::Result<()> {
         .map_err(BadInput)?;
     let seed = args.seed.unwrap_or(scenario.seed);
     let name = scenario.name.clone();
-    let mut env = (setup.plugins)()
-        .build(scenario)
-        .context("building the environment")?;
+    let mut env = (setup.plugins)().build(scenario)?;
     let mut policy = args.policy.load_for(&env).map_err(BadInput)?;
     let pb = bar(args.episodes, "episodes");
     let mut results = Vec::new();

@@ -72,9 +72,7 @@ pub fn run(args: SnapshotArgs, setup: &Setup) -> anyhow::Result<()> {
     let scenario = super::load_scenario(args.scenario.as_deref())?;
     let seed = args.seed.unwrap_or(scenario.seed);
     let name = scenario.name.clone();
-    let mut env = (setup.plugins)()
-        .build(scenario)
-        .context("building the environment")?;
+    let mut env = (setup.plugins)().build(scenario)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     env.reset(Some(seed));

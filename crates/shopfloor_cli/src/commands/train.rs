@@ -119,9 +119,7 @@ pub fn run(args: TrainArgs, setup: &Setup) -> anyhow::Result<()> {
         Err(e) => return Err(anyhow::Error::new(e).context("training failed")),
     };
     if let Some(path) = &args.export {
-        let env = plugins
-            .build(scenario.clone())
-            .context("building the environment")?;
+        let env = plugins.build(scenario.clone())?;
         export(path, &out, &env, &cfg, &summary)?;
     }
 
