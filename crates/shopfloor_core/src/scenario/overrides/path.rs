@@ -197,4 +197,73 @@ mod tests {
         assert!(parse_path("1.x").unwrap_err().contains("not a field name"));
         assert!(parse_path("a[x]").unwrap_err().contains("not a list index"));
     }
+
+    /// Every field a scenario can hold is in the override base of a scenario that leaves it at
+    /// its default, so it can be overridden by path: a new field that is skipped while it holds
+    /// its default must be added to `override_base`, or this fails naming it.
+    #[test]
+    fn every_field_a_scenario_can_hold_is_in_the_override_base() {
+        use crate::scenario::{
+            Appearance, BodyShape, EvasionConfig, LidarCheckConfig, LidarConfig, SeparationConfig,
+        };
+        let plain = Scenario::bundled("factory").unwrap();
+        let mut full = plain.clone();
+        full.sensors.lidar = Some(LidarConfig::default());
+        full.safety.separation = Some(SeparationConfig::default());
+        full.safety.evasion = Some(EvasionConfig::default());
+        full.safety.lidar_check = Some(LidarCheckConfig::default());
+        full.safety.confirm_frames = 3;
+        full.safety.range_check = true;
+        full.reward.person_intrusion = 1.0;
+        full.reward.personal_space_m = 0.8;
+        full.people.appearance = Appearance {
+            body: BodyShape::Human,
+            ..Appearance::default()
+        };
+        full.metrics.nav = !full.metrics.nav;
+        // Not overridable by path on purpose: digests are filled by pinning a file, and a
+        // distribution's sections (`variation`, `generator`) make another kind of scenario.
+        let exempt = [
+            "variation",
+            "generator",
+            "safety.detector_digest",
+            "map.digest",
+        ];
+        let base = override_base(&plain);
+        let mut missing = Vec::new();
+        fn walk(
+            full: &Value,
+            base: &Value,
+            path: &str,
+            exempt: &[&str],
+            missing: &mut Vec<String>,
+        ) {
+            let (Value::Object(f), Value::Object(b)) = (full, base) else {
+                return;
+            };
+            for (key, value) in f {
+                let here = if path.is_empty() {
+                    key.clone()
+                } else {
+                    format!("{path}.{key}")
+                };
+                match b.get(key) {
+                    None if !exempt.contains(&here.as_str()) => missing.push(here),
+                    None => {}
+                    Some(inner) => walk(value, inner, &here, exempt, missing),
+                }
+            }
+        }
+        walk(
+            &serde_json::to_value(&full).unwrap(),
+            &base,
+            "",
+            &exempt,
+            &mut missing,
+        );
+        assert!(
+            missing.is_empty(),
+            "fields missing from override_base: {missing:?}"
+        );
+    }
 }
