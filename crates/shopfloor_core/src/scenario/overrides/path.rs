@@ -144,10 +144,11 @@ pub fn check_exists(root: &Value, segs: &[Seg]) -> Result<(), String> {
 /// The JSON tree overrides are checked against and patched into: the scenario with every
 /// default written out, including what its canonical RON leaves out while it holds the
 /// default (the `metrics` section; `map`, `sensors.lidar`, `safety.separation`,
-/// `safety.evasion` and `safety.lidar_check` while they are `None`; `safety.confirm_frames`, `safety.range_check`,
-/// `reward.person_intrusion`, `reward.personal_space_m` and `people.appearance` while they hold
-/// their defaults), so those can be overridden by path too (`"metrics.nav": false`,
-/// `"sensors.lidar": {"beams": 90}`, `"safety.separation": Some(())`).
+/// `safety.evasion` and `safety.lidar_check` while they are `None`; `safety.confirm_frames`,
+/// `safety.range_check`, `reward.person_intrusion`, `reward.personal_space_m` and
+/// `people.appearance` while they hold their defaults), so those can be overridden by path too
+/// (`"metrics.nav": false`, `"sensors.lidar": {"beams": 90}`, `"safety.separation": Some(())`).
+/// The test `every_field_a_scenario_can_hold_is_in_the_override_base` fails for a field left out.
 pub fn override_base(scenario: &Scenario) -> Value {
     let mut root = serde_json::to_value(scenario).expect("scenarios always serialise to JSON");
     if let Value::Object(map) = &mut root {
