@@ -224,24 +224,31 @@ mod tests {
         }
     }
 
-    #[test]
-    fn the_blanked_strip_that_hides_the_person_gives_its_bearing_and_range() {
+    /// The default camera and a frame of it: a wall at 3 m everywhere except where `surface`
+    /// gives another depth and label for pixel `(u, v)`.
+    fn camera_and_frame(
+        surface: impl Fn(usize, usize) -> Option<(f32, PixelLabel)>,
+    ) -> (ColumnCamera, CameraFrame) {
         let cfg = CameraConfig::default();
         let camera = ColumnCamera::new(&cfg, shopfloor_core::scenario::Rgb(0.5, 0.5, 0.5));
         let mut frame = camera.new_frame();
         let (w, h) = (frame.width as usize, frame.height as usize);
-        // A wall at 3 m everywhere, a person at 1.5 m in columns 44..48, rows 10..40.
         for v in 0..h {
             for u in 0..w {
-                let i = v * w + u;
-                frame.depth[i] = 3.0;
-                frame.label[i] = PixelLabel::Wall.to_u8();
-                if (44..48).contains(&u) && (10..40).contains(&v) {
-                    frame.depth[i] = 1.5;
-                    frame.label[i] = PixelLabel::Person.to_u8();
-                }
+                let (depth, label) = surface(u, v).unwrap_or((3.0, PixelLabel::Wall));
+                frame.depth[v * w + u] = depth;
+                frame.label[v * w + u] = label.to_u8();
             }
         }
+        (camera, frame)
+    }
+
+    #[test]
+    fn the_blanked_strip_that_hides_the_person_gives_its_bearing_and_range() {
+        // A person at 1.5 m in columns 44..48, rows 10..40.
+        let (camera, mut frame) = camera_and_frame(|u, v| {
+            ((44..48).contains(&u) && (10..40).contains(&v)).then_some((1.5, PixelLabel::Person))
+        });
         let e = locate(&mut CountsPeople, &camera, &frame).unwrap().unwrap();
         assert!((44..48).contains(&e.column), "{e:?}");
         let x = (e.column as f64 + 0.5 - 32.0) / camera.focal_length();
@@ -258,27 +265,14 @@ mod tests {
 
     #[test]
     fn a_nearer_surface_in_the_same_strip_does_not_take_the_persons_range() {
-        let cfg = CameraConfig::default();
-        let camera = ColumnCamera::new(&cfg, shopfloor_core::scenario::Rgb(0.5, 0.5, 0.5));
-        let mut frame = camera.new_frame();
-        let (w, h) = (frame.width as usize, frame.height as usize);
-        // A wall at 3 m, a machine at 1 m in columns 40..48, rows 30..36, and a person at
-        // 2.2 m above it in the same columns, rows 8..30: what the detector counts is the
-        // person, the nearest surface of the strip is the machine.
-        for v in 0..h {
-            for u in 0..w {
-                let i = v * w + u;
-                frame.depth[i] = 3.0;
-                frame.label[i] = PixelLabel::Wall.to_u8();
-                if (40..48).contains(&u) && (30..36).contains(&v) {
-                    frame.depth[i] = 1.0;
-                    frame.label[i] = PixelLabel::Obstacle.to_u8();
-                } else if (40..48).contains(&u) && (8..30).contains(&v) {
-                    frame.depth[i] = 2.2;
-                    frame.label[i] = PixelLabel::Person.to_u8();
-                }
-            }
-        }
+        // A machine at 1 m in columns 40..48, rows 30..36, and a person at 2.2 m above it in
+        // the same columns, rows 8..30: what the detector counts is the person, the nearest
+        // surface of the strip is the machine.
+        let (camera, frame) = camera_and_frame(|u, v| match ((40..48).contains(&u), v) {
+            (true, 30..36) => Some((1.0, PixelLabel::Obstacle)),
+            (true, 8..30) => Some((2.2, PixelLabel::Person)),
+            _ => None,
+        });
         let e = locate(&mut CountsPeople, &camera, &frame).unwrap().unwrap();
         assert!((40..48).contains(&e.column), "{e:?}");
         assert!(
