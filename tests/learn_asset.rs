@@ -103,6 +103,7 @@ fn shipped_policy_rewrites_to_the_same_bytes() {
 fn shipped_generalist_adopts_its_observation_and_passes_factory() {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/policy_general.safetensors");
     let policy = CheckpointPolicy::load(&path).expect("the shipped generalist loads");
+    assert_eq!(policy.networks(), 5, "an ensemble of five training seeds");
     let procedural = Scenario::bundled("procedural").unwrap();
     assert_eq!(
         policy.meta().observation.spec.as_ref(),

@@ -384,3 +384,127 @@ fn checkpoint_round_trip_gives_identical_q_values() {
             .unwrap();
     assert_eq!(&side, policy.meta());
 }
+
+/// An ensemble checkpoint (`shopfloor_learn::ensemble`, `shopfloor policy ensemble`) loads as
+/// one policy whose Q-values are the mean of its members', records where each member came from,
+/// writes the same bytes twice, and refuses members that do not fit together.
+#[test]
+fn an_ensemble_acts_on_the_mean_of_its_members_q_values() {
+    use shopfloor_learn::checkpoint::CheckpointKind;
+    use shopfloor_learn::ensemble;
+    let build_env = |name: &str| {
+        shopfloor_core::PluginSet::new()
+            .with(shopfloor_core::TruthObservationPlugin)
+            .build(shopfloor_core::scenario::Scenario::bundled(name).unwrap())
+            .unwrap()
+    };
+    let env = build_env("corridor");
+    let dir = tempfile::tempdir().unwrap();
+    let mut nets = Vec::new();
+    let mut paths = Vec::new();
+    for seed in [21, 22, 23] {
+        let cfg = TrainConfig {
+            seed,
+            ..tiny_cfg(Algo::Ddqn)
+        };
+        let net = FusionRegistry::builtin()
+            .build(&shopfloor_learn::train::spec_for(&env, &cfg), seed)
+            .unwrap();
+        let path = dir.path().join(format!("member{seed}.safetensors"));
+        shopfloor_learn::train::export_policy(&path, &net, &env, &cfg, Progress::default())
+            .unwrap();
+        nets.push(net);
+        paths.push(path);
+    }
+    let out = dir.path().join("ensemble.safetensors");
+    let meta = ensemble::write(&out, &paths).unwrap();
+    assert_eq!(meta.kind, CheckpointKind::Ensemble);
+    let members = &meta.ensemble.as_ref().unwrap().members;
+    assert_eq!(
+        members.iter().map(|m| m.seed).collect::<Vec<_>>(),
+        [21, 22, 23]
+    );
+    assert!(members.iter().all(|m| m.sha256.len() == 64));
+    assert_ne!(members[0].sha256, members[1].sha256);
+
+    let policy = CheckpointPolicy::load(&out).unwrap();
+    assert_eq!(policy.networks(), 3);
+    policy.check_compatible(&env).unwrap();
+    let (_, vecs) = observations(17, 0, 5, 9);
+    let got = policy.q_values_batch(&[], &refs(&vecs)).unwrap();
+    let each: Vec<_> = nets
+        .iter()
+        .map(|n| n.q_values(&[], &refs(&vecs)).unwrap())
+        .collect();
+    let mut disagree = false;
+    for (row, q) in got.iter().enumerate() {
+        for (a, v) in q.iter().enumerate() {
+            let mean = each.iter().map(|m| m[row][a]).sum::<f32>() / 3.0;
+            assert!(
+                (v - mean).abs() <= 1e-6 * mean.abs().max(1.0),
+                "{v} vs {mean}"
+            );
+        }
+        let argmax = |q: &[f32]| shopfloor_learn::net::argmax(q);
+        disagree |= each.iter().any(|m| argmax(&m[row]) != argmax(q));
+    }
+    assert!(
+        disagree,
+        "the members should not all agree with the ensemble on every observation"
+    );
+
+    // Writing the same ensemble again gives the same bytes.
+    let again = dir.path().join("again.safetensors");
+    ensemble::write(&again, &paths).unwrap();
+    assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&again).unwrap());
+
+    // One member, a nested ensemble, and a member trained on another observation are refused.
+    let msg = ensemble::write(&again, &paths[..1])
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("at least two"), "{msg}");
+    let twice = [paths[0].clone(), paths[1].clone(), paths[0].clone()];
+    let msg = ensemble::write(&again, &twice).unwrap_err().to_string();
+    assert!(
+        msg.contains("member 2 is the same file as member 0"),
+        "{msg}"
+    );
+    let nested = [out.clone(), paths[0].clone()];
+    let msg = ensemble::write(&again, &nested).unwrap_err().to_string();
+    assert!(msg.contains("already an ensemble"), "{msg}");
+    let factory = build_env("factory");
+    let cfg = tiny_cfg(Algo::Ddqn);
+    let other = FusionRegistry::builtin()
+        .build(&shopfloor_learn::train::spec_for(&factory, &cfg), 3)
+        .unwrap();
+    let other_path = dir.path().join("factory.safetensors");
+    shopfloor_learn::train::export_policy(&other_path, &other, &factory, &cfg, Progress::default())
+        .unwrap();
+    let mixed = [paths[0].clone(), other_path];
+    let msg = ensemble::write(&again, &mixed).unwrap_err().to_string();
+    assert!(
+        msg.contains("factory.safetensors") && msg.contains("member 1") && msg.contains("vector"),
+        "{msg}"
+    );
+
+    // The command line: a table of the members, and exit code 2 with the reason on bad input.
+    let cli = |args: &[&std::path::Path]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_shopfloor"))
+            .args(["policy", "ensemble"])
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let cli_out = dir.path().join("cli.safetensors");
+    let o = cli(&[&paths[0], &paths[1], "--out".as_ref(), &cli_out]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("| 1 |") && stdout.contains("2 late networks"),
+        "{stdout}"
+    );
+    assert_eq!(CheckpointPolicy::load(&cli_out).unwrap().networks(), 2);
+    let o = cli(&[&mixed[0], &mixed[1], "--out".as_ref(), &cli_out]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("member 1 does not fit"));
+}

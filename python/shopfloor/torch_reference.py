@@ -7,7 +7,8 @@ the ``shopfloor`` package itself never imports this module.
     net = load_qnet("assets/policy_late.safetensors")
     q = net(torch.from_numpy(obs["image"])[None], torch.from_numpy(obs["vector"])[None])
 
-Covers the three built-in fusion strategies (``pure``, ``late``, ``interactive``).
+Covers the three built-in fusion strategies (``pure``, ``late``, ``interactive``) and ensemble
+checkpoints (the mean of the members' Q-values).
 """
 
 from __future__ import annotations
@@ -86,19 +87,43 @@ class QNet(nn.Module):
         return self.out(torch.relu(self.f1(x)))
 
 
-def load_qnet(path: str) -> QNet:
+class EnsembleQNet(nn.Module):
+    """An ensemble checkpoint (``shopfloor policy ensemble``): its members' Q-values averaged,
+    as ``Policy.q_values`` computes them."""
+
+    def __init__(self, members: list[QNet]):
+        super().__init__()
+        self.members = nn.ModuleList(members)
+
+    def forward(self, image: torch.Tensor | None, vector: torch.Tensor) -> torch.Tensor:
+        return torch.stack([m(image, vector) for m in self.members]).mean(dim=0)
+
+
+def _state(f, prefix: str) -> dict:
+    state = {}
+    for name in f.keys():
+        if not name.startswith(prefix):
+            continue
+        key = name[len(prefix) :]
+        if key.startswith("m") and key[1].isdigit():  # m1.weight -> m.0.weight
+            key = f"m.{int(key[1]) - 1}{key[2:]}"
+        state[key] = f.get_tensor(name)
+    return state
+
+
+def load_qnet(path: str) -> QNet | EnsembleQNet:
     """A :class:`QNet` with the weights of a shopfloor policy checkpoint (a ``.safetensors``
-    file: ``assets/policy_late.safetensors``, a run's ``best.safetensors``)."""
+    file: ``assets/policy_late.safetensors``, a run's ``best.safetensors``), or for an ensemble
+    checkpoint an :class:`EnsembleQNet` of its members (``.members[i]`` is member ``i``)."""
     with safe_open(path, framework="pt") as f:
         meta = json.loads(f.metadata()["shopfloor"])
+        if meta["kind"] == "Ensemble":
+            members = []
+            for i in range(len(meta["ensemble"]["members"])):
+                net = QNet(meta["network"])
+                net.load_state_dict(_state(f, f"member.{i}.online."), strict=True)
+                members.append(net)
+            return EnsembleQNet(members).eval()
         net = QNet(meta["network"])
-        state = {}
-        for name in f.keys():
-            if not name.startswith("online."):
-                continue
-            key = name[len("online.") :]
-            if key.startswith("m") and key[1].isdigit():  # m1.weight -> m.0.weight
-                key = f"m.{int(key[1]) - 1}{key[2:]}"
-            state[key] = f.get_tensor(name)
-    net.load_state_dict(state, strict=True)
+        net.load_state_dict(_state(f, "online."), strict=True)
     return net.eval()

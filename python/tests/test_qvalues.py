@@ -137,3 +137,30 @@ def test_torch_reference_module_matches_q_values():
         q_torch = net(images, vectors).numpy()
     q = policy.q_values({"image": images.numpy(), "vector": vectors.numpy()})
     assert np.max(np.abs(q - q_torch)) < 1e-5
+
+
+def test_torch_reference_ensemble_matches_q_values():
+    """The shipped generalist is an ensemble checkpoint: ``load_qnet`` gives the mean of its
+    members' Q-values, as ``Policy.q_values`` does, and its members differ."""
+    torch = pytest.importorskip("torch")
+    from shopfloor.torch_reference import EnsembleQNet, load_qnet
+
+    general = REPO / "assets" / "policy_general.safetensors"
+    net = load_qnet(str(general))
+    assert isinstance(net, EnsembleQNet) and len(net.members) >= 2
+    env = shopfloor.make("procedural")
+    policy = shopfloor.policies.load(general, env=env)
+    obs_list = []
+    obs, _ = env.reset(seed=4)
+    for step in range(40):
+        obs_list.append(obs)
+        obs, _, terminated, truncated, _ = env.step(step % 3)
+        if terminated or truncated:
+            obs, _ = env.reset()
+    vectors = torch.from_numpy(np.stack([o["vector"] for o in obs_list]))
+    with torch.no_grad():
+        q_torch = net(None, vectors).numpy()
+        q_first = net.members[0](None, vectors).numpy()
+    q = policy.q_values({"vector": vectors.numpy()})
+    assert np.max(np.abs(q - q_torch)) < 1e-5
+    assert np.max(np.abs(q - q_first)) > 1e-3

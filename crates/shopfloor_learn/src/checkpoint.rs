@@ -13,7 +13,8 @@
 //! only after the new checkpoint is committed.
 //!
 //! A policy checkpoint (`shopfloor train --export PATH`, and `assets/policy_late.safetensors`)
-//! has only the `online.*` tensors and no training state.
+//! has only the `online.*` tensors and no training state. An ensemble
+//! (`shopfloor policy ensemble`, [`crate::ensemble`]) has `member.<i>.online.*` for each member.
 
 use std::path::{Path, PathBuf};
 
@@ -175,6 +176,9 @@ pub enum CheckpointKind {
     Training,
     /// Only the policy network.
     Policy,
+    /// Several policy networks acting together (`crate::ensemble`): tensors
+    /// `member.<i>.online.*`, the members described in [`CheckpointMeta::ensemble`].
+    Ensemble,
 }
 
 /// Counters at the moment of the checkpoint.
@@ -294,6 +298,9 @@ pub struct CheckpointMeta {
     pub progress: Progress,
     /// Resume state (training checkpoints only).
     pub training: Option<TrainingState>,
+    /// The members of an ensemble (ensembles only; absent from other checkpoints' JSON).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ensemble: Option<crate::ensemble::EnsembleMeta>,
 }
 
 impl TensorFileMeta for CheckpointMeta {

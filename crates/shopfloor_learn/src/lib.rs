@@ -7,7 +7,8 @@
 //! - [`agent`]: DQN and Double DQN updates; [`replay`]: the uniform replay buffer;
 //! - [`train`]: the training loop over the Env API, with checkpoints, CSV, plots and resume;
 //! - [`evaluate`]: batched greedy evaluation; [`experiment`]: Table-2 style experiments; [`policy`]: a checkpoint as a
-//!   [`shopfloor_core::policy::Policy`];
+//!   [`shopfloor_core::policy::Policy`]; [`ensemble`]: several trained networks as one
+//!   checkpoint, greedy on the mean of their Q-values;
 //! - [`config`]: the training config RON; [`checkpoint`]: the checkpoint format;
 //! - [`ops`], [`encode`], [`params`]: re-exported from `shopfloor_nn` (the fused ops, observation
 //!   images as quantised conv1 patches, parameters from a seeded ChaCha stream);
@@ -25,6 +26,7 @@
 pub mod agent;
 pub mod checkpoint;
 pub mod config;
+pub mod ensemble;
 pub mod evaluate;
 pub mod experiment;
 pub mod metrics;

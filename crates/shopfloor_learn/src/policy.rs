@@ -1,5 +1,7 @@
 //! A trained network as a [`Policy`]: greedy argmax of its Q-values, loaded from a checkpoint,
-//! with batched Q-values for evaluators that step many environments at once.
+//! with batched Q-values for evaluators that step many environments at once. An ensemble
+//! checkpoint ([`crate::ensemble`]) loads the same way and acts on the mean of its members'
+//! Q-values.
 //!
 //! ```no_run
 //! use shopfloor_core::policy::Policy;
@@ -17,13 +19,16 @@ use shopfloor_core::Env;
 use shopfloor_core::observation::Observation;
 use shopfloor_core::policy::{Policy, PolicyContext};
 
-use crate::checkpoint::{self, CheckpointError, CheckpointMeta, ObservationMeta};
+use crate::checkpoint::{self, CheckpointError, CheckpointKind, CheckpointMeta, ObservationMeta};
+use crate::ensemble;
 use crate::net::{FusionRegistry, NetError, QNet, argmax};
 
-/// A greedy policy from a checkpoint.
+/// A greedy policy from a checkpoint: one network, or the members of an ensemble.
 #[derive(Debug)]
 pub struct CheckpointPolicy {
+    /// The first network, and the other members of an ensemble.
     net: QNet,
+    members: Vec<QNet>,
     meta: CheckpointMeta,
     path: PathBuf,
 }
@@ -44,20 +49,37 @@ impl CheckpointPolicy {
         let file = checkpoint::resolve_policy(path.as_ref());
         let ck = checkpoint::read(&file)?;
         let stored = ck.tensors.values().map(|(_, v)| v.len()).sum();
-        let net = registry
-            .build_bounded(&ck.meta.network, 0, stored)
-            .map_err(|source| CheckpointError::Net {
-                path: file.clone(),
-                source,
-            })?;
-        net.params()
-            .load_from("online.", |name| ck.tensor(name))
-            .map_err(|reason| CheckpointError::Corrupt {
-                path: file.clone(),
-                reason,
-            })?;
+        let count = ensemble::member_count(&ck.meta);
+        let prefixes: Vec<String> = match ck.meta.kind {
+            CheckpointKind::Ensemble => (0..count).map(ensemble::member_prefix).collect(),
+            _ => vec![ensemble::POLICY_PREFIX.to_string()],
+        };
+        if prefixes.is_empty() {
+            return Err(CheckpointError::Corrupt {
+                path: file,
+                reason: "an ensemble without members".into(),
+            });
+        }
+        let mut nets = Vec::with_capacity(prefixes.len());
+        for prefix in &prefixes {
+            let net = registry
+                .build_bounded(&ck.meta.network, 0, stored)
+                .map_err(|source| CheckpointError::Net {
+                    path: file.clone(),
+                    source,
+                })?;
+            net.params()
+                .load_from(prefix, |name| ck.tensor(name))
+                .map_err(|reason| CheckpointError::Corrupt {
+                    path: file.clone(),
+                    reason,
+                })?;
+            nets.push(net);
+        }
+        let net = nets.remove(0);
         Ok(Self {
             net,
+            members: nets,
             meta: ck.meta,
             path: file,
         })
@@ -65,7 +87,12 @@ impl CheckpointPolicy {
 
     /// A policy around a network (e.g. straight after training).
     pub fn from_net(net: QNet, meta: CheckpointMeta, path: PathBuf) -> Self {
-        Self { net, meta, path }
+        Self {
+            net,
+            members: Vec::new(),
+            meta,
+            path,
+        }
     }
 
     /// The checkpoint's JSON.
@@ -73,9 +100,14 @@ impl CheckpointPolicy {
         &self.meta
     }
 
-    /// The network.
+    /// The network (an ensemble's first member).
     pub fn net(&self) -> &QNet {
         &self.net
+    }
+
+    /// How many networks act together: an ensemble's members, else 1.
+    pub fn networks(&self) -> usize {
+        1 + self.members.len()
     }
 
     /// The file it was loaded from.
@@ -99,7 +131,8 @@ impl CheckpointPolicy {
         }
     }
 
-    /// Q-values for a batch of observations (`images[i]` empty or `[C, H, W]`).
+    /// Q-values for a batch of observations (`images[i]` empty or `[C, H, W]`); for an
+    /// ensemble, the mean over its members.
     pub fn q_values_batch(
         &self,
         images: &[&[f32]],
@@ -110,7 +143,24 @@ impl CheckpointPolicy {
         } else {
             &[]
         };
-        self.net.q_values(images, vectors)
+        let mut q = self.net.q_values(images, vectors)?;
+        if self.members.is_empty() {
+            return Ok(q);
+        }
+        for member in &self.members {
+            for (sum, row) in q.iter_mut().zip(member.q_values(images, vectors)?) {
+                for (s, v) in sum.iter_mut().zip(row) {
+                    *s += v;
+                }
+            }
+        }
+        let n = self.networks() as f32;
+        for row in &mut q {
+            for s in row {
+                *s /= n;
+            }
+        }
+        Ok(q)
     }
 
     /// Greedy actions for a batch of observations.
@@ -127,7 +177,15 @@ impl CheckpointPolicy {
 
 impl Policy for CheckpointPolicy {
     fn name(&self) -> String {
-        format!("checkpoint:{}", self.meta.network.fusion)
+        if self.members.is_empty() {
+            format!("checkpoint:{}", self.meta.network.fusion)
+        } else {
+            format!(
+                "checkpoint:{} ensemble of {}",
+                self.meta.network.fusion,
+                self.networks()
+            )
+        }
     }
 
     fn act(&mut self, observation: &Observation, _ctx: &PolicyContext) -> usize {

@@ -4,6 +4,7 @@ mod detector;
 mod eval;
 mod experiment;
 mod merge;
+mod policy;
 mod replay;
 mod run;
 mod scenario;
@@ -29,6 +30,8 @@ pub enum Command {
     Merge(merge::MergeArgs),
     /// Train a fusion strategy with DQN or Double DQN; write a run folder with checkpoints.
     Train(train::TrainArgs),
+    /// Work with trained policies: join several into an ensemble checkpoint.
+    Policy(policy::PolicyArgs),
     /// Train every arm of a learning experiment and print the paper's Table 2.
     Experiment(experiment::ExperimentArgs),
     /// The person detector: render a dataset, train, score a checkpoint.
@@ -48,6 +51,7 @@ pub fn dispatch(cmd: Command, setup: &Setup) -> anyhow::Result<()> {
         Command::Merge(a) => merge::run(a, setup),
         Command::Train(a) => train::run(a, setup),
         Command::Experiment(a) => experiment::run(a, setup),
+        Command::Policy(a) => policy::run(a),
         Command::Detector(a) => detector::run(a),
         Command::Scenario(a) => scenario::run(a, setup),
     }

@@ -83,6 +83,7 @@ pub(super) fn write(
             replay: replay_file.clone(),
             best: state.best,
         }),
+        ensemble: None,
     };
     checkpoint::write(&ctx.paths.checkpoint, &meta, &tensors_of(agent)?)?;
     // The new checkpoint is committed: older replay files are no longer referenced.
@@ -145,6 +146,7 @@ pub fn export_policy(
         config: config.clone(),
         progress,
         training: None,
+        ensemble: None,
     };
     let mut tensors = Vec::new();
     for (name, var) in net.params().iter() {
