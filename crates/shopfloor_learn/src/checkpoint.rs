@@ -300,7 +300,31 @@ pub struct CheckpointMeta {
     pub training: Option<TrainingState>,
     /// The members of an ensemble (ensembles only; absent from other checkpoints' JSON).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub ensemble: Option<crate::ensemble::EnsembleMeta>,
+    pub ensemble: Option<EnsembleMeta>,
+}
+
+/// The members of an ensemble checkpoint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnsembleMeta {
+    /// One entry per member, in the order of their tensors (`member.0`, `member.1`, ...).
+    pub members: Vec<EnsembleMember>,
+}
+
+/// Where one member of an ensemble came from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnsembleMember {
+    /// The checkpoint file it was read from, as given.
+    pub source: String,
+    /// SHA-256 of that file's bytes, hex.
+    pub sha256: String,
+    /// Its training scenario.
+    pub scenario: ScenarioMeta,
+    /// Its training seed (`config.seed`).
+    pub seed: u64,
+    /// Its counters when it was written.
+    pub progress: Progress,
 }
 
 impl TensorFileMeta for CheckpointMeta {

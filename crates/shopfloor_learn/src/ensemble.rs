@@ -24,13 +24,11 @@
 
 use std::path::{Path, PathBuf};
 
-use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use shopfloor_nn::tensor_file::NamedTensor;
 
-use crate::checkpoint::{
-    self, CheckpointError, CheckpointKind, CheckpointMeta, Progress, ScenarioMeta,
-};
+use crate::checkpoint::{self, CheckpointError, CheckpointKind, CheckpointMeta};
+pub use crate::checkpoint::{EnsembleMember, EnsembleMeta};
 
 /// The prefix of the policy tensors in single-network checkpoints.
 pub const POLICY_PREFIX: &str = "online.";
@@ -38,30 +36,6 @@ pub const POLICY_PREFIX: &str = "online.";
 /// The tensor-name prefix of member `i`'s policy parameters in an ensemble file.
 pub fn member_prefix(i: usize) -> String {
     format!("member.{i}.{POLICY_PREFIX}")
-}
-
-/// The members of an ensemble checkpoint.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct EnsembleMeta {
-    /// One entry per member, in the order of their tensors (`member.0`, `member.1`, ...).
-    pub members: Vec<EnsembleMember>,
-}
-
-/// Where one member of an ensemble came from.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct EnsembleMember {
-    /// The checkpoint file it was read from, as given.
-    pub source: String,
-    /// SHA-256 of that file's bytes, hex.
-    pub sha256: String,
-    /// Its training scenario.
-    pub scenario: ScenarioMeta,
-    /// Its training seed (`config.seed`).
-    pub seed: u64,
-    /// Its counters when it was written.
-    pub progress: Progress,
 }
 
 /// The ensemble of the policies at `paths` (checkpoint files or run folders, which mean their
