@@ -130,15 +130,10 @@ impl ObservationMeta {
     /// Why `other` (an environment's) differs in a way the network cannot accept.
     pub fn incompatibility(&self, env: &ObservationMeta) -> Option<String> {
         if self.image_shape != env.image_shape {
-            let f = |s: Option<[usize; 3]>| {
-                s.map_or("no image".to_string(), |[c, h, w]| {
-                    format!("a {c}x{h}x{w} image")
-                })
-            };
             return Some(format!(
                 "the network was trained on {} but the environment gives {}",
-                f(self.image_shape),
-                f(env.image_shape)
+                describe_image(self.image_shape),
+                describe_image(env.image_shape)
             ));
         }
         if self.vector_names != env.vector_names {
@@ -157,6 +152,13 @@ impl ObservationMeta {
         }
         None
     }
+}
+
+/// An observation's image in words: `no image` or `a CxHxW image`.
+pub fn describe_image(shape: Option<[usize; 3]>) -> String {
+    shape.map_or("no image".to_string(), |[c, h, w]| {
+        format!("a {c}x{h}x{w} image")
+    })
 }
 
 /// The scenario a checkpoint was trained on.

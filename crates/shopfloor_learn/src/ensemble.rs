@@ -27,7 +27,7 @@ use std::path::{Path, PathBuf};
 use sha2::{Digest, Sha256};
 use shopfloor_nn::tensor_file::NamedTensor;
 
-use crate::checkpoint::{self, CheckpointError, CheckpointKind, CheckpointMeta};
+use crate::checkpoint::{self, CheckpointError, CheckpointKind, CheckpointMeta, describe_image};
 pub use crate::checkpoint::{EnsembleMember, EnsembleMeta};
 
 /// The prefix of the policy tensors in single-network checkpoints.
@@ -101,7 +101,7 @@ pub fn build(paths: &[PathBuf]) -> Result<(CheckpointMeta, Vec<NamedTensor>), Ch
                 values.clone(),
             ));
         }
-        let sha256 = hex(&Sha256::digest(&bytes));
+        let sha256 = hex::encode(Sha256::digest(&bytes));
         if let Some(j) = members
             .iter()
             .position(|m: &EnsembleMember| m.sha256 == sha256)
@@ -158,15 +158,10 @@ fn too_few(path: &Path) -> CheckpointError {
 fn differs(first: &CheckpointMeta, other: &CheckpointMeta) -> Option<String> {
     let (a, b) = (&first.observation, &other.observation);
     if a.image_shape != b.image_shape {
-        let f = |s: Option<[usize; 3]>| {
-            s.map_or("no image".to_string(), |[c, h, w]| {
-                format!("a {c}x{h}x{w} image")
-            })
-        };
         return Some(format!(
             "it reads {}, member 0 {}",
-            f(b.image_shape),
-            f(a.image_shape)
+            describe_image(b.image_shape),
+            describe_image(a.image_shape)
         ));
     }
     if a.vector_names != b.vector_names {
@@ -196,8 +191,4 @@ fn differs(first: &CheckpointMeta, other: &CheckpointMeta) -> Option<String> {
         ));
     }
     None
-}
-
-fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
 }

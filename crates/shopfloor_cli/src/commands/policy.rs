@@ -64,14 +64,12 @@ fn run_ensemble(args: EnsembleArgs) -> anyhow::Result<()> {
         );
     }
     println!(
-        "wrote {} ({} {} networks, {} vector values{})",
+        "wrote {} ({} {} networks, {} vector values, {})",
         args.out.display(),
         members.len(),
         meta.network.fusion,
         meta.observation.vector_names.len(),
-        meta.observation
-            .image_shape
-            .map_or(String::new(), |[c, h, w]| format!(", a {c}x{h}x{w} image"))
+        shopfloor_learn::checkpoint::describe_image(meta.observation.image_shape)
     );
     Ok(())
 }
