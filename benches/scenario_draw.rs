@@ -1,6 +1,7 @@
 //! Scenario distributions (issue 14): (a) drawing and validating one world of
-//! `scenarios/procedural.ron`, (b) drawing it and building its environment (what a reset into a
-//! new episode's world costs), and (c) env steps per second over whole episodes with a new world
+//! `scenarios/procedural.ron`, (b) drawing it and building its environment from scratch, (c) a
+//! reset into a new episode's world (drawn, the environment's world refilled in place, its
+//! schedules kept) against (d) a reset in a fixed world, and (e) env steps per second over whole episodes with a new world
 //! every episode against the same episodes all in one fixed world. Episodes run a fixed action
 //! pattern (runs of forward, left and right of uneven length) for at most 300 steps, so both
 //! arms take the same kind of steps and the difference is the rebuild.
@@ -55,12 +56,24 @@ fn bench(c: &mut Criterion) {
             plugins.build(world).expect("an environment")
         })
     });
-    g.finish();
-
     let mut drawn = plugins.build(s.clone()).expect("an environment");
+    g.bench_function("reset_into_new_world", |b| {
+        b.iter(|| {
+            e += 1;
+            drawn.reset_episode(1, e);
+        })
+    });
     let mut fixed = plugins
         .build(s.draw_world(1, 0).expect("a world"))
         .expect("an environment");
+    g.bench_function("reset_in_fixed_world", |b| {
+        b.iter(|| {
+            e += 1;
+            fixed.reset_episode(1, e);
+        })
+    });
+    g.finish();
+
     let steps = run_episodes(&mut drawn).max(1);
     let mut g = c.benchmark_group("episodes");
     g.throughput(Throughput::Elements(steps));

@@ -104,6 +104,80 @@ fn episodes_of_drawn_worlds_do_not_depend_on_the_order_they_run_in() {
     );
 }
 
+/// Steps `env` through episode `(seed, episode)` with a fixed pattern of actions; every
+/// observation (bits), reward, end flag and info, in order.
+fn rollout(env: &mut shopfloor::core::Env, seed: u64, episode: u64) -> Vec<String> {
+    let (obs, info) = env.reset_episode(seed, episode);
+    let bits = |o: &shopfloor::core::observation::Observation| {
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        for v in o.image.iter().chain(&o.vector) {
+            std::hash::Hash::hash(&v.to_bits(), &mut h);
+        }
+        std::hash::Hasher::finish(&h)
+    };
+    let mut out = vec![format!("{:x} {info:?}", bits(obs))];
+    for k in 0..400 {
+        let s = env.step((k / 7 + k / 23) % 3).unwrap();
+        out.push(format!(
+            "{:x} {} {} {} {:?}",
+            bits(s.observation),
+            s.reward.to_bits(),
+            s.terminated,
+            s.truncated,
+            s.info
+        ));
+        if s.terminated || s.truncated {
+            break;
+        }
+    }
+    out
+}
+
+/// An environment of a distribution refills one world for each new draw and keeps its
+/// schedules; every episode must run as in an environment built afresh for that drawn world,
+/// with people, the camera, the lidar rules and the navigation metrics on, and when a draw
+/// changes which systems run (a world without people).
+#[test]
+fn a_refilled_world_runs_as_one_built_afresh() {
+    let plugins = shopfloor::default_plugins();
+    let mut walkers = Scenario::from_path("scenarios/procedural_people.ron").unwrap();
+    walkers.sensors.camera.enabled = true;
+    walkers.observation.image = true;
+    walkers.people.appearance = Scenario::bundled("factory_people").unwrap().people.appearance;
+    walkers.metrics.nav = true;
+    let mut some_alone = Scenario::bundled("factory_people").unwrap();
+    let mut variation: shopfloor::core::scenario::Variation =
+        ron::from_str("(people: Some((0, 2)), obstacles: (shift_m: 0.3, drop: 0.2))").unwrap();
+    variation.budget = 50;
+    some_alone.variation = Some(variation);
+    for (name, s, episodes) in [("walkers", walkers, 8), ("some alone", some_alone, 10)] {
+        let mut refilled = plugins.build(s.clone()).unwrap();
+        let mut counts = std::collections::BTreeSet::new();
+        for e in 0..episodes {
+            let world = s.draw_world(4, e).unwrap();
+            counts.insert(world.people.count);
+            let mut fresh = plugins.build(world).unwrap();
+            let (a, b) = (rollout(&mut refilled, 4, e), rollout(&mut fresh, 4, e));
+            if let Some(k) = (0..a.len().max(b.len())).find(|&k| a.get(k) != b.get(k)) {
+                panic!(
+                    "{name}, episode {e}, step {k}:\n refilled {:?}\n fresh    {:?}",
+                    a.get(k),
+                    b.get(k)
+                );
+            }
+        }
+        let made = refilled.world_rebuilds();
+        assert!(made.refilled > 0, "{name}: {made:?}");
+        if name == "some alone" {
+            // Worlds without people run other systems: those are built from scratch.
+            assert!(counts.contains(&0) && counts.len() > 1, "{counts:?}");
+            assert!(made.built > 0, "{made:?}");
+        } else {
+            assert_eq!(made.built, 0);
+        }
+    }
+}
+
 const EXPERIMENT: &str = r#"(
     name: "drawn",
     seeds: List([0, 7]),

@@ -59,7 +59,7 @@ impl Plugin for CorePlugin {
             .init_resource::<EpisodeMetrics>()
             .init_resource::<PendingAction>()
             .init_resource::<ResetFailure>()
-            .init_resource::<Messages<Collision>>();
+            .add_message::<Collision>();
 
         let world = sim.world_mut();
         for (i, solid) in map.solids.iter().enumerate() {

@@ -20,6 +20,7 @@ use crate::mission::{MissionState, Outcome};
 use crate::observation::{Observation, ObservationLayout};
 use crate::rng::RngStreams;
 use crate::scenario::Scenario;
+use crate::schedule::{PluginSet, Recycled, SystemsSignature};
 use crate::spaces::{Space, Value};
 
 /// Errors of the Env API.
@@ -156,13 +157,24 @@ pub struct Env {
     redraw: Option<Redraw>,
 }
 
-/// Builds the environment of one drawn world (with the plugins the first world was built with).
-pub(crate) type WorldBuilder = Arc<dyn Fn(Scenario) -> Result<Env, EnvError> + Send + Sync>;
-
 struct Redraw {
     distribution: Arc<Scenario>,
-    build: WorldBuilder,
+    /// The plugins the first world was built with, to build each drawn world.
+    plugins: PluginSet,
+    /// The systems the schedules run: a drawn world whose plugins add the same refills the
+    /// world and keeps the schedules (building a schedule costs more than the world).
+    signature: SystemsSignature,
     built_for: (u64, u64),
+    counts: WorldRebuilds,
+}
+
+/// How an environment of a scenario distribution made the worlds of its resets.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct WorldRebuilds {
+    /// Worlds refilled in place, the schedules kept (the plugins added the same systems).
+    pub refilled: u64,
+    /// Worlds built from scratch with new schedules (the draw changed which systems run).
+    pub built: u64,
 }
 
 impl Env {
@@ -196,13 +208,26 @@ impl Env {
 
     /// Makes this environment draw its world from `distribution` at every reset; its current
     /// world is the one of the distribution's seed and episode 0.
-    pub(crate) fn set_distribution(&mut self, distribution: Arc<Scenario>, build: WorldBuilder) {
+    pub(crate) fn set_distribution(
+        &mut self,
+        distribution: Arc<Scenario>,
+        plugins: PluginSet,
+        signature: SystemsSignature,
+    ) {
         let built_for = (distribution.seed, 0);
         self.redraw = Some(Redraw {
             distribution,
-            build,
+            plugins,
+            signature,
             built_for,
+            counts: WorldRebuilds::default(),
         });
+    }
+
+    /// How the worlds of this environment's resets were made (all zero for a plain scenario,
+    /// whose world is built once).
+    pub fn world_rebuilds(&self) -> WorldRebuilds {
+        self.redraw.as_ref().map(|r| r.counts).unwrap_or_default()
     }
 
     /// The scenario distribution this environment draws its worlds from, if it does.
@@ -222,22 +247,66 @@ impl Env {
             .distribution
             .draw_world(seed, episode)
             .map_err(|e| e.to_string())?;
-        let fresh = (redraw.build)(world).map_err(|e| e.to_string())?;
-        if fresh.observation_space != self.observation_space {
-            return Err(format!(
+        let ecs = std::mem::take(&mut self.world);
+        let recycled = redraw.plugins.recycle_world(ecs, world, &redraw.signature);
+        let (ecs, parts) = match recycled {
+            Ok(Recycled::Kept(ecs, scenario)) => (ecs, Ok((None, scenario))),
+            Ok(Recycled::Differs(scenario)) => {
+                match redraw.plugins.build_world(Arc::unwrap_or_clone(scenario)) {
+                    Ok((fresh, signature)) => (
+                        fresh.world,
+                        Ok((Some((fresh.tick, fresh.reset, signature)), fresh.scenario)),
+                    ),
+                    Err(e) => (World::new(), Err(e.to_string())),
+                }
+            }
+            Err(e) => (World::new(), Err(e.to_string())),
+        };
+        let (schedules, scenario) = match parts {
+            Ok(parts) => parts,
+            Err(message) => {
+                self.restore_world();
+                return Err(message);
+            }
+        };
+        let space = ecs.resource::<ObservationLayout>().space();
+        if space != self.observation_space {
+            let message = format!(
                 "the world drawn for seed {seed}, episode {episode} has another observation \
-                 space ({:?}) than the first ({:?}): list only fields whose size does not \
+                 space ({space:?}) than the first ({:?}): list only fields whose size does not \
                  depend on the floor",
-                fresh.observation_space, self.observation_space
-            ));
+                self.observation_space
+            );
+            self.restore_world();
+            return Err(message);
         }
+        self.world = ecs;
+        self.scenario = scenario;
         let redraw = self.redraw.as_mut().expect("checked above");
         redraw.built_for = (seed, episode);
-        self.world = fresh.world;
-        self.tick = fresh.tick;
-        self.reset = fresh.reset;
-        self.scenario = fresh.scenario;
+        if let Some((tick, reset, signature)) = schedules {
+            self.tick = tick;
+            self.reset = reset;
+            redraw.signature = signature;
+            redraw.counts.built += 1;
+        } else {
+            redraw.counts.refilled += 1;
+        }
         Ok(())
+    }
+
+    /// Builds the current world again from scratch, after a failed rebuild consumed it (so the
+    /// environment stays usable: its next reset tries again).
+    fn restore_world(&mut self) {
+        let Some(redraw) = self.redraw.as_mut() else {
+            return;
+        };
+        if let Ok((fresh, signature)) = redraw.plugins.build_world((*self.scenario).clone()) {
+            self.world = fresh.world;
+            self.tick = fresh.tick;
+            self.reset = fresh.reset;
+            redraw.signature = signature;
+        }
     }
 
     /// Starts an episode. With a seed, the episode index restarts at 0; without one, the next

@@ -50,7 +50,7 @@ pub mod social;
 pub mod spaces;
 
 pub use core_plugin::{CorePlugin, sample_start};
-pub use env::{Env, EnvError, Info, PersonTruth, Step, Truth};
+pub use env::{Env, EnvError, Info, PersonTruth, Step, Truth, WorldRebuilds};
 pub use observation::{Observation, ObservationLayout, TruthObservationPlugin};
 pub use schedule::{Plugin, PluginSet, ResetSystems, SafetySystems, SimBuilder, SimSystems};
 

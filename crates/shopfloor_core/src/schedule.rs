@@ -124,6 +124,85 @@ pub trait Plugin: Send + Sync + 'static {
     }
 }
 
+/// Where an `add_*systems` call put its systems.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Phase {
+    Tick(SimSystems),
+    Safety(SafetySystems),
+    Reset(ResetSystems),
+    Perceive,
+}
+
+/// The systems a build added, in order: each call's phase and the Rust type of what it added
+/// (a function's or closure's path), plus the observation layout's slots (its fill systems
+/// capture them). A scenario distribution's environment keeps its schedules for a new world
+/// whose build gives the same signature, so a plugin must derive any data its systems capture
+/// from sections a distribution does not draw (sensors, observation, people's model), and read
+/// the layout (floor, machines, gates, people's places) through resources and queries.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub(crate) struct SystemsSignature {
+    added: Vec<(Phase, &'static str)>,
+    fields: Vec<crate::observation::FieldSlot>,
+}
+
+/// A builder's tick and reset schedules.
+struct Schedules {
+    tick: Schedule,
+    reset: Schedule,
+}
+
+impl Schedules {
+    fn new() -> Self {
+        let mut tick = new_schedule(TickSchedule);
+        tick.configure_sets(
+            (
+                SimSystems::Decide,
+                SimSystems::Arbitrate,
+                SimSystems::Actuate,
+                SimSystems::Move,
+                SimSystems::Physics,
+                SimSystems::Mission,
+                SimSystems::Perceive,
+                SimSystems::Record,
+            )
+                .chain(),
+        );
+        tick.configure_sets(
+            (
+                SafetySystems::Detect,
+                SafetySystems::Decide,
+                SafetySystems::Override,
+            )
+                .chain()
+                .in_set(SimSystems::Arbitrate),
+        );
+        // Rules only push requests whose combination is order-independent, so they need no
+        // order among themselves.
+        tick.configure_sets(SafetySystems::Decide.ambiguous_with(SafetySystems::Decide));
+        let mut reset = new_schedule(ResetSchedule);
+        reset.configure_sets(
+            (
+                ResetSystems::Clear,
+                ResetSystems::Spawn,
+                ResetSystems::Populate,
+                ResetSystems::Init,
+                ResetSystems::Perceive,
+            )
+                .chain(),
+        );
+        Self { tick, reset }
+    }
+}
+
+/// What [`SimBuilder::finish_recycled`] gives back: the recycled world, or the builder's parts
+/// when its systems differ from the schedules kept.
+pub(crate) enum Recycled {
+    /// The world, built for the new scenario; the kept schedules run it.
+    Kept(World, Arc<Scenario>),
+    /// The new world's systems differ: build it from scratch.
+    Differs(Arc<Scenario>),
+}
+
 fn new_schedule(label: impl ScheduleLabel) -> Schedule {
     let mut s = Schedule::new(label);
     s.set_executor(SingleThreadedExecutor::new());
@@ -137,8 +216,12 @@ fn new_schedule(label: impl ScheduleLabel) -> Schedule {
 /// Assembles a world, its tick and reset schedules, and an [`Env`] around them.
 pub struct SimBuilder {
     world: World,
-    tick: Schedule,
-    reset: Schedule,
+    /// `None` while recycling a world whose schedules are kept: systems are only noted in
+    /// `signature`.
+    schedules: Option<Schedules>,
+    signature: SystemsSignature,
+    /// While refilling a world: the resource types `init_resource` has replaced so far.
+    refilled: std::collections::HashSet<std::any::TypeId>,
     scenario: Arc<Scenario>,
     pedestrian_models: BTreeSet<String>,
     plugins: Vec<String>,
@@ -180,47 +263,32 @@ impl SimBuilder {
 
     /// A builder for one plain world (no distribution), with the core plugin added.
     pub(crate) fn for_world(scenario: Scenario) -> Self {
-        let mut tick = new_schedule(TickSchedule);
-        tick.configure_sets(
-            (
-                SimSystems::Decide,
-                SimSystems::Arbitrate,
-                SimSystems::Actuate,
-                SimSystems::Move,
-                SimSystems::Physics,
-                SimSystems::Mission,
-                SimSystems::Perceive,
-                SimSystems::Record,
-            )
-                .chain(),
-        );
-        tick.configure_sets(
-            (
-                SafetySystems::Detect,
-                SafetySystems::Decide,
-                SafetySystems::Override,
-            )
-                .chain()
-                .in_set(SimSystems::Arbitrate),
-        );
-        // Rules only push requests whose combination is order-independent, so they need no
-        // order among themselves.
-        tick.configure_sets(SafetySystems::Decide.ambiguous_with(SafetySystems::Decide));
-        let mut reset = new_schedule(ResetSchedule);
-        reset.configure_sets(
-            (
-                ResetSystems::Clear,
-                ResetSystems::Spawn,
-                ResetSystems::Populate,
-                ResetSystems::Init,
-                ResetSystems::Perceive,
-            )
-                .chain(),
-        );
+        Self::with_world(World::new(), scenario, Some(Schedules::new()))
+    }
+
+    /// A builder that refills `world`, the world of another draw of the same distribution,
+    /// for `scenario`: its entities are despawned (its resources stay, to be overwritten by the
+    /// plugins as an episode's reset overwrites them), and systems are only noted, since the
+    /// environment keeps its schedules when [`SimBuilder::finish_recycled`] finds the same.
+    pub(crate) fn recycle(mut world: World, scenario: Scenario) -> Self {
+        let stale: Vec<Entity> = world
+            .query_filtered::<Entity, Without<bevy_ecs::resource::IsResource>>()
+            .iter(&world)
+            .collect();
+        for entity in stale {
+            world.despawn(entity);
+        }
+        // The registry plugins add their fields to while building: it starts empty.
+        world.remove_resource::<crate::observation::ObservationFields>();
+        Self::with_world(world, scenario, None)
+    }
+
+    fn with_world(world: World, scenario: Scenario, schedules: Option<Schedules>) -> Self {
         let mut b = Self {
-            world: World::new(),
-            tick,
-            reset,
+            world,
+            schedules,
+            signature: SystemsSignature::default(),
+            refilled: Default::default(),
             scenario: Arc::new(scenario),
             pedestrian_models: BTreeSet::new(),
             plugins: Vec::new(),
@@ -297,7 +365,12 @@ impl SimBuilder {
         systems: impl IntoScheduleConfigs<ScheduleSystem, M>,
     ) -> &mut Self {
         self.touched_outside_plugins();
-        self.tick.add_systems(systems.in_set(set));
+        self.signature
+            .added
+            .push((Phase::Tick(set), std::any::type_name_of_val(&systems)));
+        if let Some(s) = &mut self.schedules {
+            s.tick.add_systems(systems.in_set(set));
+        }
         self
     }
 
@@ -309,7 +382,12 @@ impl SimBuilder {
         systems: impl IntoScheduleConfigs<ScheduleSystem, M>,
     ) -> &mut Self {
         self.touched_outside_plugins();
-        self.tick.add_systems(systems.in_set(set));
+        self.signature
+            .added
+            .push((Phase::Safety(set), std::any::type_name_of_val(&systems)));
+        if let Some(s) = &mut self.schedules {
+            s.tick.add_systems(systems.in_set(set));
+        }
         self
     }
 
@@ -320,7 +398,12 @@ impl SimBuilder {
         systems: impl IntoScheduleConfigs<ScheduleSystem, M>,
     ) -> &mut Self {
         self.touched_outside_plugins();
-        self.reset.add_systems(systems.in_set(set));
+        self.signature
+            .added
+            .push((Phase::Reset(set), std::any::type_name_of_val(&systems)));
+        if let Some(s) = &mut self.schedules {
+            s.reset.add_systems(systems.in_set(set));
+        }
         self
     }
 
@@ -331,9 +414,13 @@ impl SimBuilder {
         make: impl Fn() -> S,
     ) -> &mut Self {
         self.touched_outside_plugins();
-        self.tick.add_systems(make().in_set(SimSystems::Perceive));
-        self.reset
-            .add_systems(make().in_set(ResetSystems::Perceive));
+        self.signature
+            .added
+            .push((Phase::Perceive, std::any::type_name_of_val(&make)));
+        if let Some(s) = &mut self.schedules {
+            s.tick.add_systems(make().in_set(SimSystems::Perceive));
+            s.reset.add_systems(make().in_set(ResetSystems::Perceive));
+        }
         self
     }
 
@@ -344,10 +431,34 @@ impl SimBuilder {
         self
     }
 
-    /// Initialises a resource from its `Default`/`FromWorld`.
+    /// Initialises a resource from its `Default`/`FromWorld` (a value already there stays).
+    ///
+    /// When a distribution's world is refilled for a new draw, the first `init_resource` of a
+    /// type in the build replaces the last world's value, so the resource starts as in a world
+    /// built afresh (state a plugin caches per world, such as a planned route, is not carried
+    /// over).
     pub fn init_resource<R: Resource + FromWorld>(&mut self) -> &mut Self {
         self.touched_outside_plugins();
-        self.world.init_resource::<R>();
+        if self.schedules.is_none() && self.refilled.insert(std::any::TypeId::of::<R>()) {
+            let value = R::from_world(&mut self.world);
+            self.world.insert_resource(value);
+        } else {
+            self.world.init_resource::<R>();
+        }
+        self
+    }
+
+    /// Makes room for messages of type `M` (bevy's `Messages<M>`, which systems read with
+    /// `MessageReader`). A refilled world keeps its queue, emptied, so the readers' cursors stay
+    /// in step with it.
+    pub fn add_message<M: bevy_ecs::message::Message>(&mut self) -> &mut Self {
+        self.touched_outside_plugins();
+        match self.world.get_resource_mut::<Messages<M>>() {
+            Some(mut queue) => queue.clear(),
+            None => {
+                self.world.init_resource::<Messages<M>>();
+            }
+        }
         self
     }
 
@@ -382,7 +493,12 @@ impl SimBuilder {
     }
 
     /// Checks the assembly and builds the environment.
-    pub fn build(mut self) -> Result<Env, EnvError> {
+    pub fn build(self) -> Result<Env, EnvError> {
+        self.build_with_signature().map(|(env, _)| env)
+    }
+
+    /// Builds the environment and says which systems it runs.
+    fn build_with_signature(mut self) -> Result<(Env, SystemsSignature), EnvError> {
         if self.distribution.is_some() && self.recipe_incomplete {
             return Err(EnvError::Build(
                 "a scenario distribution rebuilds its world every episode from its plugins: add \
@@ -392,6 +508,44 @@ impl SimBuilder {
                     .into(),
             ));
         }
+        self.finish_assembly()?;
+        let Some(Schedules {
+            mut tick,
+            mut reset,
+        }) = self.schedules.take()
+        else {
+            return Err(EnvError::Build(
+                "internal: a recycling builder has no schedules to build".into(),
+            ));
+        };
+        for (schedule, name) in [(&mut tick, "tick"), (&mut reset, "reset")] {
+            schedule.initialize(&mut self.world).map_err(|e| {
+                EnvError::Build(format!(
+                    "{name} schedule: {}",
+                    e.to_string(schedule.graph(), &self.world)
+                ))
+            })?;
+        }
+        let mut env = Env::from_parts(self.world, tick, reset, self.scenario, self.plugins);
+        if let Some(distribution) = self.distribution {
+            env.set_distribution(distribution, self.recipe, self.signature.clone());
+        }
+        Ok((env, self.signature))
+    }
+
+    /// Ends a recycling build: the world, when its systems are the ones of `kept`.
+    pub(crate) fn finish_recycled(mut self, kept: &SystemsSignature) -> Result<Recycled, EnvError> {
+        self.finish_assembly()?;
+        Ok(if self.signature == *kept {
+            Recycled::Kept(self.world, self.scenario)
+        } else {
+            Recycled::Differs(self.scenario)
+        })
+    }
+
+    /// The checks every build makes once the plugins are in, then the observation's layout
+    /// (and its fill systems).
+    fn finish_assembly(&mut self) -> Result<(), EnvError> {
         if !self.errors.is_empty() {
             return Err(EnvError::Build(self.errors.join("; ")));
         }
@@ -408,30 +562,13 @@ impl SimBuilder {
                     .join(", ")
             )));
         }
-        crate::observation::finish_observation(&mut self).map_err(EnvError::Build)?;
-        for (schedule, name) in [(&mut self.tick, "tick"), (&mut self.reset, "reset")] {
-            schedule.initialize(&mut self.world).map_err(|e| {
-                EnvError::Build(format!(
-                    "{name} schedule: {}",
-                    e.to_string(schedule.graph(), &self.world)
-                ))
-            })?;
-        }
-        let mut env = Env::from_parts(
-            self.world,
-            self.tick,
-            self.reset,
-            self.scenario,
-            self.plugins,
-        );
-        if let Some(distribution) = self.distribution {
-            let recipe = self.recipe;
-            env.set_distribution(
-                distribution,
-                Arc::new(move |world| recipe.build_world(world)),
-            );
-        }
-        Ok(env)
+        crate::observation::finish_observation(self).map_err(EnvError::Build)?;
+        self.signature.fields = self
+            .world
+            .resource::<crate::observation::ObservationLayout>()
+            .fields
+            .clone();
+        Ok(())
     }
 }
 
@@ -474,13 +611,31 @@ impl PluginSet {
     }
 
     /// Builds an environment for one plain world (what a distribution's environment does at
-    /// each reset).
-    pub(crate) fn build_world(&self, world: Scenario) -> Result<Env, EnvError> {
+    /// a reset when the new world's systems differ), and says which systems it runs.
+    pub(crate) fn build_world(
+        &self,
+        world: Scenario,
+    ) -> Result<(Env, SystemsSignature), EnvError> {
         let mut b = SimBuilder::for_world(world);
         for p in &self.plugins {
             b.add_shared_plugin(p.clone());
         }
-        b.build()
+        b.build_with_signature()
+    }
+
+    /// Refills `ecs`, the world of another draw, for `world` (what a distribution's environment
+    /// does at each reset): [`Recycled::Kept`] when the plugins add the systems of `kept`.
+    pub(crate) fn recycle_world(
+        &self,
+        ecs: World,
+        world: Scenario,
+        kept: &SystemsSignature,
+    ) -> Result<Recycled, EnvError> {
+        let mut b = SimBuilder::recycle(ecs, world);
+        for p in &self.plugins {
+            b.add_shared_plugin(p.clone());
+        }
+        b.finish_recycled(kept)
     }
 }
 
