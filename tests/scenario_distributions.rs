@@ -62,6 +62,17 @@ fn a_thousand_drawn_worlds_pass_validation() {
     );
 }
 
+/// Episode 39,456 of seed 1 draws six stations, and no hall of a whole budget of draws had room
+/// for them: the episode gets a valid world of five instead of failing its reset.
+#[test]
+fn a_station_count_without_room_is_drawn_again_with_one_fewer() {
+    let s = procedural();
+    let w = s.draw_world(1, 39_456).unwrap();
+    assert_eq!(w.gates.len(), 5);
+    assert!(validate(&w).is_empty());
+    assert_eq!(w, s.draw_world(1, 39_456).unwrap());
+}
+
 #[test]
 fn the_scripted_follower_drives_drawn_worlds() {
     let s = procedural_fast();
@@ -143,7 +154,10 @@ fn a_refilled_world_runs_as_one_built_afresh() {
     let mut walkers = Scenario::from_path("scenarios/procedural_people.ron").unwrap();
     walkers.sensors.camera.enabled = true;
     walkers.observation.image = true;
-    walkers.people.appearance = Scenario::bundled("factory_people").unwrap().people.appearance;
+    walkers.people.appearance = Scenario::bundled("factory_people")
+        .unwrap()
+        .people
+        .appearance;
     walkers.metrics.nav = true;
     let mut some_alone = Scenario::bundled("factory_people").unwrap();
     let mut variation: shopfloor::core::scenario::Variation =

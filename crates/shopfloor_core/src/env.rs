@@ -20,7 +20,6 @@ use crate::mission::{MissionState, Outcome};
 use crate::observation::{Observation, ObservationLayout};
 use crate::rng::RngStreams;
 use crate::scenario::Scenario;
-use crate::schedule::{PluginSet, Recycled, SystemsSignature};
 use crate::spaces::{Space, Value};
 
 /// Errors of the Env API.
@@ -159,13 +158,28 @@ pub struct Env {
 
 struct Redraw {
     distribution: Arc<Scenario>,
-    /// The plugins the first world was built with, to build each drawn world.
-    plugins: PluginSet,
-    /// The systems the schedules run: a drawn world whose plugins add the same refills the
-    /// world and keeps the schedules (building a schedule costs more than the world).
-    signature: SystemsSignature,
+    /// Makes the world of each draw (the plugins the first world was built with).
+    maker: Box<dyn WorldMaker>,
     built_for: (u64, u64),
     counts: WorldRebuilds,
+}
+
+/// A drawn world made for an environment of a distribution ([`WorldMaker`]).
+pub(crate) enum MadeWorld {
+    /// The environment's world refilled for the draw: its schedules run it as they are.
+    Refilled(Box<World>, Arc<Scenario>),
+    /// A new environment for the draw (its plugins add other systems).
+    Built(Box<Env>),
+}
+
+/// Makes the world of each draw of a distribution for its environment: implemented where
+/// environments are built (`schedule`), so the environment names only this.
+pub(crate) trait WorldMaker: Send + Sync {
+    /// Refills `world`, the environment's world now, for the drawn world `drawn`, or builds a
+    /// new environment when the draw's plugins add other systems than the schedules run.
+    fn make(&mut self, world: World, drawn: Scenario) -> Result<MadeWorld, EnvError>;
+    /// Builds an environment for `world` from scratch.
+    fn build(&mut self, world: Scenario) -> Result<Env, EnvError>;
 }
 
 /// How an environment of a scenario distribution made the worlds of its resets.
@@ -211,14 +225,12 @@ impl Env {
     pub(crate) fn set_distribution(
         &mut self,
         distribution: Arc<Scenario>,
-        plugins: PluginSet,
-        signature: SystemsSignature,
+        maker: Box<dyn WorldMaker>,
     ) {
         let built_for = (distribution.seed, 0);
         self.redraw = Some(Redraw {
             distribution,
-            plugins,
-            signature,
+            maker,
             built_for,
             counts: WorldRebuilds::default(),
         });
@@ -237,7 +249,7 @@ impl Env {
 
     /// Draws and builds the world of `(seed, episode)` when it is not the one built now.
     fn rebuild_world(&mut self, seed: u64, episode: u64) -> Result<(), String> {
-        let Some(redraw) = &self.redraw else {
+        let Some(redraw) = &mut self.redraw else {
             return Ok(());
         };
         if redraw.built_for == (seed, episode) {
@@ -247,26 +259,16 @@ impl Env {
             .distribution
             .draw_world(seed, episode)
             .map_err(|e| e.to_string())?;
-        let ecs = std::mem::take(&mut self.world);
-        let recycled = redraw.plugins.recycle_world(ecs, world, &redraw.signature);
-        let (ecs, parts) = match recycled {
-            Ok(Recycled::Kept(ecs, scenario)) => (ecs, Ok((None, scenario))),
-            Ok(Recycled::Differs(scenario)) => {
-                match redraw.plugins.build_world(Arc::unwrap_or_clone(scenario)) {
-                    Ok((fresh, signature)) => (
-                        fresh.world,
-                        Ok((Some((fresh.tick, fresh.reset, signature)), fresh.scenario)),
-                    ),
-                    Err(e) => (World::new(), Err(e.to_string())),
-                }
+        let made = redraw.maker.make(std::mem::take(&mut self.world), world);
+        let (ecs, scenario, schedules) = match made {
+            Ok(MadeWorld::Refilled(ecs, scenario)) => (*ecs, scenario, None),
+            Ok(MadeWorld::Built(fresh)) => {
+                let fresh = *fresh;
+                (fresh.world, fresh.scenario, Some((fresh.tick, fresh.reset)))
             }
-            Err(e) => (World::new(), Err(e.to_string())),
-        };
-        let (schedules, scenario) = match parts {
-            Ok(parts) => parts,
-            Err(message) => {
+            Err(e) => {
                 self.restore_world();
-                return Err(message);
+                return Err(e.to_string());
             }
         };
         let space = ecs.resource::<ObservationLayout>().space();
@@ -284,10 +286,9 @@ impl Env {
         self.scenario = scenario;
         let redraw = self.redraw.as_mut().expect("checked above");
         redraw.built_for = (seed, episode);
-        if let Some((tick, reset, signature)) = schedules {
+        if let Some((tick, reset)) = schedules {
             self.tick = tick;
             self.reset = reset;
-            redraw.signature = signature;
             redraw.counts.built += 1;
         } else {
             redraw.counts.refilled += 1;
@@ -301,11 +302,10 @@ impl Env {
         let Some(redraw) = self.redraw.as_mut() else {
             return;
         };
-        if let Ok((fresh, signature)) = redraw.plugins.build_world((*self.scenario).clone()) {
+        if let Ok(fresh) = redraw.maker.build((*self.scenario).clone()) {
             self.world = fresh.world;
             self.tick = fresh.tick;
             self.reset = fresh.reset;
-            redraw.signature = signature;
         }
     }
 

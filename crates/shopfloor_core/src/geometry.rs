@@ -27,6 +27,30 @@ pub fn cross(a: Vec2, b: Vec2) -> f64 {
     a.x * b.y - a.y * b.x
 }
 
+/// A [`Footprint`] whose rotation's sine and cosine are computed once
+/// ([`Footprint::prepared`]); its distances are the footprint's, bit for bit.
+#[derive(Debug, Clone, Copy)]
+pub struct PreparedFootprint {
+    shape: Footprint,
+    sin_cos: (f64, f64),
+}
+
+impl PreparedFootprint {
+    /// Euclidean distance from `p` to the footprint; 0 inside.
+    pub fn distance(&self, p: Vec2) -> f64 {
+        match self.shape {
+            Footprint::Circle { center, radius } => ((p - center).norm() - radius).max(0.0),
+            Footprint::Rect { center, half, .. } => {
+                let (s, c) = self.sin_cos;
+                let l = Footprint::rotate_into(center, s, c, p);
+                let dx = (l.x.abs() - half.x).max(0.0);
+                let dy = (l.y.abs() - half.y).max(0.0);
+                (dx * dx + dy * dy).sqrt()
+            }
+        }
+    }
+}
+
 /// The footprint of a vertical prism standing on the floor.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Footprint {
@@ -70,21 +94,28 @@ impl Footprint {
 
     /// Point in the rectangle's local frame.
     fn to_local(center: Vec2, yaw: f64, p: Vec2) -> Vec2 {
-        let d = p - center;
         let (s, c) = yaw.sin_cos();
+        Self::rotate_into(center, s, c, p)
+    }
+
+    fn rotate_into(center: Vec2, s: f64, c: f64, p: Vec2) -> Vec2 {
+        let d = p - center;
         Vec2::new(c * d.x + s * d.y, -s * d.x + c * d.y)
     }
 
     /// Euclidean distance from `p` to the footprint; 0 inside.
     pub fn distance(&self, p: Vec2) -> f64 {
-        match *self {
-            Footprint::Circle { center, radius } => ((p - center).norm() - radius).max(0.0),
-            Footprint::Rect { center, half, yaw } => {
-                let l = Self::to_local(center, yaw, p);
-                let dx = (l.x.abs() - half.x).max(0.0);
-                let dy = (l.y.abs() - half.y).max(0.0);
-                (dx * dx + dy * dy).sqrt()
-            }
+        self.prepared().distance(p)
+    }
+
+    /// The footprint with its rotation worked out once, for many distance queries (rasters).
+    pub fn prepared(&self) -> PreparedFootprint {
+        PreparedFootprint {
+            shape: *self,
+            sin_cos: match *self {
+                Footprint::Rect { yaw, .. } => yaw.sin_cos(),
+                Footprint::Circle { .. } => (0.0, 1.0),
+            },
         }
     }
 
@@ -135,6 +166,16 @@ impl Footprint {
 
     /// Whether a disc of radius `r` at `c` overlaps the footprint.
     pub fn overlaps_circle(&self, c: Vec2, r: f64) -> bool {
+        // Far outside the footprint's bounding circle (with a margin far above rounding), no
+        // rotation is worked out.
+        let (center, reach) = match *self {
+            Footprint::Circle { center, radius } => (center, radius),
+            Footprint::Rect { center, half, .. } => (center, half.norm()),
+        };
+        let far = (reach + r) * (1.0 + 1e-9) + 1e-9;
+        if (c - center).norm_squared() > far * far {
+            return false;
+        }
         self.distance(c) < r
     }
 

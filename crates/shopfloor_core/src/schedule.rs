@@ -29,7 +29,7 @@ use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::{LogLevel, ScheduleBuildSettings, ScheduleLabel, SingleThreadedExecutor};
 use bevy_ecs::system::ScheduleSystem;
 
-use crate::env::{Env, EnvError};
+use crate::env::{Env, EnvError, MadeWorld, WorldMaker};
 use crate::scenario::Scenario;
 
 /// The phases of one tick, in order.
@@ -140,7 +140,7 @@ enum Phase {
 /// from sections a distribution does not draw (sensors, observation, people's model), and read
 /// the layout (floor, machines, gates, people's places) through resources and queries.
 #[derive(Debug, Clone, PartialEq, Default)]
-pub(crate) struct SystemsSignature {
+struct SystemsSignature {
     added: Vec<(Phase, &'static str)>,
     fields: Vec<crate::observation::FieldSlot>,
 }
@@ -196,9 +196,9 @@ impl Schedules {
 
 /// What [`SimBuilder::finish_recycled`] gives back: the recycled world, or the builder's parts
 /// when its systems differ from the schedules kept.
-pub(crate) enum Recycled {
+enum Recycled {
     /// The world, built for the new scenario; the kept schedules run it.
-    Kept(World, Arc<Scenario>),
+    Kept(Box<World>, Arc<Scenario>),
     /// The new world's systems differ: build it from scratch.
     Differs(Arc<Scenario>),
 }
@@ -270,7 +270,7 @@ impl SimBuilder {
     /// for `scenario`: its entities are despawned (its resources stay, to be overwritten by the
     /// plugins as an episode's reset overwrites them), and systems are only noted, since the
     /// environment keeps its schedules when [`SimBuilder::finish_recycled`] finds the same.
-    pub(crate) fn recycle(mut world: World, scenario: Scenario) -> Self {
+    fn recycle(mut world: World, scenario: Scenario) -> Self {
         let stale: Vec<Entity> = world
             .query_filtered::<Entity, Without<bevy_ecs::resource::IsResource>>()
             .iter(&world)
@@ -528,16 +528,20 @@ impl SimBuilder {
         }
         let mut env = Env::from_parts(self.world, tick, reset, self.scenario, self.plugins);
         if let Some(distribution) = self.distribution {
-            env.set_distribution(distribution, self.recipe, self.signature.clone());
+            let maker = PluginWorlds {
+                plugins: self.recipe,
+                signature: self.signature.clone(),
+            };
+            env.set_distribution(distribution, Box::new(maker));
         }
         Ok((env, self.signature))
     }
 
     /// Ends a recycling build: the world, when its systems are the ones of `kept`.
-    pub(crate) fn finish_recycled(mut self, kept: &SystemsSignature) -> Result<Recycled, EnvError> {
+    fn finish_recycled(mut self, kept: &SystemsSignature) -> Result<Recycled, EnvError> {
         self.finish_assembly()?;
         Ok(if self.signature == *kept {
-            Recycled::Kept(self.world, self.scenario)
+            Recycled::Kept(Box::new(self.world), self.scenario)
         } else {
             Recycled::Differs(self.scenario)
         })
@@ -612,10 +616,7 @@ impl PluginSet {
 
     /// Builds an environment for one plain world (what a distribution's environment does at
     /// a reset when the new world's systems differ), and says which systems it runs.
-    pub(crate) fn build_world(
-        &self,
-        world: Scenario,
-    ) -> Result<(Env, SystemsSignature), EnvError> {
+    fn build_world(&self, world: Scenario) -> Result<(Env, SystemsSignature), EnvError> {
         let mut b = SimBuilder::for_world(world);
         for p in &self.plugins {
             b.add_shared_plugin(p.clone());
@@ -625,7 +626,7 @@ impl PluginSet {
 
     /// Refills `ecs`, the world of another draw, for `world` (what a distribution's environment
     /// does at each reset): [`Recycled::Kept`] when the plugins add the systems of `kept`.
-    pub(crate) fn recycle_world(
+    fn recycle_world(
         &self,
         ecs: World,
         world: Scenario,
@@ -636,6 +637,33 @@ impl PluginSet {
             b.add_shared_plugin(p.clone());
         }
         b.finish_recycled(kept)
+    }
+}
+
+/// Makes the worlds of a distribution's environment with its plugins, keeping the schedules
+/// while the draws' plugins add the same systems.
+struct PluginWorlds {
+    plugins: PluginSet,
+    /// The systems the environment's schedules run now.
+    signature: SystemsSignature,
+}
+
+impl WorldMaker for PluginWorlds {
+    fn make(&mut self, world: World, drawn: Scenario) -> Result<MadeWorld, EnvError> {
+        match self.plugins.recycle_world(world, drawn, &self.signature)? {
+            Recycled::Kept(world, scenario) => Ok(MadeWorld::Refilled(world, scenario)),
+            Recycled::Differs(scenario) => {
+                let (env, signature) = self.plugins.build_world(Arc::unwrap_or_clone(scenario))?;
+                self.signature = signature;
+                Ok(MadeWorld::Built(Box::new(env)))
+            }
+        }
+    }
+
+    fn build(&mut self, world: Scenario) -> Result<Env, EnvError> {
+        let (env, signature) = self.plugins.build_world(world)?;
+        self.signature = signature;
+        Ok(env)
     }
 }
 

@@ -144,25 +144,42 @@ impl Scenario {
             .as_ref()
             .map(|g| rng.random_range(g.stations.0..=g.stations.1.max(g.stations.0)));
         let mut reasons: BTreeMap<String, (u32, Issue)> = BTreeMap::new();
-        for _ in 0..budget {
-            let (world, issues) = match self.draw_candidate(&mut rng, stations) {
-                Ok(world) => {
-                    let issues = validate(&world);
-                    (world, issues)
+        let mut stations = stations;
+        let mut draws = 0;
+        loop {
+            for _ in 0..budget {
+                draws += 1;
+                let (world, issues) = match self.draw_candidate(&mut rng, stations) {
+                    Ok(world) => {
+                        let issues = validate(&world);
+                        (world, issues)
+                    }
+                    Err(issue) => (self.clone(), vec![issue]),
+                };
+                if issues.is_empty() {
+                    return Ok(world);
                 }
-                Err(issue) => (self.clone(), vec![issue]),
-            };
-            if issues.is_empty() {
-                return Ok(world);
+                if let Some(fixed) = issues.iter().find(|i| !is_drawn_field(&i.field)) {
+                    return Err(DrawError {
+                        issues: vec![fixed.clone()],
+                    });
+                }
+                for issue in issues {
+                    let key = reason_key(&issue);
+                    reasons.entry(key).or_insert((0, issue)).0 += 1;
+                }
             }
-            if let Some(fixed) = issues.iter().find(|i| !is_drawn_field(&i.field)) {
-                return Err(DrawError {
-                    issues: vec![fixed.clone()],
-                });
-            }
-            for issue in issues {
-                let key = reason_key(&issue);
-                reasons.entry(key).or_insert((0, issue)).0 += 1;
+            // A station count whose stations found no room in a whole budget of halls (rare
+            // draws of the largest counts on the smallest halls: about one episode in 40,000 of
+            // procedural.ron) is drawn again with one station fewer, down to the range's least,
+            // so that no episode of a satisfiable distribution is lost.
+            match (stations, &self.generator) {
+                (Some(n), Some(g))
+                    if n > g.stations.0 && reasons.keys().all(|k| k == PLACEMENT_REASON) =>
+                {
+                    stations = Some(n - 1);
+                }
+                _ => break,
             }
         }
         let mut common: Vec<(u32, Issue)> = reasons.into_values().collect();
@@ -175,13 +192,13 @@ impl Scenario {
         let mut issues = vec![Issue {
             field: format!("{section}.budget"),
             message: format!(
-                "no valid world in {budget} draws (seed {seed}, episode {episode}); the most \
+                "no valid world in {draws} draws (seed {seed}, episode {episode}); the most \
                  common reasons follow: loosen the {section}'s ranges or raise its budget"
             ),
         }];
         issues.extend(common.into_iter().take(3).map(|(n, i)| Issue {
             field: i.field,
-            message: format!("{} (in {n} of {budget} draws)", i.message),
+            message: format!("{} (in {n} of {draws} draws)", i.message),
         }));
         Err(DrawError { issues })
     }
@@ -210,6 +227,9 @@ impl Scenario {
 }
 
 /// Groups issues that differ only by an index (`gates[2]` and `gates[3]` alike).
+/// The reason key of a draw whose stations could not be placed.
+const PLACEMENT_REASON: &str = "generator.station_spacing";
+
 fn reason_key(issue: &Issue) -> String {
     let mut key = String::new();
     let mut in_index = false;

@@ -1,7 +1,8 @@
 //! A grid of the spots where a disc fits (inside the floor, overlapping no solid), built solid
 //! by solid over each one's bounds rather than cell by cell over every solid, so that the
-//! route and capacity checks stay cheap on large floors with many solids. At cell centres it
-//! agrees with [`FloorMap::is_free`].
+//! route and capacity checks stay cheap on large floors with many solids (on each row, a solid
+//! blocks one run of cells, whose two ends are all that is measured). At cell centres it agrees
+//! with [`FloorMap::is_free`].
 
 use crate::floor_map::FloorMap;
 use crate::geometry::Vec2;
@@ -31,24 +32,34 @@ impl FreeGrid {
             ny,
             free: Vec::with_capacity(nx * ny),
         };
+        // Inside the floor: a row test times a column test, each worked out once.
+        let inside_x: Vec<bool> = (0..nx)
+            .map(|i| {
+                let p = grid.centre(i, 0);
+                p.x - r >= 0.0 && p.x + r <= map.size.x
+            })
+            .collect();
         for j in 0..ny {
-            for i in 0..nx {
-                let p = grid.centre(i, j);
-                grid.free.push(map.contains_disc(p, r));
-            }
+            let p = grid.centre(0, j);
+            let inside_y = p.y - r >= 0.0 && p.y + r <= map.size.y;
+            grid.free
+                .extend(inside_x.iter().map(|&inside| inside && inside_y));
         }
         let r = r.max(1e-9);
         for solid in &map.solids {
+            let footprint = solid.footprint.prepared();
             let (a, b) = solid.footprint.aabb();
             let (i0, j0) = grid.clamped(a - Vec2::new(r, r));
             let (i1, j1) = grid.clamped(b + Vec2::new(r, r));
+            let hits = |i: usize, j: usize| footprint.distance(centre(lo, h, i, j)) < r;
             for j in j0..=j1 {
-                for i in i0..=i1 {
-                    let k = j * nx + i;
-                    if grid.free[k] && solid.footprint.overlaps_circle(grid.centre(i, j), r) {
-                        grid.free[k] = false;
-                    }
-                }
+                // The spots within `r` of a convex footprint are convex, so on a row they are
+                // one run: find its ends from both sides and block every cell between.
+                let Some(first) = (i0..=i1).find(|&i| hits(i, j)) else {
+                    continue;
+                };
+                let last = (first..=i1).rev().find(|&i| hits(i, j)).unwrap_or(first);
+                grid.free[j * nx + first..=j * nx + last].fill(false);
             }
         }
         grid
@@ -56,7 +67,7 @@ impl FreeGrid {
 
     /// The centre of cell `(i, j)`.
     pub fn centre(&self, i: usize, j: usize) -> Vec2 {
-        self.lo + Vec2::new((i as f64 + 0.5) * self.h, (j as f64 + 0.5) * self.h)
+        centre(self.lo, self.h, i, j)
     }
 
     /// The cell holding `p`, clamped to the grid.
@@ -75,5 +86,45 @@ impl FreeGrid {
     /// Whether the disc fits at the centre of cell `(i, j)`.
     pub fn is_free(&self, i: usize, j: usize) -> bool {
         self.free[j * self.nx + i]
+    }
+}
+
+/// The centre of cell `(i, j)` of a grid from `lo` with cells of `h`.
+fn centre(lo: Vec2, h: f64, i: usize, j: usize) -> Vec2 {
+    lo + Vec2::new((i as f64 + 0.5) * h, (j as f64 + 0.5) * h)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FreeGrid;
+    use crate::floor_map::FloorMap;
+    use crate::geometry::Vec2;
+    use crate::scenario::Scenario;
+
+    /// Every cell centre of the grid says what `FloorMap::is_free` says there, on drawn halls
+    /// (yawed machines, cylinders, interior walls) and on the hand-written factory.
+    #[test]
+    fn the_grid_agrees_with_the_floor_map_at_every_cell_centre() {
+        let procedural = Scenario::bundled("procedural").unwrap();
+        let mut worlds: Vec<Scenario> = (0..6)
+            .map(|e| procedural.draw_world(2, e).unwrap())
+            .collect();
+        worlds.push(Scenario::bundled("factory").unwrap());
+        for (w, s) in worlds.iter().enumerate() {
+            let map = FloorMap::from_scenario(s);
+            for (h, r) in [(0.1, 0.26), (0.13, 0.0), (0.25, 0.7)] {
+                let grid = FreeGrid::new(&map, Vec2::zeros(), map.size, h, r);
+                for j in 0..grid.ny {
+                    for i in 0..grid.nx {
+                        let p = grid.centre(i, j);
+                        assert_eq!(
+                            grid.is_free(i, j),
+                            map.is_free(p, r.max(1e-9)),
+                            "world {w}, h {h}, r {r}, cell ({i}, {j})"
+                        );
+                    }
+                }
+            }
+        }
     }
 }

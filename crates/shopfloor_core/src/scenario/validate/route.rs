@@ -11,8 +11,6 @@
 //! clearance, so a real gap is never refused and only gaps narrower than the robot by less
 //! than that slip through.
 
-use std::collections::VecDeque;
-
 use crate::floor_map::{FloorMap, GateGeometry};
 use crate::geometry::{Vec2, v2};
 use crate::scenario::{Scenario, Start};
@@ -36,40 +34,49 @@ impl Reach {
             .is_some_and(|(i, j)| self.flooded[j * self.grid.nx + i])
     }
 
-    /// Floods from the cell of `from` over passable 8-neighbours.
+    /// Floods from the cell of `from` over passable 8-neighbours, a row span at a time: a
+    /// span is grown left and right along its row, and the runs of open cells under and over
+    /// it (one cell wider each side, for the diagonals) seed the next spans.
     fn flood(&mut self, from: Vec2) {
-        let (w, h) = (self.grid.nx, self.grid.ny);
+        let w = self.grid.nx;
+        let h = self.grid.ny;
         let Some(start) = self.grid.cell(from) else {
             return;
         };
-        if !self.grid.is_free(start.0, start.1) {
-            return;
-        }
-        let mut queue = VecDeque::from([start]);
-        self.flooded[start.1 * w + start.0] = true;
-        while let Some((i, j)) = queue.pop_front() {
-            for (di, dj) in [
-                (-1, 0),
-                (1, 0),
-                (0, -1),
-                (0, 1),
-                (-1, -1),
-                (1, -1),
-                (-1, 1),
-                (1, 1),
-            ] {
-                let (a, b) = (i as isize + di, j as isize + dj);
-                if a < 0 || b < 0 || a >= w as isize || b >= h as isize {
-                    continue;
-                }
-                let (a, b) = (a as usize, b as usize);
-                let k = b * w + a;
-                if !self.flooded[k] && self.grid.is_free(a, b) {
-                    self.flooded[k] = true;
-                    queue.push_back((a, b));
+        let mut seeds = vec![start];
+        while let Some((i, j)) = seeds.pop() {
+            if !self.open(i, j) {
+                continue;
+            }
+            let (mut lo, mut hi) = (i, i);
+            while lo > 0 && self.open(lo - 1, j) {
+                lo -= 1;
+            }
+            while hi + 1 < w && self.open(hi + 1, j) {
+                hi += 1;
+            }
+            self.flooded[j * w + lo..=j * w + hi].fill(true);
+            let (a, b) = (lo.saturating_sub(1), (hi + 1).min(w - 1));
+            for row in [j.checked_sub(1), (j + 1 < h).then_some(j + 1)]
+                .into_iter()
+                .flatten()
+            {
+                let mut in_run = false;
+                for k in a..=b {
+                    let open = self.open(k, row);
+                    if open && !in_run {
+                        seeds.push((k, row));
+                    }
+                    in_run = open;
                 }
             }
         }
+    }
+
+    /// Free and not flooded yet.
+    fn open(&self, i: usize, j: usize) -> bool {
+        let k = j * self.grid.nx + i;
+        !self.flooded[k] && self.grid.is_free(i, j)
     }
 }
 
@@ -241,5 +248,44 @@ mod tests {
                 .message
                 .contains("the side behind the opening is walled off")
         );
+    }
+
+    /// The span flood reaches exactly the cells a plain breadth-first flood over the
+    /// 8-neighbours reaches, on drawn halls with walls and machines.
+    #[test]
+    fn the_span_flood_reaches_what_a_cell_by_cell_flood_reaches() {
+        use super::{FreeGrid, Reach};
+        let s = Scenario::bundled("procedural").unwrap();
+        for e in 0..20 {
+            let w = s.draw_world(9, e).unwrap();
+            let map = crate::floor_map::FloorMap::from_scenario(&w);
+            let grid = FreeGrid::new(&map, crate::geometry::Vec2::zeros(), map.size, 0.1, 0.2);
+            let (nx, ny) = (grid.nx, grid.ny);
+            let start = super::start_points(&w, &map)[0];
+            let mut reach = Reach {
+                grid,
+                flooded: vec![false; nx * ny],
+            };
+            reach.flood(start);
+            let mut plain = vec![false; nx * ny];
+            let first = reach.grid.cell(start).unwrap();
+            let mut queue = std::collections::VecDeque::from([first]);
+            plain[first.1 * nx + first.0] = reach.grid.is_free(first.0, first.1);
+            while let Some((i, j)) = queue.pop_front() {
+                for (di, dj) in (-1..=1).flat_map(|a| (-1..=1).map(move |b| (a, b))) {
+                    let (a, b) = (i as isize + di, j as isize + dj);
+                    if a < 0 || b < 0 || a >= nx as isize || b >= ny as isize {
+                        continue;
+                    }
+                    let (a, b) = (a as usize, b as usize);
+                    if !plain[b * nx + a] && reach.grid.is_free(a, b) {
+                        plain[b * nx + a] = true;
+                        queue.push_back((a, b));
+                    }
+                }
+            }
+            assert_eq!(reach.flooded, plain, "world {e}");
+            assert!(plain.iter().filter(|f| **f).count() > nx * ny / 4);
+        }
     }
 }
