@@ -454,3 +454,30 @@ fn a_distribution_built_with_changes_outside_plugins_fails_with_a_reason() {
         Some(std::any::type_name::<Recorder>())
     );
 }
+
+/// A plugin that refuses some drawn worlds (here: those with three stations) fails the reset of
+/// those episodes with its message; the environment stays usable, and its next episodes run as
+/// in environments built afresh.
+#[test]
+fn a_world_a_plugin_refuses_fails_its_reset_and_the_next_episodes_still_run() {
+    use shopfloor::core::schedule::SimBuilder;
+    struct NoThreeStations;
+    impl shopfloor::core::Plugin for NoThreeStations {
+        fn build(&self, sim: &mut SimBuilder) {
+            if sim.scenario().gates.len() == 3 {
+                sim.fail("three stations are refused");
+            }
+        }
+    }
+    let plugins = shopfloor::default_plugins().with(NoThreeStations);
+    let s = procedural_fast();
+    let gates = |e: u64| s.draw_world(0, e).unwrap().gates.len();
+    let refused = (1..200).find(|&e| gates(e) == 3).expect("a world of three stations");
+    let mut env = plugins.build(s.clone()).unwrap();
+    let err = env.try_reset_episode(0, refused).err().expect("refused");
+    assert!(err.to_string().contains("three stations"), "{err}");
+    assert!(env.step(0).is_err());
+    let next = (refused + 1..refused + 200).find(|&e| gates(e) != 3).unwrap();
+    let mut fresh = plugins.build(s.draw_world(0, next).unwrap()).unwrap();
+    assert_eq!(rollout(&mut env, 0, next), rollout(&mut fresh, 0, next));
+}
