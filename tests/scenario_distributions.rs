@@ -472,12 +472,16 @@ fn a_world_a_plugin_refuses_fails_its_reset_and_the_next_episodes_still_run() {
     let plugins = shopfloor::default_plugins().with(NoThreeStations);
     let s = procedural_fast();
     let gates = |e: u64| s.draw_world(0, e).unwrap().gates.len();
-    let refused = (1..200).find(|&e| gates(e) == 3).expect("a world of three stations");
+    let refused = (1..200)
+        .find(|&e| gates(e) == 3)
+        .expect("a world of three stations");
     let mut env = plugins.build(s.clone()).unwrap();
     let err = env.try_reset_episode(0, refused).err().expect("refused");
     assert!(err.to_string().contains("three stations"), "{err}");
     assert!(env.step(0).is_err());
-    let next = (refused + 1..refused + 200).find(|&e| gates(e) != 3).unwrap();
+    let next = (refused + 1..refused + 200)
+        .find(|&e| gates(e) != 3)
+        .unwrap();
     let mut fresh = plugins.build(s.draw_world(0, next).unwrap()).unwrap();
     assert_eq!(rollout(&mut env, 0, next), rollout(&mut fresh, 0, next));
 }
