@@ -476,7 +476,9 @@ fn a_world_a_plugin_refuses_fails_its_reset_and_the_next_episodes_still_run() {
         .find(|&e| gates(e) == 3)
         .expect("a world of three stations");
     let mut env = plugins.build(s.clone()).unwrap();
-    let err = env.try_reset_episode(0, refused).err().expect("refused");
+    let Err(err) = env.try_reset_episode(0, refused) else {
+        panic!("episode {refused} was not refused");
+    };
     assert!(err.to_string().contains("three stations"), "{err}");
     assert!(env.step(0).is_err());
     let next = (refused + 1..refused + 200)
