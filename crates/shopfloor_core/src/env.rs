@@ -162,6 +162,9 @@ struct Redraw {
     maker: Box<dyn WorldMaker>,
     built_for: (u64, u64),
     counts: WorldRebuilds,
+    /// An empty world that stands in while the environment's world is being refilled (kept, as
+    /// making a world costs a little).
+    spare: Option<World>,
 }
 
 /// A drawn world made for an environment of a distribution ([`WorldMaker`]).
@@ -233,6 +236,7 @@ impl Env {
             maker,
             built_for,
             counts: WorldRebuilds::default(),
+            spare: None,
         });
     }
 
@@ -259,7 +263,9 @@ impl Env {
             .distribution
             .draw_world(seed, episode)
             .map_err(|e| e.to_string())?;
-        let made = redraw.maker.make(std::mem::take(&mut self.world), world);
+        let stand_in = redraw.spare.take().unwrap_or_default();
+        let world_now = std::mem::replace(&mut self.world, stand_in);
+        let made = redraw.maker.make(world_now, world);
         let (ecs, scenario, schedules) = match made {
             Ok(MadeWorld::Refilled(ecs, scenario)) => (*ecs, scenario, None),
             Ok(MadeWorld::Built(fresh)) => {
@@ -282,9 +288,10 @@ impl Env {
             self.restore_world();
             return Err(message);
         }
-        self.world = ecs;
+        let stand_in = std::mem::replace(&mut self.world, ecs);
         self.scenario = scenario;
         let redraw = self.redraw.as_mut().expect("checked above");
+        redraw.spare = Some(stand_in);
         redraw.built_for = (seed, episode);
         if let Some((tick, reset)) = schedules {
             self.tick = tick;

@@ -375,7 +375,7 @@ fn placement(c: &mut Checker, s: &Scenario) {
             if region.min.0 > region.max.0 || region.min.1 > region.max.1 {
                 c.push(&f, "region is reversed: min must be <= max on both axes");
                 regions_ok = false;
-            } else if free_fraction(&map, v2(region.min), v2(region.max), s.people.radius) == 0.0 {
+            } else if !has_free_spot(&map, v2(region.min), v2(region.max), s.people.radius) {
                 c.push(&f, "spawn region has no free space for a person");
             }
         } else {
@@ -525,7 +525,7 @@ fn robot_start(c: &mut Checker, s: &Scenario, map: &FloorMap) -> bool {
                         "robot.start",
                         "region is reversed: min must be <= max on both axes",
                     );
-                } else if free_fraction(map, v2(*min), v2(*max), r.footprint_radius) == 0.0 {
+                } else if !has_free_spot(map, v2(*min), v2(*max), r.footprint_radius) {
                     let centre = (v2(*min) + v2(*max)) * 0.5;
                     let what = map
                         .first_overlap(centre, r.footprint_radius)
@@ -542,21 +542,16 @@ fn robot_start(c: &mut Checker, s: &Scenario, map: &FloorMap) -> bool {
     c.issues.len() == before
 }
 
-/// Fraction of a grid of sample points in the rectangle where a disc of radius `r` is free.
-fn free_fraction(map: &FloorMap, min: Vec2, max: Vec2, r: f64) -> f64 {
+/// Whether a disc of radius `r` is free at any point of a 16 x 16 grid of sample points in the
+/// rectangle (stops at the first).
+fn has_free_spot(map: &FloorMap, min: Vec2, max: Vec2, r: f64) -> bool {
     const N: usize = 16;
-    let mut free = 0;
-    for i in 0..N {
-        for j in 0..N {
-            let fx = (i as f64 + 0.5) / N as f64;
-            let fy = (j as f64 + 0.5) / N as f64;
-            let p = Vec2::new(min.x + fx * (max.x - min.x), min.y + fy * (max.y - min.y));
-            if map.is_free(p, r) {
-                free += 1;
-            }
-        }
-    }
-    free as f64 / (N * N) as f64
+    (0..N * N).any(|k| {
+        let fx = ((k / N) as f64 + 0.5) / N as f64;
+        let fy = ((k % N) as f64 + 0.5) / N as f64;
+        let p = Vec2::new(min.x + fx * (max.x - min.x), min.y + fy * (max.y - min.y));
+        map.is_free(p, r)
+    })
 }
 
 fn validate_sensors(c: &mut Checker, s: &Scenario) {

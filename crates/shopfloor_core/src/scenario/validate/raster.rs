@@ -83,6 +83,11 @@ impl FreeGrid {
             .then(|| (q.x as usize, q.y as usize))
     }
 
+    /// Whether the disc fits at each cell's centre, row by row (`j * nx + i`).
+    pub fn free_cells(&self) -> &[bool] {
+        &self.free
+    }
+
     /// Whether the disc fits at the centre of cell `(i, j)`.
     pub fn is_free(&self, i: usize, j: usize) -> bool {
         self.free[j * self.nx + i]

@@ -38,45 +38,52 @@ impl Reach {
     /// span is grown left and right along its row, and the runs of open cells under and over
     /// it (one cell wider each side, for the diagonals) seed the next spans.
     fn flood(&mut self, from: Vec2) {
-        let w = self.grid.nx;
-        let h = self.grid.ny;
+        const BLOCKED: u8 = 0;
+        const OPEN: u8 = 1;
+        const FLOODED: u8 = 2;
+        let (w, h) = (self.grid.nx, self.grid.ny);
         let Some(start) = self.grid.cell(from) else {
             return;
         };
+        let mut cells: Vec<u8> = self
+            .grid
+            .free_cells()
+            .iter()
+            .map(|&free| if free { OPEN } else { BLOCKED })
+            .collect();
         let mut seeds = vec![start];
         while let Some((i, j)) = seeds.pop() {
-            if !self.open(i, j) {
+            let row = &mut cells[j * w..(j + 1) * w];
+            if row[i] != OPEN {
                 continue;
             }
-            let (mut lo, mut hi) = (i, i);
-            while lo > 0 && self.open(lo - 1, j) {
-                lo -= 1;
-            }
-            while hi + 1 < w && self.open(hi + 1, j) {
-                hi += 1;
-            }
-            self.flooded[j * w + lo..=j * w + hi].fill(true);
+            let lo = row[..i]
+                .iter()
+                .rposition(|&c| c != OPEN)
+                .map_or(0, |k| k + 1);
+            let hi = row[i..]
+                .iter()
+                .position(|&c| c != OPEN)
+                .map_or(w - 1, |k| i + k - 1);
+            row[lo..=hi].fill(FLOODED);
             let (a, b) = (lo.saturating_sub(1), (hi + 1).min(w - 1));
-            for row in [j.checked_sub(1), (j + 1 < h).then_some(j + 1)]
+            for next in [j.checked_sub(1), (j + 1 < h).then_some(j + 1)]
                 .into_iter()
                 .flatten()
             {
-                let mut in_run = false;
-                for k in a..=b {
-                    let open = self.open(k, row);
-                    if open && !in_run {
-                        seeds.push((k, row));
+                let span = &cells[next * w + a..=next * w + b];
+                let mut before = BLOCKED;
+                for (k, &c) in span.iter().enumerate() {
+                    if c == OPEN && before != OPEN {
+                        seeds.push((a + k, next));
                     }
-                    in_run = open;
+                    before = c;
                 }
             }
         }
-    }
-
-    /// Free and not flooded yet.
-    fn open(&self, i: usize, j: usize) -> bool {
-        let k = j * self.grid.nx + i;
-        !self.flooded[k] && self.grid.is_free(i, j)
+        for (flooded, c) in self.flooded.iter_mut().zip(cells) {
+            *flooded = c == FLOODED;
+        }
     }
 }
 
