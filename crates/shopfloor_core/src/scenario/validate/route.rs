@@ -38,9 +38,6 @@ impl Reach {
     /// span is grown left and right along its row, and the runs of open cells under and over
     /// it (one cell wider each side, for the diagonals) seed the next spans.
     fn flood(&mut self, from: Vec2) {
-        const BLOCKED: u8 = 0;
-        const OPEN: u8 = 1;
-        const FLOODED: u8 = 2;
         let (w, h) = (self.grid.nx, self.grid.ny);
         let Some(start) = self.grid.cell(from) else {
             return;
@@ -71,20 +68,48 @@ impl Reach {
                 .into_iter()
                 .flatten()
             {
-                let span = &cells[next * w + a..=next * w + b];
-                let mut before = BLOCKED;
-                for (k, &c) in span.iter().enumerate() {
-                    if c == OPEN && before != OPEN {
-                        seeds.push((a + k, next));
-                    }
-                    before = c;
-                }
+                push_run_starts(&cells[next * w + a..=next * w + b], |k| {
+                    seeds.push((a + k, next))
+                });
             }
         }
         for (flooded, c) in self.flooded.iter_mut().zip(cells) {
             *flooded = c == FLOODED;
         }
     }
+}
+
+/// A cell of the flood: a solid's (or the floor edge's) reach, free, or flooded. Only `OPEN` has
+/// its lowest bit set, which [`push_run_starts`] tests eight cells at a time.
+const BLOCKED: u8 = 0;
+const OPEN: u8 = 1;
+const FLOODED: u8 = 2;
+
+/// Calls `start` with the index of the first cell of each run of `OPEN` cells in `span`,
+/// skipping eight cells at a time where none is open (most of a flood's neighbour rows).
+fn push_run_starts(span: &[u8], mut start: impl FnMut(usize)) {
+    const LOW_BITS: u64 = 0x0101_0101_0101_0101;
+    let mut before = BLOCKED;
+    let mut cell_by_cell = |cells: &[u8], offset: usize, before: &mut u8| {
+        for (d, &c) in cells.iter().enumerate() {
+            if c == OPEN && *before != OPEN {
+                start(offset + d);
+            }
+            *before = c;
+        }
+    };
+    let mut chunks = span.chunks_exact(8);
+    let mut k = 0;
+    for chunk in chunks.by_ref() {
+        let word = u64::from_le_bytes(chunk.try_into().expect("eight cells"));
+        if word & LOW_BITS == 0 {
+            before = BLOCKED;
+        } else {
+            cell_by_cell(chunk, k, &mut before);
+        }
+        k += 8;
+    }
+    cell_by_cell(chunks.remainder(), k, &mut before);
 }
 
 /// Checks that every gate can be reached and driven through from the robot's start.
