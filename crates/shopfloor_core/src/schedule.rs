@@ -194,9 +194,9 @@ impl Schedules {
     }
 }
 
-/// What [`SimBuilder::finish_recycled`] gives back: the recycled world, or the builder's parts
+/// What [`SimBuilder::finish_refill`] gives back: the refilled world, or the builder's parts
 /// when its systems differ from the schedules kept.
-enum Recycled {
+enum Refill {
     /// The world, built for the new scenario; the kept schedules run it.
     Kept(Box<World>, Arc<Scenario>),
     /// The new world's systems differ: build it from scratch.
@@ -216,7 +216,7 @@ fn new_schedule(label: impl ScheduleLabel) -> Schedule {
 /// Assembles a world, its tick and reset schedules, and an [`Env`] around them.
 pub struct SimBuilder {
     world: World,
-    /// `None` while recycling a world whose schedules are kept: systems are only noted in
+    /// `None` while refilling a world whose schedules are kept: systems are only noted in
     /// `signature`.
     schedules: Option<Schedules>,
     signature: SystemsSignature,
@@ -269,8 +269,8 @@ impl SimBuilder {
     /// A builder that refills `world`, the world of another draw of the same distribution,
     /// for `scenario`: its entities are despawned (its resources stay, to be overwritten by the
     /// plugins as an episode's reset overwrites them), and systems are only noted, since the
-    /// environment keeps its schedules when [`SimBuilder::finish_recycled`] finds the same.
-    fn recycle(mut world: World, scenario: Scenario) -> Self {
+    /// environment keeps its schedules when [`SimBuilder::finish_refill`] finds the same.
+    fn refill(mut world: World, scenario: Scenario) -> Self {
         let stale: Vec<Entity> = world
             .query_filtered::<Entity, Without<bevy_ecs::resource::IsResource>>()
             .iter(&world)
@@ -515,7 +515,7 @@ impl SimBuilder {
         }) = self.schedules.take()
         else {
             return Err(EnvError::Build(
-                "internal: a recycling builder has no schedules to build".into(),
+                "internal: a refilling builder has no schedules to build".into(),
             ));
         };
         for (schedule, name) in [(&mut tick, "tick"), (&mut reset, "reset")] {
@@ -537,13 +537,13 @@ impl SimBuilder {
         Ok((env, self.signature))
     }
 
-    /// Ends a recycling build: the world, when its systems are the ones of `kept`.
-    fn finish_recycled(mut self, kept: &SystemsSignature) -> Result<Recycled, EnvError> {
+    /// Ends a refilling build: the world, when its systems are the ones of `kept`.
+    fn finish_refill(mut self, kept: &SystemsSignature) -> Result<Refill, EnvError> {
         self.finish_assembly()?;
         Ok(if self.signature == *kept {
-            Recycled::Kept(Box::new(self.world), self.scenario)
+            Refill::Kept(Box::new(self.world), self.scenario)
         } else {
-            Recycled::Differs(self.scenario)
+            Refill::Differs(self.scenario)
         })
     }
 
@@ -625,18 +625,18 @@ impl PluginSet {
     }
 
     /// Refills `ecs`, the world of another draw, for `world` (what a distribution's environment
-    /// does at each reset): [`Recycled::Kept`] when the plugins add the systems of `kept`.
-    fn recycle_world(
+    /// does at each reset): [`Refill::Kept`] when the plugins add the systems of `kept`.
+    fn refill_world(
         &self,
         ecs: World,
         world: Scenario,
         kept: &SystemsSignature,
-    ) -> Result<Recycled, EnvError> {
-        let mut b = SimBuilder::recycle(ecs, world);
+    ) -> Result<Refill, EnvError> {
+        let mut b = SimBuilder::refill(ecs, world);
         for p in &self.plugins {
             b.add_shared_plugin(p.clone());
         }
-        b.finish_recycled(kept)
+        b.finish_refill(kept)
     }
 }
 
@@ -650,9 +650,9 @@ struct PluginWorlds {
 
 impl WorldMaker for PluginWorlds {
     fn make(&mut self, world: World, drawn: Scenario) -> Result<MadeWorld, EnvError> {
-        match self.plugins.recycle_world(world, drawn, &self.signature)? {
-            Recycled::Kept(world, scenario) => Ok(MadeWorld::Refilled(world, scenario)),
-            Recycled::Differs(scenario) => {
+        match self.plugins.refill_world(world, drawn, &self.signature)? {
+            Refill::Kept(world, scenario) => Ok(MadeWorld::Refilled(world, scenario)),
+            Refill::Differs(scenario) => {
                 let (env, signature) = self.plugins.build_world(Arc::unwrap_or_clone(scenario))?;
                 self.signature = signature;
                 Ok(MadeWorld::Built(Box::new(env)))
