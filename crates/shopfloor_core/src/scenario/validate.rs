@@ -9,6 +9,8 @@ mod raster;
 mod route;
 mod sweep;
 
+use std::fmt::Display;
+
 use crate::floor_map::{FloorMap, Solid, SolidKind};
 use crate::geometry::{Vec2, v2};
 use crate::scenario::{
@@ -27,11 +29,15 @@ impl Checker {
         });
     }
 
+    // The checks take the field's name as `impl Display` (a `&str`, or `format_args!` for a
+    // composed path) and write it out only for an issue: a drawn world runs some two hundred
+    // of them per draw, nearly all passing.
+
     /// A finite value in `[lo, hi]`.
-    fn range(&mut self, field: &str, v: f64, lo: f64, hi: f64) -> bool {
+    fn range(&mut self, field: impl Display, v: f64, lo: f64, hi: f64) -> bool {
         if !v.is_finite() || v < lo || v > hi {
             self.push(
-                field,
+                field.to_string(),
                 format!("{v} is out of range: allowed {}", fmt_range(lo, hi)),
             );
             false
@@ -41,10 +47,10 @@ impl Checker {
     }
 
     /// A finite value strictly above zero and at most `hi`.
-    fn positive(&mut self, field: &str, v: f64, hi: f64) -> bool {
+    fn positive(&mut self, field: impl Display, v: f64, hi: f64) -> bool {
         if !v.is_finite() || v <= 0.0 || v > hi {
             self.push(
-                field,
+                field.to_string(),
                 format!("{v} is out of range: allowed (0, {hi}], must be positive"),
             );
             false
@@ -53,32 +59,41 @@ impl Checker {
         }
     }
 
-    fn finite(&mut self, field: &str, v: f64) -> bool {
+    fn finite(&mut self, field: impl Display, v: f64) -> bool {
         if !v.is_finite() {
-            self.push(field, format!("{v} is not a finite number"));
+            self.push(field.to_string(), format!("{v} is not a finite number"));
             false
         } else {
             true
         }
     }
 
-    fn point(&mut self, field: &str, p: (f64, f64)) -> bool {
-        let a = self.finite(&format!("{field}.0"), p.0);
-        let b = self.finite(&format!("{field}.1"), p.1);
+    fn point(&mut self, field: impl Display, p: (f64, f64)) -> bool {
+        let a = self.finite(format_args!("{field}.0"), p.0);
+        let b = self.finite(format_args!("{field}.1"), p.1);
         a && b
     }
 
-    fn ordered(&mut self, field: &str, r: (f64, f64), lo: f64, hi: f64) -> bool {
-        let a = self.range(&format!("{field}.0"), r.0, lo, hi);
-        let b = self.range(&format!("{field}.1"), r.1, lo, hi);
+    fn ordered(&mut self, field: impl Display, r: (f64, f64), lo: f64, hi: f64) -> bool {
+        let a = self.range(format_args!("{field}.0"), r.0, lo, hi);
+        let b = self.range(format_args!("{field}.1"), r.1, lo, hi);
         if a && b && r.0 > r.1 {
             self.push(
-                field,
+                field.to_string(),
                 format!("range ({}, {}) is reversed: min must be <= max", r.0, r.1),
             );
             return false;
         }
         a && b
+    }
+}
+
+/// `name[index]`, written out only when an issue names it.
+struct Indexed<'a>(&'a str, usize);
+
+impl Display for Indexed<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}[{}]", self.0, self.1)
     }
 }
 
@@ -173,36 +188,36 @@ fn static_geometry(c: &mut Checker, s: &Scenario) -> bool {
         geometry_ok &= map_on_floor(c, s, m, floor_ok);
     }
     for (i, w) in s.walls.iter().enumerate() {
-        let f = format!("walls[{i}]");
-        geometry_ok &= c.point(&format!("{f}.from"), w.from);
-        geometry_ok &= c.point(&format!("{f}.to"), w.to);
-        geometry_ok &= c.positive(&format!("{f}.thickness"), w.thickness, 10.0);
-        geometry_ok &= c.positive(&format!("{f}.height"), w.height, 100.0);
+        let f = Indexed("walls", i);
+        geometry_ok &= c.point(format_args!("{f}.from"), w.from);
+        geometry_ok &= c.point(format_args!("{f}.to"), w.to);
+        geometry_ok &= c.positive(format_args!("{f}.thickness"), w.thickness, 10.0);
+        geometry_ok &= c.positive(format_args!("{f}.height"), w.height, 100.0);
         if w.from == w.to {
             c.push(
-                &f,
+                f.to_string(),
                 "wall has zero length: `from` and `to` are the same point",
             );
             geometry_ok = false;
         }
     }
     for (i, o) in s.obstacles.iter().enumerate() {
-        let f = format!("obstacles[{i}]");
-        geometry_ok &= c.positive(&format!("{f}.height"), o.height, 100.0);
+        let f = Indexed("obstacles", i);
+        geometry_ok &= c.positive(format_args!("{f}.height"), o.height, 100.0);
         match &o.shape {
             Shape::Box {
                 center,
                 size,
                 yaw_deg,
             } => {
-                geometry_ok &= c.point(&format!("{f}.shape.center"), *center);
-                geometry_ok &= c.positive(&format!("{f}.shape.size.0"), size.0, BIG);
-                geometry_ok &= c.positive(&format!("{f}.shape.size.1"), size.1, BIG);
-                geometry_ok &= c.finite(&format!("{f}.shape.yaw_deg"), *yaw_deg);
+                geometry_ok &= c.point(format_args!("{f}.shape.center"), *center);
+                geometry_ok &= c.positive(format_args!("{f}.shape.size.0"), size.0, BIG);
+                geometry_ok &= c.positive(format_args!("{f}.shape.size.1"), size.1, BIG);
+                geometry_ok &= c.finite(format_args!("{f}.shape.yaw_deg"), *yaw_deg);
             }
             Shape::Cylinder { center, radius } => {
-                geometry_ok &= c.point(&format!("{f}.shape.center"), *center);
-                geometry_ok &= c.positive(&format!("{f}.shape.radius"), *radius, BIG);
+                geometry_ok &= c.point(format_args!("{f}.shape.center"), *center);
+                geometry_ok &= c.positive(format_args!("{f}.shape.radius"), *radius, BIG);
             }
         }
     }
@@ -213,7 +228,7 @@ fn static_geometry(c: &mut Checker, s: &Scenario) -> bool {
 fn map_on_floor(c: &mut Checker, s: &Scenario, m: &MapConfig, floor_ok: bool) -> bool {
     let mut ok = c.positive("map.height", m.height, 100.0);
     for (k, v) in m.colour.to_array().iter().enumerate() {
-        ok &= c.range(&format!("map.colour.{k}"), *v as f64, 0.0, 1.0);
+        ok &= c.range(format_args!("map.colour.{k}"), *v as f64, 0.0, 1.0);
     }
     let Some(grid) = m.grid() else {
         c.push(
@@ -279,13 +294,13 @@ fn gates(c: &mut Checker, s: &Scenario) -> bool {
     }
     let mut geometry_ok = true;
     for (i, g) in s.gates.iter().enumerate() {
-        let f = format!("gates[{i}]");
-        geometry_ok &= c.point(&format!("{f}.posts.0"), g.posts.0);
-        geometry_ok &= c.point(&format!("{f}.posts.1"), g.posts.1);
-        geometry_ok &= c.positive(&format!("{f}.post_radius"), g.post_radius, 10.0);
-        geometry_ok &= c.positive(&format!("{f}.post_height"), g.post_height, 100.0);
+        let f = Indexed("gates", i);
+        geometry_ok &= c.point(format_args!("{f}.posts.0"), g.posts.0);
+        geometry_ok &= c.point(format_args!("{f}.posts.1"), g.posts.1);
+        geometry_ok &= c.positive(format_args!("{f}.post_radius"), g.post_radius, 10.0);
+        geometry_ok &= c.positive(format_args!("{f}.post_height"), g.post_height, 100.0);
         for (k, v) in g.colour.to_array().iter().enumerate() {
-            c.range(&format!("{f}.colour.{k}"), *v as f64, 0.0, 1.0);
+            c.range(format_args!("{f}.colour.{k}"), *v as f64, 0.0, 1.0);
         }
     }
     c.positive("mission.miss_margin", s.mission.miss_margin, BIG);
@@ -303,7 +318,7 @@ fn reward_and_timing(c: &mut Checker, s: &Scenario) {
         ("success", rw.success),
         ("step", rw.step),
     ] {
-        c.finite(&format!("reward.{name}"), v);
+        c.finite(format_args!("reward.{name}"), v);
     }
     c.range("timing.control_period", s.timing.control_period, 1e-4, 10.0);
     if s.timing.control_period <= 0.0 {
@@ -336,13 +351,13 @@ fn actions(c: &mut Checker, s: &Scenario, robot_ok: bool) {
         );
     }
     for (i, a) in s.actions.iter().enumerate() {
-        let f = format!("actions[{i}]");
-        let ok = c.finite(&format!("{f}.v"), a.v) & c.finite(&format!("{f}.w"), a.w);
+        let f = Indexed("actions", i);
+        let ok = c.finite(format_args!("{f}.v"), a.v) & c.finite(format_args!("{f}.w"), a.w);
         if ok && robot_ok {
             let rim = a.v.abs() + a.w.abs() * r.axle_length * 0.5;
             if rim > r.max_speed + 1e-9 {
                 c.push(
-                    &f,
+                    f.to_string(),
                     format!(
                         "needs a wheel rim speed of {rim:.3} m/s (|v| + |w| * axle_length / 2), \
                          above robot.max_speed = {}",
@@ -370,13 +385,18 @@ fn placement(c: &mut Checker, s: &Scenario) {
     }
     let mut regions_ok = true;
     for (i, region) in s.people.spawn_regions.iter().enumerate() {
-        let f = format!("people.spawn_regions[{i}]");
-        if c.point(&format!("{f}.min"), region.min) & c.point(&format!("{f}.max"), region.max) {
+        let f = Indexed("people.spawn_regions", i);
+        if c.point(format_args!("{f}.min"), region.min)
+            & c.point(format_args!("{f}.max"), region.max)
+        {
             if region.min.0 > region.max.0 || region.min.1 > region.max.1 {
-                c.push(&f, "region is reversed: min must be <= max on both axes");
+                c.push(
+                    f.to_string(),
+                    "region is reversed: min must be <= max on both axes",
+                );
                 regions_ok = false;
             } else if !has_free_spot(&map, v2(region.min), v2(region.max), s.people.radius) {
-                c.push(&f, "spawn region has no free space for a person");
+                c.push(f.to_string(), "spawn region has no free space for a person");
             }
         } else {
             regions_ok = false;
@@ -564,7 +584,7 @@ fn validate_sensors(c: &mut Checker, s: &Scenario) {
         c.ordered("sensors.gps.dropout.duration_s", d.duration_s, 0.0, 1e6);
     }
     for (i, o) in g.outages.iter().enumerate() {
-        c.ordered(&format!("sensors.gps.outages[{i}]"), *o, 0.0, 1e9);
+        c.ordered(format_args!("sensors.gps.outages[{i}]"), *o, 0.0, 1e9);
     }
     let imu = &s.sensors.imu;
     c.range("sensors.imu.gyro_noise_std", imu.gyro_noise_std, 0.0, 100.0);
@@ -730,7 +750,7 @@ fn validate_people(c: &mut Checker, s: &Scenario) {
     c.positive("people.height", p.height, 10.0);
     c.range("people.start_clearance", p.start_clearance, 0.0, 1e4);
     for (k, v) in &p.params {
-        c.finite(&format!("people.params.{k}"), *v);
+        c.finite(format_args!("people.params.{k}"), *v);
     }
     validate_appearance(c, p);
     c.finite("reward.person_intrusion", s.reward.person_intrusion);
@@ -771,7 +791,7 @@ fn validate_appearance(c: &mut Checker, p: &crate::scenario::PeopleConfig) {
     }
     for (i, h) in cl.hue_deg.iter().enumerate() {
         c.ordered(
-            &format!("people.appearance.clothing.hue_deg[{i}]"),
+            format_args!("people.appearance.clothing.hue_deg[{i}]"),
             *h,
             0.0,
             360.0,
@@ -786,7 +806,7 @@ fn validate_appearance(c: &mut Checker, p: &crate::scenario::PeopleConfig) {
     c.ordered("people.appearance.clothing.value", cl.value, 0.0, 1.0);
     let mut colour = |field: String, rgb: crate::scenario::Rgb| {
         for (k, v) in rgb.to_array().iter().enumerate() {
-            c.range(&format!("{field}.{k}"), *v as f64, 0.0, 1.0);
+            c.range(format_args!("{field}.{k}"), *v as f64, 0.0, 1.0);
         }
     };
     if let Some((top, legs)) = cl.pinned {

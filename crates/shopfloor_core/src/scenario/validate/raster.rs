@@ -52,14 +52,18 @@ impl FreeGrid {
             let (i0, j0) = grid.clamped(a - Vec2::new(r, r));
             let (i1, j1) = grid.clamped(b + Vec2::new(r, r));
             let hits = |i: usize, j: usize| footprint.distance(centre(lo, h, i, j)) < r;
+            // The spots within `r` of a convex footprint are convex, so on a row they are one
+            // run of cells, and its ends move little from row to row: each row's ends are
+            // sought from the last row's, falling back to a scan of the whole row.
+            let mut previous: Option<(usize, usize)> = None;
             for j in j0..=j1 {
-                // The spots within `r` of a convex footprint are convex, so on a row they are
-                // one run: find its ends from both sides and block every cell between.
-                let Some(first) = (i0..=i1).find(|&i| hits(i, j)) else {
+                let hit = |i: usize| hits(i, j);
+                let Some((first, last)) = run_near(previous, i0, i1, hit) else {
+                    previous = None;
                     continue;
                 };
-                let last = (first..=i1).rev().find(|&i| hits(i, j)).unwrap_or(first);
                 grid.free[j * nx + first..=j * nx + last].fill(false);
+                previous = Some((first, last));
             }
         }
         grid
@@ -94,6 +98,55 @@ impl FreeGrid {
     }
 }
 
+/// The ends of the one run of cells of `i0..=i1` where `hit` holds, or `None` when it holds
+/// nowhere; `near` is the run of the row before, where the search starts. Exact for any
+/// contiguous run: a cell found inside the run is walked out to its ends, and a run that is
+/// not near the last one is found by the plain scan from both sides.
+fn run_near(
+    near: Option<(usize, usize)>,
+    i0: usize,
+    i1: usize,
+    hit: impl Fn(usize) -> bool,
+) -> Option<(usize, usize)> {
+    let walk_left = |mut i: usize| {
+        while i > i0 && hit(i - 1) {
+            i -= 1;
+        }
+        i
+    };
+    let walk_right = |mut i: usize| {
+        while i < i1 && hit(i + 1) {
+            i += 1;
+        }
+        i
+    };
+    let scan = || {
+        let first = (i0..=i1).find(|&i| hit(i))?;
+        Some((first, (first..=i1).rev().find(|&i| hit(i)).unwrap_or(first)))
+    };
+    let Some((f, l)) = near else {
+        return scan();
+    };
+    let first = if hit(f) {
+        walk_left(f)
+    } else {
+        // Not inside at the last row's first cell: the run starts to its right within the
+        // last row's run, or lies elsewhere (or nowhere), for the plain scan to find.
+        match (f + 1..=l).find(|&i| hit(i)) {
+            Some(i) => i,
+            None => return scan(),
+        }
+    };
+    let last = if l >= first && hit(l) {
+        walk_right(l)
+    } else if l > first {
+        (first..l).rev().find(|&i| hit(i)).unwrap_or(first)
+    } else {
+        (first..=i1).rev().find(|&i| hit(i)).unwrap_or(first)
+    };
+    Some((first, last))
+}
+
 /// The centre of cell `(i, j)` of a grid from `lo` with cells of `h`.
 fn centre(lo: Vec2, h: f64, i: usize, j: usize) -> Vec2 {
     lo + Vec2::new((i as f64 + 0.5) * h, (j as f64 + 0.5) * h)
@@ -105,6 +158,30 @@ mod tests {
     use crate::floor_map::FloorMap;
     use crate::geometry::Vec2;
     use crate::scenario::Scenario;
+
+    /// The run search started near the last row's run finds what the plain scan finds, for
+    /// every run (or none) of a row and every starting run, exhaustively on short rows.
+    #[test]
+    fn the_run_search_from_the_last_row_finds_the_scanned_run() {
+        let (i0, i1) = (2, 11);
+        let mut runs: Vec<Option<(usize, usize)>> = vec![None];
+        for a in i0..=i1 {
+            for b in a..=i1 {
+                runs.push(Some((a, b)));
+            }
+        }
+        for &run in &runs {
+            let hit = |i: usize| run.is_some_and(|(a, b)| (a..=b).contains(&i));
+            assert_eq!(super::run_near(None, i0, i1, hit), run);
+            for &near in runs.iter().flatten() {
+                assert_eq!(
+                    super::run_near(Some(near), i0, i1, hit),
+                    run,
+                    "run {run:?}, near {near:?}"
+                );
+            }
+        }
+    }
 
     /// Every cell centre of the grid says what `FloorMap::is_free` says there, on drawn halls
     /// (yawed machines, cylinders, interior walls) and on the hand-written factory.

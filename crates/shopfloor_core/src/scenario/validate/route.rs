@@ -58,10 +58,7 @@ impl Reach {
                 .iter()
                 .rposition(|&c| c != OPEN)
                 .map_or(0, |k| k + 1);
-            let hi = row[i..]
-                .iter()
-                .position(|&c| c != OPEN)
-                .map_or(w - 1, |k| i + k - 1);
+            let hi = i + open_run_len(&row[i..]) - 1;
             row[lo..=hi].fill(FLOODED);
             let (a, b) = (lo.saturating_sub(1), (hi + 1).min(w - 1));
             for next in [j.checked_sub(1), (j + 1 < h).then_some(j + 1)]
@@ -84,6 +81,24 @@ impl Reach {
 const BLOCKED: u8 = 0;
 const OPEN: u8 = 1;
 const FLOODED: u8 = 2;
+
+/// How many cells at the start of `cells` are `OPEN`, eight at a time over open ground (a
+/// span's growth along its row is most of a flood's work).
+fn open_run_len(cells: &[u8]) -> usize {
+    const ALL_OPEN: u64 = 0x0101_0101_0101_0101;
+    let mut chunks = cells.chunks_exact(8);
+    let mut k = 0;
+    for chunk in chunks.by_ref() {
+        let word = u64::from_le_bytes(chunk.try_into().expect("eight cells"));
+        if word != ALL_OPEN {
+            // The lowest byte that differs is the first cell that is not open.
+            return k + ((word ^ ALL_OPEN).trailing_zeros() / 8) as usize;
+        }
+        k += 8;
+    }
+    let rest = chunks.remainder();
+    k + rest.iter().position(|&c| c != OPEN).unwrap_or(rest.len())
+}
 
 /// Calls `start` with the index of the first cell of each run of `OPEN` cells in `span`,
 /// skipping eight cells at a time where none is open (most of a flood's neighbour rows).
