@@ -103,7 +103,11 @@ fn shipped_policy_rewrites_to_the_same_bytes() {
 fn shipped_generalist_adopts_its_observation_and_passes_factory() {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/policy_general.safetensors");
     let policy = CheckpointPolicy::load(&path).expect("the shipped generalist loads");
-    assert_eq!(policy.networks(), 5, "an ensemble of five training seeds");
+    assert_eq!(
+        policy.networks(),
+        6,
+        "the best and last parameters of three training seeds"
+    );
     let procedural = Scenario::bundled("procedural").unwrap();
     assert_eq!(
         policy.meta().observation.spec.as_ref(),

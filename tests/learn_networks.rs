@@ -469,6 +469,55 @@ fn an_ensemble_acts_on_the_mean_of_its_members_q_values() {
         msg.contains("member 2 is the same file as member 0"),
         "{msg}"
     );
+    // The same parameters in another file (other counters) would count twice: refused.
+    let copy = dir.path().join("member21_again.safetensors");
+    let progress = Progress {
+        env_steps: 5,
+        ..Progress::default()
+    };
+    let cfg21 = TrainConfig {
+        seed: 21,
+        ..tiny_cfg(Algo::Ddqn)
+    };
+    shopfloor_learn::train::export_policy(&copy, &nets[0], &env, &cfg21, progress).unwrap();
+    let msg = ensemble::write(&again, &[paths[0].clone(), paths[1].clone(), copy.clone()])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("member 2 holds the same parameters as member 0"),
+        "{msg}"
+    );
+
+    // Snapshots of run folders: the kept parameters, and with `KeptAndLast` the last ones too,
+    // unless they are the same parameters.
+    use shopfloor_learn::checkpoint::{BEST_FILE, CHECKPOINT_FILE};
+    use shopfloor_learn::ensemble::Snapshots;
+    let run = |name: &str, best: &std::path::Path, last: &std::path::Path| {
+        let folder = dir.path().join(name);
+        std::fs::create_dir_all(&folder).unwrap();
+        std::fs::copy(best, folder.join(BEST_FILE)).unwrap();
+        std::fs::copy(last, folder.join(CHECKPOINT_FILE)).unwrap();
+        folder
+    };
+    let moved_on = run("moved_on", &paths[0], &paths[1]);
+    let ended_best = run("ended_best", &paths[2], &paths[2]);
+    let runs = [moved_on.clone(), ended_best.clone()];
+    assert_eq!(
+        ensemble::member_files(&runs, Snapshots::Kept).unwrap(),
+        [moved_on.join(BEST_FILE), ended_best.join(BEST_FILE)]
+    );
+    let files = ensemble::member_files(&runs, Snapshots::KeptAndLast).unwrap();
+    assert_eq!(
+        files,
+        [
+            moved_on.join(BEST_FILE),
+            moved_on.join(CHECKPOINT_FILE),
+            ended_best.join(BEST_FILE)
+        ]
+    );
+    let snapshot = ensemble::build(&files).unwrap().0;
+    assert_eq!(ensemble::member_count(&snapshot), 3);
+
     let nested = [out.clone(), paths[0].clone()];
     let msg = ensemble::write(&again, &nested).unwrap_err().to_string();
     assert!(msg.contains("already an ensemble"), "{msg}");
@@ -504,6 +553,15 @@ fn an_ensemble_acts_on_the_mean_of_its_members_q_values() {
         "{stdout}"
     );
     assert_eq!(CheckpointPolicy::load(&cli_out).unwrap().networks(), 2);
+    let o = cli(&[
+        &moved_on,
+        &ended_best,
+        "--with-last".as_ref(),
+        "--out".as_ref(),
+        &cli_out,
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(CheckpointPolicy::load(&cli_out).unwrap().networks(), 3);
     let o = cli(&[&mixed[0], &mixed[1], "--out".as_ref(), &cli_out]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("member 1 does not fit"));

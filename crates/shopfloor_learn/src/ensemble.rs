@@ -3,6 +3,8 @@
 //! Q-values**. One DQN run's greedy policy swings from evaluation to evaluation (a small change
 //! of Q-values flips an action near a post), and runs of different seeds fail in different
 //! places; averaging their Q-values removes much of both (docs/learning.md, "The generalist").
+//! A run's best validation and its last parameters also differ enough to be two members (a
+//! *snapshot ensemble*, [`Snapshots::KeptAndLast`]), which doubles the members for no training.
 //!
 //! An ensemble is one checkpoint file of kind [`CheckpointKind::Ensemble`]: member `i`'s
 //! parameters are the tensors `member.<i>.online.*`, and [`CheckpointMeta::ensemble`] names
@@ -33,15 +35,92 @@ pub use crate::checkpoint::{EnsembleMember, EnsembleMeta};
 /// The prefix of the policy tensors in single-network checkpoints.
 pub const POLICY_PREFIX: &str = "online.";
 
+/// Which parameters of a run folder join an ensemble.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Snapshots {
+    /// Its kept parameters only (`best.safetensors`, else `checkpoint.safetensors`).
+    #[default]
+    Kept,
+    /// Its kept parameters and its last ones (`checkpoint.safetensors`): a snapshot ensemble of
+    /// one run's best validation and its end, two networks for one run's training. The last is
+    /// left out when it holds the same parameters (the best validation was the last).
+    KeptAndLast,
+}
+
+/// The member files that `paths` mean: a file is itself; a run folder its kept parameters and,
+/// with [`Snapshots::KeptAndLast`], its last ones too.
+pub fn member_files(
+    paths: &[PathBuf],
+    snapshots: Snapshots,
+) -> Result<Vec<PathBuf>, CheckpointError> {
+    let mut files = Vec::with_capacity(paths.len() * 2);
+    for path in paths {
+        let kept = checkpoint::resolve_policy(path);
+        let last = checkpoint::resolve(path);
+        files.push(kept.clone());
+        if snapshots == Snapshots::KeptAndLast
+            && path.is_dir()
+            && last != kept
+            && last.is_file()
+            && policy_digest(&read_member(&last)?.1) != policy_digest(&read_member(&kept)?.1)
+        {
+            files.push(last);
+        }
+    }
+    Ok(files)
+}
+
+/// A checkpoint's bytes and contents, with errors that name the file.
+fn read_member(file: &Path) -> Result<(Vec<u8>, checkpoint::Checkpoint), CheckpointError> {
+    let bytes = std::fs::read(file).map_err(|source| match source.kind() {
+        std::io::ErrorKind::NotFound => CheckpointError::Missing {
+            path: file.to_path_buf(),
+        },
+        _ => CheckpointError::Io {
+            path: file.to_path_buf(),
+            source,
+        },
+    })?;
+    let ck = checkpoint::from_bytes(&bytes).map_err(|reason| CheckpointError::Corrupt {
+        path: file.to_path_buf(),
+        reason,
+    })?;
+    Ok((bytes, ck))
+}
+
+/// A digest of a checkpoint's policy parameters (`online.*`: names, shapes and values), equal
+/// for two files that act alike whatever else they hold.
+fn policy_digest(ck: &checkpoint::Checkpoint) -> [u8; 32] {
+    let mut names: Vec<&String> = ck
+        .tensors
+        .keys()
+        .filter(|n| n.starts_with(POLICY_PREFIX))
+        .collect();
+    names.sort();
+    let mut h = Sha256::new();
+    for name in names {
+        let (shape, values) = &ck.tensors[name];
+        h.update(name.as_bytes());
+        for d in shape {
+            h.update((*d as u64).to_le_bytes());
+        }
+        for v in values {
+            h.update(v.to_le_bytes());
+        }
+    }
+    h.finalize().into()
+}
+
 /// The tensor-name prefix of member `i`'s policy parameters in an ensemble file.
 pub fn member_prefix(i: usize) -> String {
     format!("member.{i}.{POLICY_PREFIX}")
 }
 
 /// The ensemble of the policies at `paths` (checkpoint files or run folders, which mean their
-/// kept parameters): its JSON and tensors. Every member must be a policy or training checkpoint
-/// (not itself an ensemble) with the same network and observation as the first, no two the
-/// same file; at least two.
+/// kept parameters; [`member_files`] expands folders to more snapshots): its JSON and tensors.
+/// Every member must be a policy or training checkpoint (not itself an ensemble) with the same
+/// network and observation as the first, no two the same file or the same parameters; at least
+/// two.
 pub fn build(paths: &[PathBuf]) -> Result<(CheckpointMeta, Vec<NamedTensor>), CheckpointError> {
     let Some(first_path) = paths.first() else {
         return Err(too_few(Path::new("")));
@@ -51,20 +130,11 @@ pub fn build(paths: &[PathBuf]) -> Result<(CheckpointMeta, Vec<NamedTensor>), Ch
     }
     let mut first: Option<CheckpointMeta> = None;
     let mut members = Vec::with_capacity(paths.len());
+    let mut digests: Vec<[u8; 32]> = Vec::with_capacity(paths.len());
     let mut tensors = Vec::new();
     for (i, path) in paths.iter().enumerate() {
         let file = checkpoint::resolve_policy(path);
-        let bytes = std::fs::read(&file).map_err(|source| match source.kind() {
-            std::io::ErrorKind::NotFound => CheckpointError::Missing { path: file.clone() },
-            _ => CheckpointError::Io {
-                path: file.clone(),
-                source,
-            },
-        })?;
-        let ck = checkpoint::from_bytes(&bytes).map_err(|reason| CheckpointError::Corrupt {
-            path: file.clone(),
-            reason,
-        })?;
+        let (bytes, ck) = read_member(&file)?;
         if ck.meta.kind == CheckpointKind::Ensemble {
             return Err(CheckpointError::Mismatch {
                 path: file,
@@ -111,6 +181,16 @@ pub fn build(paths: &[PathBuf]) -> Result<(CheckpointMeta, Vec<NamedTensor>), Ch
                 reason: format!("member {i} is the same file as member {j}"),
             });
         }
+        let params = policy_digest(&ck);
+        if let Some(j) = digests.iter().position(|d| *d == params) {
+            return Err(CheckpointError::Mismatch {
+                path: file,
+                reason: format!(
+                    "member {i} holds the same parameters as member {j}, so it would count twice"
+                ),
+            });
+        }
+        digests.push(params);
         members.push(EnsembleMember {
             source: path.display().to_string(),
             sha256,

@@ -1,6 +1,6 @@
-//! `shopfloor policy ensemble MEMBER... --out PATH`: joins trained policies (checkpoint files
-//! or run folders) into one ensemble checkpoint that acts on the mean of their Q-values, and
-//! prints what went in.
+//! `shopfloor policy ensemble MEMBER... --out PATH [--with-last]`: joins trained policies
+//! (checkpoint files or run folders, with `--with-last` each folder's best and last parameters)
+//! into one ensemble checkpoint that acts on the mean of their Q-values, and prints what went in.
 
 use std::path::PathBuf;
 
@@ -35,6 +35,10 @@ pub struct EnsembleArgs {
     /// The ensemble checkpoint to write (atomically, with its `.json` sidecar).
     #[arg(long)]
     pub out: PathBuf,
+    /// Also each run folder's last parameters (`checkpoint.safetensors`) beside its kept ones:
+    /// two networks from one run's training (left out where they are the same).
+    #[arg(long)]
+    pub with_last: bool,
 }
 
 /// Runs the command.
@@ -45,10 +49,17 @@ pub fn run(args: PolicyArgs) -> anyhow::Result<()> {
 }
 
 fn run_ensemble(args: EnsembleArgs) -> anyhow::Result<()> {
-    let meta = ensemble::write(&args.out, &args.members).map_err(|e| match e {
-        CheckpointError::Io { .. } | CheckpointError::Net { .. } => anyhow::Error::from(e),
-        _ => BadInput(e.to_string()).into(),
-    })?;
+    let snapshots = if args.with_last {
+        ensemble::Snapshots::KeptAndLast
+    } else {
+        ensemble::Snapshots::Kept
+    };
+    let meta = ensemble::member_files(&args.members, snapshots)
+        .and_then(|files| ensemble::write(&args.out, &files))
+        .map_err(|e| match e {
+            CheckpointError::Io { .. } | CheckpointError::Net { .. } => anyhow::Error::from(e),
+            _ => BadInput(e.to_string()).into(),
+        })?;
     let members = meta.ensemble.map(|e| e.members).unwrap_or_default();
     println!(
         "| member | source | scenario | seed | env steps | sha256 |\n| ---: | --- | --- | ---: | ---: | --- |"
