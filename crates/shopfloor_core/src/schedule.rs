@@ -154,19 +154,10 @@ struct Schedules {
 impl Schedules {
     fn new() -> Self {
         let mut tick = new_schedule(TickSchedule);
-        tick.configure_sets(
-            (
-                SimSystems::Decide,
-                SimSystems::Arbitrate,
-                SimSystems::Actuate,
-                SimSystems::Move,
-                SimSystems::Physics,
-                SimSystems::Mission,
-                SimSystems::Perceive,
-                SimSystems::Record,
-            )
-                .chain(),
-        );
+        // The tick's sets run in `SimSystems::ORDER`, each before the next (a chain).
+        for pair in SimSystems::ORDER.windows(2) {
+            tick.configure_sets(pair[0].before(pair[1]));
+        }
         tick.configure_sets(
             (
                 SafetySystems::Detect,
