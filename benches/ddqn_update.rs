@@ -87,6 +87,7 @@ fn batches(agent: &Agent, reference: bool) -> Vec<Batch> {
                 terminated: (0..B)
                     .map(|_| if rng.next() < 0.05 { 1.0 } else { 0.0 })
                     .collect(),
+                discounts: vec![0.99; B],
                 s2,
             }
         })

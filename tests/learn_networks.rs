@@ -257,6 +257,8 @@ fn ddqn_loss_on_a_hand_made_batch() {
         actions: Tensor::from_slice(&[2u32, 0, 1], 3, &dev).unwrap(),
         rewards: vec![1.0, -1.0, 0.5],
         terminated: vec![0.0, 1.0, 0.0],
+        // The third is a two-step return: it bootstraps with γ².
+        discounts: vec![0.9, 0.9, 0.81],
         s2: shopfloor_learn::net::NetInput {
             batch: 3,
             image: None,
@@ -295,7 +297,7 @@ fn ddqn_loss_on_a_hand_made_batch() {
             if argmax(&qo[i]) != argmax(&qt[i]) {
                 differs = true;
             }
-            let y = batch.rewards[i] + 0.9 * (1.0 - batch.terminated[i]) * qt[i][a2];
+            let y = batch.rewards[i] + batch.discounts[i] * (1.0 - batch.terminated[i]) * qt[i][a2];
             let a = [2usize, 0, 1][i];
             expected += ((qs[i][a] - y) as f64).powi(2) / 3.0;
         }
@@ -307,7 +309,7 @@ fn ddqn_loss_on_a_hand_made_batch() {
         let flat = |m: &[Vec<f32>]| m.iter().flatten().copied().collect::<Vec<_>>();
         let y = td_targets(
             algo,
-            0.9,
+            &batch.discounts,
             &batch.rewards,
             &batch.terminated,
             &flat(&qo),

@@ -429,3 +429,38 @@ fn guided_exploration_fills_the_buffer_with_passes_and_resumes_exactly() {
     train(&scenario, &plugins, &cfg, &reg, &opts).unwrap();
     assert_eq!(half, rows(cut.path()));
 }
+
+/// Multi-step returns (`n_step`): a three-step run learns from other targets than the one-step
+/// run of the same seed, and an interrupted and resumed three-step run ends exactly where the
+/// uninterrupted one does (the successor index is rebuilt from the restored buffer).
+#[test]
+fn multi_step_returns_change_the_targets_and_resume_exactly() {
+    let (scenario, plugins) = corridor();
+    let reg = FusionRegistry::builtin();
+    let mut cfg = config(1_000);
+    cfg.eval.every_steps = 0;
+    cfg.eval.final_episodes = 0;
+    cfg.eval.keep_best = false;
+    let params = |cfg: &TrainConfig, interrupt: Option<u64>| {
+        let dir = tempfile::tempdir().unwrap();
+        let mut opts = TrainOptions::new(dir.path());
+        if interrupt.is_some() {
+            opts.interrupt_at = interrupt;
+            train(&scenario, &plugins, cfg, &reg, &opts).unwrap();
+            opts.interrupt_at = None;
+            opts.resume = true;
+        }
+        train(&scenario, &plugins, cfg, &reg, &opts).unwrap();
+        (
+            std::fs::read(dir.path().join("checkpoint.safetensors")).unwrap(),
+            rows(dir.path()),
+        )
+    };
+    let one = params(&cfg, None);
+    cfg.n_step = 3;
+    let three = params(&cfg, None);
+    assert_ne!(one.0, three.0, "three-step targets train other parameters");
+    let resumed = params(&cfg, Some(700));
+    assert!(resumed.0 == three.0, "the resumed three-step run differs");
+    assert_eq!(resumed.1, three.1);
+}

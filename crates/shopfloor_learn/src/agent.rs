@@ -5,7 +5,9 @@
 //! 1. `Q_online(s)` with gradients, gathered at the taken actions;
 //! 2. without gradients: `Q_target(s')`, and for Double DQN `Q_online(s')` to pick the action;
 //! 3. `y = r + γ·(1 − terminated)·Q_target(s', a*)` with `a* = argmax Q_online(s')` (DDQN) or
-//!    `argmax Q_target(s')` (DQN), computed in plain Rust ([`td_targets`]);
+//!    `argmax Q_target(s')` (DQN), computed in plain Rust ([`td_targets`]); with multi-step
+//!    returns `r` is the discounted sum of the sampled rewards and `γ` the batch's per-transition
+//!    discount `γ^k` (see [`crate::replay`]);
 //! 4. loss, backward, optional clipping by global norm, one Adam step;
 //! 5. target sync.
 
@@ -17,11 +19,12 @@ use crate::net::{FusionRegistry, Mode, NetError, NetInput, NetSpec, QNet, argmax
 use crate::ops::{AdamParams, FusedAdam, Moments, grad_sq_norm};
 use crate::replay::Batch;
 
-/// TD targets for a batch. `q_next_online` and `q_next_target` are `(B, A)` row-major; for DQN
-/// `q_next_online` is ignored.
+/// TD targets for a batch. `discounts` holds each transition's bootstrap discount (`γ` for a
+/// one-step transition, `γ^k` for a `k`-step return); `q_next_online` and `q_next_target` are
+/// `(B, A)` row-major; for DQN `q_next_online` is ignored.
 pub fn td_targets(
     algo: Algo,
-    gamma: f32,
+    discounts: &[f32],
     rewards: &[f32],
     terminated: &[f32],
     q_next_online: &[f32],
@@ -31,8 +34,9 @@ pub fn td_targets(
     rewards
         .iter()
         .zip(terminated)
+        .zip(discounts)
         .enumerate()
-        .map(|(i, (&r, &done))| {
+        .map(|(i, ((&r, &done), &gamma))| {
             let qt = &q_next_target[i * actions..(i + 1) * actions];
             let next = match algo {
                 Algo::Dqn => qt[argmax(qt)],
@@ -63,7 +67,6 @@ pub struct Agent {
     optim: Optim,
     vars: Vec<Var>,
     algo: Algo,
-    gamma: f32,
     loss: Loss,
     max_grad_norm: Option<f64>,
     target_update: TargetUpdate,
@@ -123,7 +126,6 @@ impl Agent {
             optim,
             vars,
             algo: cfg.algo,
-            gamma: cfg.gamma as f32,
             loss: cfg.loss,
             max_grad_norm: cfg.max_grad_norm,
             target_update: cfg.target_update,
@@ -187,7 +189,7 @@ impl Agent {
         };
         let y = td_targets(
             self.algo,
-            self.gamma,
+            &batch.discounts,
             &batch.rewards,
             &batch.terminated,
             &qo,
@@ -306,7 +308,7 @@ mod tests {
         let q_target = [3.0, 1.0, 2.0, 7.0, 7.0, 7.0];
         let ddqn = td_targets(
             Algo::Ddqn,
-            0.9,
+            &[0.9, 0.9],
             &rewards,
             &terminated,
             &q_online,
@@ -315,7 +317,7 @@ mod tests {
         );
         let dqn = td_targets(
             Algo::Dqn,
-            0.9,
+            &[0.9, 0.9],
             &rewards,
             &terminated,
             &q_online,
@@ -328,5 +330,17 @@ mod tests {
         // Terminal: no bootstrap for either.
         assert_eq!(ddqn[1], -1.0);
         assert_eq!(dqn[1], -1.0);
+        // A three-step return bootstraps with its own discount, 0.9^3.
+        let three = td_targets(
+            Algo::Ddqn,
+            &[0.729, 0.9],
+            &rewards,
+            &terminated,
+            &q_online,
+            &q_target,
+            3,
+        );
+        assert!((three[0] - (1.0 + 0.729 * 2.0)).abs() < 1e-6);
+        assert_eq!(three[1], -1.0);
     }
 }

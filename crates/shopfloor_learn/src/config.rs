@@ -110,6 +110,10 @@ fn is_zero(v: &f64) -> bool {
     *v == 0.0
 }
 
+fn is_one(v: &usize) -> bool {
+    *v == 1
+}
+
 impl Default for Exploration {
     fn default() -> Self {
         Self {
@@ -197,6 +201,9 @@ impl Default for EvalConfig {
     }
 }
 
+/// The longest multi-step return [`TrainConfig::n_step`] allows.
+pub const MAX_N_STEP: usize = 64;
+
 /// Everything about a training run except the scenario.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -213,6 +220,13 @@ pub struct TrainConfig {
     pub network: NetworkConfig,
     /// Discount factor γ.
     pub gamma: f64,
+    /// Multi-step returns: each update regresses on up to `n_step` rewards of the same episode,
+    /// `r_0 + γ r_1 + … + γ^(k-1) r_(k-1) + γ^k Q(s_k)`, fewer where the episode ended or its
+    /// later transitions are not in the buffer (yet, or any more). 1 is the one-step target of
+    /// the paper. Default 1, left out of written configs then, so files written before it
+    /// existed stay byte-identical.
+    #[serde(skip_serializing_if = "is_one")]
+    pub n_step: usize,
     /// Adam's settings.
     pub optimizer: OptimizerConfig,
     /// Regression loss.
@@ -256,6 +270,7 @@ impl Default for TrainConfig {
             total_steps: 200_000,
             network: NetworkConfig::default(),
             gamma: 0.99,
+            n_step: 1,
             optimizer: OptimizerConfig::default(),
             loss: Loss::Mse,
             max_grad_norm: Some(10.0),
@@ -360,6 +375,11 @@ impl TrainConfig {
             "must be at least 1",
         );
         check(unit(self.gamma), "gamma", "must lie in [0, 1]");
+        check(
+            (1..=MAX_N_STEP).contains(&self.n_step),
+            "n_step",
+            "must lie in [1, 64]",
+        );
         let o = &self.optimizer;
         check(
             o.lr > 0.0 && o.lr.is_finite(),
@@ -447,6 +467,16 @@ mod tests {
         let back = TrainConfig::from_ron_str(&cfg.to_ron(), "x").unwrap();
         assert_eq!(cfg, back);
         assert!(cfg.issues().is_empty());
+        // The one-step default is left out of written configs; other values round-trip.
+        assert!(!cfg.to_ron().contains("n_step"));
+        let three = TrainConfig { n_step: 3, ..cfg };
+        assert_eq!(
+            TrainConfig::from_ron_str(&three.to_ron(), "x")
+                .unwrap()
+                .n_step,
+            3
+        );
+        assert!(TrainConfig::from_ron_str("(n_step: 65)", "x").is_err());
     }
 
     #[test]
@@ -461,12 +491,12 @@ mod tests {
     #[test]
     fn invalid_values_name_the_field() {
         let err = TrainConfig::from_ron_str(
-            "(gamma: 1.5, batch_size: 64, replay_capacity: 10, target_update: Polyak(tau: 0.0))",
+            "(gamma: 1.5, n_step: 0, batch_size: 64, replay_capacity: 10, target_update: Polyak(tau: 0.0))",
             "t.ron",
         )
         .unwrap_err()
         .to_string();
-        for field in ["gamma", "replay_capacity", "target_update.tau"] {
+        for field in ["gamma", "n_step", "replay_capacity", "target_update.tau"] {
             assert!(err.contains(field), "{err}");
         }
     }

@@ -9,6 +9,15 @@
 //!
 //! The sampler writes batches straight in the network's input layout (patches, `f32`), so an
 //! update does no im2col of its own.
+//!
+//! **Multi-step returns** ([`ReplayBuffer::with_returns`]): a sampled transition is extended
+//! along its episode, `r_0 + γ r_1 + … + γ^(k-1) r_(k-1)` with `s_k` to bootstrap from and `γ^k`
+//! as its discount, for `k` up to `n`. The next transition of an episode is the one that starts
+//! at this one's next observation (observation ids are unique), found through an index from
+//! observation slot to transition; the chain stops at a termination, at a time-limit end (no
+//! transition starts at an episode's last observation) and at the newest transitions, whose
+//! successors are not collected yet. The index is derived from the transitions alone, so the
+//! file format is the one-step buffer's and a restored buffer samples alike.
 
 use std::io::{Read, Write};
 
@@ -40,7 +49,14 @@ pub struct ReplayBuffer {
     cap: usize,
     transitions: Vec<Transition>,
     head: usize,
+    n_step: usize,
+    gamma: f32,
+    /// Multi-step returns only: per observation slot, the position of the transition that
+    /// starts at the observation in it (`NO_TRANSITION` when none was pushed).
+    starts_at: Vec<usize>,
 }
+
+const NO_TRANSITION: usize = usize::MAX;
 
 /// A sampled batch in network input layout.
 #[derive(Debug, Clone)]
@@ -54,6 +70,8 @@ pub struct Batch {
     /// 1 where the episode terminated at `s'` (no bootstrap), else 0. Truncation is not
     /// termination.
     pub terminated: Vec<f32>,
+    /// The discount of each transition's bootstrap: `γ` for one step, `γ^k` for `k` rewards.
+    pub discounts: Vec<f32>,
     /// Next states.
     pub s2: NetInput,
 }
@@ -87,7 +105,35 @@ impl ReplayBuffer {
             cap: capacity,
             transitions: Vec::new(),
             head: 0,
+            n_step: 1,
+            gamma: 0.99,
+            starts_at: Vec::new(),
         }
+    }
+
+    /// Samples `n_step`-step returns discounted by `gamma` (1: one-step transitions, the
+    /// default; `gamma` is then the discount of every transition).
+    pub fn with_returns(mut self, n_step: usize, gamma: f32) -> Self {
+        self.n_step = n_step.max(1);
+        self.gamma = gamma;
+        self.starts_at.clear();
+        if self.n_step > 1 {
+            self.starts_at = vec![NO_TRANSITION; self.obs_cap];
+            for pos in 0..self.transitions.len() {
+                let slot = self.obs_slot(self.transitions[pos].s);
+                // Oldest first, so a slot used twice keeps its newer transition.
+                let newer = self.starts_at[slot] == NO_TRANSITION
+                    || self.transitions[self.starts_at[slot]].s < self.transitions[pos].s;
+                if newer {
+                    self.starts_at[slot] = pos;
+                }
+            }
+        }
+        self
+    }
+
+    fn obs_slot(&self, id: u64) -> usize {
+        (id % self.obs_cap as u64) as usize
     }
 
     /// Transitions stored.
@@ -156,12 +202,50 @@ impl ReplayBuffer {
             reward,
             terminated,
         };
-        if self.transitions.len() < self.cap {
+        let pos = if self.transitions.len() < self.cap {
             self.transitions.push(t);
+            self.transitions.len() - 1
         } else {
-            self.transitions[self.head] = t;
+            let pos = self.head;
+            self.transitions[pos] = t;
             self.head = (self.head + 1) % self.cap;
+            pos
+        };
+        if !self.starts_at.is_empty() {
+            let slot = self.obs_slot(s);
+            self.starts_at[slot] = pos;
         }
+    }
+
+    /// The transition that starts at observation `id`, if it is stored.
+    fn starting_at(&self, id: u64) -> Option<&Transition> {
+        let pos = *self.starts_at.get(self.obs_slot(id))?;
+        let t = self.transitions.get(pos)?;
+        // The slot may hold a later observation's transition, or its transition was evicted.
+        (t.s == id).then_some(t)
+    }
+
+    /// Transition `first` extended along its episode to at most `n_step` rewards: the return,
+    /// the observation to bootstrap from, whether the episode terminated there, the discount.
+    fn extend(&self, first: &Transition) -> (f32, u64, bool, f32) {
+        let (mut ret, mut last, mut terminated) = (first.reward, first.s2, first.terminated);
+        let mut discount = self.gamma;
+        for _ in 1..self.n_step {
+            if terminated {
+                break;
+            }
+            let Some(t) = self.starting_at(last) else {
+                break;
+            };
+            if !self.alive(t.s2) {
+                break;
+            }
+            ret += discount * t.reward;
+            discount *= self.gamma;
+            last = t.s2;
+            terminated = t.terminated;
+        }
+        (ret, last, terminated, discount)
     }
 
     fn sample_index(&self, rng: &mut SimRng) -> usize {
@@ -204,9 +288,11 @@ impl ReplayBuffer {
         let mut actions = Vec::with_capacity(batch);
         let mut rewards = Vec::with_capacity(batch);
         let mut terminated = Vec::with_capacity(batch);
+        let mut discounts = Vec::with_capacity(batch);
         for (k, &i) in idx.iter().enumerate() {
             let t = self.transitions[i];
-            for (j, id) in [t.s, t.s2].into_iter().enumerate() {
+            let (reward, s2, done, discount) = self.extend(&t);
+            for (j, id) in [t.s, s2].into_iter().enumerate() {
                 let (bytes, v) = self.obs(id).expect("sampled transitions are alive");
                 if let Some(enc) = encoder {
                     enc.decode_to(
@@ -217,8 +303,9 @@ impl ReplayBuffer {
                 vec[j].extend_from_slice(v);
             }
             actions.push(t.action);
-            rewards.push(t.reward);
-            terminated.push(if t.terminated { 1.0 } else { 0.0 });
+            rewards.push(reward);
+            terminated.push(if done { 1.0 } else { 0.0 });
+            discounts.push(discount);
         }
         let [img_s, img_s2] = img;
         let [vec_s, vec_s2] = vec;
@@ -250,6 +337,7 @@ impl ReplayBuffer {
             actions: Tensor::from_vec(actions, batch, &Device::Cpu)?,
             rewards,
             terminated,
+            discounts,
             s2: make(img_s2, vec_s2)?,
         })
     }
@@ -499,5 +587,126 @@ mod tests {
                 .unwrap()
         };
         assert_eq!(v(&p.s2), v(&q.s2));
+    }
+
+    /// What [`ReplayBuffer::extend`] should give, by a linear search for each successor.
+    fn extend_by_search(b: &ReplayBuffer, first: &Transition) -> (f32, u64, bool, f32) {
+        let (mut ret, mut last, mut done, mut discount) =
+            (first.reward, first.s2, first.terminated, b.gamma);
+        for _ in 1..b.n_step {
+            let next = b.transitions.iter().find(|t| t.s == last);
+            match next {
+                Some(t) if !done && b.alive(t.s2) => {
+                    ret += discount * t.reward;
+                    discount *= b.gamma;
+                    last = t.s2;
+                    done = t.terminated;
+                }
+                _ => break,
+            }
+        }
+        (ret, last, done, discount)
+    }
+
+    #[test]
+    fn multi_step_returns_follow_each_episode_through_interleaved_environments() {
+        let mut b = ReplayBuffer::new(16, 0, 1).with_returns(3, 0.5);
+        let obs = |b: &mut ReplayBuffer, label: f32| b.push_obs(&[], &[label]);
+        // Two environments step in lock step: A never ends, B terminates at its second step.
+        let (a0, b0) = (obs(&mut b, 0.0), obs(&mut b, 100.0));
+        let a1 = obs(&mut b, 1.0);
+        b.push(a0, 0, 1.0, false, a1);
+        let b1 = obs(&mut b, 101.0);
+        b.push(b0, 0, 10.0, false, b1);
+        let a2 = obs(&mut b, 2.0);
+        b.push(a1, 0, 2.0, false, a2);
+        let b2 = obs(&mut b, 102.0);
+        b.push(b1, 0, 20.0, true, b2);
+        let a3 = obs(&mut b, 3.0);
+        b.push(a2, 0, 3.0, false, a3);
+        let a4 = obs(&mut b, 4.0);
+        b.push(a3, 0, 4.0, false, a4);
+        let at = |s: u64| *b.transitions.iter().find(|t| t.s == s).unwrap();
+        // Three rewards, then the bootstrap from a3 discounted by 0.5^3.
+        assert_eq!(
+            b.extend(&at(a0)),
+            (1.0 + 0.5 * 2.0 + 0.25 * 3.0, a3, false, 0.125)
+        );
+        // The termination ends B's chain.
+        assert_eq!(b.extend(&at(b0)), (10.0 + 0.5 * 20.0, b2, true, 0.25));
+        assert_eq!(b.extend(&at(b1)), (20.0, b2, true, 0.5));
+        // The newest transitions have no successors yet.
+        assert_eq!(b.extend(&at(a2)), (3.0 + 0.5 * 4.0, a4, false, 0.25));
+        assert_eq!(b.extend(&at(a3)), (4.0, a4, false, 0.5));
+        // The batch carries the return, the bootstrap observation and its discount.
+        let mut rng = derive_rng(4, 0, "x");
+        let batch = b.sample(&mut rng, 32, None).unwrap();
+        let s2 = batch.s2.vector.unwrap().flatten_all().unwrap();
+        // (return, bootstrap observation's label, discount) of each of the six transitions.
+        let six = [
+            (2.75, 3.0, 0.125),
+            (4.5, 4.0, 0.125),
+            (5.0, 4.0, 0.25),
+            (4.0, 4.0, 0.5),
+            (20.0, 102.0, 0.25),
+            (20.0, 102.0, 0.5),
+        ];
+        let labels = s2.to_vec1::<f32>().unwrap();
+        for (k, &label) in labels.iter().enumerate() {
+            let got = (batch.rewards[k], label, batch.discounts[k]);
+            assert!(six.contains(&got), "sampled {got:?}");
+        }
+    }
+
+    #[test]
+    fn one_step_sampling_discounts_every_transition_by_gamma() {
+        let b = filled().with_returns(1, 0.9);
+        let mut rng = derive_rng(1, 0, "learn.replay");
+        let batch = b.sample(&mut rng, 16, None).unwrap();
+        assert!(batch.discounts.iter().all(|&d| d == 0.9));
+        // The same draws and rewards as the buffer without returns set.
+        let mut rng = derive_rng(1, 0, "learn.replay");
+        assert_eq!(
+            filled().sample(&mut rng, 16, None).unwrap().rewards,
+            batch.rewards
+        );
+    }
+
+    #[test]
+    fn multi_step_returns_survive_wrapped_rings_and_a_file_round_trip() {
+        // Episodes of 1 to 6 steps through rings that wrap many times: every stored
+        // transition extends as a linear search says, before and after a round trip.
+        let mut b = ReplayBuffer::new(8, 1, 1).with_returns(4, 0.9);
+        let mut s = b.push_obs(&[0], &[0.0]);
+        let mut len = 0;
+        for i in 1..200u32 {
+            let s2 = b.push_obs(&[i as u8], &[i as f32]);
+            len += 1;
+            let ends = len > i % 6;
+            b.push(s, 0, i as f32, ends && i % 2 == 0, s2);
+            s = if ends {
+                len = 0;
+                b.push_obs(&[0], &[-1.0])
+            } else {
+                s2
+            };
+            for t in &b.transitions {
+                if b.alive(t.s) && b.alive(t.s2) {
+                    assert_eq!(b.extend(t), extend_by_search(&b, t), "after step {i}");
+                }
+            }
+        }
+        let mut bytes = Vec::new();
+        b.write_to(&mut bytes).unwrap();
+        let back = ReplayBuffer::read_from(&mut bytes.as_slice(), 8, 1, 1)
+            .unwrap()
+            .with_returns(4, 0.9);
+        let (mut r1, mut r2) = (derive_rng(5, 0, "x"), derive_rng(5, 0, "x"));
+        let (p, q) = (
+            b.sample(&mut r1, 32, None).unwrap(),
+            back.sample(&mut r2, 32, None).unwrap(),
+        );
+        assert!(q.discounts.iter().any(|&d| d < 0.9 * 0.9 * 0.9 + 1e-6));
+        assert_eq!((p.rewards, p.discounts), (q.rewards, q.discounts));
     }
 }

@@ -113,5 +113,5 @@ pub(super) fn read_replay(
         ))
         .into());
     }
-    Ok(buf)
+    Ok(buf.with_returns(cfg.n_step, cfg.gamma as f32))
 }

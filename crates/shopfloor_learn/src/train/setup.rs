@@ -79,7 +79,8 @@ pub(super) fn open<'a>(
     let agent = Agent::new(registry, &spec, cfg, AgentOptions::default())?;
     let encoder = agent.online().encoder().cloned();
     let image_bytes = encoder.as_ref().map_or(0, |e| e.encoded_len());
-    let replay = ReplayBuffer::new(cfg.replay_capacity, image_bytes, spec.vector_len);
+    let replay = ReplayBuffer::new(cfg.replay_capacity, image_bytes, spec.vector_len)
+        .with_returns(cfg.n_step, cfg.gamma as f32);
     let explore: SimRng = derive_rng(cfg.seed, 0, "learn.explore");
     let replay_rng: SimRng = derive_rng(cfg.seed, 0, "learn.replay");
     let pool = thread_pool(cfg)?;
