@@ -62,6 +62,15 @@ fn config(total_steps: u64) -> TrainConfig {
     }
 }
 
+/// [`config`] without periodic or final evaluations (nothing is kept but the last parameters).
+fn config_without_evaluations(total_steps: u64) -> TrainConfig {
+    let mut cfg = config(total_steps);
+    cfg.eval.every_steps = 0;
+    cfg.eval.final_episodes = 0;
+    cfg.eval.keep_best = false;
+    cfg
+}
+
 fn rows(dir: &Path) -> Vec<EpisodeRow> {
     csv::Reader::from_path(dir.join("episodes.csv"))
         .unwrap()
@@ -390,10 +399,7 @@ fn summary_json_reports_the_phase_split() {
 fn guided_exploration_fills_the_buffer_with_passes_and_resumes_exactly() {
     let (scenario, plugins) = corridor();
     let reg = FusionRegistry::builtin();
-    let mut cfg = config(1_000);
-    cfg.eval.every_steps = 0;
-    cfg.eval.final_episodes = 0;
-    cfg.eval.keep_best = false;
+    let mut cfg = config_without_evaluations(1_000);
     cfg.exploration.end = 1.0;
     cfg.exploration.guide = 1.0;
     // A whole run of `cfg` in a fresh folder: its training episodes.
@@ -437,10 +443,7 @@ fn guided_exploration_fills_the_buffer_with_passes_and_resumes_exactly() {
 fn multi_step_returns_change_the_targets_and_resume_exactly() {
     let (scenario, plugins) = corridor();
     let reg = FusionRegistry::builtin();
-    let mut cfg = config(1_000);
-    cfg.eval.every_steps = 0;
-    cfg.eval.final_episodes = 0;
-    cfg.eval.keep_best = false;
+    let mut cfg = config_without_evaluations(1_000);
     let params = |cfg: &TrainConfig, interrupt: Option<u64>| {
         let dir = tempfile::tempdir().unwrap();
         let mut opts = TrainOptions::new(dir.path());

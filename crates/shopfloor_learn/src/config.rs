@@ -378,7 +378,7 @@ impl TrainConfig {
         check(
             (1..=MAX_N_STEP).contains(&self.n_step),
             "n_step",
-            "must lie in [1, 64]",
+            &format!("must lie in [1, {MAX_N_STEP}]"),
         );
         let o = &self.optimizer;
         check(
