@@ -28,7 +28,7 @@ fn stop() -> Vec<ActionSpec> {
 fn factory(count: u32) -> Scenario {
     let mut s = Scenario::bundled("factory_people").unwrap();
     s.actions = stop();
-    s.timing.max_steps = u32::MAX;
+    s.timing.max_steps = u32::MAX.into();
     s.people.count = count;
     s.people.model = "social_force".into();
     s
@@ -51,7 +51,7 @@ fn open_floor(count: u32) -> Scenario {
     );
     let mut s = Scenario::from_ron_str(&text, "open floor").unwrap();
     s.actions = stop();
-    s.timing.max_steps = u32::MAX;
+    s.timing.max_steps = u32::MAX.into();
     s.robot.start = Start::Pose {
         position: (1.0, 1.0),
         heading_deg: 0.0,

@@ -307,7 +307,7 @@ fn a_corridor_drive_has_its_wall_clearance_and_a_timeout_has_no_time_to_goal() {
         "(posts: ((9.0, 3.0), (9.0, 1.0)), colour: (0.0, 1.0, 0.0))",
         "",
     );
-    s.timing.max_steps = 20;
+    s.timing.max_steps = 20.into();
     let mut env = forward_env(s);
     env.reset(Some(1));
     while !env.is_done() {

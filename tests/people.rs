@@ -25,7 +25,7 @@ fn factory_with(model: &str, count: u32) -> Scenario {
         v: 0.0,
         w: 0.0,
     }];
-    s.timing.max_steps = 20_000;
+    s.timing.max_steps = 20_000.into();
     s.people.count = count;
     s.people.model = model.into();
     s
@@ -612,7 +612,7 @@ fn the_personal_space_penalty_is_paid_exactly_while_a_person_is_close() {
         min: (1.0, 2.7),
         max: (3.5, 4.5),
     }];
-    base.timing.max_steps = 300;
+    base.timing.max_steps = 300.into();
     let mut penalised = base.clone();
     penalised.reward.person_intrusion = -0.1;
     penalised.reward.personal_space_m = 1.0;

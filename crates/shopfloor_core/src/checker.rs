@@ -95,7 +95,7 @@ fn run_trace(env: &mut Env, seed: u64, actions: &[usize]) -> Result<Trace, Check
         rewards: Vec::new(),
         flags: Vec::new(),
     };
-    let max_steps = env.scenario().timing.max_steps;
+    let max_steps = env.episode_limit();
     for (k, &a) in actions.iter().enumerate() {
         let step = env
             .step(a)

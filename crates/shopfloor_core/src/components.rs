@@ -214,6 +214,11 @@ impl SimClock {
 #[derive(Debug, Clone, Copy, PartialEq, Default, Resource)]
 pub struct PendingAction(pub Option<usize>);
 
+/// The step limit of the current episode: `timing.max_steps`, or the one an `Auto` limit
+/// worked out from the episode's planned route at its reset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Resource)]
+pub struct EpisodeLimit(pub u32);
+
 /// Why the current reset could not set up its episode (people that do not fit, ...): a reset
 /// system that cannot do its job writes the message here, naming the scenario field, instead
 /// of leaving a world that breaks its own rules. The Env then refuses to step (every `step`

@@ -27,8 +27,9 @@ use crate::schedule::{Plugin, ResetSystems, SafetySystems, SimBuilder, SimSystem
 ///    metrics of [`SocialMetricsPlugin`](crate::social::SocialMetricsPlugin) read them).
 ///
 /// It also adds the [`PeoplePlugin`](crate::people::PeoplePlugin), the
-/// [`SocialMetricsPlugin`](crate::social::SocialMetricsPlugin) and the
-/// [`NavMetricsPlugin`](crate::nav_metrics::NavMetricsPlugin).
+/// [`SocialMetricsPlugin`](crate::social::SocialMetricsPlugin), the
+/// [`NavMetricsPlugin`](crate::nav_metrics::NavMetricsPlugin) and the
+/// [`NavigationPlugin`](crate::navigation::NavigationPlugin).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct CorePlugin;
 
@@ -56,6 +57,9 @@ impl Plugin for CorePlugin {
             })
             .insert_resource(RngStreams::new(scenario.seed, 0))
             .insert_resource(ScenarioConfig(scenario.clone()))
+            .insert_resource(EpisodeLimit(
+                scenario.timing.max_steps.fixed().unwrap_or(u32::MAX),
+            ))
             .init_resource::<EpisodeMetrics>()
             .init_resource::<PendingAction>()
             .init_resource::<ResetFailure>()
@@ -98,7 +102,8 @@ impl Plugin for CorePlugin {
             );
         sim.add_plugin(crate::people::PeoplePlugin)
             .add_plugin(crate::social::SocialMetricsPlugin)
-            .add_plugin(crate::nav_metrics::NavMetricsPlugin);
+            .add_plugin(crate::nav_metrics::NavMetricsPlugin)
+            .add_plugin(crate::navigation::NavigationPlugin);
     }
 }
 
@@ -125,7 +130,11 @@ fn initial_pose(s: &Scenario) -> Pose2 {
     }
 }
 
-/// Draws the robot's start pose for an episode from the `spawn` stream.
+/// Draws the robot's start pose for an episode from the `spawn` stream: uniform over the
+/// region's spots that leave the robot room to turn (its footprint plus the diameter of its
+/// tightest turning circle clear of every solid: a drive that cannot stand still needs it to
+/// get away from a solid it faces), or over the spots where its footprint fits when the region
+/// has none of those.
 pub fn sample_start(s: &Scenario, map: &FloorMap, streams: &RngStreams) -> Pose2 {
     match &s.robot.start {
         Start::Pose { .. } => initial_pose(s),
@@ -134,8 +143,8 @@ pub fn sample_start(s: &Scenario, map: &FloorMap, streams: &RngStreams) -> Pose2
             max,
             heading_deg,
         } => {
-            let mut rng = streams.stream("spawn");
             let r = s.robot.footprint_radius;
+            let roomy = r + crate::navigation::tracker::turn_room(s);
             let draw = |rng: &mut crate::rng::SimRng, lo: f64, hi: f64| {
                 if hi > lo {
                     rng.random_range(lo..hi)
@@ -143,15 +152,18 @@ pub fn sample_start(s: &Scenario, map: &FloorMap, streams: &RngStreams) -> Pose2
                     lo
                 }
             };
-            for _ in 0..10_000 {
-                let p = Vec2::new(draw(&mut rng, min.0, max.0), draw(&mut rng, min.1, max.1));
-                let h = draw(&mut rng, heading_deg.0, heading_deg.1);
-                if map.is_free(p, r) {
-                    return Pose2 {
-                        x: p.x,
-                        y: p.y,
-                        theta: wrap_angle(h.to_radians()),
-                    };
+            for (radius, tries) in [(roomy, 200), (r, 10_000)] {
+                let mut rng = streams.stream("spawn");
+                for _ in 0..tries {
+                    let p = Vec2::new(draw(&mut rng, min.0, max.0), draw(&mut rng, min.1, max.1));
+                    let h = draw(&mut rng, heading_deg.0, heading_deg.1);
+                    if map.is_free(p, radius) {
+                        return Pose2 {
+                            x: p.x,
+                            y: p.y,
+                            theta: wrap_angle(h.to_radians()),
+                        };
+                    }
                 }
             }
             // Validation guarantees free space; a deterministic fallback keeps this total.
@@ -177,10 +189,14 @@ type EpisodeState<'a> = (
 );
 
 fn clear_episode(
+    scenario: Res<ScenarioConfig>,
+    mut limit: ResMut<EpisodeLimit>,
     mut metrics: ResMut<EpisodeMetrics>,
     mut messages: ResMut<Messages<Collision>>,
     mut robot: Query<EpisodeState, With<Robot>>,
 ) {
+    // An `Auto` limit is worked out from the route in `ResetSystems::Init`.
+    limit.0 = scenario.0.timing.max_steps.fixed().unwrap_or(u32::MAX);
     *metrics = EpisodeMetrics::default();
     messages.clear();
     for (mut v, mut w, mut p, mut o, mut r, mut c, mut path) in &mut robot {

@@ -522,6 +522,14 @@ impl Env {
         *self.world.resource::<RngStreams>()
     }
 
+    /// The step limit of the current episode (`timing.max_steps`, or what an `Auto` limit
+    /// worked out from the episode's route).
+    pub fn episode_limit(&self) -> u32 {
+        self.world
+            .get_resource::<crate::components::EpisodeLimit>()
+            .map_or(u32::MAX, |l| l.0)
+    }
+
     /// Ground truth about the robot.
     pub fn truth(&self) -> Truth {
         let mut q = self

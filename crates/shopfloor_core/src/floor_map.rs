@@ -101,7 +101,9 @@ impl GateGeometry {
 /// All static solids and gates of a scenario.
 #[derive(Debug, Clone, PartialEq, Resource)]
 pub struct FloorMap {
-    /// Floor extent (x, y).
+    /// The floor's lower-left corner (`floor.origin`).
+    pub origin: Vec2,
+    /// Floor extent (x, y) from the origin.
     pub size: Vec2,
     /// Floor colour.
     pub floor_colour: Rgb,
@@ -126,9 +128,14 @@ impl FloorMap {
             wall_index += 1;
         }
         if let Some(p) = &s.floor.perimeter {
-            let (w, d) = s.floor.size;
+            let ((x0, y0), (x1, y1)) = s.floor.bounds();
             let h = p.thickness * 0.5;
-            let corners = [(-h, -h), (w + h, -h), (w + h, d + h), (-h, d + h)];
+            let corners = [
+                (x0 - h, y0 - h),
+                (x1 + h, y0 - h),
+                (x1 + h, y1 + h),
+                (x0 - h, y1 + h),
+            ];
             for i in 0..4 {
                 let a = corners[i];
                 let b = corners[(i + 1) % 4];
@@ -198,6 +205,7 @@ impl FloorMap {
             });
         }
         FloorMap {
+            origin: v2(s.floor.origin),
             size: v2(s.floor.size),
             floor_colour: s.floor.colour,
             solids,
@@ -222,7 +230,18 @@ impl FloorMap {
 
     /// Whether a disc of radius `r` at `p` lies inside the floor's extent.
     pub fn contains_disc(&self, p: Vec2, r: f64) -> bool {
-        p.x - r >= 0.0 && p.y - r >= 0.0 && p.x + r <= self.size.x && p.y + r <= self.size.y
+        let (lo, hi) = (self.origin, self.origin + self.size);
+        p.x - r >= lo.x && p.y - r >= lo.y && p.x + r <= hi.x && p.y + r <= hi.y
+    }
+
+    /// The floor's upper-right corner.
+    pub fn upper(&self) -> Vec2 {
+        self.origin + self.size
+    }
+
+    /// The floor's centre.
+    pub fn centre(&self) -> Vec2 {
+        self.origin + self.size * 0.5
     }
 
     /// Whether a disc of radius `r` at `p` is inside the floor and touches no solid.

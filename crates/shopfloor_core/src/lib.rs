@@ -33,6 +33,7 @@ pub mod geometry;
 pub mod io;
 pub mod mission;
 pub mod nav_metrics;
+pub mod navigation;
 pub mod observation;
 pub mod orca;
 pub mod people;

@@ -9,10 +9,10 @@
 use bevy_ecs::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::components::{Collision, CollisionKind, SimClock, TickPath};
+use crate::components::{Collision, CollisionKind, EpisodeLimit, SimClock, TickPath};
 use crate::floor_map::{FloorMap, GateGeometry};
 use crate::geometry::{Vec2, segment_crossing};
-use crate::scenario::{MissionConfig, RewardConfig};
+use crate::scenario::{MissionConfig, ProgressMeasure, RewardConfig};
 
 /// Why a gate was missed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -217,16 +217,46 @@ pub fn progress_reward(
     end: Vec2,
     passed: &[(usize, Vec2)],
 ) -> (f64, f64) {
+    progress_reward_by(
+        gates,
+        reward,
+        start_gate,
+        prev_distance,
+        end,
+        passed,
+        |g, p| (gates[g].mid - p).norm(),
+    )
+}
+
+/// [`progress_reward`] with the distance to gate `g` from a point measured by `distance`
+/// (straight, or along the robot's route).
+pub fn progress_reward_by(
+    gates: &[GateGeometry],
+    reward: &RewardConfig,
+    start_gate: usize,
+    prev_distance: f64,
+    end: Vec2,
+    passed: &[(usize, Vec2)],
+    distance: impl Fn(usize, Vec2) -> f64,
+) -> (f64, f64) {
     let mut r = reward.step;
     let mut d_prev = prev_distance;
     let mut gate = start_gate;
     for &(g, at) in passed {
-        let d_at = (gates[g].mid - at).norm();
+        let d_at = distance(g, at);
         r += reward.progress_scale * (d_prev - d_at) + reward.gate;
         gate = g + 1;
-        d_prev = gates.get(gate).map_or(0.0, |n| (n.mid - at).norm());
+        d_prev = if gate < gates.len() {
+            distance(gate, at)
+        } else {
+            0.0
+        };
     }
-    let d_end = gates.get(gate).map_or(0.0, |n| (n.mid - end).norm());
+    let d_end = if gate < gates.len() {
+        distance(gate, end)
+    } else {
+        0.0
+    };
     if gate < gates.len() {
         r += reward.progress_scale * (d_prev - d_end);
     }
@@ -238,10 +268,12 @@ pub fn mission_system(
     map: Res<FloorMap>,
     scenario: Res<crate::components::ScenarioConfig>,
     clock: Res<SimClock>,
+    limit: Res<EpisodeLimit>,
     mut state: ResMut<MissionState>,
     mut collisions: MessageReader<Collision>,
     paths: Query<&TickPath>,
     people: Query<(&crate::components::Person, &crate::components::Pose2)>,
+    routes: Query<&crate::navigation::RobotRoute>,
 ) {
     if state.outcome.is_some() {
         collisions.clear();
@@ -252,14 +284,35 @@ pub fn mission_system(
     let points: Vec<Vec2> = path.poses.iter().map(|p| p.position()).collect();
     let Some(&end) = points.last() else { return };
     let events = check_gates(&map.gates, &s.mission, state.next_gate, &points);
-    let (mut reward, d_end) = progress_reward(
-        &map.gates,
-        &s.reward,
-        state.next_gate,
-        state.prev_distance,
-        end,
-        &events.passed,
-    );
+    let tracker = routes.iter().next().and_then(|r| r.tracker.as_ref());
+    let (mut reward, d_end) = match tracker {
+        // Along the route as it stands this tick: both ends of the tick measured on the same
+        // route, so a replan between ticks is neither rewarded nor punished.
+        Some(t) if s.reward.progress == ProgressMeasure::Route => {
+            let distance = |g: usize, p: Vec2| {
+                t.distance_to_gate(g, p)
+                    .unwrap_or_else(|| (map.gates[g].mid - p).norm())
+            };
+            let d_start = distance(state.next_gate, points[0]);
+            progress_reward_by(
+                &map.gates,
+                &s.reward,
+                state.next_gate,
+                d_start,
+                end,
+                &events.passed,
+                distance,
+            )
+        }
+        _ => progress_reward(
+            &map.gates,
+            &s.reward,
+            state.next_gate,
+            state.prev_distance,
+            end,
+            &events.passed,
+        ),
+    };
     for _ in &events.passed {
         state.gate_times.push(clock.time);
     }
@@ -287,7 +340,7 @@ pub fn mission_system(
     } else if state.next_gate >= map.gates.len() {
         reward += s.reward.success;
         state.outcome = Some(Outcome::Success);
-    } else if clock.step >= s.timing.max_steps {
+    } else if clock.step >= limit.0 {
         state.outcome = Some(Outcome::TimeLimit);
     }
     state.step_reward = reward;

@@ -1,6 +1,7 @@
 //! Policies that drive an [`Env`](crate::env::Env) from outside: the [`Policy`] trait, a
-//! uniformly random baseline, and the scripted gate follower (planned paths through the gate
-//! midpoints using the true pose: the reference that proves a scenario is solvable).
+//! uniformly random baseline, and the scripted gate follower (the global route through the
+//! gates' openings on the inflated cost grid, followed with the true pose: the reference that
+//! proves a scenario is solvable).
 
 use std::sync::Arc;
 
@@ -11,7 +12,7 @@ use crate::floor_map::FloorMap;
 use crate::geometry::{Vec2, wrap_angle};
 use crate::observation::Observation;
 use crate::perception::PerceivedPeople;
-use crate::planning::{ClearanceGrid, point_segment_distance};
+use crate::navigation::{Navigator, RouteTracker, WorldNavigator};
 use crate::rng::{RngStreams, SimRng};
 use crate::scenario::Scenario;
 
@@ -53,6 +54,14 @@ impl<'a> PolicyContext<'a> {
     /// `sensors.lidar`).
     pub fn perceived_people(&self) -> Option<&'a PerceivedPeople> {
         self.robot_component::<PerceivedPeople>()
+    }
+
+    /// The navigator of the world, when the world keeps a route for its robot (a route field
+    /// is observed or the reward measures route progress).
+    pub fn world_navigator(&self) -> Option<Arc<Navigator>> {
+        self.world
+            .get_resource::<WorldNavigator>()
+            .map(|n| n.0.clone())
     }
 
     /// A component of the robot entity, read only: what sensors and plugins put on the robot
@@ -101,186 +110,163 @@ impl Policy for RandomPolicy {
     }
 }
 
-/// Per-target planning grids of a scenario: the clearance grid with virtual walls on every
-/// other gate's line and beside the target gate's posts, so planned paths never miss a gate.
-#[derive(Debug, Clone)]
-pub struct GateGrids {
-    grids: Vec<ClearanceGrid>,
-    /// The map they were computed for: a policy drops grids of another world (a scenario
-    /// distribution draws a new one each episode).
-    map: FloorMap,
-}
-
-impl GateGrids {
-    /// Computes the grids (about 10 ms for the factory; share them with `Arc`).
-    pub fn new(map: &FloorMap, scenario: &Scenario) -> Self {
-        let base = ClearanceGrid::new(map, crate::planning::grid_resolution(map.size));
-        let margin = scenario.mission.miss_margin + 0.3;
-        let lines: Vec<(Vec2, Vec2, Vec2, Vec2)> = map
-            .gates
-            .iter()
-            .map(|g| {
-                let a = g.across();
-                (g.left - a * margin, g.left, g.right, g.right + a * margin)
-            })
-            .collect();
-        let grids = (0..map.gates.len())
-            .map(|target| {
-                let mut walls = Vec::new();
-                for (g, &(far_l, l, r, far_r)) in lines.iter().enumerate() {
-                    walls.push((far_l, l));
-                    walls.push((r, far_r));
-                    if g != target {
-                        walls.push((l, r));
-                    }
-                }
-                base.with_virtual_walls(&walls)
-            })
-            .collect();
-        Self {
-            grids,
-            map: map.clone(),
-        }
-    }
-
-    /// The grid for planning toward gate `gate` (virtual walls on every other gate's line and
-    /// beside this gate's posts).
-    pub fn grid(&self, gate: usize) -> &ClearanceGrid {
-        &self.grids[gate]
-    }
-
-    /// Number of grids (one per gate).
-    pub fn len(&self) -> usize {
-        self.grids.len()
-    }
-
-    /// Whether there are no gates.
-    pub fn is_empty(&self) -> bool {
-        self.grids.is_empty()
-    }
-}
-
-/// Follows planned paths through each gate's midpoint, using the true pose.
+/// Follows the robot's global route through the gates (the inflated cost grid's A* route of
+/// [`crate::navigation`], through each gate's opening in its forward direction), planned and
+/// followed from the true pose: the privileged reference that proves a world drivable.
 ///
-/// For the due gate it plans (A*, string-pulled) to a point `approach` metres before the
-/// gate's midpoint, then drives straight through to a point `exit` metres after it, steering by
-/// pure pursuit: the forward action when the lookahead point is within `turn_threshold` of the
-/// heading, else the strongest turn toward it.
+/// It steers by pure pursuit of the route's point `lookahead` metres ahead (or of the first
+/// corner before it where the route turns by more than `corner` radians, so it does not cut
+/// corners): the forward action when that point is within `turn_threshold` of the heading, else
+/// the strongest turn toward it. The chosen action is vetted on the cost grid: held for
+/// `check_horizon` seconds it must keep the footprint clear of every solid; otherwise the
+/// clear action that turns most toward the point is taken (the one that keeps farthest from
+/// solids when none is clear). The route is replanned as the robot's is ([`RouteTracker`]):
+/// when the robot strays more than `navigation.route.replan.off_route_m` from it or is held up.
 #[derive(Debug, Clone)]
 pub struct ScriptedPolicy {
-    grids: Option<Arc<GateGrids>>,
-    path: Vec<Vec2>,
-    anchor: Vec2,
-    planned_for: Option<usize>,
-    /// Distance of the approach point before the gate, metres.
-    pub approach: f64,
-    /// Distance of the exit point after the gate, metres.
-    pub exit: f64,
-    /// Lookahead of the pure pursuit, metres.
+    navigator: Option<Arc<Navigator>>,
+    tracker: Option<RouteTracker>,
+    steps: u64,
+    /// Distance of the pursued point along the route, metres.
     pub lookahead: f64,
     /// Heading error above which the policy turns, radians.
     pub turn_threshold: f64,
+    /// A turn of the route sharper than this is pursued as a corner, radians.
+    pub corner: f64,
+    /// How long an action is held when vetting it, seconds.
+    pub check_horizon: f64,
 }
 
 impl Default for ScriptedPolicy {
     fn default() -> Self {
         Self {
-            grids: None,
-            path: Vec::new(),
-            anchor: Vec2::zeros(),
-            planned_for: None,
-            approach: 1.0,
-            exit: 1.0,
+            navigator: None,
+            tracker: None,
+            steps: 0,
             lookahead: 0.5,
             turn_threshold: 0.12,
+            corner: 0.6,
+            check_horizon: 0.8,
         }
     }
 }
 
 impl ScriptedPolicy {
-    /// A follower that shares precomputed grids (for many environments of one scenario).
-    pub fn with_grids(grids: Arc<GateGrids>) -> Self {
+    /// A follower that shares a precomputed navigator (for many environments of one world).
+    pub fn with_navigator(navigator: Arc<Navigator>) -> Self {
         Self {
-            grids: Some(grids),
+            navigator: Some(navigator),
             ..Self::default()
         }
     }
 
-    /// Whether the follower holds planning grids of another world than `map`'s.
-    pub fn holds_grids_of_another_map(&self, map: &FloorMap) -> bool {
-        self.grids.as_ref().is_some_and(|g| g.map != *map)
+    /// Whether the follower holds a navigator of another world than `map`'s.
+    pub fn holds_navigator_of_another_map(&self, map: &FloorMap) -> bool {
+        self.navigator.as_ref().is_some_and(|n| n.map() != map)
     }
 
-    fn plan(&mut self, ctx: &PolicyContext, gate: usize) {
-        let grids = self
-            .grids
-            .get_or_insert_with(|| Arc::new(GateGrids::new(ctx.map, ctx.scenario)))
-            .clone();
-        let g = &ctx.map.gates[gate];
-        let pos = ctx.truth.pose.position();
-        let approach = g.mid - g.forward * self.approach;
-        let exit = g.mid + g.forward * self.exit;
-        let r = ctx.scenario.robot.footprint_radius + 0.08;
-        // Already lined up in front of the gate: drive straight through.
-        let ahead = (pos - g.mid).dot(&g.forward);
-        let lateral = (pos - g.mid).dot(&g.across()).abs();
-        // Just through the previous gate: leave it straight ahead to its exit point before
-        // turning, so a sharp turn toward the next gate does not swing into its posts.
-        let leaving = gate
-            .checked_sub(1)
-            .map(|k| &ctx.map.gates[k])
-            .and_then(|prev| {
-                let past = (pos - prev.mid).dot(&prev.forward);
-                let side = (pos - prev.mid).dot(&prev.across()).abs();
-                (past >= 0.0 && past < self.exit - 0.1 && side < prev.opening * 0.5)
-                    .then(|| prev.mid + prev.forward * self.exit)
-            });
-        let from = leaving.unwrap_or(pos);
-        self.path = if ahead > -self.approach - 0.2 && ahead < 0.0 && lateral < 0.25 {
-            vec![exit]
-        } else {
-            let mut p = grids.grids[gate]
-                .plan(from, approach, r, 0.35)
-                .unwrap_or_else(|| vec![approach]);
-            p.push(exit);
-            if let Some(out) = leaving {
-                p.insert(0, out);
-            }
-            p
-        };
-        self.anchor = pos;
-        self.planned_for = Some(gate);
+    /// The navigator of the context's world: the one held, the world's own (when it keeps a
+    /// route for its robot), or a new one; `None` when the world's gates cannot be routed.
+    fn navigator(&mut self, ctx: &PolicyContext) -> Option<Arc<Navigator>> {
+        if let Some(n) = &self.navigator
+            && n.is_for(ctx.map, ctx.scenario)
+        {
+            return Some(n.clone());
+        }
+        let n = ctx
+            .world_navigator()
+            .filter(|n| n.is_for(ctx.map, ctx.scenario))
+            .or_else(|| Navigator::new(ctx.map, ctx.scenario).ok().map(Arc::new))?;
+        self.navigator = Some(n.clone());
+        Some(n)
     }
 
-    /// The pure-pursuit target on the planned route to the due gate (re-planning when the
-    /// gate changed or the robot left the path); `None` once every gate is passed. Other
-    /// route-following policies (`orca`) steer toward it too.
+    /// The pure-pursuit target on the route to the due gate (planned at the episode's first
+    /// call, followed and replanned after); `None` once every gate is passed. Other
+    /// route-following policies (`orca`, `dwa`) steer toward it too.
     pub fn route_target(&mut self, ctx: &PolicyContext) -> Option<Vec2> {
         let gate = ctx.truth.next_gate;
         if gate >= ctx.map.gates.len() {
             return None;
         }
         let pos = ctx.truth.pose.position();
-        if self.planned_for != Some(gate) || self.path.is_empty() || self.off_path(pos) {
-            self.plan(ctx, gate);
-        }
-        Some(self.lookahead_point(pos))
-    }
-
-    /// The pure-pursuit target on the current path.
-    fn lookahead_point(&mut self, pos: Vec2) -> Vec2 {
-        // Drop waypoints already reached.
-        while self.path.len() > 1 && (self.path[0] - pos).norm() < self.lookahead {
-            self.anchor = self.path.remove(0);
-        }
-        self.path[0]
-    }
-
-    fn off_path(&self, pos: Vec2) -> bool {
-        let Some(&next) = self.path.first() else {
-            return true;
+        let time = self.steps as f64 * ctx.scenario.timing.control_period;
+        self.steps += 1;
+        let Some(nav) = self.navigator(ctx) else {
+            return Some(ctx.map.gates[gate].mid);
         };
-        point_segment_distance(pos, self.anchor, next) > 0.8
+        match &mut self.tracker {
+            Some(t) => {
+                t.update(&nav, pos, gate, time, &[]);
+            }
+            None => self.tracker = Some(RouteTracker::start(&nav, pos, gate, time)),
+        }
+        self.tracker
+            .as_ref()
+            .map(|t| t.pursuit_point(self.lookahead, self.corner, 0.1))
+    }
+
+    /// The action toward `target` by pure pursuit, vetted on the cost grid (see the type's
+    /// docs). A turn is vetted over the time it takes to face the target (up to a half turn),
+    /// so a U-turn goes round on the side with room.
+    fn steer(&self, ctx: &PolicyContext, target: Vec2) -> usize {
+        let (forward, left, right) = steering_actions(ctx.scenario);
+        let pose = ctx.truth.pose;
+        let d = target - pose.position();
+        let err = wrap_angle(d.y.atan2(d.x) - pose.theta);
+        let wanted = if err.abs() <= self.turn_threshold {
+            forward
+        } else if err > 0.0 {
+            left
+        } else {
+            right
+        };
+        let Some(nav) = &self.navigator else {
+            return wanted;
+        };
+        let grid = nav.grid();
+        let dt = ctx.scenario.timing.control_period;
+        let clear_of = |action: usize| {
+            let a = &ctx.scenario.actions[action];
+            let horizon = if action == forward || a.w.abs() < 1e-9 {
+                self.check_horizon
+            } else {
+                // The turn toward the target, or a half turn the other way round.
+                let angle = if (a.w > 0.0) == (err > 0.0) {
+                    err.abs()
+                } else {
+                    std::f64::consts::TAU - err.abs()
+                };
+                (angle.min(std::f64::consts::PI) / a.w.abs()).max(self.check_horizon)
+            };
+            let steps = (horizon / dt).ceil().max(1.0) as usize;
+            let poses = crate::navigation::local::rollout(pose, a.v, a.w, dt, steps);
+            crate::navigation::local::least_clearance(grid, &poses)
+        };
+        let r = ctx.scenario.robot.footprint_radius + 0.01;
+        if clear_of(wanted) >= r {
+            return wanted;
+        }
+        // Toward the point first: the turn on its side, then forward, then the other turn.
+        let order = if err > 0.0 {
+            [left, forward, right]
+        } else {
+            [right, forward, left]
+        };
+        order
+            .into_iter()
+            .find(|&a| clear_of(a) >= r)
+            .unwrap_or_else(|| {
+                order
+                    .into_iter()
+                    .max_by(|&a, &b| clear_of(a).total_cmp(&clear_of(b)))
+                    .unwrap_or(wanted)
+            })
+    }
+
+    /// The route being followed, once planned.
+    pub fn tracker(&self) -> Option<&RouteTracker> {
+        self.tracker.as_ref()
     }
 }
 
@@ -304,28 +290,17 @@ impl Policy for ScriptedPolicy {
     }
 
     fn reset(&mut self, ctx: &PolicyContext) {
-        self.path.clear();
-        self.planned_for = None;
-        if self.holds_grids_of_another_map(ctx.map) {
-            self.grids = None;
+        self.tracker = None;
+        self.steps = 0;
+        if self.holds_navigator_of_another_map(ctx.map) {
+            self.navigator = None;
         }
     }
 
     fn act(&mut self, _observation: &Observation, ctx: &PolicyContext) -> usize {
-        let (forward, left, right) = steering_actions(ctx.scenario);
-        let Some(target) = self.route_target(ctx) else {
-            return forward;
-        };
-        let pose = ctx.truth.pose;
-        let pos = pose.position();
-        let d = target - pos;
-        let err = wrap_angle(d.y.atan2(d.x) - pose.theta);
-        if err.abs() <= self.turn_threshold {
-            forward
-        } else if err > 0.0 {
-            left
-        } else {
-            right
+        match self.route_target(ctx) {
+            Some(target) => self.steer(ctx, target),
+            None => steering_actions(ctx.scenario).0,
         }
     }
 }

@@ -22,7 +22,8 @@ use shopfloor_core::Env;
 use shopfloor_core::floor_map::FloorMap;
 use shopfloor_core::observation::Observation;
 use shopfloor_core::orca::{Obstacles, OrcaPolicy};
-use shopfloor_core::policy::{GateGrids, Policy, PolicyContext, ScriptedPolicy};
+use shopfloor_core::navigation::Navigator;
+use shopfloor_core::policy::{Policy, PolicyContext, ScriptedPolicy};
 use shopfloor_core::scenario::Scenario;
 
 /// Chooses actions for several environments at once.
@@ -142,30 +143,40 @@ pub fn resolve_path(base_dir: &Path, path: &str) -> PathBuf {
     p.to_path_buf()
 }
 
-/// The scripted gate follower, sharing one set of planning grids across all its policies.
+/// The navigator of a scenario's world, shared by every follower of a factory; `None` when
+/// its gates cannot be routed (each policy then plans its own per drawn world).
+fn shared_navigator(map: &FloorMap, scenario: &Scenario) -> Option<Arc<Navigator>> {
+    Navigator::new(map, scenario).ok().map(Arc::new)
+}
+
+/// The scripted gate follower, sharing one navigator (cost grid and passages) across all its
+/// policies.
 pub struct ScriptedFactory {
-    grids: Arc<GateGrids>,
+    navigator: Option<Arc<Navigator>>,
 }
 
 impl ScriptedFactory {
-    /// Precomputes the grids for a scenario.
+    /// Precomputes the navigator for a scenario.
     pub fn new(map: &FloorMap, scenario: &Scenario) -> Self {
         Self {
-            grids: Arc::new(GateGrids::new(map, scenario)),
+            navigator: shared_navigator(map, scenario),
         }
     }
 }
 
 impl PolicyFactory for ScriptedFactory {
     fn make(&self) -> Result<Box<dyn Policy>, String> {
-        Ok(Box::new(ScriptedPolicy::with_grids(self.grids.clone())))
+        Ok(Box::new(match &self.navigator {
+            Some(n) => ScriptedPolicy::with_navigator(n.clone()),
+            None => ScriptedPolicy::default(),
+        }))
     }
 }
 
 /// The `orca` policy (or `orca:perceived`), sharing one set of planning grids and ORCA
 /// obstacles across all its policies.
 pub struct OrcaFactory {
-    grids: Arc<GateGrids>,
+    navigator: Option<Arc<Navigator>>,
     obstacles: Arc<Obstacles>,
     perceived: bool,
 }
@@ -185,10 +196,10 @@ pub fn check_tracker(env: &Env) -> Result<(), String> {
 }
 
 impl OrcaFactory {
-    /// Precomputes the grids and obstacles for a scenario.
+    /// Precomputes the navigator and obstacles for a scenario.
     pub fn new(map: &FloorMap, scenario: &Scenario) -> Self {
         Self {
-            grids: Arc::new(GateGrids::new(map, scenario)),
+            navigator: shared_navigator(map, scenario),
             obstacles: Arc::new(OrcaPolicy::obstacles_for(map, scenario)),
             perceived: false,
         }
@@ -205,7 +216,7 @@ impl OrcaFactory {
 
 impl PolicyFactory for OrcaFactory {
     fn make(&self) -> Result<Box<dyn Policy>, String> {
-        let policy = OrcaPolicy::with_shared(self.grids.clone(), self.obstacles.clone());
+        let policy = OrcaPolicy::with_shared(self.navigator.clone(), self.obstacles.clone());
         Ok(Box::new(if self.perceived {
             policy.perceived()
         } else {

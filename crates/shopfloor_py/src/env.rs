@@ -180,7 +180,7 @@ impl PyEnv {
     /// Episode limit in control steps.
     #[getter]
     fn max_steps(&self) -> u32 {
-        self.env.scenario().timing.max_steps
+        self.env.episode_limit()
     }
 
     /// Seconds per control step.

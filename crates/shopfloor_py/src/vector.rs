@@ -520,7 +520,7 @@ impl PyVecEnv {
     /// Episode limit in control steps.
     #[getter]
     fn max_steps(&self) -> u32 {
-        self.slots[0].env.scenario().timing.max_steps
+        self.slots[0].env.episode_limit()
     }
 
     fn __repr__(&self) -> String {

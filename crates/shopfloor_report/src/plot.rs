@@ -330,7 +330,8 @@ fn draw_floor_gallery(
     let (max_x, max_y) = maps.iter().fold((0.0f64, 0.0f64), |(x, y), (_, m, _)| {
         (x.max(m.size.x), y.max(m.size.y))
     });
-    let scale = 16.0;
+    // 16 pixels a metre, fewer for warehouse-sized floors (a panel at most 1,000 pixels).
+    let scale = 16.0f64.min(1000.0 / max_x.max(max_y).max(1.0));
     let panel = (
         ((max_x + 1.0) * scale) as u32 + 20,
         ((max_y + 1.0) * scale) as u32 + 36,
@@ -346,10 +347,11 @@ fn draw_floor_gallery(
     )?;
     for (area, (caption, map, trajectories)) in body.split_evenly((rows, columns)).iter().zip(maps)
     {
+        let o = map.origin;
         let mut chart = ChartBuilder::on(area)
             .caption(caption, ("sans-serif", 14))
             .margin(6)
-            .build_cartesian_2d(-0.5..max_x + 0.5, -0.5..max_y + 0.5)?;
+            .build_cartesian_2d(o.x - 0.5..o.x + max_x + 0.5, o.y - 0.5..o.y + max_y + 0.5)?;
         draw_map(&mut chart, map, 11)?;
         draw_trajectories(&mut chart, trajectories)?;
     }
@@ -366,8 +368,9 @@ type MapChart<'a, 'b> = ChartContext<
 
 /// Draws the floor, its solids and the numbered gates on a chart.
 fn draw_map(chart: &mut MapChart<'_, '_>, map: &FloorMap, label_size: u32) -> Result<()> {
+    let (lo, hi) = (map.origin, map.upper());
     chart.draw_series(std::iter::once(Rectangle::new(
-        [(0.0, 0.0), (map.size.x, map.size.y)],
+        [(lo.x, lo.y), (hi.x, hi.y)],
         rgb(map.floor_colour.to_u8()).mix(0.25).filled(),
     )))?;
     for solid in &map.solids {
@@ -439,9 +442,11 @@ fn draw_floor_plot(
     trajectories: &[Trajectory],
 ) -> Result<()> {
     ensure_font();
-    let scale = 50.0;
+    // 50 pixels a metre, fewer for large floors (at most about 3,000 pixels a side).
+    let scale = 50.0f64.min(3000.0 / map.size.x.max(map.size.y).max(1.0));
     let w = ((map.size.x + 1.0) * scale) as u32 + 80;
     let h = ((map.size.y + 1.0) * scale) as u32 + 80;
+    let (lo, hi) = (map.origin, map.upper());
     let root = BitMapBackend::new(tmp, (w, h)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
@@ -449,7 +454,7 @@ fn draw_floor_plot(
         .margin(10)
         .x_label_area_size(30)
         .y_label_area_size(40)
-        .build_cartesian_2d(-0.5..map.size.x + 0.5, -0.5..map.size.y + 0.5)?;
+        .build_cartesian_2d(lo.x - 0.5..hi.x + 0.5, lo.y - 0.5..hi.y + 0.5)?;
     chart
         .configure_mesh()
         .light_line_style(RGBColor(235, 235, 235))

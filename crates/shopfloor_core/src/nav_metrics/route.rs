@@ -2,7 +2,7 @@
 //! for SPL's shortest-path length, and per gate a route-distance field (the length of the
 //! shortest grid route from any cell to the gate's midpoint), for progress.
 //!
-//! Both use the scripted follower's planning grids ([`GateGrids`]: 0.1 m cells, every other
+//! Both use the planning grids the scripted follower used before routes ([`GateGrids`]: 0.1 m cells, every other
 //! gate's line and the sides of the due gate's posts as virtual walls, so a route never misses
 //! or skips a gate) for a disc of the robot's footprint radius, without the follower's comfort
 //! margin. The route may cross a gate at any of [`CROSSINGS`] evenly spaced points of its
@@ -29,8 +29,56 @@ use std::sync::{Arc, Mutex};
 use crate::floor_map::FloorMap;
 use crate::geometry::Vec2;
 use crate::planning::ClearanceGrid;
-use crate::policy::GateGrids;
 use crate::scenario::Scenario;
+
+/// Per-target planning grids of a scenario (those the scripted follower planned on before
+/// the inflated cost grid of [`crate::navigation`]; kept so SPL's reference stays as recorded): the clearance grid with virtual walls on every
+/// other gate's line and beside the target gate's posts, so planned paths never miss a gate.
+#[derive(Debug, Clone)]
+pub(crate) struct GateGrids {
+    grids: Vec<ClearanceGrid>,
+}
+
+impl GateGrids {
+    /// Computes the grids (about 10 ms for the factory; share them with `Arc`).
+    pub(crate) fn new(map: &FloorMap, scenario: &Scenario) -> Self {
+        let base = ClearanceGrid::new(map, crate::planning::grid_resolution(map.size));
+        let margin = scenario.mission.miss_margin + 0.3;
+        let lines: Vec<(Vec2, Vec2, Vec2, Vec2)> = map
+            .gates
+            .iter()
+            .map(|g| {
+                let a = g.across();
+                (g.left - a * margin, g.left, g.right, g.right + a * margin)
+            })
+            .collect();
+        let grids = (0..map.gates.len())
+            .map(|target| {
+                let mut walls = Vec::new();
+                for (g, &(far_l, l, r, far_r)) in lines.iter().enumerate() {
+                    walls.push((far_l, l));
+                    walls.push((r, far_r));
+                    if g != target {
+                        walls.push((l, r));
+                    }
+                }
+                base.with_virtual_walls(&walls)
+            })
+            .collect();
+        Self { grids }
+    }
+
+    /// The grid for planning toward gate `gate` (virtual walls on every other gate's line and
+    /// beside this gate's posts).
+    pub(crate) fn grid(&self, gate: usize) -> &ClearanceGrid {
+        &self.grids[gate]
+    }
+
+    /// Number of grids (one per gate).
+    pub(crate) fn len(&self) -> usize {
+        self.grids.len()
+    }
+}
 
 /// How far beyond the footprint radius past a gate's crossing point the next leg starts, m.
 pub const EXIT_CLEARANCE: f64 = 0.15;

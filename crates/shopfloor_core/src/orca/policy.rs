@@ -1,5 +1,5 @@
-//! The `orca` robot policy: the scripted follower's planned route through the gates
-//! (`ScriptedPolicy::route_target`), with ORCA between the robot and the people and static
+//! The `orca` robot policy: the scripted follower's global route through the gates
+//! (`ScriptedPolicy::route_target`, on the inflated cost grid), with ORCA between the robot and the people and static
 //! obstacles, mapped onto the scenario's discrete action table.
 //!
 //! `orca` is a ground-truth policy, like `scripted`: it reads the true pose and, through
@@ -26,7 +26,8 @@ use super::obstacles::Obstacles;
 use super::solver::{Agent, OrcaParams, OrcaSolver};
 use crate::geometry::{Vec2, wrap_angle};
 use crate::observation::Observation;
-use crate::policy::{GateGrids, Policy, PolicyContext, ScriptedPolicy};
+use crate::navigation::Navigator;
+use crate::policy::{Policy, PolicyContext, ScriptedPolicy};
 use crate::scenario::Scenario;
 
 /// Where the policy learns about people.
@@ -76,11 +77,11 @@ impl OrcaPolicy {
         }
     }
 
-    /// A policy sharing precomputed planning grids and obstacles (for many environments of
-    /// one scenario; see [`Self::obstacles_for`]).
-    pub fn with_shared(grids: Arc<GateGrids>, obstacles: Arc<Obstacles>) -> Self {
+    /// A policy sharing a precomputed navigator (when the scenario's gates can be routed) and
+    /// obstacles (for many environments of one scenario; see [`Self::obstacles_for`]).
+    pub fn with_shared(navigator: Option<Arc<Navigator>>, obstacles: Arc<Obstacles>) -> Self {
         Self {
-            route: ScriptedPolicy::with_grids(grids),
+            route: navigator.map_or_else(ScriptedPolicy::default, ScriptedPolicy::with_navigator),
             obstacles: Some(obstacles),
             ..Self::default()
         }
@@ -201,7 +202,7 @@ impl Policy for OrcaPolicy {
     }
 
     fn reset(&mut self, ctx: &PolicyContext) {
-        if self.route.holds_grids_of_another_map(ctx.map) {
+        if self.route.holds_navigator_of_another_map(ctx.map) {
             // Another world (a scenario distribution's): its obstacles are rebuilt lazily.
             self.obstacles = None;
         }

@@ -136,20 +136,20 @@ impl Scenario {
             return Ok(self.clone());
         }
         let mut rng = derive_rng(seed, episode, LAYOUT_STREAM);
-        let budget = self.draw_budget();
+        // A mixture's generator is picked once per episode (a plain one draws nothing here).
+        let generator = self.generator.as_ref().map(|g| g.pick(&mut rng));
+        let budget = generator.map_or_else(|| self.draw_budget(), |g| g.budget);
         // The station count is drawn once: redrawing it with the layout would favour the
         // counts that fit most easily.
-        let stations = self
-            .generator
-            .as_ref()
-            .map(|g| rng.random_range(g.stations.0..=g.stations.1.max(g.stations.0)));
+        let stations =
+            generator.map(|g| rng.random_range(g.stations.0..=g.stations.1.max(g.stations.0)));
         let mut reasons: BTreeMap<String, (u32, Issue)> = BTreeMap::new();
         let mut stations = stations;
         let mut draws = 0;
         loop {
             for _ in 0..budget {
                 draws += 1;
-                let (world, issues) = match self.draw_candidate(&mut rng, stations) {
+                let (world, issues) = match self.draw_candidate(&mut rng, generator, stations) {
                     Ok(world) => {
                         let issues = validate(&world);
                         (world, issues)
@@ -173,7 +173,7 @@ impl Scenario {
             // draws of the largest counts on the smallest halls: about one episode in 40,000 of
             // procedural.ron) is drawn again with one station fewer, down to the range's least,
             // so that no episode of a satisfiable distribution is lost.
-            match (stations, &self.generator) {
+            match (stations, generator) {
                 (Some(n), Some(g))
                     if n > g.stations.0 && reasons.keys().all(|k| k == PLACEMENT_REASON) =>
                 {
@@ -211,12 +211,17 @@ impl Scenario {
         }
     }
 
-    /// One unchecked draw.
-    fn draw_candidate(&self, rng: &mut SimRng, stations: Option<u32>) -> Result<Scenario, Issue> {
+    /// One unchecked draw, from `generator` (the file's, or the one a mixture picked).
+    fn draw_candidate(
+        &self,
+        rng: &mut SimRng,
+        generator: Option<&super::Generator>,
+        stations: Option<u32>,
+    ) -> Result<Scenario, Issue> {
         let mut world = self.clone();
         world.variation = None;
         world.generator = None;
-        if let Some(g) = &self.generator {
+        if let Some(g) = generator {
             generate(g, stations.unwrap_or(g.stations.0), &mut world, rng)?;
         }
         if let Some(v) = &self.variation {
@@ -369,7 +374,8 @@ pub(super) fn validate_distribution(s: &Scenario, issues: &mut Vec<Issue>) {
     }
     if let Some(g) = &s.generator {
         super::generator::validate_generator(g, issues);
-        if g.stations.0 != g.stations.1
+        let stations = g.station_range();
+        if stations.0 != stations.1
             && s.observation.vector.contains(&super::VectorField::NextGate)
         {
             issues.push(Issue {
@@ -378,7 +384,7 @@ pub(super) fn validate_distribution(s: &Scenario, issues: &mut Vec<Issue>) {
                     "NextGate has one value per gate and the generator draws {} to {} \
                      stations, so the observation would change size between worlds: use \
                      GatesLeft, GateAhead and GateAfter, which mean the same on every floor",
-                    g.stations.0, g.stations.1
+                    stations.0, stations.1
                 ),
             });
         }

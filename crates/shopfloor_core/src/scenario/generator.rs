@@ -11,6 +11,7 @@
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
+use super::warehouse::{Warehouse, validate_warehouse};
 use super::{Gate, Issue, Obstacle, Rgb, Scenario, Shape, Start, Wall};
 use crate::geometry::Vec2;
 use crate::rng::SimRng;
@@ -63,6 +64,55 @@ pub struct Generator {
     /// Draws tried before the distribution is declared unsatisfiable (default 100).
     #[serde(default = "default_budget")]
     pub budget: u32,
+    /// Draw a warehouse (rack rows, aisles, cross aisles, an open area) instead of a hall;
+    /// left out of the RON when absent ([`Warehouse`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warehouse: Option<Warehouse>,
+    /// A mixture: each episode draws one of these generators by weight (from the `layout`
+    /// stream), then its world; the other fields of a generator with a mix are unused and must
+    /// be left out. Left out of the RON when empty.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub mix: Vec<Mixed>,
+}
+
+/// One generator of a mixture and its weight.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Mixed {
+    /// Relative weight (positive).
+    pub weight: f64,
+    /// The generator.
+    pub generator: Generator,
+}
+
+impl Generator {
+    /// The generator an episode draws from: this one, or for a mixture one of its generators
+    /// picked by weight from `rng` (a plain generator draws nothing from it).
+    pub fn pick(&self, rng: &mut SimRng) -> &Generator {
+        if self.mix.is_empty() {
+            return self;
+        }
+        let total: f64 = self.mix.iter().map(|m| m.weight).sum();
+        let mut x = rng.random::<f64>() * total;
+        for m in &self.mix {
+            if x < m.weight {
+                return &m.generator;
+            }
+            x -= m.weight;
+        }
+        &self.mix[self.mix.len() - 1].generator
+    }
+
+    /// The least and most stations any world of this generator has.
+    pub fn station_range(&self) -> (u32, u32) {
+        if self.mix.is_empty() {
+            return self.stations;
+        }
+        self.mix
+            .iter()
+            .map(|m| m.generator.station_range())
+            .fold((u32::MAX, 0), |(lo, hi), (a, b)| (lo.min(a), hi.max(b)))
+    }
 }
 
 fn default_hall() -> ((f64, f64), (f64, f64)) {
@@ -125,6 +175,8 @@ impl Default for Generator {
             walls: default_walls(),
             wall_length: default_wall_length(),
             budget: default_budget(),
+            warehouse: None,
+            mix: Vec::new(),
         }
     }
 }
@@ -197,13 +249,22 @@ fn pick<T: Copy>(rng: &mut SimRng, items: &[T]) -> T {
 }
 
 /// Draws one world of `stations` stations into `world` (whose other sections stay as the file
-/// wrote them). An error names what could not be placed; validation judges everything else.
+/// wrote them): a warehouse when the generator has one, else a hall. An error names what could
+/// not be placed; validation judges everything else.
 pub(super) fn generate(
     g: &Generator,
     stations: u32,
     world: &mut Scenario,
     rng: &mut SimRng,
 ) -> Result<(), Issue> {
+    match &g.warehouse {
+        Some(w) => super::warehouse::generate(g, w, stations, world, rng),
+        None => hall(g, stations, world, rng),
+    }
+}
+
+/// Draws one factory-like hall.
+fn hall(g: &Generator, stations: u32, world: &mut Scenario, rng: &mut SimRng) -> Result<(), Issue> {
     let size = (uniform(rng, g.hall.0), uniform(rng, g.hall.1));
     world.floor.size = size;
     let inner = |rng: &mut SimRng, margin: f64| {
@@ -375,13 +436,60 @@ fn aisles(g: &Generator, size: (f64, f64), keep_out: &[KeepOut], rng: &mut SimRn
     out
 }
 
-/// Range checks of the generator's numbers.
+/// Range checks of the generator's numbers (each of a mixture's generators in turn).
 pub(super) fn validate_generator(g: &Generator, issues: &mut Vec<Issue>) {
+    if g.mix.is_empty() {
+        validate_one(g, "generator", issues);
+        return;
+    }
+    let rest = Generator {
+        mix: Vec::new(),
+        ..g.clone()
+    };
+    if rest != Generator::default() {
+        issues.push(Issue {
+            field: "generator".into(),
+            message: "a mix draws from its generators' own settings: leave the other fields of \
+                      `generator` out (write them inside each `mix[i].generator`)"
+                .into(),
+        });
+    }
+    for (i, m) in g.mix.iter().enumerate() {
+        if !m.weight.is_finite() || m.weight <= 0.0 || m.weight > 1e6 {
+            issues.push(Issue {
+                field: format!("generator.mix[{i}].weight"),
+                message: format!("{} is out of range: allowed (0, 1000000]", m.weight),
+            });
+        }
+        if !m.generator.mix.is_empty() {
+            issues.push(Issue {
+                field: format!("generator.mix[{i}].generator.mix"),
+                message: "a mix's generators cannot be mixes themselves: list every generator \
+                          in the one mix"
+                    .into(),
+            });
+            continue;
+        }
+        let prefix = format!("generator.mix[{i}].generator");
+        validate_one(&m.generator, &prefix, issues);
+    }
+}
+
+/// Range checks of one (unmixed) generator, its fields named under `prefix`.
+fn validate_one(g: &Generator, prefix: &str, issues: &mut Vec<Issue>) {
+    if let Some(w) = &g.warehouse {
+        let mut inner = Vec::new();
+        validate_warehouse(w, &mut inner);
+        issues.extend(inner.into_iter().map(|i| Issue {
+            field: i.field.replacen("generator", prefix, 1),
+            message: i.message,
+        }));
+    }
     let mut range = |field: &str, r: (f64, f64), lo: f64, hi: f64| {
         let ok = r.0.is_finite() && r.1.is_finite() && lo <= r.0 && r.0 <= r.1 && r.1 <= hi;
         if !ok {
             issues.push(Issue {
-                field: format!("generator.{field}"),
+                field: format!("{prefix}.{field}"),
                 message: format!(
                     "({}, {}) is not a range within {lo} to {hi}: write (low, high)",
                     r.0, r.1
@@ -419,14 +527,14 @@ pub(super) fn validate_generator(g: &Generator, issues: &mut Vec<Issue>) {
     range("budget", (g.budget as f64, g.budget as f64), 1.0, 10_000.0);
     if g.palette.is_empty() {
         issues.push(Issue {
-            field: "generator.palette".into(),
+            field: format!("{prefix}.palette"),
             message: "the palette is empty: list at least one post colour".into(),
         });
     }
     for (i, c) in g.palette.iter().enumerate() {
         if c.to_array().iter().any(|v| !(0.0..=1.0).contains(v)) {
             issues.push(Issue {
-                field: format!("generator.palette[{i}]"),
+                field: format!("{prefix}.palette[{i}]"),
                 message: "each channel must be in 0 to 1".into(),
             });
         }

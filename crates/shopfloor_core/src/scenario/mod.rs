@@ -12,6 +12,7 @@ pub mod distribution;
 pub mod generator;
 mod map;
 mod metrics;
+mod navigation;
 mod observation;
 pub mod overrides;
 mod people;
@@ -19,6 +20,7 @@ mod safety;
 mod schema;
 mod sensors;
 mod validate;
+mod warehouse;
 
 use std::fmt;
 use std::path::Path;
@@ -26,9 +28,11 @@ use std::path::Path;
 pub use crate::ros_map::UnknownCells;
 pub use appearance::{Appearance, BodyShape, Clothing};
 pub use distribution::{DrawError, GateJitter, LAYOUT_STREAM, ObstacleJitter, Variation};
-pub use generator::Generator;
+pub use generator::{Generator, Mixed};
+pub use warehouse::Warehouse;
 pub use map::MapConfig;
 pub use metrics::MetricsConfig;
+pub use navigation::{NavigationConfig, ReplanConfig, RouteConfig, RoutePose};
 pub use observation::{
     GATE_AHEAD_RANGE, GATE_FRAME_SCALE, GATE_WIDTH_SCALE, ObservationSpec, PoseSource, VectorField,
     default_vector,
@@ -64,6 +68,10 @@ pub const BUNDLED: &[(&str, &str)] = &[
     (
         "procedural",
         include_str!("../../../../scenarios/procedural.ron"),
+    ),
+    (
+        "warehouse",
+        include_str!("../../../../scenarios/warehouse.ron"),
     ),
 ];
 

@@ -8,8 +8,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::{
-    Generator, MapConfig, MetricsConfig, ObservationSpec, PeopleConfig, SafetyConfig,
-    SensorsConfig, Variation,
+    Generator, MapConfig, MetricsConfig, NavigationConfig, ObservationSpec, PeopleConfig,
+    SafetyConfig, SensorsConfig, Variation,
 };
 
 /// A point or vector on the floor plane, `(x, y)` in metres.
@@ -94,6 +94,11 @@ pub struct Scenario {
     /// The navigation metric suite; left out of the canonical RON while it holds the defaults.
     #[serde(default, skip_serializing_if = "MetricsConfig::is_default")]
     pub metrics: MetricsConfig,
+    /// Route-guided navigation: the inflated cost grid, gate passages and replanning of the
+    /// robot's global route (`shopfloor_core::navigation`); left out of the canonical RON while
+    /// it holds the defaults.
+    #[serde(default, skip_serializing_if = "NavigationConfig::is_default")]
+    pub navigation: NavigationConfig,
     /// Jitter drawn anew each episode on the world above, which makes the file a distribution
     /// of worlds (`shopfloor_core::scenario::distribution`); left out of the RON when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -112,13 +117,19 @@ fn default_version() -> u32 {
     1
 }
 
-/// The floor rectangle `[0, size.0] x [0, size.1]`.
+/// The floor rectangle `[origin.0, origin.0 + size.0] x [origin.1, origin.1 + size.1]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Floor {
-    /// Extent along x and y, metres (required unless a `generator` draws it).
+    /// Extent along x and y, metres (required unless a `generator` draws it or a `map` gives
+    /// it: a scenario with a map that leaves the size out has the map's rectangle as its floor).
     #[serde(default)]
     pub size: Xy,
+    /// The floor's lower-left corner, metres (default `(0, 0)`; a floor taken from a map has
+    /// the map's origin, so positions are written in the map's own frame, as RViz shows them).
+    /// Left out of the canonical RON at `(0, 0)`.
+    #[serde(default, skip_serializing_if = "is_origin")]
+    pub origin: Xy,
     /// Floor colour seen by the camera.
     #[serde(default = "default_floor_colour")]
     pub colour: Rgb,
@@ -128,11 +139,24 @@ pub struct Floor {
     pub perimeter: Option<Perimeter>,
 }
 
+fn is_origin(p: &Xy) -> bool {
+    *p == (0.0, 0.0)
+}
+
+impl Floor {
+    /// The lower-left and upper-right corners, metres.
+    pub fn bounds(&self) -> (Xy, Xy) {
+        let (o, s) = (self.origin, self.size);
+        (o, (o.0 + s.0, o.1 + s.1))
+    }
+}
+
 impl Default for Floor {
     /// No floor: a size of zero, which validation refuses unless a generator draws the size.
     fn default() -> Self {
         Self {
             size: (0.0, 0.0),
+            origin: (0.0, 0.0),
             colour: default_floor_colour(),
             perimeter: None,
         }
@@ -411,8 +435,150 @@ pub struct Timing {
     #[serde(default = "default_substeps")]
     pub physics_substeps: u32,
     /// Episode limit in control steps; reaching it truncates the episode (default 1500).
+    /// `Auto(slack: 2.0)` makes each episode's limit follow from its planned route instead:
+    /// long routes do not time out by construction ([`StepLimit::Auto`]).
     #[serde(default = "default_max_steps")]
-    pub max_steps: u32,
+    pub max_steps: StepLimit,
+}
+
+/// An episode's step limit: a fixed count, or one that follows from the route.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(from = "StepLimitText", into = "StepLimitText")]
+pub enum StepLimit {
+    /// This many control steps (`max_steps: 1500`).
+    Steps(u32),
+    /// `max(min_steps, ceil(slack * L / (speed * control_period)))` steps, with `L` the length
+    /// of the episode's planned route from the robot's start through every gate
+    /// (`shopfloor_core::navigation`): `max_steps: Auto(slack: 2.0)`, or `Auto` for the defaults.
+    Auto(AutoLimit),
+}
+
+/// The parameters of [`StepLimit::Auto`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AutoLimit {
+    /// Time allowed over the time the route takes at `speed` (default 2.0).
+    #[serde(default = "default_slack")]
+    pub slack: f64,
+    /// The least limit, steps (default 500).
+    #[serde(default = "default_min_steps")]
+    pub min_steps: u32,
+    /// The speed the route is timed at, m/s (default the fastest action's linear speed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed: Option<f64>,
+}
+
+fn default_slack() -> f64 {
+    2.0
+}
+fn default_min_steps() -> u32 {
+    500
+}
+
+impl Default for AutoLimit {
+    fn default() -> Self {
+        Self {
+            slack: default_slack(),
+            min_steps: default_min_steps(),
+            speed: None,
+        }
+    }
+}
+
+impl StepLimit {
+    /// The fixed count, or `None` for a limit that follows from the route.
+    pub fn fixed(&self) -> Option<u32> {
+        match *self {
+            StepLimit::Steps(n) => Some(n),
+            StepLimit::Auto(_) => None,
+        }
+    }
+
+    /// The limit of an episode whose planned route is `route_length` metres long.
+    pub fn for_route(&self, route_length: f64, scenario: &Scenario) -> u32 {
+        match *self {
+            StepLimit::Steps(n) => n,
+            StepLimit::Auto(a) => {
+                let fastest = scenario.actions.iter().map(|a| a.v).fold(0.0, f64::max);
+                let speed = a.speed.unwrap_or(fastest).max(1e-6);
+                let steps = a.slack * route_length / (speed * scenario.timing.control_period);
+                (steps.ceil().min(u32::MAX as f64) as u32).max(a.min_steps)
+            }
+        }
+    }
+}
+
+impl From<u32> for StepLimit {
+    fn from(n: u32) -> Self {
+        StepLimit::Steps(n)
+    }
+}
+
+impl PartialEq<u32> for StepLimit {
+    fn eq(&self, other: &u32) -> bool {
+        *self == StepLimit::Steps(*other)
+    }
+}
+
+/// How scenario files write a [`StepLimit`]: a number, `Auto(...)` or a bare `Auto`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(
+    untagged,
+    expecting = "a step count such as 1500, or Auto (or Auto(slack: 2.0, min_steps: 500, speed: 0.5),                  every field optional)"
+)]
+enum StepLimitText {
+    Steps(u32),
+    Auto(AutoWith),
+    AutoDefaults(AutoBare),
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+enum AutoWith {
+    Auto {
+        #[serde(default = "default_slack")]
+        slack: f64,
+        #[serde(default = "default_min_steps")]
+        min_steps: u32,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        speed: Option<f64>,
+    },
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+enum AutoBare {
+    Auto,
+}
+
+impl From<StepLimitText> for StepLimit {
+    fn from(t: StepLimitText) -> Self {
+        match t {
+            StepLimitText::Steps(n) => StepLimit::Steps(n),
+            StepLimitText::Auto(AutoWith::Auto {
+                slack,
+                min_steps,
+                speed,
+            }) => StepLimit::Auto(AutoLimit {
+                slack,
+                min_steps,
+                speed,
+            }),
+            StepLimitText::AutoDefaults(AutoBare::Auto) => StepLimit::Auto(AutoLimit::default()),
+        }
+    }
+}
+
+impl From<StepLimit> for StepLimitText {
+    fn from(l: StepLimit) -> Self {
+        match l {
+            StepLimit::Steps(n) => StepLimitText::Steps(n),
+            StepLimit::Auto(a) => StepLimitText::Auto(AutoWith::Auto {
+                slack: a.slack,
+                min_steps: a.min_steps,
+                speed: a.speed,
+            }),
+        }
+    }
 }
 
 fn default_control_period() -> f64 {
@@ -421,8 +587,8 @@ fn default_control_period() -> f64 {
 fn default_substeps() -> u32 {
     2
 }
-fn default_max_steps() -> u32 {
-    1500
+fn default_max_steps() -> StepLimit {
+    StepLimit::Steps(1500)
 }
 
 impl Default for Timing {
@@ -457,6 +623,23 @@ impl Default for MissionConfig {
     }
 }
 
+/// How the progress term of the reward measures the distance to the due gate.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ProgressMeasure {
+    /// The straight-line distance to the gate's midpoint (paper Eq. 4).
+    #[default]
+    Straight,
+    /// The distance along the robot's route (`navigation.route`) to the gate's midpoint: going
+    /// round a rack that stands between the robot and its gate is progress.
+    Route,
+}
+
+impl ProgressMeasure {
+    fn is_straight(&self) -> bool {
+        *self == ProgressMeasure::Straight
+    }
+}
+
 /// Reward scales of paper Eq. 4, plus optional shaping terms that default to zero.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -464,6 +647,10 @@ pub struct RewardConfig {
     /// Multiplies the progress term `dist_{k-1} - dist_k` (default 1).
     #[serde(default = "one")]
     pub progress_scale: f64,
+    /// How `dist` is measured (default `Straight`, the paper's; skipped when straight, so
+    /// scenarios that do not mention it keep their content hash).
+    #[serde(default, skip_serializing_if = "ProgressMeasure::is_straight")]
+    pub progress: ProgressMeasure,
     /// Reward on a collision (default -1).
     #[serde(default = "minus_one")]
     pub collision: f64,
@@ -512,6 +699,7 @@ impl Default for RewardConfig {
     fn default() -> Self {
         Self {
             progress_scale: 1.0,
+            progress: ProgressMeasure::Straight,
             collision: -1.0,
             gate: 1.0,
             miss: -1.0,

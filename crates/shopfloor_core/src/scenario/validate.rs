@@ -5,6 +5,7 @@
 //! ([`route`]), crossing gates, a camera inside the body, sub-steps too long ([`sweep`]).
 
 mod capacity;
+mod drivable;
 mod raster;
 mod route;
 mod sweep;
@@ -14,7 +15,8 @@ use std::fmt::Display;
 use crate::floor_map::{FloorMap, Solid, SolidKind};
 use crate::geometry::{Vec2, v2};
 use crate::scenario::{
-    Issue, LIDAR_FIELD, LidarConfig, MapConfig, PoseSource, Scenario, Shape, Start, VectorField,
+    Issue, LIDAR_FIELD, LidarConfig, MapConfig, PoseSource, Scenario, Shape, Start, StepLimit,
+    VectorField,
 };
 
 struct Checker {
@@ -333,11 +335,30 @@ fn reward_and_timing(c: &mut Checker, s: &Scenario) {
             ),
         );
     }
-    if s.timing.max_steps == 0 {
-        c.push(
+    match s.timing.max_steps {
+        StepLimit::Steps(0) => c.push(
             "timing.max_steps",
             "0 is out of range: allowed [1, 4294967295]",
-        );
+        ),
+        StepLimit::Steps(_) => {}
+        StepLimit::Auto(a) => {
+            c.positive("timing.max_steps.slack", a.slack, 1000.0);
+            if a.min_steps == 0 {
+                c.push(
+                    "timing.max_steps.min_steps",
+                    "0 is out of range: allowed [1, 4294967295]",
+                );
+            }
+            if let Some(v) = a.speed {
+                c.positive("timing.max_steps.speed", v, 100.0);
+            } else if !s.actions.iter().any(|a| a.v > 0.0) {
+                c.push(
+                    "timing.max_steps",
+                    "Auto times the route at the fastest action's speed, but no action drives \
+                     forward: give Auto(speed: ...)",
+                );
+            }
+        }
     }
 }
 
@@ -382,6 +403,9 @@ fn placement(c: &mut Checker, s: &Scenario) {
     // otherwise be walked along in grid steps for ever (found by fuzzing).
     if robot_start(c, s, &map) && c.issues.is_empty() {
         route::gate_routes(c, s, &map);
+        if c.issues.is_empty() {
+            drivable::follower_routes(c, s, &map);
+        }
     }
     let mut regions_ok = true;
     for (i, region) in s.people.spawn_regions.iter().enumerate() {

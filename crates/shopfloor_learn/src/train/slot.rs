@@ -4,7 +4,8 @@
 
 use std::sync::Arc;
 
-use shopfloor_core::policy::{GateGrids, Policy, PolicyContext, ScriptedPolicy};
+use shopfloor_core::navigation::Navigator;
+use shopfloor_core::policy::{Policy, PolicyContext, ScriptedPolicy};
 use shopfloor_core::{Env, EnvError};
 
 use crate::checkpoint::SlotState;
@@ -32,9 +33,9 @@ pub(super) struct Slot {
     pub(super) loss_sum: f64,
     pub(super) loss_n: u64,
     pub(super) actions: Vec<u8>,
-    /// The guide's planning grids and the `(seed, episode)` world they are of (guided
-    /// exploration, `exploration.guide`).
-    guide_grids: Option<((u64, u64), Arc<GateGrids>)>,
+    /// The guide's navigator and the `(seed, episode)` world it is of (guided exploration,
+    /// `exploration.guide`); `None` inside when the world's gates cannot be routed.
+    guide_navigator: Option<((u64, u64), Option<Arc<Navigator>>)>,
 }
 
 /// Copies `env`'s observation: the image encoded into `enc` (when there is an encoder), the
@@ -74,7 +75,7 @@ impl Slot {
             loss_sum: 0.0,
             loss_n: 0,
             actions: Vec::new(),
-            guide_grids: None,
+            guide_navigator: None,
         }
     }
 
@@ -83,15 +84,17 @@ impl Slot {
     /// run, which rebuilds the state by replaying actions, guides exactly as the first did.
     pub(super) fn guide_action(&mut self) -> usize {
         let id = self.env.episode_id();
-        let grids = match &self.guide_grids {
-            Some((built_for, grids)) if *built_for == id => grids.clone(),
+        let navigator = match &self.guide_navigator {
+            Some((built_for, navigator)) if *built_for == id => navigator.clone(),
             _ => {
-                let grids = Arc::new(GateGrids::new(self.env.floor_map(), self.env.scenario()));
-                self.guide_grids = Some((id, grids.clone()));
-                grids
+                let navigator = Navigator::new(self.env.floor_map(), self.env.scenario())
+                    .ok()
+                    .map(Arc::new);
+                self.guide_navigator = Some((id, navigator.clone()));
+                navigator
             }
         };
-        let mut follower = ScriptedPolicy::with_grids(grids);
+        let mut follower = navigator.map_or_else(ScriptedPolicy::default, ScriptedPolicy::with_navigator);
         let ctx = PolicyContext::from_env(&self.env);
         follower.reset(&ctx);
         follower.act(self.env.observation(), &ctx)
