@@ -8,7 +8,9 @@
 //! - a detector whose metadata describes an unbuildable network (`checkpoint_detector`: a 65x5
 //!   input) gave an error that did not name the file;
 //! - scenario, config and experiment files that are not UTF-8 (the CLI files target) gave an
-//!   I/O error with no place in the file: now `file:line:col:`.
+//!   I/O error with no place in the file: now `file:line:col:`;
+//! - `procedural.ron` with `robot.axle_length` = 1e-300 (`scenario_struct`) gave NaN
+//!   observations: a wheel track under a centimetre is now refused.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -250,6 +252,71 @@ fn tiny_wheel_radius_runs() {
         assert!(step.observation.vector.iter().all(|x| x.is_finite()));
         if step.terminated || step.truncated {
             break;
+        }
+    }
+}
+
+/// `procedural.ron` with `robot.axle_length` = 1e-300 (found by `scenario_struct` with seed
+/// 1798100748058673187: observation `vector[3]`, the due gate's distance, was NaN by the second
+/// step, the pose having gone NaN through the drive's yaw rate): validation now refuses a wheel
+/// track under a centimetre, naming the field and the range. And every other number of the
+/// bundled distributions set to that value either fails validation naming a field or runs
+/// with finite observations.
+#[test]
+fn a_vanishing_axle_is_refused_and_tiny_numbers_run_finite() {
+    use shopfloor_core::scenario::{Scenario, validate};
+    let mut s = Scenario::bundled("procedural").unwrap();
+    s.robot.axle_length = 1e-300;
+    let issues = validate(&s);
+    assert!(
+        issues.iter().any(|i| i.field == "robot.axle_length"
+            && i.message.contains("allowed [0.01, 10]")),
+        "{issues:?}"
+    );
+    fn leaves(v: &Value, path: String, out: &mut Vec<String>) {
+        match v {
+            Value::Number(_) => out.push(path),
+            Value::Array(a) => {
+                for (i, x) in a.iter().enumerate() {
+                    leaves(x, format!("{path}/{i}"), out)
+                }
+            }
+            Value::Object(o) => {
+                for (k, x) in o {
+                    leaves(x, format!("{path}/{k}"), out)
+                }
+            }
+            _ => {}
+        }
+    }
+    let base = Scenario::bundled("procedural").unwrap();
+    let tree = serde_json::to_value(&base).unwrap();
+    let mut paths = Vec::new();
+    leaves(&tree, String::new(), &mut paths);
+    assert!(paths.len() > 100, "{}", paths.len());
+    for p in &paths {
+        let mut t = tree.clone();
+        *t.pointer_mut(p).unwrap() = serde_json::json!(1e-300);
+        let Ok(s) = serde_json::from_value::<Scenario>(t) else {
+            continue;
+        };
+        if !validate(&s).is_empty() {
+            continue;
+        }
+        let seed = s.seed;
+        let n = s.actions.len();
+        let mut env = shopfloor::standard_plugins().build(s).unwrap();
+        let (obs, _) = env.reset(Some(seed));
+        assert!(obs.vector.iter().all(|x| x.is_finite()), "{p}: after reset");
+        for step in 1..=4 {
+            let st = env.step(step % n).unwrap();
+            assert!(
+                st.observation.vector.iter().all(|x| x.is_finite()) && st.reward.is_finite(),
+                "{p} = 1e-300: non-finite at step {step}"
+            );
+            if st.terminated || st.truncated {
+                break;
+            }
         }
     }
 }

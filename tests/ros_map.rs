@@ -111,13 +111,14 @@ fn write_map(dir: &Path, name: &str, yaml: &Yaml, image: &[u8]) -> PathBuf {
 }
 
 /// A scenario on a `size` floor with the map `yaml` (as written in the file), one gate near
-/// the left edge facing +x, the robot at `start` heading +x; written to `file` and loaded.
+/// the left edge facing -x (the robot, at (2, 3) heading +x, drives away from it); written to
+/// `file` and loaded.
 fn scenario_text(size: (f64, f64), yaml: &str, extra: &str) -> String {
     format!(
         r#"(
             floor: (size: ({}, {})),
             map: Some((yaml: "{yaml}", height: 2.0, colour: (0.9, 0.2, 0.2))),
-            gates: [(name: "entry", posts: ((1.0, 5.5), (1.0, 4.0)), colour: (0.0, 1.0, 0.0))],
+            gates: [(name: "entry", posts: ((1.8, 4.0), (1.8, 5.5)), colour: (0.0, 1.0, 0.0))],
             robot: (start: Pose(position: (2.0, 3.0), heading_deg: 0.0)),
             {extra}
         )"#,
@@ -409,7 +410,7 @@ fn a_gate_or_start_inside_occupied_cells_is_an_error_naming_it() {
         &pgm(100, 60, wall_map),
     );
     let text = scenario_text((10.0, 6.0), "hall.yaml", "")
-        .replace("((1.0, 5.5), (1.0, 4.0))", "((6.1, 5.5), (6.1, 4.0))");
+        .replace("((1.8, 4.0), (1.8, 5.5))", "((6.1, 5.5), (6.1, 4.0))");
     let found = issues(load(dir.path(), "g.ron", &text));
     assert!(
         found.iter().any(|i| i.field == "gates[0].posts.0"
@@ -503,8 +504,8 @@ fn bad_maps_are_errors_naming_the_field_or_key() {
     std::fs::write(d.join("shifted.yaml"), shifted.text()).unwrap();
     one_issue(
         load(d, "g.ron", &text("shifted.yaml")),
-        "map.yaml",
-        "origin at or above (0, 0)",
+        "floor.origin",
+        "beyond the floor [0, 10] x [0, 6]: leave `floor.size` and `floor.origin` out",
     );
     one_issue(
         Scenario::from_ron_str(&text("ok.yaml"), "inline"),
@@ -764,5 +765,59 @@ fn an_experiment_on_a_map_replays_and_names_the_map_when_it_changed() {
     assert!(
         stderr.contains("map.digest") && stderr.contains("hall.yaml"),
         "{stderr}"
+    );
+}
+
+/// A map whose origin lies below zero (as SLAM maps' do) loads as published: a scenario that
+/// leaves `floor.size` out has the map's rectangle as its floor, in the map's own frame, so
+/// gates, the start and every reported position are the coordinates RViz shows; the scripted
+/// follower drives it; a gate outside the map's rectangle is an error naming the gate.
+#[test]
+fn a_map_with_a_negative_origin_loads_as_published_in_its_own_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let yaml = Yaml {
+        origin: (-15.1, -25.0),
+        ..Yaml::default()
+    };
+    write_map(dir.path(), "slam", &yaml, &pgm(100, 60, wall_map));
+    // The wall's cells (columns 60 and 61) lie at x = -9.1 to -8.9 in the map's frame.
+    let text = |gate: &str| {
+        format!(
+            r#"(
+                map: Some((yaml: "slam.yaml")),
+                gates: [(posts: {gate}, colour: (0.0, 1.0, 0.0))],
+                robot: (start: Pose(position: (-13.0, -22.0), heading_deg: 90.0)),
+            )"#
+        )
+    };
+    let s = load(dir.path(), "s.ron", &text("((-12.5, -21.0), (-12.5, -19.5))")).unwrap();
+    assert_eq!(s.floor.origin, (-15.1, -25.0));
+    assert!((s.floor.size.0 - 10.0).abs() < 1e-9 && (s.floor.size.1 - 6.0).abs() < 1e-9);
+    let map = FloorMap::from_scenario(&s);
+    let wall = map
+        .solids
+        .iter()
+        .find(|x| matches!(x.kind, shopfloor::core::floor_map::SolidKind::Map(_)))
+        .unwrap();
+    let (lo, hi) = wall.footprint.aabb();
+    assert!((lo.x + 9.1).abs() < 1e-9 && (hi.x + 8.9).abs() < 1e-9, "{lo} {hi}");
+    let mut env = shopfloor::default_plugins().build(s).unwrap();
+    let r = shopfloor::core::episode::run_episode(
+        &mut env,
+        &mut shopfloor::core::policy::ScriptedPolicy::default(),
+        0,
+        0,
+        true,
+        &mut (),
+    )
+    .unwrap();
+    assert!(r.success(), "{r:?}");
+    let path = r.trajectory.unwrap();
+    assert!(path.iter().all(|&(x, y)| (-15.1..-9.1).contains(&x) && (-25.0..-19.0).contains(&y)));
+    // A gate off the map's rectangle (the published floor): refused, naming the gate.
+    one_issue(
+        load(dir.path(), "off.ron", &text("((2.0, 1.0), (2.0, 2.5))")),
+        "gates[0].posts.0",
+        "lies outside the floor [-15.1, -5.1] x [-25, -19]",
     );
 }

@@ -185,7 +185,7 @@ fn a_wall_straight_ahead_has_exact_depth() {
         r#"(
         floor: (size: (10.0, 6.0)),
         walls: [(from: (6.0, 0.0), to: (6.0, 6.0), thickness: 0.2, height: 2.5)],
-        gates: [(posts: ((1.0, 5.5), (1.0, 4.0)), colour: (0.0, 1.0, 0.0))],
+        gates: [(posts: ((3.0, 5.5), (3.0, 4.0)), colour: (0.0, 1.0, 0.0))],
         robot: (start: Pose(position: (2.0, 3.0), heading_deg: 0.0)),
     )"#,
     );

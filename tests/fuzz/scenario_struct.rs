@@ -192,6 +192,9 @@ fn case((file, edits, seed, actions): Input) -> Result<(), String> {
     if !issues.is_empty() {
         return located::issues(&issues);
     }
+    // Validation vouches for a distribution's worlds of its own seed (it draws and checks the
+    // first); a plain scenario is the same world under every seed.
+    let seed = if s.is_distribution() { s.seed } else { seed };
     let mut env = match shopfloor::standard_plugins().build(s) {
         Ok(env) => env,
         Err(e) => return located::build_error(&e.to_string()).map_err(|m| format!("{name}: {m}")),

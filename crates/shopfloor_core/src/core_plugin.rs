@@ -131,10 +131,10 @@ fn initial_pose(s: &Scenario) -> Pose2 {
 }
 
 /// Draws the robot's start pose for an episode from the `spawn` stream: uniform over the
-/// region's spots that leave the robot room to turn (its footprint plus the diameter of its
-/// tightest turning circle clear of every solid: a drive that cannot stand still needs it to
-/// get away from a solid it faces), or over the spots where its footprint fits when the region
-/// has none of those.
+/// region's spots that leave the robot room to turn (its footprint plus
+/// `navigation.route.turn_room` clear of every solid: a drive that cannot stand still needs it
+/// to get away from a solid it faces), or over the spots where its footprint fits when the
+/// region has none of those.
 pub fn sample_start(s: &Scenario, map: &FloorMap, streams: &RngStreams) -> Pose2 {
     match &s.robot.start {
         Start::Pose { .. } => initial_pose(s),
@@ -144,7 +144,7 @@ pub fn sample_start(s: &Scenario, map: &FloorMap, streams: &RngStreams) -> Pose2
             heading_deg,
         } => {
             let r = s.robot.footprint_radius;
-            let roomy = r + crate::navigation::tracker::turn_room(s);
+            let roomy = r + s.navigation.route.turn_room;
             let draw = |rng: &mut crate::rng::SimRng, lo: f64, hi: f64| {
                 if hi > lo {
                     rng.random_range(lo..hi)

@@ -102,9 +102,10 @@ impl Plugin for PeoplePlugin {
             sim.fail(p);
         }
         let map = sim.world().resource::<FloorMap>().clone();
-        sim.insert_resource(PeopleGrid(Arc::new(ClearanceGrid::new(
+        sim.insert_resource(PeopleGrid(Arc::new(ClearanceGrid::for_radius(
             &map,
             crate::planning::grid_resolution(map.size),
+            cfg.radius,
         ))));
         for index in 0..cfg.count as usize {
             sim.world_mut().spawn((
@@ -291,7 +292,7 @@ pub const SPAWN_GAP: f64 = 0.1;
 /// The rectangles people spawn in: `people.spawn_regions`, or the whole floor.
 pub fn spawn_rects(cfg: &PeopleConfig, map: &FloorMap) -> Vec<(Vec2, Vec2)> {
     if cfg.spawn_regions.is_empty() {
-        vec![(Vec2::zeros(), map.size)]
+        vec![(map.origin, map.upper())]
     } else {
         cfg.spawn_regions
             .iter()
@@ -329,7 +330,7 @@ pub fn sample_free_position(
     rng: &mut SimRng,
     avoid: &[(Vec2, f64)],
 ) -> Vec2 {
-    try_sample_free_position(cfg, map, rng, avoid).unwrap_or(map.size * 0.5)
+    try_sample_free_position(cfg, map, rng, avoid).unwrap_or_else(|| map.centre())
 }
 
 /// How close a person may spawn to the robot's start, centre to centre: `start_clearance`,

@@ -83,6 +83,8 @@ thread_local! {
 /// Distance to the nearest solid (or floor edge) at the centre of every grid cell.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClearanceGrid {
+    /// The grid's lower-left corner (the floor's origin), metres.
+    pub origin: Vec2,
     /// Cell size, metres.
     pub resolution: f64,
     /// Cells along x.
@@ -100,25 +102,38 @@ pub const PLANNER_RESOLUTION: f64 = 0.1;
 /// otherwise need 10^10 cells and never finish building).
 pub const MAX_GRID_CELLS: f64 = 1_000_000.0;
 
+/// The largest clearance a [`ClearanceGrid`] tells apart, metres: people and routes plan with
+/// radii and comfort margins well below it.
+pub const CLEARANCE_CAP: f64 = 4.0;
+
 /// The cell size for a floor-wide planning grid of a floor of `size` metres.
 pub fn grid_resolution(size: Vec2) -> f64 {
     PLANNER_RESOLUTION.max((size.x * size.y / MAX_GRID_CELLS).sqrt())
 }
 
 impl ClearanceGrid {
-    /// Computes the grid for a floor map.
+    /// Computes the grid for a floor map. Clearances are exact up to [`CLEARANCE_CAP`]
+    /// (beyond it they read as the cap: every planner's radius is far smaller), measured solid
+    /// by solid over the cells near it, so large floors with many solids stay cheap.
     pub fn new(map: &FloorMap, resolution: f64) -> Self {
+        Self::for_radius(map, resolution, 0.0)
+    }
+
+    /// [`Self::new`] for discs up to `radius`: clearances are exact up to the larger of
+    /// [`CLEARANCE_CAP`] and `2 radius + 1` metres, beyond every threshold such a disc's plans
+    /// compare with.
+    pub fn for_radius(map: &FloorMap, resolution: f64, radius: f64) -> Self {
         let width = (map.size.x / resolution).ceil().max(1.0) as usize;
         let height = (map.size.y / resolution).ceil().max(1.0) as usize;
-        let mut clearance = Vec::with_capacity(width * height);
-        for j in 0..height {
-            for i in 0..width {
-                let p = Vec2::new((i as f64 + 0.5) * resolution, (j as f64 + 0.5) * resolution);
-                let edge = p.x.min(p.y).min(map.size.x - p.x).min(map.size.y - p.y);
-                clearance.push(map.clearance(p).min(edge) as f32);
-            }
-        }
+        let clearance = crate::navigation::costmap::banded_clearance(
+            map,
+            resolution,
+            width,
+            height,
+            CLEARANCE_CAP.max(2.0 * radius + 1.0),
+        );
         Self {
+            origin: map.origin,
             resolution,
             width,
             height,
@@ -147,6 +162,7 @@ impl ClearanceGrid {
 
     /// The cell containing `p`, clamped to the grid.
     pub fn cell(&self, p: Vec2) -> (usize, usize) {
+        let p = p - self.origin;
         let i = (p.x / self.resolution)
             .floor()
             .clamp(0.0, (self.width - 1) as f64) as usize;
@@ -158,10 +174,11 @@ impl ClearanceGrid {
 
     /// Centre of a cell.
     pub fn center(&self, c: (usize, usize)) -> Vec2 {
-        Vec2::new(
-            (c.0 as f64 + 0.5) * self.resolution,
-            (c.1 as f64 + 0.5) * self.resolution,
-        )
+        self.origin
+            + Vec2::new(
+                (c.0 as f64 + 0.5) * self.resolution,
+                (c.1 as f64 + 0.5) * self.resolution,
+            )
     }
 
     /// Clearance at a cell centre.

@@ -264,6 +264,11 @@ impl ScriptedPolicy {
             })
     }
 
+    /// The navigator the follower holds, once it planned a route.
+    pub fn navigator_held(&self) -> Option<&Navigator> {
+        self.navigator.as_deref()
+    }
+
     /// The route being followed, once planned.
     pub fn tracker(&self) -> Option<&RouteTracker> {
         self.tracker.as_ref()

@@ -22,7 +22,7 @@ use shopfloor_core::Env;
 use shopfloor_core::floor_map::FloorMap;
 use shopfloor_core::observation::Observation;
 use shopfloor_core::orca::{Obstacles, OrcaPolicy};
-use shopfloor_core::navigation::Navigator;
+use shopfloor_core::navigation::{DwaPolicy, Navigator};
 use shopfloor_core::policy::{Policy, PolicyContext, ScriptedPolicy};
 use shopfloor_core::scenario::Scenario;
 
@@ -181,7 +181,46 @@ pub struct OrcaFactory {
     perceived: bool,
 }
 
-/// Fails unless `env`'s robot has a people tracker (for `orca:perceived`).
+/// The `dwa` policy (or `dwa:perceived`), sharing one navigator across all its policies.
+pub struct DwaFactory {
+    navigator: Option<Arc<Navigator>>,
+    perceived: bool,
+}
+
+impl DwaFactory {
+    /// Precomputes the navigator for a scenario.
+    pub fn new(map: &FloorMap, scenario: &Scenario) -> Self {
+        Self {
+            navigator: shared_navigator(map, scenario),
+            perceived: false,
+        }
+    }
+
+    /// The factory of `dwa:perceived` policies.
+    pub fn perceived(self) -> Self {
+        Self {
+            perceived: true,
+            ..self
+        }
+    }
+}
+
+impl PolicyFactory for DwaFactory {
+    fn make(&self) -> Result<Box<dyn Policy>, String> {
+        let route = self
+            .navigator
+            .clone()
+            .map_or_else(ScriptedPolicy::default, ScriptedPolicy::with_navigator);
+        let policy = DwaPolicy::with_route(route);
+        Ok(Box::new(if self.perceived {
+            policy.perceived()
+        } else {
+            policy
+        }))
+    }
+}
+
+/// Fails unless `env`'s robot has a people tracker (for `orca:perceived`, `dwa:perceived`).
 pub fn check_tracker(env: &Env) -> Result<(), String> {
     if PolicyContext::from_env(env).perceived_people().is_some() {
         Ok(())

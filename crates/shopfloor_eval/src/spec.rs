@@ -1,5 +1,6 @@
 //! Policy specs, the one way a policy is named everywhere (`shopfloor run --policy`, experiment
-//! arms, replays, Python): `scripted`, `orca`, `orca:perceived`, `random` or `checkpoint:PATH`,
+//! arms, replays, Python): `scripted`, `orca`, `orca:perceived`, `dwa`, `dwa:perceived`, `random`
+//! or `checkpoint:PATH`,
 //! where `PATH` is a
 //! `.safetensors` file or a training run folder, which means its kept parameters
 //! (`best.safetensors` when the run kept a best validation, else `checkpoint.safetensors`).
@@ -15,18 +16,20 @@ use std::str::FromStr;
 use std::sync::Arc;
 
 use shopfloor_core::Env;
+use shopfloor_core::navigation::DwaPolicy;
 use shopfloor_core::orca::OrcaPolicy;
 use shopfloor_core::policy::{Policy, RandomPolicy, ScriptedPolicy};
 use shopfloor_core::scenario::Scenario;
 use shopfloor_learn::CheckpointPolicy;
 
 use crate::policies::{
-    FnFactory, OrcaFactory, PolicyFactory, PolicyRequest, PolicyResolver, ScriptedFactory,
-    resolve_path,
+    DwaFactory, FnFactory, OrcaFactory, PolicyFactory, PolicyRequest, PolicyResolver,
+    ScriptedFactory, resolve_path,
 };
 
 /// The specs [`PolicySpec`] knows, for error messages.
-pub const BUILTIN_SPECS: &str = "scripted, orca, orca:perceived, random or checkpoint:PATH";
+pub const BUILTIN_SPECS: &str =
+    "scripted, orca, orca:perceived, dwa, dwa:perceived, random or checkpoint:PATH";
 
 /// A policy named by its spec.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -37,6 +40,11 @@ pub enum PolicySpec {
     Orca,
     /// `orca:perceived`: the same, avoiding the people the robot's lidar tracker perceives.
     OrcaPerceived,
+    /// `dwa`: the scripted route followed by a dynamic-window local planner (Nav2's DWB
+    /// critics) that avoids people (ground truth) and solids.
+    Dwa,
+    /// `dwa:perceived`: the same, avoiding the people the robot's lidar tracker perceives.
+    DwaPerceived,
     /// `random`: uniformly random actions.
     Random,
     /// `checkpoint:PATH`: a trained network, from a checkpoint file or a run folder.
@@ -56,6 +64,8 @@ impl FromStr for PolicySpec {
             "scripted" => Ok(Self::Scripted),
             "orca" => Ok(Self::Orca),
             "orca:perceived" => Ok(Self::OrcaPerceived),
+            "dwa" => Ok(Self::Dwa),
+            "dwa:perceived" => Ok(Self::DwaPerceived),
             "random" => Ok(Self::Random),
             _ => match s.strip_prefix("checkpoint:") {
                 Some(path) if !path.is_empty() => Ok(Self::Checkpoint(path.to_string())),
@@ -71,6 +81,8 @@ impl fmt::Display for PolicySpec {
             Self::Scripted => f.write_str("scripted"),
             Self::Orca => f.write_str("orca"),
             Self::OrcaPerceived => f.write_str("orca:perceived"),
+            Self::Dwa => f.write_str("dwa"),
+            Self::DwaPerceived => f.write_str("dwa:perceived"),
             Self::Random => f.write_str("random"),
             Self::Checkpoint(path) => write!(f, "checkpoint:{path}"),
         }
@@ -121,6 +133,11 @@ impl PolicySpec {
                 crate::policies::check_tracker(env)?;
                 Box::new(OrcaPolicy::default().perceived())
             }
+            Self::Dwa => Box::new(DwaPolicy::default()),
+            Self::DwaPerceived => {
+                crate::policies::check_tracker(env)?;
+                Box::new(DwaPolicy::default().perceived())
+            }
             Self::Random => Box::new(RandomPolicy::default()),
             Self::Checkpoint(path) => {
                 let policy = load_checkpoint(Path::new(path))?;
@@ -142,6 +159,10 @@ impl PolicySpec {
             Self::OrcaPerceived => Ok(Arc::new(
                 OrcaFactory::new(request.map, request.scenario).perceived(),
             )),
+            Self::Dwa => Ok(Arc::new(DwaFactory::new(request.map, request.scenario))),
+            Self::DwaPerceived => Ok(Arc::new(
+                DwaFactory::new(request.map, request.scenario).perceived(),
+            )),
             Self::Random => Ok(Arc::new(FnFactory(|| {
                 Ok(Box::new(RandomPolicy::default()) as Box<dyn Policy>)
             }))),
@@ -153,7 +174,8 @@ impl PolicySpec {
     }
 }
 
-/// The built-in specs: `scripted`, `orca`, `orca:perceived`, `random`, and `checkpoint:PATH` (a trained network, loaded
+/// The built-in specs: `scripted`, `orca`, `orca:perceived`, `dwa`, `dwa:perceived`, `random`,
+/// and `checkpoint:PATH` (a trained network, loaded
 /// once per arm and shared), as [`PolicySpec`] parses them.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct BuiltinPolicies;
@@ -178,6 +200,8 @@ mod tests {
             "scripted",
             "orca",
             "orca:perceived",
+            "dwa",
+            "dwa:perceived",
             "random",
             "checkpoint:runs/late",
             "checkpoint:assets/policy_late.safetensors",
@@ -192,7 +216,8 @@ mod tests {
             assert_eq!(
                 err,
                 format!(
-                    "unknown policy `{bad}`: expected scripted, orca, orca:perceived, random or checkpoint:PATH"
+                    "unknown policy `{bad}`: expected scripted, orca, orca:perceived, dwa, \
+                     dwa:perceived, random or checkpoint:PATH"
                 )
             );
         }

@@ -14,6 +14,7 @@ use pyo3::types::PyDict;
 use shopfloor_core::Env;
 use shopfloor_core::episode::{EpisodeResult, run_episode};
 use shopfloor_core::observation::Observation;
+use shopfloor_core::navigation::DwaPolicy;
 use shopfloor_core::orca::OrcaPolicy;
 use shopfloor_core::policy::{Policy, PolicyContext, RandomPolicy, ScriptedPolicy};
 use shopfloor_eval::PolicySpec;
@@ -176,7 +177,8 @@ impl PyPolicy {
     /// The policy a spec names, read as experiment arms and `shopfloor run --policy` read it:
     /// `scripted`, `orca` (the scripted route with ORCA avoidance of people, ground truth),
     /// `orca:perceived` (the same avoiding the people the lidar tracks; with `env`, checks that
-    /// it has a lidar), `random` or `checkpoint:PATH` (then as [`Self::checkpoint`]). An
+    /// it has a lidar), `dwa` and `dwa:perceived` (the route with a dynamic-window planner),
+    /// `random` or `checkpoint:PATH` (then as [`Self::checkpoint`]). An
     /// unknown spec raises `ValueError`.
     #[staticmethod]
     #[pyo3(signature = (spec, env=None))]
@@ -190,6 +192,14 @@ impl PyPolicy {
                         .map_err(PyValueError::new_err)?;
                 }
                 Ok(Self::new(Box::new(OrcaPolicy::default().perceived())))
+            }
+            Ok(PolicySpec::Dwa) => Ok(Self::new(Box::new(DwaPolicy::default()))),
+            Ok(PolicySpec::DwaPerceived) => {
+                if let Some(env) = env {
+                    shopfloor_eval::policies::check_tracker(&env.env)
+                        .map_err(PyValueError::new_err)?;
+                }
+                Ok(Self::new(Box::new(DwaPolicy::default().perceived())))
             }
             Ok(PolicySpec::Random) => Ok(Self::random()),
             Ok(PolicySpec::Checkpoint(path)) => Self::checkpoint(py, path.into(), env),

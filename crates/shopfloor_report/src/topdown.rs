@@ -24,6 +24,8 @@ pub const HEADING: [u8; 3] = [255, 255, 255];
 /// What a top-down frame shows, in world coordinates (metres).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TopDownScene {
+    /// The floor's lower-left corner.
+    pub origin: Vec2,
     /// Floor size `(x, y)`.
     pub size: Vec2,
     /// Floor colour.
@@ -69,6 +71,7 @@ impl TopDownScene {
     /// The static part of a floor (no robot, people or due gate).
     pub fn of_map(map: &FloorMap) -> Self {
         Self {
+            origin: map.origin,
             size: map.size,
             floor: map.floor_colour,
             solids: map
@@ -93,8 +96,8 @@ impl TopDownScene {
 
     /// Renders the scene into a new `height x width x 3` image.
     pub fn render(&self, width: u32, height: u32) -> Vec<u8> {
-        let mut canvas = Canvas::fit(self.size, width, height);
-        canvas.fill_rect(Vec2::zeros(), self.size, bytes(self.floor));
+        let mut canvas = Canvas::fit(self.origin, self.size, width, height);
+        canvas.fill_rect(self.origin, self.origin + self.size, bytes(self.floor));
         for (footprint, colour) in &self.solids {
             canvas.fill_footprint(footprint, bytes(*colour));
         }
@@ -130,14 +133,16 @@ struct Canvas {
     height: usize,
     /// Pixels per metre.
     scale: f64,
-    /// Pixel coordinates of the world origin (x right, y down).
+    /// Pixel coordinates of the floor's lower-left corner (x right, y down).
     origin: (f64, f64),
+    /// The floor's lower-left corner, world coordinates.
+    floor: Vec2,
     pixels: Vec<u8>,
 }
 
 impl Canvas {
-    /// A canvas showing `size` metres, centred, aspect kept, with a 2% margin.
-    fn fit(size: Vec2, width: u32, height: u32) -> Self {
+    /// A canvas showing `size` metres from `floor`, centred, aspect kept, with a 2% margin.
+    fn fit(floor: Vec2, size: Vec2, width: u32, height: u32) -> Self {
         let (w, h) = (width.max(1) as usize, height.max(1) as usize);
         let scale = 0.96 * (w as f64 / size.x.max(1e-9)).min(h as f64 / size.y.max(1e-9));
         let origin = (
@@ -153,20 +158,23 @@ impl Canvas {
             height: h,
             scale,
             origin,
+            floor,
             pixels,
         }
     }
 
     /// The world point at the centre of pixel `(col, row)`.
     fn world(&self, col: usize, row: usize) -> Vec2 {
-        Vec2::new(
-            (col as f64 + 0.5 - self.origin.0) / self.scale,
-            (self.origin.1 - row as f64 - 0.5) / self.scale,
-        )
+        self.floor
+            + Vec2::new(
+                (col as f64 + 0.5 - self.origin.0) / self.scale,
+                (self.origin.1 - row as f64 - 0.5) / self.scale,
+            )
     }
 
     /// Pixel columns and rows whose centres may fall inside the world box `[lo, hi]`.
     fn span(&self, lo: Vec2, hi: Vec2) -> (std::ops::Range<usize>, std::ops::Range<usize>) {
+        let (lo, hi) = (lo - self.floor, hi - self.floor);
         let clamp = |v: f64, n: usize| v.clamp(0.0, n as f64) as usize;
         let c0 = clamp((self.origin.0 + lo.x * self.scale).floor(), self.width);
         let c1 = clamp((self.origin.0 + hi.x * self.scale).ceil() + 1.0, self.width);
@@ -251,6 +259,7 @@ mod tests {
 
     fn empty(size: Vec2) -> TopDownScene {
         TopDownScene {
+            origin: Vec2::zeros(),
             size,
             floor: Rgb(0.5, 0.5, 0.5),
             solids: Vec::new(),

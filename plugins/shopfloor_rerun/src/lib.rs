@@ -165,11 +165,12 @@ impl RerunRecorder {
             "world",
         )];
         let (w, d) = (map.size.x as f32, map.size.y as f32);
+        let c = map.centre();
         results.push((
             rec.log_static(
                 paths::FLOOR,
                 &Boxes3D::from_centers_and_half_sizes(
-                    [(w / 2.0, d / 2.0, -0.01)],
+                    [(c.x as f32, c.y as f32, -0.01)],
                     [(w / 2.0, d / 2.0, 0.01)],
                 )
                 .with_colors([colour(map.floor_colour)])

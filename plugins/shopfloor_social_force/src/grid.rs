@@ -9,6 +9,7 @@ use shopfloor_core::geometry::Vec2;
 /// Points bucketed by grid cell.
 #[derive(Debug, Clone, Default)]
 pub struct NeighbourGrid {
+    origin: Vec2,
     cell: f64,
     nx: usize,
     ny: usize,
@@ -21,13 +22,14 @@ pub struct NeighbourGrid {
 }
 
 impl NeighbourGrid {
-    /// An empty grid of `cell`-sized cells over a floor of `size` (points outside are clamped
-    /// into the border cells, which keeps queries correct, only slower).
-    pub fn new(size: Vec2, cell: f64) -> Self {
+    /// An empty grid of `cell`-sized cells over a floor of `size` from `origin` (points
+    /// outside are clamped into the border cells, which keeps queries correct, only slower).
+    pub fn new(origin: Vec2, size: Vec2, cell: f64) -> Self {
         let cell = cell.max(1e-3);
         let nx = ((size.x / cell).ceil() as usize).max(1);
         let ny = ((size.y / cell).ceil() as usize).max(1);
         Self {
+            origin,
             cell,
             nx,
             ny,
@@ -43,6 +45,7 @@ impl NeighbourGrid {
     }
 
     fn coords(&self, p: Vec2) -> (usize, usize) {
+        let p = p - self.origin;
         let i = (p.x / self.cell).floor().clamp(0.0, (self.nx - 1) as f64) as usize;
         let j = (p.y / self.cell).floor().clamp(0.0, (self.ny - 1) as f64) as usize;
         (i, j)
@@ -99,7 +102,7 @@ mod tests {
             .map(|_| Vec2::new(rng.random_range(-0.5..23.5), rng.random_range(-0.5..11.5)))
             .collect();
         let range = 1.7;
-        let mut grid = NeighbourGrid::new(size, range);
+        let mut grid = NeighbourGrid::new(Vec2::zeros(), size, range);
         grid.rebuild(&points);
         for (i, p) in points.iter().enumerate() {
             let mut near = Vec::new();

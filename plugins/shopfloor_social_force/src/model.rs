@@ -260,7 +260,7 @@ pub fn social_force_step(
     let half_step = 0.5 * fastest * p.step_time;
     let cell = (p.cutoff * p.cutoff + half_step * half_step).sqrt();
     if (s.grid.cell_size() - cell).abs() > 1e-9 {
-        s.grid = NeighbourGrid::new(map.size, cell);
+        s.grid = NeighbourGrid::new(map.origin, map.size, cell);
     }
     s.grid.rebuild(&s.centres);
 
@@ -295,11 +295,12 @@ pub fn social_force_step(
             f += force::wall(p, me.pos, q);
         }
         if model.edges_repel {
+            let (lo, hi) = (map.origin, map.upper());
             for q in [
-                Vec2::new(0.0, me.pos.y),
-                Vec2::new(map.size.x, me.pos.y),
-                Vec2::new(me.pos.x, 0.0),
-                Vec2::new(me.pos.x, map.size.y),
+                Vec2::new(lo.x, me.pos.y),
+                Vec2::new(hi.x, me.pos.y),
+                Vec2::new(me.pos.x, lo.y),
+                Vec2::new(me.pos.x, hi.y),
             ] {
                 f += force::wall(p, me.pos, q);
             }

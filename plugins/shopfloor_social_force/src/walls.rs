@@ -9,6 +9,7 @@ use shopfloor_core::geometry::Vec2;
 /// Per-cell lists of nearby solids.
 #[derive(Debug, Clone)]
 pub struct WallIndex {
+    origin: Vec2,
     cell: f64,
     nx: usize,
     ny: usize,
@@ -27,7 +28,7 @@ impl WallIndex {
         start.push(0);
         for j in 0..ny {
             for i in 0..nx {
-                let lo = Vec2::new(i as f64 * cell, j as f64 * cell);
+                let lo = map.origin + Vec2::new(i as f64 * cell, j as f64 * cell);
                 let hi = lo + Vec2::new(cell, cell);
                 for (k, s) in map.solids.iter().enumerate() {
                     let (slo, shi) = s.footprint.aabb();
@@ -42,6 +43,7 @@ impl WallIndex {
             }
         }
         Self {
+            origin: map.origin,
             cell,
             nx,
             ny,
@@ -53,6 +55,7 @@ impl WallIndex {
     /// Indices into `FloorMap::solids` of the solids within reach of the cell containing `p`
     /// (points off the floor use the nearest border cell).
     pub fn near(&self, p: Vec2) -> impl Iterator<Item = usize> + '_ {
+        let p = p - self.origin;
         let i = (p.x / self.cell).floor().clamp(0.0, (self.nx - 1) as f64) as usize;
         let j = (p.y / self.cell).floor().clamp(0.0, (self.ny - 1) as f64) as usize;
         let c = j * self.nx + i;

@@ -13,6 +13,116 @@
 use crate::floor_map::FloorMap;
 use crate::geometry::{Footprint, Vec2};
 
+/// The clearance at the centre of every cell of a `width` x `height` grid of `resolution`
+/// from the floor map's origin: the exact distance to the nearest solid or floor edge, capped at
+/// `band` (each solid is measured only over the cells within `band` of its bounds, so the cost
+/// grows with the solids' area, not the floor's times their number). Below the cap the values
+/// are bit for bit `min(FloorMap::clearance, edge distance)` at the centres, as `f32`.
+pub fn banded_clearance(
+    map: &FloorMap,
+    resolution: f64,
+    width: usize,
+    height: usize,
+    band: f64,
+) -> Vec<f32> {
+    let mut clearance = Vec::with_capacity(width * height);
+    // The floor's edges, one row and one column test at a time.
+    let edge_x: Vec<f64> = (0..width)
+        .map(|i| {
+            let x = (i as f64 + 0.5) * resolution;
+            x.min(map.size.x - x)
+        })
+        .collect();
+    for j in 0..height {
+        let y = (j as f64 + 0.5) * resolution;
+        let edge_y = y.min(map.size.y - y);
+        clearance.extend(edge_x.iter().map(|&ex| ex.min(edge_y).clamp(0.0, band) as f32));
+    }
+    let raster = Raster {
+        origin: map.origin,
+        resolution,
+        width,
+        height,
+    };
+    for solid in &map.solids {
+        raster.lower_to(&mut clearance, &solid.footprint, band);
+    }
+    clearance
+}
+
+/// The geometry of a grid, for measuring footprints over it.
+struct Raster {
+    origin: Vec2,
+    resolution: f64,
+    width: usize,
+    height: usize,
+}
+
+impl Raster {
+    fn centre_x(&self, i: usize) -> f64 {
+        self.origin.x + (i as f64 + 0.5) * self.resolution
+    }
+
+    fn centre_y(&self, j: usize) -> f64 {
+        self.origin.y + (j as f64 + 0.5) * self.resolution
+    }
+
+    /// The cell range covering `p`, clamped to the grid; `None` when `p` is not finite.
+    fn clamp_range(&self, p: Vec2) -> Option<(usize, usize)> {
+        if !p.x.is_finite() || !p.y.is_finite() {
+            return None;
+        }
+        let q = (p - self.origin) / self.resolution;
+        let i = q.x.floor().clamp(0.0, (self.width - 1) as f64) as usize;
+        let j = q.y.floor().clamp(0.0, (self.height - 1) as f64) as usize;
+        Some((i, j))
+    }
+
+    /// Lowers every cell within `band` of `footprint` to its distance from it.
+    fn lower_to(&self, clearance: &mut [f32], footprint: &Footprint, band: f64) {
+        let (lo, hi) = footprint.aabb();
+        let grow = Vec2::new(band, band);
+        let (Some((i0, j0)), Some((i1, j1))) =
+            (self.clamp_range(lo - grow), self.clamp_range(hi + grow))
+        else {
+            return;
+        };
+        let w = self.width;
+        match *footprint {
+            // Axis-aligned boxes (every ROS map box): distances along x per column, along y
+            // per row, worked out once each.
+            Footprint::Rect { center, half, yaw } if yaw == 0.0 => {
+                let dx: Vec<f64> = (i0..=i1)
+                    .map(|i| ((self.centre_x(i) - center.x).abs() - half.x).max(0.0))
+                    .collect();
+                for j in j0..=j1 {
+                    let dy = ((self.centre_y(j) - center.y).abs() - half.y).max(0.0);
+                    let row = &mut clearance[j * w + i0..=j * w + i1];
+                    for (c, &dx) in row.iter_mut().zip(&dx) {
+                        let d = (dx * dx + dy * dy).sqrt() as f32;
+                        if d < *c {
+                            *c = d;
+                        }
+                    }
+                }
+            }
+            _ => {
+                let prepared = footprint.prepared();
+                for j in j0..=j1 {
+                    let y = self.centre_y(j);
+                    for i in i0..=i1 {
+                        let d = prepared.distance(Vec2::new(self.centre_x(i), y)) as f32;
+                        let c = &mut clearance[j * w + i];
+                        if d < *c {
+                            *c = d;
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// The cost of a cell the robot's centre may not enter.
 pub const LETHAL: u8 = 255;
 /// The highest cost of a cell the robot's centre may enter (right at the lethal radius).
@@ -59,75 +169,14 @@ impl CostGrid {
             resolution,
             width,
             height,
-            clearance: Vec::with_capacity(width * height),
+            clearance: banded_clearance(map, resolution, width, height, band),
             cost: Vec::new(),
             inflation,
         };
-        // The floor's edges, one row and one column test at a time.
-        let edge_x: Vec<f64> = (0..width)
-            .map(|i| {
-                let x = (i as f64 + 0.5) * resolution;
-                x.min(map.size.x - x)
-            })
-            .collect();
-        for j in 0..height {
-            let y = (j as f64 + 0.5) * resolution;
-            let edge_y = y.min(map.size.y - y);
-            grid.clearance.extend(
-                edge_x
-                    .iter()
-                    .map(|&ex| ex.min(edge_y).clamp(0.0, band) as f32),
-            );
-        }
-        for solid in &map.solids {
-            grid.lower_to(&solid.footprint, band);
-        }
         grid.cost = grid.clearance.iter().map(|&c| grid.cost_of(c)).collect();
         grid
     }
 
-    /// Lowers every cell within `band` of `footprint` to its distance from it.
-    fn lower_to(&mut self, footprint: &Footprint, band: f64) {
-        let (lo, hi) = footprint.aabb();
-        let grow = Vec2::new(band, band);
-        let (Some((i0, j0)), Some((i1, j1))) = (self.clamp_range(lo - grow), self.clamp_range(hi + grow))
-        else {
-            return;
-        };
-        let w = self.width;
-        match *footprint {
-            // Axis-aligned boxes (every ROS map box): distances along x per column, along y
-            // per row, worked out once each.
-            Footprint::Rect { center, half, yaw } if yaw == 0.0 => {
-                let dx: Vec<f64> = (i0..=i1)
-                    .map(|i| ((self.centre_x(i) - center.x).abs() - half.x).max(0.0))
-                    .collect();
-                for j in j0..=j1 {
-                    let dy = ((self.centre_y(j) - center.y).abs() - half.y).max(0.0);
-                    let row = &mut self.clearance[j * w + i0..=j * w + i1];
-                    for (c, &dx) in row.iter_mut().zip(&dx) {
-                        let d = (dx * dx + dy * dy).sqrt() as f32;
-                        if d < *c {
-                            *c = d;
-                        }
-                    }
-                }
-            }
-            _ => {
-                let prepared = footprint.prepared();
-                for j in j0..=j1 {
-                    let y = self.centre_y(j);
-                    for i in i0..=i1 {
-                        let d = prepared.distance(Vec2::new(self.centre_x(i), y)) as f32;
-                        let c = &mut self.clearance[j * w + i];
-                        if d < *c {
-                            *c = d;
-                        }
-                    }
-                }
-            }
-        }
-    }
 
     /// The cell range covering `p`, clamped to the grid; `None` when `p` is not finite.
     fn clamp_range(&self, p: Vec2) -> Option<(usize, usize)> {

@@ -11,7 +11,7 @@
 
 use bevy_ecs::prelude::*;
 
-use super::plugin::{NavigationSystems, RobotRoute};
+use super::state::{NavigationSystems, RobotRoute};
 use crate::components::Robot;
 use crate::geometry::{Vec2, wrap_angle};
 use crate::observation::{FieldElement, Observation, ObservationField, VectorReadings};

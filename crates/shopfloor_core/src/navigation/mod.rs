@@ -20,16 +20,20 @@
 //! ```
 
 pub mod costmap;
+pub mod dwa;
 pub mod fields;
 pub mod local;
 mod plugin;
 pub mod route;
 pub mod search;
+mod state;
 pub mod tracker;
 
 pub use costmap::{CostGrid, Inflation};
+pub use dwa::DwaPolicy;
 pub use fields::{LOOKAHEADS, ROUTE_AHEAD, ROUTE_FIELDS, ROUTE_PROGRESS};
-pub use plugin::{NavigationPlugin, NavigationSystems, RobotRoute, WorldNavigator, needs_route};
+pub use plugin::{NavigationPlugin, needs_route};
+pub use state::{NavigationSystems, RobotRoute, WorldNavigator};
 pub use route::{Passage, PassageError, Route, RouteRules};
 pub use tracker::{Navigator, RouteTracker};
 

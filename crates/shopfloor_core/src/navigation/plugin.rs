@@ -10,6 +10,7 @@ use std::sync::Arc;
 use bevy_ecs::prelude::*;
 
 use super::fields::route_fields;
+use super::state::{NavigationSystems, RobotRoute, WorldNavigator};
 use super::tracker::{Navigator, RouteTracker};
 use crate::components::{EpisodeLimit, Pose2, Robot, ScenarioConfig, SimClock};
 use crate::floor_map::FloorMap;
@@ -18,25 +19,6 @@ use crate::observation::{ObservationSystems, VectorReadings};
 use crate::perception::PerceivedPeople;
 use crate::scenario::{ProgressMeasure, RoutePose, Scenario};
 use crate::schedule::{Plugin, ResetSystems, SimBuilder};
-
-/// The navigator of the world being simulated.
-#[derive(Debug, Clone, Resource)]
-pub struct WorldNavigator(pub Arc<Navigator>);
-
-/// The robot's route and its place along it.
-#[derive(Debug, Clone, Default, Component)]
-pub struct RobotRoute {
-    /// The tracker; `None` until the episode's first observation plans the route.
-    pub tracker: Option<RouteTracker>,
-}
-
-/// Where the route is followed in the `Perceive` phases: after the assembler's readings (the
-/// pose it reads), before the observation fields.
-#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum NavigationSystems {
-    /// [`RobotRoute`] is planned or followed.
-    Route,
-}
 
 /// Whether a scenario reads the robot's route (or times its episodes by it).
 pub fn needs_route(s: &Scenario) -> bool {

@@ -68,7 +68,8 @@ const SHORTER: [f64; 3] = [1.0, 0.75, 0.5];
 
 /// The passage of each gate: the longest approach and exit (of the asked distances shortened
 /// by [`SHORTER`]) whose straight run to the midpoint crosses no lethal cell and whose end
-/// keeps the rules' turning room beyond the lethal radius.
+/// keeps the rules' turning room beyond the lethal radius. The last gate ends the mission as
+/// it is crossed, so its exit is only as long as fits (down to the midpoint itself).
 pub fn passages(
     grid: &CostGrid,
     gates: &[GateGeometry],
@@ -96,10 +97,24 @@ pub fn passages(
                 gate,
                 before: true,
             })?;
-            let exit = run(rules.exit, 1.0).ok_or(PassageError::Blocked {
-                gate,
-                before: false,
-            })?;
+            let last = gate + 1 == gates.len();
+            let exit = match run(rules.exit, 1.0) {
+                Some(p) => p,
+                None if last => [0.3, 0.15, 0.0]
+                    .iter()
+                    .map(|f| g.mid + g.forward * (rules.exit * f))
+                    .find(|&p| {
+                        grid.cell(p).is_some_and(|c| !grid.is_lethal(c))
+                            && grid.line_cells(g.mid, p, |c| !grid.is_lethal(c))
+                    })
+                    .unwrap_or(g.mid),
+                None => {
+                    return Err(PassageError::Blocked {
+                        gate,
+                        before: false,
+                    });
+                }
+            };
             Ok(Passage {
                 gate,
                 approach,
@@ -333,6 +348,22 @@ mod tests {
         (grid, map)
     }
 
+    /// A world as written, not validated (validation refuses what a test wants refused here).
+    fn unchecked(text: &str) -> (CostGrid, FloorMap) {
+        let s: Scenario = ron::from_str(text).unwrap();
+        let map = FloorMap::from_scenario(&s);
+        let grid = CostGrid::new(
+            &map,
+            Inflation {
+                resolution: 0.1,
+                lethal_radius: 0.34,
+                inflation_radius: 1.0,
+                cost_scaling: 3.0,
+            },
+        );
+        (grid, map)
+    }
+
     fn rules() -> RouteRules {
         RouteRules {
             approach: 1.0,
@@ -381,19 +412,19 @@ mod tests {
         assert!(route.length() > 2.0 * 4.0);
         assert_eq!(route.gate_s(0), Some(route.length() - 1.0));
         // A gate whose exit would stand right before a wall gets a shorter exit run.
-        let (grid, map) = world(
+        let (grid, map) = unchecked(
             r#"(floor: (size: (12.0, 10.0)),
-                walls: [(from: (7.2, 1.0), to: (7.2, 9.0))],
+                walls: [(from: (7.4, 1.0), to: (7.4, 9.0))],
                 gates: [(posts: ((6.0, 4.0), (6.0, 6.0)), colour: (0.0, 1.0, 0.0))],
                 robot: (start: Pose(position: (1.0, 5.0), heading_deg: 0.0)))"#,
         );
         let ps = passages(&grid, &map.gates, &rules()).unwrap();
-        // Forward is -x here; the wall's face stands 1.1 m behind the opening, at x = 7.1: an
+        // Forward is -x here; the wall's face stands 1.3 m behind the opening, at x = 7.3: an
         // approach of 1.0 or 0.75 m leaves less than 0.34 + 0.3 m to it, 0.5 m enough.
         assert!((ps[0].approach.x - 6.5).abs() < 1e-9, "{:?}", ps[0]);
         assert!((ps[0].exit.x - 5.0).abs() < 1e-9);
         // Closer, no approach fits: the gate is refused.
-        let (grid, map) = world(
+        let (grid, map) = unchecked(
             r#"(floor: (size: (12.0, 10.0)),
                 walls: [(from: (6.9, 1.0), to: (6.9, 9.0))],
                 gates: [(posts: ((6.0, 4.0), (6.0, 6.0)), colour: (0.0, 1.0, 0.0))],

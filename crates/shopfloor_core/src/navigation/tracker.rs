@@ -74,7 +74,7 @@ impl Navigator {
             costs: SearchCosts {
                 weight: config.cost_weight,
             },
-            turn_room: turn_room(scenario),
+            turn_room: config.turn_room,
         }
     }
 
@@ -134,20 +134,6 @@ impl Navigator {
     pub fn gates(&self) -> &[GateGeometry] {
         &self.gates
     }
-}
-
-/// The room a robot of a scenario needs to turn: the diameter of the tightest turning circle
-/// of its action table (a drive that turns at `(v, w)` circles with radius `|v / w|`), at
-/// least 0.1 m.
-pub fn turn_room(scenario: &Scenario) -> f64 {
-    scenario
-        .actions
-        .iter()
-        .filter(|a| a.w.abs() > 1e-9)
-        .map(|a| 2.0 * (a.v / a.w).abs())
-        .fold(None, |m: Option<f64>, r| Some(m.map_or(r, |m| m.min(r))))
-        .unwrap_or(0.0)
-        .max(0.1)
 }
 
 /// One robot's route and its place along it.
@@ -440,9 +426,10 @@ mod tests {
         let exit = nav.passages()[0].exit;
         t.update(&nav, exit, 1, 10.0, &[]);
         assert_eq!(t.route().gates().iter().map(|g| g.gate).collect::<Vec<_>>(), [1, 2]);
-        // The run out of gate 0 heads the route: the robot at its exit is 1 m along.
+        // The run out of gate 0 heads the route: the robot at its exit is that run along.
+        let run = (exit - nav.passages()[0].mid).norm();
         assert_eq!(t.route().points()[0], nav.passages()[0].mid);
-        assert!((t.s() - 1.0).abs() < 1e-9, "{}", t.s());
+        assert!((t.s() - run).abs() < 1e-9, "{} vs {run}", t.s());
         let d = t.to_gate(1).unwrap();
         assert!(d > 4.0 && d < 9.0, "{d}");
         let e = t.distance_to_gate(1, exit + Vec2::new(0.0, 0.5)).unwrap();

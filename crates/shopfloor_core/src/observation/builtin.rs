@@ -4,7 +4,7 @@
 //!
 //! | field | elements | range |
 //! |---|---|---|
-//! | `Position` | `position.x`, `position.y`: x / floor width, y / floor depth | `[0, 1]` (clamped) |
+//! | `Position` | `position.x`, `position.y`: (x - floor origin) / floor width, likewise y / floor depth | `[0, 1]` (clamped) |
 //! | `Heading` | `heading.sin`, `heading.cos` | `[-1, 1]` |
 //! | `YawRate` | `yaw_rate`: yaw rate / (2 max_speed / axle_length) | `[-1, 1]` (clamped) |
 //! | `WheelSpeeds` | `wheel_speeds.left`, `.right`: rim speed / max_speed | `[-1, 1]` (clamped) |
@@ -156,8 +156,8 @@ fn builtin(
 }
 
 fn position(_: &Scenario, map: &FloorMap, r: &VectorReadings, out: &mut [f32]) {
-    out[0] = (r.pose.x / map.size.x).clamp(0.0, 1.0) as f32;
-    out[1] = (r.pose.y / map.size.y).clamp(0.0, 1.0) as f32;
+    out[0] = ((r.pose.x - map.origin.x) / map.size.x).clamp(0.0, 1.0) as f32;
+    out[1] = ((r.pose.y - map.origin.y) / map.size.y).clamp(0.0, 1.0) as f32;
 }
 
 fn heading(_: &Scenario, _: &FloorMap, r: &VectorReadings, out: &mut [f32]) {

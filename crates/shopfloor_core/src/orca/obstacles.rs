@@ -115,23 +115,25 @@ impl Obstacles {
     /// Every solid of a floor map; the floor's edges as 1 m boxes outside it when `edges`.
     /// Indexed for agents reaching up to `reach` metres.
     pub fn from_floor_map(map: &FloorMap, edges: bool, reach: f64) -> Self {
-        let mut o = Self::new();
+        let mut obstacles = Self::new();
         for s in &map.solids {
-            o.add_footprint(&s.footprint);
+            obstacles.add_footprint(&s.footprint);
         }
         if edges {
             let (w, h, t) = (map.size.x, map.size.y, 1.0);
+            let o = map.origin;
             for (lo, hi) in [
                 (Vec2::new(-t, -t), Vec2::new(w + t, 0.0)),
                 (Vec2::new(-t, h), Vec2::new(w + t, h + t)),
                 (Vec2::new(-t, 0.0), Vec2::new(0.0, h)),
                 (Vec2::new(w, 0.0), Vec2::new(w + t, h)),
             ] {
-                o.add_polygon(&[lo, Vec2::new(hi.x, lo.y), hi, Vec2::new(lo.x, hi.y)]);
+                let (lo, hi) = (lo + o, hi + o);
+                obstacles.add_polygon(&[lo, Vec2::new(hi.x, lo.y), hi, Vec2::new(lo.x, hi.y)]);
             }
         }
-        o.build_index(reach);
-        o
+        obstacles.build_index(reach);
+        obstacles
     }
 
     /// Distance from `p` to the edge starting at vertex `i`.

@@ -169,14 +169,25 @@ impl Scenario {
     }
 
     /// Loads the `map`'s files if it has one that is not loaded yet, resolving a relative path
-    /// against `base` (see [`MapConfig::load`]). Validation reports a map left unloaded.
+    /// against `base` (see [`MapConfig::load`]). Validation reports a map left unloaded. A
+    /// scenario that leaves `floor.size` out takes the map's rectangle as its floor (its
+    /// origin the map's), so it is written in the map's own frame, as RViz shows it.
     pub fn load_map(&mut self, base: Option<&Path>) -> Result<(), Issue> {
-        match &mut self.map {
-            Some(m) if m.grid().is_none() => m
-                .load(base)
-                .map_err(|(field, message)| Issue { field, message }),
-            _ => Ok(()),
+        if let Some(m) = &mut self.map
+            && m.grid().is_none()
+        {
+            m.load(base)
+                .map_err(|(field, message)| Issue { field, message })?;
         }
+        if let Some(grid) = self.map.as_ref().and_then(MapConfig::grid)
+            && self.floor.size == (0.0, 0.0)
+            && self.generator.is_none()
+        {
+            let ((x0, y0), (x1, y1)) = grid.extent();
+            self.floor.origin = (x0, y0);
+            self.floor.size = (x1 - x0, y1 - y0);
+        }
+        Ok(())
     }
 
     /// A scenario shipped with shopfloor, by name (`factory`, `factory_people`, `corridor`,

@@ -68,6 +68,12 @@ pub struct RouteConfig {
     /// and line up again when the route comes back through the gate.
     #[serde(default = "default_run")]
     pub exit_m: f64,
+    /// Room to turn kept clear beyond the lethal radius where the robot must turn: at the
+    /// ends of the runs into and out of gates, and where an episode starts, metres (default
+    /// 0.3, the diameter of the default action table's tightest turning circle: a drive that
+    /// cannot stand still sweeps it to turn).
+    #[serde(default = "default_turn_room")]
+    pub turn_room: f64,
     /// When the robot's route is planned anew.
     #[serde(default)]
     pub replan: ReplanConfig,
@@ -92,6 +98,9 @@ fn default_cost_scaling() -> f64 {
 fn default_cost_weight() -> f64 {
     3.0
 }
+fn default_turn_room() -> f64 {
+    0.3
+}
 fn default_run() -> f64 {
     1.5
 }
@@ -106,6 +115,7 @@ impl Default for RouteConfig {
             cost_weight: default_cost_weight(),
             approach_m: default_run(),
             exit_m: default_run(),
+            turn_room: default_turn_room(),
             replan: ReplanConfig::default(),
             pose: RoutePose::default(),
         }

@@ -175,12 +175,15 @@ fn static_geometry(c: &mut Checker, s: &Scenario) -> bool {
     if s.floor.size == (0.0, 0.0) {
         c.push(
             "floor.size",
-            "missing: write `floor: (size: (x, y))` in metres (only a `generator` draws it)",
+            "missing: write `floor: (size: (x, y))` in metres (only a `generator` draws it, and \
+             a `map` gives its own rectangle)",
         );
         return false;
     }
     let floor_ok = c.positive("floor.size.0", s.floor.size.0, BIG)
-        & c.positive("floor.size.1", s.floor.size.1, BIG);
+        & c.positive("floor.size.1", s.floor.size.1, BIG)
+        & c.range("floor.origin.0", s.floor.origin.0, -BIG, BIG)
+        & c.range("floor.origin.1", s.floor.origin.1, -BIG, BIG);
     if let Some(p) = &s.floor.perimeter {
         c.positive("floor.perimeter.thickness", p.thickness, 10.0);
         c.positive("floor.perimeter.height", p.height, 100.0);
@@ -226,6 +229,14 @@ fn static_geometry(c: &mut Checker, s: &Scenario) -> bool {
     geometry_ok
 }
 
+/// The floor rectangle as messages write it: `[x0, x1] x [y0, y1]` (to a micrometre, so a
+/// map's rectangle reads as its YAML does).
+fn describe_floor(s: &Scenario) -> String {
+    let ((x0, y0), (x1, y1)) = s.floor.bounds();
+    let r = |v: f64| (v * 1e6).round() / 1e6;
+    format!("[{}, {}] x [{}, {}]", r(x0), r(x1), r(y0), r(y1))
+}
+
 /// A ROS map: loaded, a usable height and colour, and inside the floor. True when usable.
 fn map_on_floor(c: &mut Checker, s: &Scenario, m: &MapConfig, floor_ok: bool) -> bool {
     let mut ok = c.positive("map.height", m.height, 100.0);
@@ -244,11 +255,11 @@ fn map_on_floor(c: &mut Checker, s: &Scenario, m: &MapConfig, floor_ok: bool) ->
         return false;
     };
     let ((x0, y0), (x1, y1)) = grid.extent();
-    let (w, d) = s.floor.size;
+    let ((f0, g0), (f1, g1)) = s.floor.bounds();
     const EPS: f64 = 1e-9;
-    if floor_ok && (x0 < -EPS || y0 < -EPS || x1 > w + EPS || y1 > d + EPS) {
-        let field = if x0 < -EPS || y0 < -EPS {
-            "map.yaml"
+    if floor_ok && (x0 < f0 - EPS || y0 < g0 - EPS || x1 > f1 + EPS || y1 > g1 + EPS) {
+        let field = if x0 < f0 - EPS || y0 < g0 - EPS {
+            "floor.origin"
         } else {
             "floor.size"
         };
@@ -256,12 +267,13 @@ fn map_on_floor(c: &mut Checker, s: &Scenario, m: &MapConfig, floor_ok: bool) ->
             field,
             format!(
                 "the map {} ({} x {} cells of {} m) spans [{x0}, {x1}] x [{y0}, {y1}], beyond the \
-                 floor [0, {w}] x [0, {d}]: the floor must be at least ({x1}, {y1}) and the map's \
-                 origin at or above (0, 0)",
+                 floor {}: leave `floor.size` and `floor.origin` out to take the map's rectangle \
+                 as the floor, or make the floor cover it",
                 grid.yaml_path.display(),
                 grid.width,
                 grid.height,
-                grid.resolution
+                grid.resolution,
+                describe_floor(s)
             ),
         );
         ok = false;
@@ -273,7 +285,9 @@ fn map_on_floor(c: &mut Checker, s: &Scenario, m: &MapConfig, floor_ok: bool) ->
 fn robot_body(c: &mut Checker, s: &Scenario) -> bool {
     let r = &s.robot;
     let robot_ok = c.positive("robot.wheel_radius", r.wheel_radius, 5.0)
-        & c.positive("robot.axle_length", r.axle_length, 10.0)
+        // A wheel track under a centimetre turns the drive's small wheel-speed differences
+        // into yaw rates that float arithmetic cannot carry (1e-300 m gave NaN poses).
+        & c.range("robot.axle_length", r.axle_length, 0.01, 10.0)
         & c.positive("robot.max_speed", r.max_speed, 20.0)
         & c.positive("robot.footprint_radius", r.footprint_radius, 10.0)
         & c.positive("robot.height", r.height, 10.0);
@@ -437,20 +451,18 @@ fn placement(c: &mut Checker, s: &Scenario) {
     }
 }
 
-/// How far `p` lies outside the floor rectangle `[0, size]` (0 on it).
+/// How far `p` lies outside the floor rectangle (0 on it).
 fn distance_off_floor(s: &Scenario, p: (f64, f64)) -> f64 {
-    let dx = (-p.0).max(p.0 - s.floor.size.0).max(0.0);
-    let dy = (-p.1).max(p.1 - s.floor.size.1).max(0.0);
+    let ((x0, y0), (x1, y1)) = s.floor.bounds();
+    let dx = (x0 - p.0).max(p.0 - x1).max(0.0);
+    let dy = (y0 - p.1).max(p.1 - y1).max(0.0);
     dx.hypot(dy)
 }
 
 /// Obstacles stand on the floor (their centre on it) and walls run on it (each end on it, give
 /// or take half the wall's thickness): a solid off the floor is a typo, never a world.
 fn solids_on_floor(c: &mut Checker, s: &Scenario) {
-    let floor = format!(
-        "the floor is [0, {}] x [0, {}]",
-        s.floor.size.0, s.floor.size.1
-    );
+    let floor = format!("the floor is {}", describe_floor(s));
     for (i, o) in s.obstacles.iter().enumerate() {
         let center = match &o.shape {
             Shape::Box { center, .. } | Shape::Cylinder { center, .. } => *center,
@@ -486,8 +498,8 @@ fn solids_on_floor(c: &mut Checker, s: &Scenario) {
 /// Posts on the floor, outside every other solid, and openings wider than the robot.
 fn gate_posts(c: &mut Checker, s: &Scenario, map: &FloorMap) {
     let r = &s.robot;
-    let size = map.size;
-    let inside = |p: Vec2| p.x >= 0.0 && p.y >= 0.0 && p.x <= size.x && p.y <= size.y;
+    let (lo, hi) = (map.origin, map.upper());
+    let inside = |p: Vec2| p.x >= lo.x && p.y >= lo.y && p.x <= hi.x && p.y <= hi.y;
     for (i, g) in s.gates.iter().enumerate() {
         let geo = &map.gates[i];
         for (side, p) in [g.posts.0, g.posts.1].into_iter().enumerate() {
@@ -496,8 +508,10 @@ fn gate_posts(c: &mut Checker, s: &Scenario, map: &FloorMap) {
                 c.push(
                     &field,
                     format!(
-                        "post at ({}, {}) lies outside the floor [0, {}] x [0, {}]",
-                        p.0, p.1, size.x, size.y
+                        "post at ({}, {}) lies outside the floor {}",
+                        p.0,
+                        p.1,
+                        describe_floor(s)
                     ),
                 );
             }

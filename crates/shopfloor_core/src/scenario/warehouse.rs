@@ -171,6 +171,26 @@ struct Station {
     width: f64,
 }
 
+/// Maps the local frame onto the floor: `u` along x, or along y (a mirror, which turns gates
+/// round: their posts are swapped back).
+#[derive(Debug, Clone, Copy)]
+struct Frame {
+    along_x: bool,
+}
+
+impl Frame {
+    fn world(self, u: f64, v: f64) -> (f64, f64) {
+        if self.along_x { (u, v) } else { (v, u) }
+    }
+}
+
+/// What stands in the open area: the wall with doors (its `u` and the doors) and the pillars.
+struct OpenArea {
+    wall: Option<f64>,
+    doors: Vec<Rect>,
+    pillars: Vec<(f64, f64)>,
+}
+
 /// Draws one warehouse of `stations` stations into `world`.
 pub(super) fn generate(
     g: &Generator,
@@ -188,35 +208,78 @@ pub(super) fn generate(
     } else {
         rng.random::<f64>() < 0.3
     };
+    let frame = Frame { along_x };
     let (length, width) = if along_x { size } else { (size.1, size.0) };
-    let to_world = |u: f64, v: f64| if along_x { (u, v) } else { (v, u) };
     let layout = lay_out(w, length, width, rng);
+    let mut obstacles = racks(w, &layout, frame, rng);
+    let (open, walls) = open_area(w, &layout, frame, rng);
+    obstacles.extend(open.pillars.iter().enumerate().map(|(k, &(u, v))| Obstacle {
+        name: format!("pillar {}", k + 1),
+        shape: Shape::Box {
+            center: frame.world(u, v),
+            size: (PILLAR, PILLAR),
+            yaw_deg: 0.0,
+        },
+        height: 4.0,
+        colour: Rgb(0.55, 0.55, 0.58),
+    }));
+    // The start keeps room to turn from pillars and the wall with doors.
+    let (start, start_heading) = (0..TRIES)
+        .map(|_| start_point(&layout, rng))
+        .find(|((u, v), _)| {
+            open.pillars
+                .iter()
+                .all(|p| (p.0 - u).hypot(p.1 - v) > 1.5 + PILLAR / 2.0)
+                && open.wall.is_none_or(|wu| (wu - u).abs() > 1.5)
+        })
+        .ok_or_else(|| Issue {
+            field: "generator.warehouse.open_area".into(),
+            message: "no room for the robot's start clear of the pillars and the wall".into(),
+        })?;
+    let placed = place_stations(g, &layout, &open, start, stations, size, rng)?;
+    obstacles.extend(pallets(w, &layout, &open, start, &placed, frame, rng));
+    world.gates = gates(g, &placed, frame, rng);
+    world.robot.start = start_region(start, start_heading, &placed, frame);
+    world.obstacles = obstacles;
+    world.walls = walls;
+    Ok(())
+}
 
-    let mut obstacles = Vec::new();
+/// The rack segments as obstacles, one height and colour for the floor.
+fn racks(w: &Warehouse, layout: &Layout, frame: Frame, rng: &mut SimRng) -> Vec<Obstacle> {
     let height = uniform(rng, w.rack_height);
     let colour = RACK_COLOURS[rng.random_range(0..RACK_COLOURS.len())];
-    for (k, r) in layout.racks.iter().enumerate() {
-        let (cu, cv) = ((r.u0 + r.u1) / 2.0, (r.v0 + r.v1) / 2.0);
-        let (su, sv) = (r.u1 - r.u0, r.v1 - r.v0);
-        let center = to_world(cu, cv);
-        let size = to_world(su, sv);
-        obstacles.push(Obstacle {
+    layout
+        .racks
+        .iter()
+        .enumerate()
+        .map(|(k, r)| Obstacle {
             name: format!("rack {}", k + 1),
             shape: Shape::Box {
-                center,
-                size,
+                center: frame.world((r.u0 + r.u1) / 2.0, (r.v0 + r.v1) / 2.0),
+                size: frame.world(r.u1 - r.u0, r.v1 - r.v0),
                 yaw_deg: 0.0,
             },
             height,
             colour,
-        });
-    }
+        })
+        .collect()
+}
+
+/// The open area's wall with doors (sometimes) and the pillars on a grid clear of the doors.
+fn open_area(
+    w: &Warehouse,
+    layout: &Layout,
+    frame: Frame,
+    rng: &mut SimRng,
+) -> (OpenArea, Vec<Wall>) {
+    let width = layout.width;
     let mut walls = Vec::new();
     let mut doors: Vec<Rect> = Vec::new();
-    let mut door_wall: Option<f64> = None;
+    let mut wall = None;
     if rng.random::<f64>() < w.wall_doors && layout.front >= 6.0 {
         let u = layout.front * uniform(rng, (0.4, 0.6));
-        door_wall = Some(u);
+        wall = Some(u);
         let count = rng.random_range(1..=3usize);
         let mut spans = vec![(0.0, width)];
         for _ in 0..count {
@@ -228,10 +291,10 @@ pub(super) fn generate(
                 v0: c - door / 2.0,
                 v1: c + door / 2.0,
             });
+            let (d0, d1) = (c - door / 2.0, c + door / 2.0);
             spans = spans
                 .into_iter()
                 .flat_map(|(a, b): (f64, f64)| {
-                    let (d0, d1) = (c - door / 2.0, c + door / 2.0);
                     if d1 <= a || d0 >= b {
                         vec![(a, b)]
                     } else {
@@ -243,17 +306,17 @@ pub(super) fn generate(
                 })
                 .collect();
         }
-        for (a, b) in spans {
-            walls.push(Wall {
-                from: to_world(u, a),
-                to: to_world(u, b),
+        walls = spans
+            .into_iter()
+            .map(|(a, b)| Wall {
+                from: frame.world(u, a),
+                to: frame.world(u, b),
                 thickness: 0.2,
                 height: 3.0,
                 colour: super::schema::default_wall_colour(),
-            });
-        }
+            })
+            .collect();
     }
-    // Pillars on a grid in the open area, clear of the doors.
     let spacing = uniform(rng, w.pillar_spacing);
     let mut pillars = Vec::new();
     if layout.front >= 4.0 {
@@ -267,42 +330,37 @@ pub(super) fn generate(
             v += spacing;
         }
     }
-    for (k, &(u, v)) in pillars.iter().enumerate() {
-        obstacles.push(Obstacle {
-            name: format!("pillar {}", k + 1),
-            shape: Shape::Box {
-                center: to_world(u, v),
-                size: (PILLAR, PILLAR),
-                yaw_deg: 0.0,
-            },
-            height: 4.0,
-            colour: Rgb(0.55, 0.55, 0.58),
-        });
-    }
+    (
+        OpenArea {
+            wall,
+            doors,
+            pillars,
+        },
+        walls,
+    )
+}
 
-    // The start keeps room to turn from pillars and the wall with doors.
-    let (start, start_heading) = (0..TRIES)
-        .map(|_| start_point(&layout, rng))
-        .find(|((u, v), _)| {
-            pillars
-                .iter()
-                .all(|p| (p.0 - u).hypot(p.1 - v) > 1.5 + PILLAR / 2.0)
-                && door_wall.is_none_or(|wu| (wu - u).abs() > 1.5)
-        })
-        .ok_or_else(|| Issue {
-            field: "generator.warehouse.open_area".into(),
-            message: "no room for the robot's start clear of the pillars and the wall".into(),
-        })?;
+/// Draws the stations one after another, each `station_spacing` from the start and the others
+/// and clear of pillars and doors.
+fn place_stations(
+    g: &Generator,
+    layout: &Layout,
+    open: &OpenArea,
+    start: (f64, f64),
+    stations: u32,
+    size: (f64, f64),
+    rng: &mut SimRng,
+) -> Result<Vec<Station>, Issue> {
     let mut placed: Vec<Station> = Vec::new();
     for _ in 0..stations {
         let station = (0..TRIES).find_map(|_| {
-            let s = draw_station(g, &layout, rng)?;
+            let s = draw_station(g, layout, rng)?;
             let far = |p: (f64, f64)| ((p.0 - s.mid.0).powi(2) + (p.1 - s.mid.1).powi(2)).sqrt();
             let apart = far(start) >= g.station_spacing
                 && placed.iter().all(|o| far(o.mid) >= g.station_spacing);
-            let clear = pillars.iter().all(|&(u, v)| far((u, v)) > 1.5)
+            let clear = open.pillars.iter().all(|&(u, v)| far((u, v)) > 1.5)
                 && far(start) > 1.0
-                && doors.iter().all(|d| !d.contains(s.mid.0, s.mid.1, 1.5));
+                && open.doors.iter().all(|d| !d.contains(s.mid.0, s.mid.1, 1.5));
             (apart && clear).then_some(s)
         });
         let Some(s) = station else {
@@ -316,27 +374,39 @@ pub(super) fn generate(
         };
         placed.push(s);
     }
-    // Pallets in the open area, clear of the stations' approaches and the start.
-    let area = layout.front * width;
-    let count = (w.pallets * area).round() as usize;
+    Ok(placed)
+}
+
+/// Pallets in the open area, clear of the stations' approaches, the start, pillars and doors.
+fn pallets(
+    w: &Warehouse,
+    layout: &Layout,
+    open: &OpenArea,
+    start: (f64, f64),
+    placed: &[Station],
+    frame: Frame,
+    rng: &mut SimRng,
+) -> Vec<Obstacle> {
+    let count = (w.pallets * layout.front * layout.width).round() as usize;
+    let mut out = Vec::new();
     for k in 0..count {
         let spot = (0..TRIES).find_map(|_| {
             let (u, v) = (
                 uniform(rng, (0.8, (layout.front - 0.8).max(0.8))),
-                uniform(rng, (0.8, width - 0.8)),
+                uniform(rng, (0.8, layout.width - 0.8)),
             );
             let near = |p: (f64, f64), r: f64| ((p.0 - u).powi(2) + (p.1 - v).powi(2)).sqrt() < r;
             let clear = !near(start, 3.0)
                 && placed.iter().all(|s| !near(s.mid, 3.0))
-                && pillars.iter().all(|&p| !near(p, 1.5))
-                && doors.iter().all(|d| !d.contains(u, v, 1.5));
+                && open.pillars.iter().all(|&p| !near(p, 1.5))
+                && open.doors.iter().all(|d| !d.contains(u, v, 1.5));
             clear.then_some((u, v))
         });
         let Some((u, v)) = spot else { continue };
-        obstacles.push(Obstacle {
+        out.push(Obstacle {
             name: format!("pallet {}", k + 1),
             shape: Shape::Box {
-                center: to_world(u, v),
+                center: frame.world(u, v),
                 size: (1.2, 1.0),
                 yaw_deg: if rng.random::<bool>() { 0.0 } else { 90.0 },
             },
@@ -344,8 +414,12 @@ pub(super) fn generate(
             colour: PALLET_COLOURS[rng.random_range(0..PALLET_COLOURS.len())],
         });
     }
+    out
+}
 
-    world.gates = placed
+/// The stations as gates on the floor, posts left first for their forward direction.
+fn gates(g: &Generator, placed: &[Station], frame: Frame, rng: &mut SimRng) -> Vec<Gate> {
+    placed
         .iter()
         .enumerate()
         .map(|(k, s)| {
@@ -353,43 +427,47 @@ pub(super) fn generate(
             let across = Vec2::new(f.y, -f.x);
             let mid = Vec2::new(s.mid.0, s.mid.1);
             let (left, right) = (mid - across * (s.width / 2.0), mid + across * (s.width / 2.0));
+            let (left, right) = (frame.world(left.x, left.y), frame.world(right.x, right.y));
             Gate {
                 name: format!("station {}", k + 1),
-                posts: (to_world(left.x, left.y), to_world(right.x, right.y)),
+                // Swapping the axes mirrors the frame, which turns a gate round: swap back.
+                posts: if frame.along_x {
+                    (left, right)
+                } else {
+                    (right, left)
+                },
                 post_radius: 0.1,
                 post_height: 1.0,
                 colour: g.palette[rng.random_range(0..g.palette.len())],
             }
         })
-        .collect();
-    // Posts listed left first for the local frame's forward; swapping the axes mirrors the
-    // frame, which turns a gate around: swap its posts back.
-    if !along_x {
-        for gate in &mut world.gates {
-            gate.posts = (gate.posts.1, gate.posts.0);
-        }
-    }
-    // In an aisle the robot faces along it and stays on its middle line; in the open area it
-    // faces the first station, give or take 30 degrees.
-    let (du, dv, spread, half) = match start_heading {
+        .collect()
+}
+
+/// The start region: in an aisle the robot faces along it on its middle line; in the open area
+/// it faces the first station, give or take 30 degrees.
+fn start_region(
+    start: (f64, f64),
+    heading: Option<f64>,
+    placed: &[Station],
+    frame: Frame,
+) -> Start {
+    let (du, dv, spread, half) = match heading {
         Some(a) => (a.cos(), a.sin(), 0.0, (0.5, 0.05)),
         None => {
             let first = placed.first().map_or((start.0 + 1.0, start.1), |s| s.mid);
             (first.0 - start.0, first.1 - start.1, 30.0, (0.5, 0.5))
         }
     };
-    let (dx, dy) = to_world(du, dv);
+    let (dx, dy) = frame.world(du, dv);
     let heading = dy.atan2(dx).to_degrees();
-    let centre = to_world(start.0, start.1);
-    let (hx, hy) = to_world(half.0, half.1);
-    world.robot.start = Start::Region {
+    let centre = frame.world(start.0, start.1);
+    let (hx, hy) = frame.world(half.0, half.1);
+    Start::Region {
         min: (centre.0 - hx, centre.1 - hy),
         max: (centre.0 + hx, centre.1 + hy),
         heading_deg: (heading - spread, heading + spread),
-    };
-    world.obstacles = obstacles;
-    world.walls = walls;
-    Ok(())
+    }
 }
 
 /// The racks, aisles and cross aisles of a floor `length` long (along the racks) and `width`

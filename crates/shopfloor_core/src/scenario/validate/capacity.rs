@@ -6,8 +6,9 @@
 //! the area they can reach (random sequential adsorption of discs, Feder 1980), so a count
 //! whose discs would cover more than [`PACKING_LIMIT`] of it can never be spawned and is an
 //! error naming `people.count`. The area is measured on a grid: the cells where a disc's
-//! centre fits (inside a spawn rectangle, clear of solids, not surely within the start
-//! clearance of the robot), grown by the disc's radius, since a body reaches past its centre.
+//! centre fits (inside a spawn rectangle, clear of solids, not within the start clearance of
+//! any point the robot may start from), grown by the disc's radius, since a body reaches past
+//! its centre.
 
 use std::f64::consts::PI;
 
@@ -70,8 +71,8 @@ fn reachable_area(s: &Scenario, map: &FloorMap, rho: f64) -> f64 {
         hi = hi.sup(b);
     }
     // Bodies reach `rho` past the centres; the floor bounds both.
-    let lo = lo.sup(&Vec2::zeros()) - Vec2::new(rho, rho);
-    let hi = hi.inf(&map.size) + Vec2::new(rho, rho);
+    let lo = lo.sup(&map.origin) - Vec2::new(rho, rho);
+    let hi = hi.inf(&map.upper()) + Vec2::new(rho, rho);
     let extent = hi - lo;
     if !(extent.x > 0.0 && extent.y > 0.0) {
         return 0.0;
@@ -113,18 +114,14 @@ fn reachable_area(s: &Scenario, map: &FloorMap, rho: f64) -> f64 {
     covered as f64 * h * h
 }
 
-/// Whether a spot is within the start clearance of the robot wherever it starts (for a start
-/// region: within it of every point of the region, i.e. of its farthest corner).
+/// Whether a spot may be within the start clearance of the robot (for a start region: within
+/// it of some point of the region), so that a count found to fit fits wherever the robot
+/// starts.
 fn robot_exclusion(s: &Scenario) -> impl Fn(Vec2) -> bool {
     let d = robot_spawn_distance(&s.people, s.robot.footprint_radius);
-    let corners: Vec<Vec2> = match &s.robot.start {
-        Start::Pose { position, .. } => vec![v2(*position)],
-        Start::Region { min, max, .. } => vec![
-            v2(*min),
-            v2(*max),
-            Vec2::new(min.0, max.1),
-            Vec2::new(max.0, min.1),
-        ],
+    let (lo, hi) = match &s.robot.start {
+        Start::Pose { position, .. } => (v2(*position), v2(*position)),
+        Start::Region { min, max, .. } => (v2(*min), v2(*max)),
     };
-    move |q| corners.iter().all(|c| (q - c).norm() < d)
+    move |q| (q - q.sup(&lo).inf(&hi)).norm() < d
 }

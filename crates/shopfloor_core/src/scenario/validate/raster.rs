@@ -33,15 +33,16 @@ impl FreeGrid {
             free: Vec::with_capacity(nx * ny),
         };
         // Inside the floor: a row test times a column test, each worked out once.
+        let (floor_lo, floor_hi) = (map.origin, map.upper());
         let inside_x: Vec<bool> = (0..nx)
             .map(|i| {
                 let p = grid.centre(i, 0);
-                p.x - r >= 0.0 && p.x + r <= map.size.x
+                p.x - r >= floor_lo.x && p.x + r <= floor_hi.x
             })
             .collect();
         for j in 0..ny {
             let p = grid.centre(0, j);
-            let inside_y = p.y - r >= 0.0 && p.y + r <= map.size.y;
+            let inside_y = p.y - r >= floor_lo.y && p.y + r <= floor_hi.y;
             grid.free
                 .extend(inside_x.iter().map(|&inside| inside && inside_y));
         }
@@ -195,7 +196,7 @@ mod tests {
         for (w, s) in worlds.iter().enumerate() {
             let map = FloorMap::from_scenario(s);
             for (h, r) in [(0.1, 0.26), (0.13, 0.0), (0.25, 0.7)] {
-                let grid = FreeGrid::new(&map, Vec2::zeros(), map.size, h, r);
+                let grid = FreeGrid::new(&map, map.origin, map.upper(), h, r);
                 for j in 0..grid.ny {
                     for i in 0..grid.nx {
                         let p = grid.centre(i, j);

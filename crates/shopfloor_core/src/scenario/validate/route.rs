@@ -136,7 +136,7 @@ pub(super) fn gate_routes(c: &mut Checker, s: &Scenario, map: &FloorMap) {
     };
     let res = 0.1_f64.max((map.size.x * map.size.y / MAX_CELLS).sqrt());
     let need = (r - res * std::f64::consts::FRAC_1_SQRT_2).max(0.0);
-    let grid = FreeGrid::new(map, Vec2::zeros(), map.size, res, need);
+    let grid = FreeGrid::new(map, map.origin, map.upper(), res, need);
     let cells = grid.nx * grid.ny;
     let mut reach = Reach {
         grid,
@@ -270,23 +270,37 @@ mod tests {
         assert!(issues.is_empty(), "{issues:?}");
     }
 
-    /// A wall 0.35 m behind a gate's line leaves the robot (radius 0.26 m) room to come from
-    /// behind along the wall and cross: valid. The same gate turned around is valid too, but
-    /// backed against the floor's edge it cannot be passed forward.
+    /// A wall 0.35 m behind a gate's line leaves the robot's footprint (radius 0.26 m) room to
+    /// come from behind along the wall and cross: the reachability check passes it, though the
+    /// scripted follower's route, which needs a straight run into the gate, refuses it. The
+    /// same gate turned around passes both, but backed against the floor's edge it cannot be
+    /// passed forward.
     #[test]
     fn a_wall_close_behind_a_gate_is_fine_until_the_robot_cannot_fit() {
-        let world = |posts: &str, wall: &str| {
-            let text = format!(
+        let text = |posts: &str, wall: &str| {
+            format!(
                 "(floor: (size: (10.0, 6.0)), walls: [{wall}], \
                  gates: [(posts: {posts}, colour: (0.0, 1.0, 0.0))], \
                  robot: (start: Pose(position: (1.0, 3.0), heading_deg: 0.0)))"
-            );
-            let s: Scenario = ron::from_str(&text).unwrap();
-            validate(&s)
+            )
+        };
+        let world = |posts: &str, wall: &str| {
+            let s: Scenario = ron::from_str(&text(posts, wall)).unwrap();
+            let map = crate::floor_map::FloorMap::from_scenario(&s);
+            let mut c = super::Checker { issues: Vec::new() };
+            super::gate_routes(&mut c, &s, &map);
+            c.issues
         };
         let wall = "(from: (4.6, 1.0), to: (4.6, 5.0), thickness: 0.1)";
         assert_eq!(world("((5.0, 4.0), (5.0, 2.0))", wall), vec![]);
+        let s: Scenario = ron::from_str(&text("((5.0, 4.0), (5.0, 2.0))", wall)).unwrap();
+        let issues = validate(&s);
+        assert_eq!(issues.len(), 1, "{issues:?}");
+        assert_eq!(issues[0].field, "gates[0]");
+        assert!(issues[0].message.contains("too close before the opening"));
         assert_eq!(world("((5.0, 2.0), (5.0, 4.0))", wall), vec![]);
+        let s: Scenario = ron::from_str(&text("((5.0, 2.0), (5.0, 4.0))", wall)).unwrap();
+        assert_eq!(validate(&s), vec![]);
         let issues = world("((9.8, 2.0), (9.8, 4.0))", "");
         assert_eq!(issues.len(), 1, "{issues:?}");
         assert_eq!(issues[0].field, "gates[0]");
@@ -306,7 +320,7 @@ mod tests {
         for e in 0..20 {
             let w = s.draw_world(9, e).unwrap();
             let map = crate::floor_map::FloorMap::from_scenario(&w);
-            let grid = FreeGrid::new(&map, crate::geometry::Vec2::zeros(), map.size, 0.1, 0.2);
+            let grid = FreeGrid::new(&map, map.origin, map.upper(), 0.1, 0.2);
             let (nx, ny) = (grid.nx, grid.ny);
             let start = super::start_points(&w, &map)[0];
             let mut reach = Reach {

@@ -46,9 +46,10 @@ pub(super) fn regions_on_floor(c: &mut Checker, s: &Scenario) {
             c.push(
                 field,
                 format!(
-                    "({}, {}) lies {off:.3} m outside the floor [0, {}] x [0, {}]; spawn regions \
-                     must lie on it",
-                    p.0, p.1, s.floor.size.0, s.floor.size.1
+                    "({}, {}) lies {off:.3} m outside the floor {}; spawn regions must lie on it",
+                    p.0,
+                    p.1,
+                    super::describe_floor(s)
                 ),
             );
         }
