@@ -268,23 +268,23 @@ pub fn paired_table(s: &Summary) -> Option<Table> {
             c.b.clone(),
             p.pairs.to_string(),
             format!(
-                "{} (p = {})",
+                "{} ({})",
                 pp(&p.success_rate.difference),
                 p_value(p.success_rate.p_value)
             ),
             format!(
-                "{} / {} (p = {})",
+                "{} / {} ({})",
                 persons.both + persons.a_only,
                 persons.both + persons.b_only,
                 p_value(persons.p_value)
             ),
             format!(
-                "{} (p = {})",
+                "{} ({})",
                 pp(&p.collision_rate.difference),
                 p_value(p.collision_rate.p_value)
             ),
             format!(
-                "{} (p = {})",
+                "{} ({})",
                 p.reward.difference.fmt(2),
                 p_value(p.reward.p_value)
             ),
@@ -293,14 +293,14 @@ pub fn paired_table(s: &Summary) -> Option<Table> {
     any.then_some(t)
 }
 
-/// A p-value as people read it: three significant digits, `< 0.0001` below that.
+/// A p-value as people read it: `p = ` and three significant digits, `p < 0.0001` below that.
 pub fn p_value(p: f64) -> String {
     if p < 1e-4 {
-        "< 0.0001".into()
+        "p < 0.0001".into()
     } else if p < 0.01 {
-        format!("{p:.4}")
+        format!("p = {p:.4}")
     } else {
-        format!("{p:.3}")
+        format!("p = {p:.3}")
     }
 }
 
@@ -426,4 +426,15 @@ fn write_trajectory_plots(
         written.push(name);
     }
     Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    /// The clause reads as a sentence at every size (it once printed `p = < 0.0001`).
+    #[test]
+    fn p_values_read_as_clauses() {
+        assert_eq!(super::p_value(0.5), "p = 0.500");
+        assert_eq!(super::p_value(0.0042), "p = 0.0042");
+        assert_eq!(super::p_value(1e-6), "p < 0.0001");
+    }
 }

@@ -90,6 +90,7 @@ impl Plugin for SensorsPlugin {
             ));
         }
         sim.register_observation_field(lidar::range_fan_field());
+        sim.register_observation_field(lidar::range_sectors_field());
         sim.add_plugin(ObservationAssemblyPlugin);
     }
 }

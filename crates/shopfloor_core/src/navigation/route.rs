@@ -125,14 +125,22 @@ pub fn passages(
         .collect()
 }
 
+/// What a leg pays to cross the due gate's opening backward (on its way round to the approach
+/// side), metres: that crossing is allowed, but a way round that is up to this much longer is
+/// taken instead, since coming back through a gate just crossed means turning round in front of
+/// its posts.
+pub const BACKWARD_TOLL: f64 = 15.0;
+
 /// The virtual walls of the leg to gate `due`: its line beside each post out to the miss
-/// margin, and the opening of every later gate.
+/// margin, and the opening of every later gate; and its own opening at [`BACKWARD_TOLL`].
 pub fn leg_blocks(gates: &[GateGeometry], due: usize, miss_margin: f64) -> Blocks {
     let mut segments = Vec::new();
+    let mut tolls = Vec::new();
     if let Some(g) = gates.get(due) {
         let a = g.across();
         segments.push((g.left - a * miss_margin, g.left));
         segments.push((g.right, g.right + a * miss_margin));
+        tolls.push((g.left, g.right, BACKWARD_TOLL));
     }
     for g in gates.iter().skip(due + 1) {
         segments.push((g.left, g.right));
@@ -140,6 +148,7 @@ pub fn leg_blocks(gates: &[GateGeometry], due: usize, miss_margin: f64) -> Block
     Blocks {
         segments,
         discs: Vec::new(),
+        tolls,
     }
 }
 
@@ -160,6 +169,7 @@ pub fn plan_leg(
     let mut blocks = leg_blocks(gates, passage.gate, rules.miss_margin);
     blocks.segments.extend_from_slice(&extra.segments);
     blocks.discs.extend_from_slice(&extra.discs);
+    blocks.tolls.extend_from_slice(&extra.tolls);
     // Already lined up on the run through the opening: straight on.
     let g = &gates[passage.gate];
     let along = (from - passage.mid).dot(&g.forward);

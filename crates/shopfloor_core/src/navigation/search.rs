@@ -24,6 +24,9 @@ struct Scratch {
     seen: Vec<u32>,
     closed: Vec<u32>,
     blocked: Vec<u32>,
+    /// Cells that cost extra this search (stamped like `blocked`), and how much, metres.
+    tolled: Vec<u32>,
+    toll: Vec<f32>,
     g: Vec<f32>,
     parent: Vec<u32>,
     open: BinaryHeap<Reverse<u64>>,
@@ -35,6 +38,8 @@ impl Scratch {
             self.seen = vec![0; cells];
             self.closed = vec![0; cells];
             self.blocked = vec![0; cells];
+            self.tolled = vec![0; cells];
+            self.toll = vec![0.0; cells];
             self.g = vec![f32::INFINITY; cells];
             self.parent = vec![u32::MAX; cells];
             self.search = 0;
@@ -62,13 +67,16 @@ thread_local! {
 
 /// What a search may not enter besides lethal cells: segments (virtual walls, rasterised as
 /// supercover lines so they cannot be slipped through diagonally) and discs (people in the
-/// way), both in metres.
+/// way), both in metres; and segments that may be crossed at a toll (extra metres of route
+/// for entering one of their cells).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Blocks {
     /// Thin walls.
     pub segments: Vec<(Vec2, Vec2)>,
     /// Discs: centre and radius.
     pub discs: Vec<(Vec2, f64)>,
+    /// Segments crossed at a toll: ends and the toll, metres.
+    pub tolls: Vec<(Vec2, Vec2, f64)>,
 }
 
 impl Blocks {
@@ -127,6 +135,13 @@ pub fn plan(
 
 fn mark_blocks(grid: &CostGrid, scratch: &mut Scratch, blocks: &Blocks) {
     let stamp = scratch.search;
+    for &(a, b, toll) in &blocks.tolls {
+        grid.line_cells(a, b, |c| {
+            scratch.tolled[c] = stamp;
+            scratch.toll[c] = toll as f32;
+            true
+        });
+    }
     for &(a, b) in &blocks.segments {
         grid.line_cells(a, b, |c| {
             scratch.blocked[c] = stamp;
@@ -337,7 +352,10 @@ fn astar(
             if c == LETHAL || s.closed[n] == stamp || s.blocked[n] == stamp {
                 continue;
             }
-            let ng = g + len * res * (1.0 + weight * c as f32);
+            let mut ng = g + len * res * (1.0 + weight * c as f32);
+            if s.tolled[n] == stamp {
+                ng += s.toll[n];
+            }
             if ng < s.g(n) {
                 s.seen[n] = stamp;
                 s.g[n] = ng;
@@ -369,14 +387,17 @@ fn shorten(grid: &CostGrid, s: &Scratch, cells: &[usize], costs: SearchCosts) ->
     let weight = costs.weight / MAX_INFLATED as f64;
     let clear = |from: usize, to: usize| {
         let (a, b) = (grid.centre(cells[from]), grid.centre(cells[to]));
-        let (mut sum, mut n) = (0.0, 0usize);
+        let (mut sum, mut n, mut tolls) = (0.0, 0usize, 0.0);
         let open = grid.line_cells(a, b, |c| {
             sum += 1.0 + weight * grid.cost(c) as f64;
             n += 1;
+            if s.tolled[c] == s.search {
+                tolls += s.toll[c] as f64;
+            }
             is_open(grid, s, c)
         });
         let stretch = (s.g[cells[to]] - s.g[cells[from]]) as f64;
-        open && (b - a).norm() * sum / n as f64 <= stretch + 1e-4
+        open && (b - a).norm() * sum / n as f64 + tolls <= stretch + 1e-4
     };
     let mut points = vec![grid.centre(cells[0])];
     let mut anchor = 0;
@@ -511,6 +532,7 @@ mod tests {
         let wall = Blocks {
             segments: vec![(Vec2::new(5.0, -1.0), Vec2::new(5.0, 7.0))],
             discs: vec![],
+            tolls: vec![],
         };
         assert!(plan(&grid, a, b, &wall, costs, 0.5).is_none());
         let gap = Blocks {
@@ -519,12 +541,14 @@ mod tests {
                 (Vec2::new(5.0, 4.5), Vec2::new(5.0, 7.0)),
             ],
             discs: vec![],
+            tolls: vec![],
         };
         let through = plan(&grid, a, b, &gap, costs, 0.5).unwrap();
         assert!(through.points.iter().any(|p| (p.x - 5.0).abs() < 0.6 && p.y > 3.4));
         let disc = Blocks {
             segments: vec![],
             discs: vec![(Vec2::new(5.0, 3.0), 1.0)],
+            tolls: vec![],
         };
         let round = plan(&grid, a, b, &disc, costs, 0.5).unwrap();
         for w in round.points.windows(2) {
@@ -539,6 +563,27 @@ mod tests {
         assert_eq!(plain.points, vec![a, b]);
     }
 
+    /// A tolled segment is crossed only when the way round is longer than its toll.
+    #[test]
+    fn tolls_send_routes_round_unless_the_way_round_is_too_long() {
+        let costs = SearchCosts { weight: 0.0 };
+        let grid = grid_of(OPEN, 0.34);
+        let (a, b) = (Vec2::new(1.0, 3.0), Vec2::new(9.0, 3.0));
+        // A wall across the floor with a tolled gap in its middle and a free gap at its top.
+        let wall = |toll: f64| Blocks {
+            segments: vec![
+                (Vec2::new(5.0, -1.0), Vec2::new(5.0, 2.5)),
+                (Vec2::new(5.0, 3.5), Vec2::new(5.0, 4.6)),
+            ],
+            discs: vec![],
+            tolls: vec![(Vec2::new(5.0, 2.5), Vec2::new(5.0, 3.5), toll)],
+        };
+        let through = plan(&grid, a, b, &wall(0.5), costs, 0.5).unwrap();
+        assert!(length(&through.points) < 8.8, "{:?}", through.points);
+        let round = plan(&grid, a, b, &wall(5.0), costs, 0.5).unwrap();
+        assert!(round.points.iter().any(|p| p.y > 4.5), "{:?}", round.points);
+    }
+
     /// A flood reaches what A* can: both sides of a wall with a gap, one side without.
     #[test]
     fn a_flood_reaches_what_a_search_reaches() {
@@ -547,6 +592,7 @@ mod tests {
         let wall = Blocks {
             segments: vec![(Vec2::new(5.0, -1.0), Vec2::new(5.0, 7.0))],
             discs: vec![],
+            tolls: vec![],
         };
         let reach = Reach::flood(&grid, a, &wall, 0.5);
         assert!(reach.reaches(&grid, a, 0.5));

@@ -192,6 +192,7 @@ impl RouteTracker {
         } else if time - self.mark.1 >= nav.replan.blocked_s {
             let blocks = Blocks {
                 segments: Vec::new(),
+                tolls: Vec::new(),
                 discs: people
                     .iter()
                     .map(|&(c, r)| (c, r + nav.grid.inflation().lethal_radius))

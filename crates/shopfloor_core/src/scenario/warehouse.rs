@@ -410,7 +410,8 @@ fn pallets(
                 size: (1.2, 1.0),
                 yaw_deg: if rng.random::<bool>() { 0.0 } else { 90.0 },
             },
-            height: uniform(rng, (0.15, 1.6)),
+            // At least as tall as the range fan's beams (0.25 m), so every sensor sees them.
+            height: uniform(rng, (0.3, 1.6)),
             colour: PALLET_COLOURS[rng.random_range(0..PALLET_COLOURS.len())],
         });
     }
@@ -567,7 +568,8 @@ fn draw_station(g: &Generator, l: &Layout, rng: &mut SimRng) -> Option<Station> 
     let width = uniform(rng, g.gate_width);
     let sign = if rng.random::<bool>() { 1.0 } else { -1.0 };
     let kind = rng.random::<f64>();
-    let fits = |room: f64| (room - 2.0 * POST_CLEARANCE - 0.2).min(width);
+    // A station keeps its drawn width; it stands only where its posts keep their clearance.
+    let fits = |room: f64| room - 2.0 * POST_CLEARANCE - 0.2 >= width;
     if kind < 0.35 {
         // An aisle mouth: just in front of the racks, facing into or out of the aisle.
         let &(v, _) = l.aisles.get(rng.random_range(0..l.aisles.len().max(1)))?;
@@ -580,22 +582,20 @@ fn draw_station(g: &Generator, l: &Layout, rng: &mut SimRng) -> Option<Station> 
     } else if kind < 0.6 {
         // A rack face inside an aisle wide enough for the posts.
         let &(v, a) = l.aisles.get(rng.random_range(0..l.aisles.len().max(1)))?;
-        let w = fits(a);
         let u = uniform(rng, (l.front + 2.0, l.back - 2.0));
-        (w >= 1.2 && l.back - l.front > 4.0).then_some(Station {
+        (fits(a) && l.back - l.front > 4.0).then_some(Station {
             mid: (u, v),
             forward: (sign, 0.0),
-            width: w,
+            width,
         })
     } else if kind < 0.75 {
         // Across a cross aisle, between two racks of a row.
         let &(u, cw) = l.cross.get(rng.random_range(0..l.cross.len().max(1)))?;
         let &(v0, v1) = l.rows.get(rng.random_range(0..l.rows.len().max(1)))?;
-        let w = fits(cw);
-        (w >= 1.2).then_some(Station {
+        fits(cw).then_some(Station {
             mid: (u, (v0 + v1) / 2.0),
             forward: (0.0, sign),
-            width: w,
+            width,
         })
     } else {
         // The open area, any way round.

@@ -18,6 +18,7 @@ pub mod fan;
 pub mod field;
 pub mod model;
 pub mod range_fan;
+pub mod range_sectors;
 pub mod reference;
 pub mod scan;
 
@@ -30,6 +31,7 @@ pub use fan::Lidar;
 pub use field::lidar_field;
 pub use model::LidarModel;
 pub use range_fan::{RANGE_FAN, range_fan_field};
+pub use range_sectors::{RANGE_SECTORS, range_sectors_field};
 pub use reference::{reference_beam, scan_reference};
 
 use crate::ensure_robot_component;
