@@ -118,7 +118,7 @@ pub fn plan(
     SCRATCH.with(|scratch| {
         let scratch = &mut *scratch.borrow_mut();
         scratch.begin(grid.len());
-        mark_blocks(grid, scratch, blocks);
+        mark_blocks(grid, scratch, blocks, costs);
         let start = open_cell_near(grid, scratch, from, snap)?;
         let goal = open_cell_near(grid, scratch, to, snap)?;
         let (cells, expanded) = astar(grid, scratch, start, goal, costs)?;
@@ -133,12 +133,21 @@ pub fn plan(
     })
 }
 
-fn mark_blocks(grid: &CostGrid, scratch: &mut Scratch, blocks: &Blocks) {
+/// Adds `toll` to cell `c` of this search (the larger of two tolls on one cell).
+fn add_toll(scratch: &mut Scratch, c: usize, toll: f32) {
+    if scratch.tolled[c] != scratch.search {
+        scratch.tolled[c] = scratch.search;
+        scratch.toll[c] = toll;
+    } else if toll > scratch.toll[c] {
+        scratch.toll[c] = toll;
+    }
+}
+
+fn mark_blocks(grid: &CostGrid, scratch: &mut Scratch, blocks: &Blocks, costs: SearchCosts) {
     let stamp = scratch.search;
     for &(a, b, toll) in &blocks.tolls {
         grid.line_cells(a, b, |c| {
-            scratch.tolled[c] = stamp;
-            scratch.toll[c] = toll as f32;
+            add_toll(scratch, c, toll as f32);
             true
         });
     }
@@ -147,6 +156,7 @@ fn mark_blocks(grid: &CostGrid, scratch: &mut Scratch, blocks: &Blocks) {
             scratch.blocked[c] = stamp;
             true
         });
+        halo(grid, scratch, a, b, costs);
     }
     for &(c, r) in &blocks.discs {
         let (Some(lo), Some(hi)) = (
@@ -162,6 +172,36 @@ fn mark_blocks(grid: &CostGrid, scratch: &mut Scratch, blocks: &Blocks) {
                 if (grid.centre(cell) - c).norm() <= r {
                     scratch.blocked[cell] = stamp;
                 }
+            }
+        }
+    }
+}
+
+/// Inflates a virtual wall as solids are inflated: the cells near it cost what a cell that far
+/// beyond the lethal radius costs, so routes keep off the line a gate's miss is judged on,
+/// rather than running along it.
+fn halo(grid: &CostGrid, scratch: &mut Scratch, a: Vec2, b: Vec2, costs: SearchCosts) {
+    let inflation = grid.inflation();
+    let band = inflation.inflation_radius - inflation.lethal_radius;
+    if band <= 0.0 || costs.weight <= 0.0 {
+        return;
+    }
+    let r = Vec2::new(band, band);
+    let (Some(lo), Some(hi)) = (
+        grid.cell_clamped(a.inf(&b) - r),
+        grid.cell_clamped(a.sup(&b) + r),
+    ) else {
+        return;
+    };
+    let ((i0, j0), (i1, j1)) = (grid.coords(lo), grid.coords(hi));
+    let res = grid.resolution();
+    for j in j0..=j1 {
+        for i in i0..=i1 {
+            let c = j * grid.width() + i;
+            let d = crate::planning::point_segment_distance(grid.centre(c), a, b);
+            if d < band {
+                let toll = res * costs.weight * (-inflation.cost_scaling * d).exp();
+                add_toll(scratch, c, toll as f32);
             }
         }
     }
@@ -225,7 +265,7 @@ impl Reach {
         SCRATCH.with(|scratch| {
             let s = &mut *scratch.borrow_mut();
             s.begin(grid.len());
-            mark_blocks(grid, s, blocks);
+            mark_blocks(grid, s, blocks, SearchCosts { weight: 0.0 });
             let mut reached = vec![false; grid.len()];
             let Some(start) = open_cell_near(grid, s, from, snap) else {
                 return Self { reached };
@@ -379,14 +419,16 @@ fn astar(
 
 /// Shortens a cell path into straight segments: from each corner, a far cell ahead that a
 /// straight line reaches through open cells at no more cost (by the search's own measure, the
-/// line's length times its cells' mean cost factor) than the stretch of path it replaces, so a
-/// shortcut never cuts toward a solid. The cell is found by doubling the stretch until a line
+/// line's length times its cells' mean cost factor, tolls added) than the stretch of path it
+/// replaces, and through no cell costlier than the stretch's costliest, so a shortcut never
+/// cuts toward a solid. The cell is found by doubling the stretch until a line
 /// fails, then halving between the last clear and the first failed one, so a path of `n` cells
 /// costs about `n log n` cell visits however long its straight runs.
 fn shorten(grid: &CostGrid, s: &Scratch, cells: &[usize], costs: SearchCosts) -> Vec<Vec2> {
     let weight = costs.weight / MAX_INFLATED as f64;
     let clear = |from: usize, to: usize| {
         let (a, b) = (grid.centre(cells[from]), grid.centre(cells[to]));
+        let worst = cells[from..=to].iter().map(|&c| grid.cost(c)).max().unwrap_or(0);
         let (mut sum, mut n, mut tolls) = (0.0, 0usize, 0.0);
         let open = grid.line_cells(a, b, |c| {
             sum += 1.0 + weight * grid.cost(c) as f64;
@@ -394,7 +436,7 @@ fn shorten(grid: &CostGrid, s: &Scratch, cells: &[usize], costs: SearchCosts) ->
             if s.tolled[c] == s.search {
                 tolls += s.toll[c] as f64;
             }
-            is_open(grid, s, c)
+            is_open(grid, s, c) && grid.cost(c) <= worst
         });
         let stretch = (s.g[cells[to]] - s.g[cells[from]]) as f64;
         open && (b - a).norm() * sum / n as f64 + tolls <= stretch + 1e-4
