@@ -4,7 +4,7 @@
 //!
 //! | field | elements | range |
 //! |---|---|---|
-//! | `RouteAhead` | for each look-ahead `L` of [`LOOKAHEADS`] (1, 2, 4 and 8 m along the route): `route_ahead.{L}m.sin`, `.cos` (bearing of the route's point `L` ahead, relative to the heading), `.reach` (its straight distance / `L`: 1 on a straight route, less round corners) | `[-1, 1]`, `[0, 1]` |
+//! | `RouteAhead` | for each look-ahead `L` of [`LOOKAHEADS`] (0.5, 1, 2, 4 and 8 m along the route): `route_ahead.{L}m.sin`, `.cos` (bearing of the route's point `L` ahead, relative to the heading), `.reach` (its straight distance / `L`: 1 on a straight route, less round corners) | `[-1, 1]`, `[0, 1]` |
 //! | `RouteProgress` | `route_progress.to_gate` (route length to the due gate's midpoint / [`GATE_AHEAD_RANGE`]), `.offset` (signed distance from the route, left positive, / [`ROUTE_OFFSET_SCALE`]), `.heading_sin`, `.heading_cos` (the route's direction relative to the heading) | `[0, 1]`, `[-1, 1]` |
 //!
 //! Both are zeros once every gate is passed, and until a route exists.
@@ -17,7 +17,7 @@ use crate::geometry::{Vec2, wrap_angle};
 use crate::observation::{FieldElement, Observation, ObservationField, VectorReadings};
 use crate::scenario::{GATE_AHEAD_RANGE, Scenario, VectorField};
 
-/// 12 values: the route's points 1, 2, 4 and 8 m ahead in the robot's frame.
+/// 15 values: the route's points 0.5, 1, 2, 4 and 8 m ahead in the robot's frame.
 pub const ROUTE_AHEAD: VectorField = VectorField::named("RouteAhead");
 /// 4 values: route length to the due gate, offset from the route, heading error.
 pub const ROUTE_PROGRESS: VectorField = VectorField::named("RouteProgress");
@@ -25,7 +25,7 @@ pub const ROUTE_PROGRESS: VectorField = VectorField::named("RouteProgress");
 pub const ROUTE_FIELDS: [VectorField; 2] = [ROUTE_AHEAD, ROUTE_PROGRESS];
 
 /// The look-ahead distances of `RouteAhead`, metres.
-pub const LOOKAHEADS: [f64; 4] = [1.0, 2.0, 4.0, 8.0];
+pub const LOOKAHEADS: [f64; 5] = [0.5, 1.0, 2.0, 4.0, 8.0];
 /// The offset from the route that `RouteProgress` scales by, metres.
 pub const ROUTE_OFFSET_SCALE: f64 = 1.0;
 

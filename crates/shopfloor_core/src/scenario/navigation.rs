@@ -47,7 +47,7 @@ pub struct RouteConfig {
     /// a route of cell moves collision-free).
     #[serde(default = "default_safety_margin")]
     pub safety_margin: f64,
-    /// Distance from solids at which cells stop costing, metres (default 1.0; Nav2's
+    /// Distance from solids at which cells stop costing, metres (default 1.2; Nav2's
     /// `inflation_radius`).
     #[serde(default = "default_inflation_radius")]
     pub inflation_radius: f64,
@@ -55,8 +55,8 @@ pub struct RouteConfig {
     /// `cost_scaling_factor`).
     #[serde(default = "default_cost_scaling")]
     pub cost_scaling: f64,
-    /// Extra cost per metre of a cell at the lethal radius, in metres of route (default 3.0):
-    /// how far a route goes round to keep to the middle of an aisle.
+    /// Extra cost per metre of a cell at the lethal radius, in metres of route (default 5.0):
+    /// how far a route goes round to keep to the middle of an aisle and clear of posts.
     #[serde(default = "default_cost_weight")]
     pub cost_weight: f64,
     /// The straight run into a gate: the approach point lies this far before the opening's
@@ -90,13 +90,13 @@ fn default_safety_margin() -> f64 {
     0.08
 }
 fn default_inflation_radius() -> f64 {
-    1.0
+    1.2
 }
 fn default_cost_scaling() -> f64 {
     3.0
 }
 fn default_cost_weight() -> f64 {
-    3.0
+    5.0
 }
 fn default_turn_room() -> f64 {
     0.3
