@@ -60,7 +60,9 @@ fn main() {
         shopfloor::core::scenario::Start::Region { min, max, .. } => {
             Vec2::new((min.0 + max.0) / 2.0, (min.1 + max.1) / 2.0)
         }
-        shopfloor::core::scenario::Start::Pose { position, .. } => Vec2::new(position.0, position.1),
+        shopfloor::core::scenario::Start::Pose { position, .. } => {
+            Vec2::new(position.0, position.1)
+        }
     };
     let grid = nav.grid();
     println!(
@@ -114,8 +116,22 @@ fn main() {
     let factory = Scenario::bundled("factory").expect("bundled factory");
     let mut group = c.benchmark_group("env_step_real_map");
     group.throughput(Throughput::Elements(1));
-    for (name, scenario) in [("factory", factory), ("nav2_warehouse_30x50", real)] {
-        let mut env = shopfloor::default_plugins().build(scenario).expect("builds");
+    // And both without the camera (the route-guided generalist's observation has no image).
+    let no_camera = |mut s: Scenario| {
+        s.sensors.camera.enabled = false;
+        s.observation.image = false;
+        s
+    };
+    let cases = [
+        ("factory", factory.clone()),
+        ("nav2_warehouse_30x50", real.clone()),
+        ("factory_no_camera", no_camera(factory)),
+        ("nav2_warehouse_30x50_no_camera", no_camera(real)),
+    ];
+    for (name, scenario) in cases {
+        let mut env = shopfloor::default_plugins()
+            .build(scenario)
+            .expect("builds");
         let actions = record_actions(&mut env, 2);
         let mut replay = Replay::new(env, &actions);
         group.bench_function(BenchmarkId::from_parameter(name), |b| {

@@ -42,8 +42,15 @@ fn follower_fails(s: &Scenario, seed: u64, episode: u64) -> Option<String> {
         v.people = None;
     }
     let mut env = shopfloor::default_plugins().build(s).unwrap();
-    let r = run_episode(&mut env, &mut ScriptedPolicy::default(), seed, episode, false, &mut ())
-        .unwrap();
+    let r = run_episode(
+        &mut env,
+        &mut ScriptedPolicy::default(),
+        seed,
+        episode,
+        false,
+        &mut (),
+    )
+    .unwrap();
     (!r.success()).then(|| {
         format!(
             "{} seed {seed} episode {episode}: {} after {} gates, {} steps",

@@ -269,8 +269,9 @@ fn a_vanishing_axle_is_refused_and_tiny_numbers_run_finite() {
     s.robot.axle_length = 1e-300;
     let issues = validate(&s);
     assert!(
-        issues.iter().any(|i| i.field == "robot.axle_length"
-            && i.message.contains("allowed [0.01, 10]")),
+        issues
+            .iter()
+            .any(|i| i.field == "robot.axle_length" && i.message.contains("allowed [0.01, 10]")),
         "{issues:?}"
     );
     fn leaves(v: &Value, path: String, out: &mut Vec<String>) {

@@ -21,7 +21,8 @@ const GOLDEN: &[(&str, u64)] = &[
     ("corridor", 0x9a70_6ca7_c115_0a6a),
     ("factory_lidar", 0x7d24_3ffa_8c64_937a),
     ("procedural", 0x1d01_5805_6ed3_00b5),
-    ("warehouse", 0x3b96_1250_7cc4_c2a6),
+    ("warehouse", 0x15b9_2988_c406_06ac),
+    ("mixed", 0xb8d5_2069_c890_6b7f),
 ];
 
 /// FNV-1a, 64 bit: a stable hash that needs no dependency.

@@ -94,24 +94,20 @@ fn shipped_policy_rewrites_to_the_same_bytes() {
     );
 }
 
-/// The shipped generalist (`assets/policy_general.safetensors`, trained on procedural.ron's
-/// drawn halls only): its sidecar carries procedural.ron's observation section, factory.ron (no
-/// observation section of its own, never in its training) adopts it, and the greedy policy
-/// passes the first episodes of the generalization experiment's seeds on it (300 of 300 there,
-/// docs/learning.md "The generalist").
-#[test]
-fn shipped_generalist_adopts_its_observation_and_passes_factory() {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/policy_general.safetensors");
+/// Loads a shipped generalist, checks it is an ensemble of `networks` members (three training
+/// seeds' best parameters, and for the first generalist their last ones too) carrying the
+/// observation of `trained_on`, adopts that observation into
+/// factory.ron (which sets none and was in neither generalist's training) and runs the first
+/// episodes of the held-out seeds greedily: every one must succeed (300 of 300 in
+/// experiments/generalization.ron, docs/learning.md "The generalist").
+fn generalist_passes_factory(asset: &str, trained_on: &str, networks: usize) {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(asset);
     let policy = CheckpointPolicy::load(&path).expect("the shipped generalist loads");
-    assert_eq!(
-        policy.networks(),
-        6,
-        "the best and last parameters of three training seeds"
-    );
-    let procedural = Scenario::bundled("procedural").unwrap();
+    assert_eq!(policy.networks(), networks, "the ensemble's members");
+    let trained = Scenario::bundled(trained_on).unwrap();
     assert_eq!(
         policy.meta().observation.spec.as_ref(),
-        Some(&procedural.observation)
+        Some(&trained.observation)
     );
     let mut factory = Scenario::bundled("factory").unwrap();
     assert!(policy.meta().observation.adopt_into(&mut factory));
@@ -122,4 +118,18 @@ fn shipped_generalist_adopts_its_observation_and_passes_factory() {
         let r = run_episode(&mut env, &mut policy, 3_000_000 + e, 0, false, &mut ()).unwrap();
         assert_eq!(r.outcome, Outcome::Success, "seed {}", 3_000_000 + e);
     }
+}
+
+/// The shipped route-guided generalist (`assets/policy_general.safetensors`, trained on
+/// mixed.ron's halls and warehouses, route fields in its observation).
+#[test]
+fn shipped_generalist_adopts_its_observation_and_passes_factory() {
+    generalist_passes_factory("assets/policy_general.safetensors", "mixed", 3);
+}
+
+/// The first generalist (`assets/policy_general_v1.safetensors`, procedural halls only, no
+/// route fields) keeps loading and driving with the observation it was trained on.
+#[test]
+fn first_generalist_still_loads_and_passes_factory() {
+    generalist_passes_factory("assets/policy_general_v1.safetensors", "procedural", 6);
 }

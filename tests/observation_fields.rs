@@ -117,8 +117,8 @@ fn a_scenario_naming_an_unregistered_field_fails_to_build_with_its_path() {
     assert!(
         err.contains(
             "observation.vector[3]: unknown field `foo` (known: GateAfter, GateAhead, GateFrame, \
-             GateRange, GatesLeft, Heading, NextGate, Position, RangeFan, RouteAhead, RouteProgress, \
-             WheelSpeeds, YawRate)"
+             GateRange, GatesLeft, Heading, NextGate, Position, RangeFan, RangeSectors, RouteAhead, \
+             RouteProgress, WheelSpeeds, YawRate)"
         ),
         "{err}"
     );

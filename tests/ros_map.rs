@@ -790,7 +790,12 @@ fn a_map_with_a_negative_origin_loads_as_published_in_its_own_frame() {
             )"#
         )
     };
-    let s = load(dir.path(), "s.ron", &text("((-12.5, -21.0), (-12.5, -19.5))")).unwrap();
+    let s = load(
+        dir.path(),
+        "s.ron",
+        &text("((-12.5, -21.0), (-12.5, -19.5))"),
+    )
+    .unwrap();
     assert_eq!(s.floor.origin, (-15.1, -25.0));
     assert!((s.floor.size.0 - 10.0).abs() < 1e-9 && (s.floor.size.1 - 6.0).abs() < 1e-9);
     let map = FloorMap::from_scenario(&s);
@@ -800,7 +805,10 @@ fn a_map_with_a_negative_origin_loads_as_published_in_its_own_frame() {
         .find(|x| matches!(x.kind, shopfloor::core::floor_map::SolidKind::Map(_)))
         .unwrap();
     let (lo, hi) = wall.footprint.aabb();
-    assert!((lo.x + 9.1).abs() < 1e-9 && (hi.x + 8.9).abs() < 1e-9, "{lo} {hi}");
+    assert!(
+        (lo.x + 9.1).abs() < 1e-9 && (hi.x + 8.9).abs() < 1e-9,
+        "{lo} {hi}"
+    );
     let mut env = shopfloor::default_plugins().build(s).unwrap();
     let r = shopfloor::core::episode::run_episode(
         &mut env,
@@ -813,7 +821,10 @@ fn a_map_with_a_negative_origin_loads_as_published_in_its_own_frame() {
     .unwrap();
     assert!(r.success(), "{r:?}");
     let path = r.trajectory.unwrap();
-    assert!(path.iter().all(|&(x, y)| (-15.1..-9.1).contains(&x) && (-25.0..-19.0).contains(&y)));
+    assert!(
+        path.iter()
+            .all(|&(x, y)| (-15.1..-9.1).contains(&x) && (-25.0..-19.0).contains(&y))
+    );
     // A gate off the map's rectangle (the published floor): refused, naming the gate.
     one_issue(
         load(dir.path(), "off.ron", &text("((2.0, 1.0), (2.0, 2.5))")),

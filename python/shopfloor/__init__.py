@@ -37,6 +37,7 @@ ENV_IDS: dict[str, str] = {
     "shopfloor/FactoryPeople-v0": "factory_people",
     "shopfloor/Corridor-v0": "corridor",
     "shopfloor/FactoryLidar-v0": "factory_lidar",
+    "shopfloor/Warehouse-v0": "warehouse",
 }
 
 __all__ = [

@@ -78,8 +78,9 @@ def test_policy_specs_parse_as_on_the_command_line(repo):
 
 
 def test_a_plain_scenario_adopts_the_generalists_observation(repo):
-    """The shipped generalist was trained on procedural halls; factory.ron sets no observation
-    section, so ``observation_from`` gives it the generalist's, and the policy passes it."""
+    """The shipped generalist was trained on halls and warehouses (mixed.ron); factory.ron sets no
+    observation section, so ``observation_from`` gives it the generalist's, and the policy passes
+    it."""
     checkpoint = repo / "assets" / "policy_general.safetensors"
     env = shopfloor.make("factory", observation_from=checkpoint)
     assert "image" not in env.observation_space.spaces
@@ -90,4 +91,4 @@ def test_a_plain_scenario_adopts_the_generalists_observation(repo):
     with pytest.raises(ValueError, match="trained on no image"):
         shopfloor.policies.load(checkpoint).run_episode(shopfloor.make("factory"), seed=0)
     vec = shopfloor.make_vec("factory", 2, observation_from=checkpoint)
-    assert vec.single_observation_space["vector"].shape == (60,)
+    assert vec.single_observation_space["vector"].shape == (69,)

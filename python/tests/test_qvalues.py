@@ -148,7 +148,7 @@ def test_torch_reference_ensemble_matches_q_values():
     general = REPO / "assets" / "policy_general.safetensors"
     net = load_qnet(str(general))
     assert isinstance(net, EnsembleQNet) and len(net.members) >= 2
-    env = shopfloor.make("procedural")
+    env = shopfloor.make("warehouse")
     policy = shopfloor.policies.load(general, env=env)
     obs_list = []
     obs, _ = env.reset(seed=4)

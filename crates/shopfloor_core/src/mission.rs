@@ -265,10 +265,8 @@ pub fn progress_reward_by(
 
 /// `SimSystems::Mission`: gate crossings, reward, termination and truncation.
 pub fn mission_system(
-    map: Res<FloorMap>,
-    scenario: Res<crate::components::ScenarioConfig>,
-    clock: Res<SimClock>,
-    limit: Res<EpisodeLimit>,
+    (map, scenario): (Res<FloorMap>, Res<crate::components::ScenarioConfig>),
+    (clock, limit): (Res<SimClock>, Res<EpisodeLimit>),
     mut state: ResMut<MissionState>,
     mut collisions: MessageReader<Collision>,
     paths: Query<&TickPath>,

@@ -10,9 +10,9 @@ use rand::RngExt;
 use crate::env::{Env, PersonTruth, Truth};
 use crate::floor_map::FloorMap;
 use crate::geometry::{Vec2, wrap_angle};
+use crate::navigation::{Navigator, RouteTracker, WorldNavigator};
 use crate::observation::Observation;
 use crate::perception::PerceivedPeople;
-use crate::navigation::{Navigator, RouteTracker, WorldNavigator};
 use crate::rng::{RngStreams, SimRng};
 use crate::scenario::Scenario;
 

@@ -342,7 +342,10 @@ impl FrameGenerator {
     ) -> Option<Vec2> {
         for _ in 0..200 {
             let (lo, hi) = (map.origin, map.upper());
-            let p = Vec2::new(uniform(rng, lo.x + r, hi.x - r), uniform(rng, lo.y + r, hi.y - r));
+            let p = Vec2::new(
+                uniform(rng, lo.x + r, hi.x - r),
+                uniform(rng, lo.y + r, hi.y - r),
+            );
             if map.is_free(p, r) && avoid.iter().all(|(q, d)| (p - *q).norm() >= *d) {
                 return Some(p);
             }

@@ -36,7 +36,11 @@ pub fn banded_clearance(
     for j in 0..height {
         let y = (j as f64 + 0.5) * resolution;
         let edge_y = y.min(map.size.y - y);
-        clearance.extend(edge_x.iter().map(|&ex| ex.min(edge_y).clamp(0.0, band) as f32));
+        clearance.extend(
+            edge_x
+                .iter()
+                .map(|&ex| ex.min(edge_y).clamp(0.0, band) as f32),
+        );
     }
     let raster = Raster {
         origin: map.origin,
@@ -91,7 +95,11 @@ impl Raster {
         match *footprint {
             // Axis-aligned boxes (every ROS map box): distances along x per column, along y
             // per row, worked out once each.
-            Footprint::Rect { center, half, yaw } if yaw == 0.0 => {
+            Footprint::Rect {
+                center,
+                half,
+                yaw: 0.0,
+            } => {
                 let dx: Vec<f64> = (i0..=i1)
                     .map(|i| ((self.centre_x(i) - center.x).abs() - half.x).max(0.0))
                     .collect();
@@ -176,7 +184,6 @@ impl CostGrid {
         grid.cost = grid.clearance.iter().map(|&c| grid.cost_of(c)).collect();
         grid
     }
-
 
     /// The cell range covering `p`, clamped to the grid; `None` when `p` is not finite.
     fn clamp_range(&self, p: Vec2) -> Option<(usize, usize)> {
@@ -306,19 +313,34 @@ impl CostGrid {
         let qa = (a - self.origin) / self.resolution;
         let qb = (b - self.origin) / self.resolution;
         let d = qb - qa;
-        let (si, sj) = (sign(i1 as isize - i as isize), sign(j1 as isize - j as isize));
+        let (si, sj) = (
+            sign(i1 as isize - i as isize),
+            sign(j1 as isize - j as isize),
+        );
         // Parameter along the segment at which it crosses the next column and row boundary.
         let next = |cell: usize, step: isize, from: f64, delta: f64| {
             if step == 0 || delta == 0.0 {
                 f64::INFINITY
             } else {
-                let boundary = if step > 0 { cell as f64 + 1.0 } else { cell as f64 };
+                let boundary = if step > 0 {
+                    cell as f64 + 1.0
+                } else {
+                    cell as f64
+                };
                 ((boundary - from) / delta).max(0.0)
             }
         };
         let (mut tx, mut ty) = (next(i, si, qa.x, d.x), next(j, sj, qa.y, d.y));
-        let dtx = if d.x != 0.0 { (1.0 / d.x).abs() } else { f64::INFINITY };
-        let dty = if d.y != 0.0 { (1.0 / d.y).abs() } else { f64::INFINITY };
+        let dtx = if d.x != 0.0 {
+            (1.0 / d.x).abs()
+        } else {
+            f64::INFINITY
+        };
+        let dty = if d.y != 0.0 {
+            (1.0 / d.y).abs()
+        } else {
+            f64::INFINITY
+        };
         if !visit(j * self.width + i) {
             return false;
         }
@@ -458,7 +480,11 @@ mod tests {
             for k in 1..n {
                 let p = a + (b - a) * (k as f64 / n as f64);
                 let c = grid.cell(p).unwrap();
-                assert!(cells.contains(&c), "{a} -> {b}: {p} in {:?} not in {cells:?}", grid.coords(c));
+                assert!(
+                    cells.contains(&c),
+                    "{a} -> {b}: {p} in {:?} not in {cells:?}",
+                    grid.coords(c)
+                );
             }
         }
     }

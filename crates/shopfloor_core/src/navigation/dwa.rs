@@ -120,8 +120,7 @@ impl Policy for DwaPolicy {
         if self.route.route_target(ctx).is_none() {
             return forward;
         }
-        let (Some(tracker), Some(nav)) = (self.route.tracker(), self.route.navigator_held())
-        else {
+        let (Some(tracker), Some(nav)) = (self.route.tracker(), self.route.navigator_held()) else {
             return forward;
         };
         let grid = nav.grid();
@@ -143,7 +142,17 @@ impl Policy for DwaPolicy {
             for b in &s.actions {
                 let tail = rollout(mid, b.v, b.w, dt, n2);
                 let poses: Vec<Pose2> = head.iter().chain(&tail).copied().collect();
-                scored.push(self.score(i, &poses, dt, r, grid, route, goal_s, tracker.s(), &movers));
+                scored.push(self.score(
+                    i,
+                    &poses,
+                    dt,
+                    r,
+                    grid,
+                    route,
+                    goal_s,
+                    tracker.s(),
+                    &movers,
+                ));
             }
         }
         let best = scored
@@ -154,7 +163,11 @@ impl Policy for DwaPolicy {
         best.unwrap_or_else(|| {
             scored
                 .iter()
-                .max_by(|a, b| a.clearance.total_cmp(&b.clearance).then(b.first.cmp(&a.first)))
+                .max_by(|a, b| {
+                    a.clearance
+                        .total_cmp(&b.clearance)
+                        .then(b.first.cmp(&a.first))
+                })
                 .map_or(forward, |t| t.first)
         })
     }

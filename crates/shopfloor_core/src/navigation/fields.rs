@@ -91,7 +91,11 @@ fn active<'a>(
 
 /// A finite value clamped to `[lo, hi]` (0 for NaN).
 fn bounded(v: f64, lo: f64, hi: f64) -> f32 {
-    if v.is_nan() { 0.0 } else { v.clamp(lo, hi) as f32 }
+    if v.is_nan() {
+        0.0
+    } else {
+        v.clamp(lo, hi) as f32
+    }
 }
 
 fn route_ahead(route: Option<&RobotRoute>, readings: &VectorReadings, out: &mut [f32]) {

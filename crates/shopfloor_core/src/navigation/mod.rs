@@ -33,8 +33,8 @@ pub use costmap::{CostGrid, Inflation};
 pub use dwa::DwaPolicy;
 pub use fields::{LOOKAHEADS, ROUTE_AHEAD, ROUTE_FIELDS, ROUTE_PROGRESS};
 pub use plugin::{NavigationPlugin, needs_route};
-pub use state::{NavigationSystems, RobotRoute, WorldNavigator};
 pub use route::{Passage, PassageError, Route, RouteRules};
+pub use state::{NavigationSystems, RobotRoute, WorldNavigator};
 pub use tracker::{Navigator, RouteTracker};
 
 /// A sentence for a gate that routes cannot pass, naming the gate.

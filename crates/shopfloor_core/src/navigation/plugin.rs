@@ -24,8 +24,7 @@ use crate::schedule::{Plugin, ResetSystems, SimBuilder};
 pub fn needs_route(s: &Scenario) -> bool {
     s.reward.progress == ProgressMeasure::Route
         || s.timing.max_steps.fixed().is_none()
-        || s
-            .observation
+        || s.observation
             .vector
             .iter()
             .any(|f| super::fields::ROUTE_FIELDS.contains(f))

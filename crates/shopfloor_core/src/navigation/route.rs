@@ -93,10 +93,8 @@ pub fn passages(
                     .map(|f| g.mid + g.forward * (sign * length * f))
                     .find(|&p| clear(p))
             };
-            let approach = run(rules.approach, -1.0).ok_or(PassageError::Blocked {
-                gate,
-                before: true,
-            })?;
+            let approach =
+                run(rules.approach, -1.0).ok_or(PassageError::Blocked { gate, before: true })?;
             let last = gate + 1 == gates.len();
             let exit = match run(rules.exit, 1.0) {
                 Some(p) => p,
@@ -442,7 +440,10 @@ mod tests {
         );
         assert_eq!(
             passages(&grid, &map.gates, &rules()),
-            Err(PassageError::Blocked { gate: 0, before: true })
+            Err(PassageError::Blocked {
+                gate: 0,
+                before: true
+            })
         );
     }
 
@@ -452,13 +453,26 @@ mod tests {
         let route = Route::from_legs(
             2,
             [
-                [Vec2::new(0.0, 0.0), Vec2::new(3.0, 0.0), Vec2::new(3.0, 4.0), Vec2::new(3.0, 5.0)]
-                    .as_slice(),
-                [Vec2::new(3.0, 5.0), Vec2::new(0.0, 5.0), Vec2::new(-1.0, 5.0)].as_slice(),
+                [
+                    Vec2::new(0.0, 0.0),
+                    Vec2::new(3.0, 0.0),
+                    Vec2::new(3.0, 4.0),
+                    Vec2::new(3.0, 5.0),
+                ]
+                .as_slice(),
+                [
+                    Vec2::new(3.0, 5.0),
+                    Vec2::new(0.0, 5.0),
+                    Vec2::new(-1.0, 5.0),
+                ]
+                .as_slice(),
             ],
         );
         assert_eq!(route.length(), 3.0 + 5.0 + 4.0);
-        assert_eq!(route.gates(), &[GateMark { gate: 2, s: 7.0 }, GateMark { gate: 3, s: 11.0 }]);
+        assert_eq!(
+            route.gates(),
+            &[GateMark { gate: 2, s: 7.0 }, GateMark { gate: 3, s: 11.0 }]
+        );
         assert_eq!(route.point_at(4.0), Vec2::new(3.0, 1.0));
         assert_eq!(route.point_at(-1.0), Vec2::new(0.0, 0.0));
         assert_eq!(route.point_at(99.0), Vec2::new(-1.0, 5.0));

@@ -274,8 +274,20 @@ impl Reach {
             let mut queue = vec![start];
             reached[start] = true;
             while let Some(cell) = queue.pop() {
-                let (i, j) = ((cell % grid.width()) as isize, (cell / grid.width()) as isize);
-                for (di, dj) in [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, 1), (1, -1), (-1, -1)] {
+                let (i, j) = (
+                    (cell % grid.width()) as isize,
+                    (cell / grid.width()) as isize,
+                );
+                for (di, dj) in [
+                    (1, 0),
+                    (-1, 0),
+                    (0, 1),
+                    (0, -1),
+                    (1, 1),
+                    (-1, 1),
+                    (1, -1),
+                    (-1, -1),
+                ] {
                     let (ni, nj) = (i + di, j + dj);
                     if ni < 0 || nj < 0 || ni >= w || nj >= h {
                         continue;
@@ -428,7 +440,11 @@ fn shorten(grid: &CostGrid, s: &Scratch, cells: &[usize], costs: SearchCosts) ->
     let weight = costs.weight / MAX_INFLATED as f64;
     let clear = |from: usize, to: usize| {
         let (a, b) = (grid.centre(cells[from]), grid.centre(cells[to]));
-        let worst = cells[from..=to].iter().map(|&c| grid.cost(c)).max().unwrap_or(0);
+        let worst = cells[from..=to]
+            .iter()
+            .map(|&c| grid.cost(c))
+            .max()
+            .unwrap_or(0);
         let (mut sum, mut n, mut tolls) = (0.0, 0usize, 0.0);
         let open = grid.line_cells(a, b, |c| {
             sum += 1.0 + weight * grid.cost(c) as f64;
@@ -518,7 +534,10 @@ mod tests {
                 let p = w[0] + (w[1] - w[0]) * (k as f64 / 100.0);
                 let edge = (p - map.origin).min().min((map.upper() - p).min());
                 let clearance = map.clearance(p).min(edge);
-                assert!(clearance >= 0.34 - 0.0708, "{p} is {clearance} m from a solid");
+                assert!(
+                    clearance >= 0.34 - 0.0708,
+                    "{p} is {clearance} m from a solid"
+                );
             }
         }
     }
@@ -538,12 +557,22 @@ mod tests {
         let grid = grid_of(PILLAR, 0.34);
         let (a, b) = (Vec2::new(1.0, 1.0), Vec2::new(9.0, 1.0));
         let path = plan(&grid, a, b, &Blocks::none(), costs, 0.5).unwrap();
-        let c0 = Vec2::new(4.5 - 0.34 * 0.7071, 5.0 + 0.34 * 0.7071);
-        let c1 = Vec2::new(5.5 + 0.34 * 0.7071, 5.0 + 0.34 * 0.7071);
+        let c0 = Vec2::new(
+            4.5 - 0.34 * std::f64::consts::FRAC_1_SQRT_2,
+            5.0 + 0.34 * std::f64::consts::FRAC_1_SQRT_2,
+        );
+        let c1 = Vec2::new(
+            5.5 + 0.34 * std::f64::consts::FRAC_1_SQRT_2,
+            5.0 + 0.34 * std::f64::consts::FRAC_1_SQRT_2,
+        );
         let shortest = (c0 - a).norm() + (c1 - c0).norm() + (b - c1).norm();
         let got = length(&path.points);
         assert!(got >= shortest - 0.05, "{got} < {shortest}");
-        assert!(got <= shortest + 0.3, "{got} vs {shortest}: {:?}", path.points);
+        assert!(
+            got <= shortest + 0.3,
+            "{got} vs {shortest}: {:?}",
+            path.points
+        );
         keeps_clear(&map_of(PILLAR), &path.points);
     }
 
@@ -556,8 +585,24 @@ mod tests {
             robot: (start: Pose(position: (1.0, 0.5), heading_deg: 0.0)))"#;
         let grid = grid_of(corridor, 1.5);
         let (a, b) = (Vec2::new(0.5, 0.5), Vec2::new(11.5, 0.5));
-        let hug = plan(&grid, a, b, &Blocks::none(), SearchCosts { weight: 0.0 }, 0.5).unwrap();
-        let mid = plan(&grid, a, b, &Blocks::none(), SearchCosts { weight: 5.0 }, 0.5).unwrap();
+        let hug = plan(
+            &grid,
+            a,
+            b,
+            &Blocks::none(),
+            SearchCosts { weight: 0.0 },
+            0.5,
+        )
+        .unwrap();
+        let mid = plan(
+            &grid,
+            a,
+            b,
+            &Blocks::none(),
+            SearchCosts { weight: 5.0 },
+            0.5,
+        )
+        .unwrap();
         let max_y = |p: &GridPath| p.points.iter().map(|q| q.y).fold(0.0, f64::max);
         assert!(max_y(&hug) < 0.6, "{:?}", hug.points);
         assert!(max_y(&mid) > 1.2, "{:?}", mid.points);
@@ -586,7 +631,12 @@ mod tests {
             tolls: vec![],
         };
         let through = plan(&grid, a, b, &gap, costs, 0.5).unwrap();
-        assert!(through.points.iter().any(|p| (p.x - 5.0).abs() < 0.6 && p.y > 3.4));
+        assert!(
+            through
+                .points
+                .iter()
+                .any(|p| (p.x - 5.0).abs() < 0.6 && p.y > 3.4)
+        );
         let disc = Blocks {
             segments: vec![],
             discs: vec![(Vec2::new(5.0, 3.0), 1.0)],
@@ -661,14 +711,16 @@ mod tests {
         )
         .unwrap();
         assert_eq!(path.points[0], inside);
-        assert!(plan(
-            &grid,
-            Vec2::new(5.0, 1.0),
-            Vec2::new(1.0, 1.0),
-            &Blocks::none(),
-            SearchCosts { weight: 0.0 },
-            0.3
-        )
-        .is_none());
+        assert!(
+            plan(
+                &grid,
+                Vec2::new(5.0, 1.0),
+                Vec2::new(1.0, 1.0),
+                &Blocks::none(),
+                SearchCosts { weight: 0.0 },
+                0.3
+            )
+            .is_none()
+        );
     }
 }

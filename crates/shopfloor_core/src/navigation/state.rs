@@ -26,4 +26,3 @@ pub enum NavigationSystems {
     /// [`RobotRoute`] is planned or followed.
     Route,
 }
-

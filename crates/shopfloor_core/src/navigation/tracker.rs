@@ -7,7 +7,7 @@
 use std::sync::Arc;
 
 use super::costmap::{CostGrid, Inflation};
-use super::route::{Passage, PassageError, Route, RouteRules, plan_leg, passages};
+use super::route::{Passage, PassageError, Route, RouteRules, passages, plan_leg};
 use super::search::{Blocks, SearchCosts};
 use crate::floor_map::{FloorMap, GateGeometry};
 use crate::geometry::{Vec2, cross};
@@ -118,7 +118,14 @@ impl Navigator {
     /// The leg to `gate` from `from`, or `None` when the grid has no route for it.
     pub fn plan_leg(&self, gate: usize, from: Vec2) -> Option<Vec<Vec2>> {
         let p = self.passages.get(gate)?;
-        plan_leg(&self.grid, &self.gates, p, from, &Blocks::none(), &self.rules)
+        plan_leg(
+            &self.grid,
+            &self.gates,
+            p,
+            from,
+            &Blocks::none(),
+            &self.rules,
+        )
     }
 
     /// The length of the route from `from` through every gate in order (the straight way
@@ -181,7 +188,9 @@ impl RouteTracker {
         if next_gate > self.first {
             self.advance(nav, next_gate, pose);
         }
-        let (s, d) = self.route.project(pose, self.s - BEHIND, self.window_end(next_gate));
+        let (s, d) = self
+            .route
+            .project(pose, self.s - BEHIND, self.window_end(next_gate));
         (self.s, self.distance) = (s, d);
         if next_gate >= nav.passages.len() {
             return false;
@@ -346,7 +355,9 @@ impl RouteTracker {
     /// round posts and rack ends); `None` when the route does not reach that gate.
     pub fn distance_to_gate(&self, gate: usize, p: Vec2) -> Option<f64> {
         let g = self.route.gate_s(gate)?;
-        let (s, d) = self.route.project(p, self.s - BEHIND - AHEAD, self.s + 2.0 * AHEAD);
+        let (s, d) = self
+            .route
+            .project(p, self.s - BEHIND - AHEAD, self.s + 2.0 * AHEAD);
         Some((g - s).abs() + OFF_ROUTE_WEIGHT * d)
     }
 }
@@ -431,7 +442,10 @@ mod tests {
         // At gate 0's exit with gate 1 due.
         let exit = nav.passages()[0].exit;
         t.update(&nav, exit, 1, 10.0, &[]);
-        assert_eq!(t.route().gates().iter().map(|g| g.gate).collect::<Vec<_>>(), [1, 2]);
+        assert_eq!(
+            t.route().gates().iter().map(|g| g.gate).collect::<Vec<_>>(),
+            [1, 2]
+        );
         // The run out of gate 0 heads the route: the robot at its exit is that run along.
         let run = (exit - nav.passages()[0].mid).norm();
         assert_eq!(t.route().points()[0], nav.passages()[0].mid);

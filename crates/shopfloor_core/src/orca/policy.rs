@@ -25,8 +25,8 @@ use std::sync::Arc;
 use super::obstacles::Obstacles;
 use super::solver::{Agent, OrcaParams, OrcaSolver};
 use crate::geometry::{Vec2, wrap_angle};
-use crate::observation::Observation;
 use crate::navigation::Navigator;
+use crate::observation::Observation;
 use crate::policy::{Policy, PolicyContext, ScriptedPolicy};
 use crate::scenario::Scenario;
 

@@ -375,8 +375,7 @@ pub(super) fn validate_distribution(s: &Scenario, issues: &mut Vec<Issue>) {
     if let Some(g) = &s.generator {
         super::generator::validate_generator(g, issues);
         let stations = g.station_range();
-        if stations.0 != stations.1
-            && s.observation.vector.contains(&super::VectorField::NextGate)
+        if stations.0 != stations.1 && s.observation.vector.contains(&super::VectorField::NextGate)
         {
             issues.push(Issue {
                 field: "observation.vector".into(),

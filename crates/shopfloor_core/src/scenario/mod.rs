@@ -29,7 +29,6 @@ pub use crate::ros_map::UnknownCells;
 pub use appearance::{Appearance, BodyShape, Clothing};
 pub use distribution::{DrawError, GateJitter, LAYOUT_STREAM, ObstacleJitter, Variation};
 pub use generator::{Generator, Mixed};
-pub use warehouse::Warehouse;
 pub use map::MapConfig;
 pub use metrics::MetricsConfig;
 pub use navigation::{NavigationConfig, ReplanConfig, RouteConfig, RoutePose};
@@ -47,6 +46,7 @@ pub use sensors::{
     LidarConfig, SensorsConfig,
 };
 pub use validate::validate;
+pub use warehouse::Warehouse;
 
 use sha2::{Digest, Sha256};
 
@@ -73,6 +73,7 @@ pub const BUNDLED: &[(&str, &str)] = &[
         "warehouse",
         include_str!("../../../../scenarios/warehouse.ron"),
     ),
+    ("mixed", include_str!("../../../../scenarios/mixed.ron")),
 ];
 
 /// One semantic problem in a scenario, with the path of the field it is about.

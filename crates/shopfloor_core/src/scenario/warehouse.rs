@@ -115,11 +115,23 @@ impl Default for Warehouse {
 }
 
 /// Rack colours: the orange and blue of pallet racking, and galvanised grey.
-const RACK_COLOURS: [Rgb; 3] = [Rgb(0.8, 0.45, 0.1), Rgb(0.15, 0.3, 0.65), Rgb(0.6, 0.62, 0.64)];
+const RACK_COLOURS: [Rgb; 3] = [
+    Rgb(0.8, 0.45, 0.1),
+    Rgb(0.15, 0.3, 0.65),
+    Rgb(0.6, 0.62, 0.64),
+];
 /// Pallet colours: wood and shrink-wrap.
 const PALLET_COLOURS: [Rgb; 2] = [Rgb(0.6, 0.45, 0.25), Rgb(0.85, 0.85, 0.8)];
 /// Clear space kept between a post and a rack, metres.
 const POST_CLEARANCE: f64 = 0.45;
+/// Radius of a station's posts, metres.
+const POST_RADIUS: f64 = 0.1;
+/// The widest gap beside a post that still counts as closed (narrower than a robot), metres.
+const CLOSED_GAP: f64 = 0.6;
+/// The narrowest gap beside a post that counts as a lane (a robot passes with room), metres.
+const LANE_GAP: f64 = 1.1;
+/// How far in front of the racks an aisle mouth's station stands: its posts leave a lane.
+const MOUTH_SETBACK: f64 = LANE_GAP + POST_RADIUS + 0.1;
 /// Side length of a pillar, metres.
 const PILLAR: f64 = 0.5;
 /// Tries to place one station or pallet before giving up on it.
@@ -213,16 +225,21 @@ pub(super) fn generate(
     let layout = lay_out(w, length, width, rng);
     let mut obstacles = racks(w, &layout, frame, rng);
     let (open, walls) = open_area(w, &layout, frame, rng);
-    obstacles.extend(open.pillars.iter().enumerate().map(|(k, &(u, v))| Obstacle {
-        name: format!("pillar {}", k + 1),
-        shape: Shape::Box {
-            center: frame.world(u, v),
-            size: (PILLAR, PILLAR),
-            yaw_deg: 0.0,
-        },
-        height: 4.0,
-        colour: Rgb(0.55, 0.55, 0.58),
-    }));
+    obstacles.extend(
+        open.pillars
+            .iter()
+            .enumerate()
+            .map(|(k, &(u, v))| Obstacle {
+                name: format!("pillar {}", k + 1),
+                shape: Shape::Box {
+                    center: frame.world(u, v),
+                    size: (PILLAR, PILLAR),
+                    yaw_deg: 0.0,
+                },
+                height: 4.0,
+                colour: Rgb(0.55, 0.55, 0.58),
+            }),
+    );
     // The start keeps room to turn from pillars and the wall with doors.
     let (start, start_heading) = (0..TRIES)
         .map(|_| start_point(&layout, rng))
@@ -360,7 +377,10 @@ fn place_stations(
                 && placed.iter().all(|o| far(o.mid) >= g.station_spacing);
             let clear = open.pillars.iter().all(|&(u, v)| far((u, v)) > 1.5)
                 && far(start) > 1.0
-                && open.doors.iter().all(|d| !d.contains(s.mid.0, s.mid.1, 1.5));
+                && open
+                    .doors
+                    .iter()
+                    .all(|d| !d.contains(s.mid.0, s.mid.1, 1.5));
             (apart && clear).then_some(s)
         });
         let Some(s) = station else {
@@ -427,7 +447,10 @@ fn gates(g: &Generator, placed: &[Station], frame: Frame, rng: &mut SimRng) -> V
             let f = Vec2::new(s.forward.0, s.forward.1);
             let across = Vec2::new(f.y, -f.x);
             let mid = Vec2::new(s.mid.0, s.mid.1);
-            let (left, right) = (mid - across * (s.width / 2.0), mid + across * (s.width / 2.0));
+            let (left, right) = (
+                mid - across * (s.width / 2.0),
+                mid + across * (s.width / 2.0),
+            );
             let (left, right) = (frame.world(left.x, left.y), frame.world(right.x, right.y));
             Gate {
                 name: format!("station {}", k + 1),
@@ -437,7 +460,7 @@ fn gates(g: &Generator, placed: &[Station], frame: Frame, rng: &mut SimRng) -> V
                 } else {
                     (right, left)
                 },
-                post_radius: 0.1,
+                post_radius: POST_RADIUS,
                 post_height: 1.0,
                 colour: g.palette[rng.random_range(0..g.palette.len())],
             }
@@ -553,7 +576,11 @@ fn start_point(l: &Layout, rng: &mut SimRng) -> ((f64, f64), Option<f64>) {
     if !wide.is_empty() && rng.random::<f64>() < 0.3 {
         let (v, _) = *wide[rng.random_range(0..wide.len())];
         let u = uniform(rng, (l.front + 1.5, (l.back - 1.5).max(l.front + 1.5)));
-        let heading = if rng.random::<bool>() { 0.0 } else { std::f64::consts::PI };
+        let heading = if rng.random::<bool>() {
+            0.0
+        } else {
+            std::f64::consts::PI
+        };
         ((u, v), Some(heading))
     } else {
         let u = uniform(rng, (2.0, (l.front - 2.0).max(2.0)));
@@ -568,12 +595,17 @@ fn draw_station(g: &Generator, l: &Layout, rng: &mut SimRng) -> Option<Station> 
     let width = uniform(rng, g.gate_width);
     let sign = if rng.random::<bool>() { 1.0 } else { -1.0 };
     let kind = rng.random::<f64>();
-    // A station keeps its drawn width; it stands only where its posts keep their clearance.
-    let fits = |room: f64| room - 2.0 * POST_CLEARANCE - 0.2 >= width;
+    // A station keeps its drawn width; it stands only where its posts keep their clearance,
+    // and the gaps beside its posts are either closed or lanes: stations in real halls do not
+    // leave robot-wide slots between a post and a rack.
+    let fits = |room: f64| {
+        let gap = (room - width) / 2.0 - POST_RADIUS;
+        gap + POST_RADIUS >= POST_CLEARANCE && !(CLOSED_GAP..LANE_GAP).contains(&gap)
+    };
     if kind < 0.35 {
         // An aisle mouth: just in front of the racks, facing into or out of the aisle.
         let &(v, _) = l.aisles.get(rng.random_range(0..l.aisles.len().max(1)))?;
-        let u = l.front - 0.8;
+        let u = l.front - MOUTH_SETBACK;
         (u > 1.0).then_some(Station {
             mid: (u, v),
             forward: (sign, 0.0),

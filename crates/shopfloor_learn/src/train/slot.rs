@@ -35,8 +35,11 @@ pub(super) struct Slot {
     pub(super) actions: Vec<u8>,
     /// The guide's navigator and the `(seed, episode)` world it is of (guided exploration,
     /// `exploration.guide`); `None` inside when the world's gates cannot be routed.
-    guide_navigator: Option<((u64, u64), Option<Arc<Navigator>>)>,
+    guide_navigator: Option<GuideNavigator>,
 }
+
+/// A world's `(seed, episode)` and its navigator (`None` when its gates cannot be routed).
+type GuideNavigator = ((u64, u64), Option<Arc<Navigator>>);
 
 /// Copies `env`'s observation: the image encoded into `enc` (when there is an encoder), the
 /// vector into `vec`.
@@ -94,7 +97,8 @@ impl Slot {
                 navigator
             }
         };
-        let mut follower = navigator.map_or_else(ScriptedPolicy::default, ScriptedPolicy::with_navigator);
+        let mut follower =
+            navigator.map_or_else(ScriptedPolicy::default, ScriptedPolicy::with_navigator);
         let ctx = PolicyContext::from_env(&self.env);
         follower.reset(&ctx);
         follower.act(self.env.observation(), &ctx)

@@ -157,7 +157,6 @@ fn centre(lo: Vec2, h: f64, i: usize, j: usize) -> Vec2 {
 mod tests {
     use super::FreeGrid;
     use crate::floor_map::FloorMap;
-    use crate::geometry::Vec2;
     use crate::scenario::Scenario;
 
     /// The run search started near the last row's run finds what the plain scan finds, for
