@@ -41,7 +41,7 @@ def test_broken_scenarios_exist():
     [
         ({"timing__max_stpes": 5}, r"no field `max_stpes` in `timing` \(fields: .*max_steps"),
         ({"bogus": 1}, "no field `bogus` in the scenario"),
-        ({"timing": {"max_steps": "many"}}, "with overrides: override `timing`: timing.max_steps: invalid type: string"),
+        ({"timing": {"max_steps": "many"}}, "with overrides: override `timing`: timing.max_steps: a step count such as 1500, Auto"),
         ({"timing__physics_substeps": 0}, "physics_substeps"),
         ({"safety": {"mode": "Sometimes"}}, "unknown variant `Sometimes`"),
         ({"timing__control_period": float("nan")}, "override timing__control_period: NaN and infinity are not allowed"),

@@ -524,7 +524,7 @@ impl PartialEq<u32> for StepLimit {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(
     untagged,
-    expecting = "a step count such as 1500, or Auto (or Auto(slack: 2.0, min_steps: 500, speed: 0.5),                  every field optional)"
+    expecting = "a step count such as 1500, Auto, or Auto(slack: 2.0, min_steps: 500, speed: 0.5) with any of its fields"
 )]
 enum StepLimitText {
     Steps(u32),
