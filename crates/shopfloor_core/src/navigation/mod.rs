@@ -32,7 +32,7 @@ pub mod tracker;
 pub use costmap::{CostGrid, Inflation};
 pub use dwa::DwaPolicy;
 pub use fields::{LOOKAHEADS, ROUTE_AHEAD, ROUTE_FIELDS, ROUTE_PROGRESS};
-pub use plugin::{NavigationPlugin, needs_route};
+pub use plugin::{NavigationPlugin, follows_route, needs_route};
 pub use route::{Passage, PassageError, Route, RouteRules};
 pub use state::{NavigationSystems, RobotRoute, WorldNavigator};
 pub use tracker::{Navigator, RouteTracker};

@@ -22,8 +22,14 @@ use crate::schedule::{Plugin, ResetSystems, SimBuilder};
 
 /// Whether a scenario reads the robot's route (or times its episodes by it).
 pub fn needs_route(s: &Scenario) -> bool {
+    follows_route(s) || s.timing.max_steps.fixed().is_none()
+}
+
+/// Whether a world reads the robot's route as it drives (route fields or route progress
+/// rewards); an `Auto` step limit alone needs only the route's length at each reset, so its
+/// worlds plan no route while they step.
+pub fn follows_route(s: &Scenario) -> bool {
     s.reward.progress == ProgressMeasure::Route
-        || s.timing.max_steps.fixed().is_none()
         || s.observation
             .vector
             .iter()
@@ -56,18 +62,21 @@ impl Plugin for NavigationPlugin {
             }
         };
         sim.insert_resource(WorldNavigator(Arc::new(navigator)));
+        sim.add_reset_systems(ResetSystems::Init, (forget_route, route_limit));
+        if !follows_route(&scenario) {
+            return;
+        }
         let world = sim.world_mut();
         let mut robots = world.query_filtered::<Entity, With<Robot>>();
         let robots: Vec<Entity> = robots.iter(world).collect();
         for robot in robots {
             world.entity_mut(robot).insert(RobotRoute::default());
         }
-        sim.add_reset_systems(ResetSystems::Init, (forget_route, route_limit))
-            .add_perceive_systems(|| {
-                follow_route
-                    .in_set(NavigationSystems::Route)
-                    .after(ObservationSystems::Readings)
-            });
+        sim.add_perceive_systems(|| {
+            follow_route
+                .in_set(NavigationSystems::Route)
+                .after(ObservationSystems::Readings)
+        });
     }
 }
 
