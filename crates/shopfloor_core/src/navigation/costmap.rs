@@ -185,15 +185,15 @@ impl CostGrid {
         grid
     }
 
-    /// The cell range covering `p`, clamped to the grid; `None` when `p` is not finite.
+    /// The cell covering `p`, clamped to the grid; `None` when `p` is not finite.
     fn clamp_range(&self, p: Vec2) -> Option<(usize, usize)> {
-        if !p.x.is_finite() || !p.y.is_finite() {
-            return None;
+        Raster {
+            origin: self.origin,
+            resolution: self.resolution,
+            width: self.width,
+            height: self.height,
         }
-        let q = (p - self.origin) / self.resolution;
-        let i = q.x.floor().clamp(0.0, (self.width - 1) as f64) as usize;
-        let j = q.y.floor().clamp(0.0, (self.height - 1) as f64) as usize;
-        Some((i, j))
+        .clamp_range(p)
     }
 
     fn cost_of(&self, clearance: f32) -> u8 {

@@ -342,24 +342,16 @@ mod tests {
     use crate::scenario::Scenario;
 
     fn world(text: &str) -> (CostGrid, FloorMap) {
-        let s = Scenario::from_ron_str(text, "test").unwrap();
-        let map = FloorMap::from_scenario(&s);
-        let grid = CostGrid::new(
-            &map,
-            Inflation {
-                resolution: 0.1,
-                lethal_radius: 0.34,
-                inflation_radius: 1.0,
-                cost_scaling: 3.0,
-            },
-        );
-        (grid, map)
+        grid_of(&Scenario::from_ron_str(text, "test").unwrap())
     }
 
     /// A world as written, not validated (validation refuses what a test wants refused here).
     fn unchecked(text: &str) -> (CostGrid, FloorMap) {
-        let s: Scenario = ron::from_str(text).unwrap();
-        let map = FloorMap::from_scenario(&s);
+        grid_of(&ron::from_str(text).unwrap())
+    }
+
+    fn grid_of(s: &Scenario) -> (CostGrid, FloorMap) {
+        let map = FloorMap::from_scenario(s);
         let grid = CostGrid::new(
             &map,
             Inflation {
