@@ -906,3 +906,113 @@ fn arms_that_share_seeds_get_paired_differences() {
     let json = std::fs::read_to_string(out.join("summary.json")).unwrap();
     assert!(json.contains("\"person_collision_rate\""));
 }
+
+/// Two groups of the corridor, each with the scripted follower and random actions.
+const SUITE: &str = r#"(
+    name: "suite",
+    seeds: Range(start: 0, end: 6),
+    group_baseline: "scripted",
+    arms: [
+        (name: "short.scripted", scenario: "corridor", policy: "scripted"),
+        (name: "short.random", scenario: "corridor", policy: "random"),
+        (name: "long.scripted", scenario: "corridor", policy: "scripted", overrides: {"timing.max_steps": 400}),
+        (name: "long.random", scenario: "corridor", policy: "random", overrides: {"timing.max_steps": 400}),
+    ],
+)"#;
+
+#[test]
+fn a_suite_compares_each_arm_with_its_own_groups_baseline() {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = write_experiment(dir.path(), "suite", SUITE);
+    let plugins = plugins();
+    let prepared = load_experiment(&exp, &plugins, &BuiltinPolicies).unwrap();
+    let (one, two) = (dir.path().join("one"), dir.path().join("two"));
+    for (out, jobs) in [(&one, 1), (&two, 2)] {
+        shopfloor_eval::run(
+            &prepared,
+            &plugins,
+            &RunOptions {
+                plots: true,
+                ..opts(out, jobs)
+            },
+        )
+        .unwrap();
+    }
+    for f in ["summary.json", "summary.md", "suite_success.png"] {
+        assert_eq!(
+            read(one.join(f)),
+            read(two.join(f)),
+            "{f} differs between --jobs 1 and 2"
+        );
+    }
+    let summary: serde_json::Value =
+        serde_json::from_slice(&read(one.join("summary.json"))).unwrap();
+    let pairs: Vec<(String, String)> = summary["comparisons"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| {
+            (
+                c["a"].as_str().unwrap().into(),
+                c["b"].as_str().unwrap().into(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        pairs,
+        [
+            ("short.random".to_string(), "short.scripted".to_string()),
+            ("long.random".to_string(), "long.scripted".to_string())
+        ],
+        "each arm against its own group's baseline only"
+    );
+    let suite = &summary["suite"];
+    assert_eq!(suite["baseline"], "scripted");
+    let groups: Vec<&str> = suite["groups"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|g| g["group"].as_str().unwrap())
+        .collect();
+    assert_eq!(groups, ["short", "long"]);
+    let overall = suite["overall"].as_array().unwrap();
+    assert_eq!(overall.len(), 2);
+    assert_eq!(overall[0]["label"], "scripted");
+    assert_eq!(overall[0]["episodes"], 12);
+    assert!(
+        overall[0].get("paired").is_none(),
+        "the baseline has no paired row"
+    );
+    // The overall paired test pairs each group's episodes with its own baseline's: 2 x 6.
+    assert_eq!(overall[1]["paired"]["pairs"], 12);
+    assert_eq!(overall[0]["success_rate"]["value"], 1.0);
+    let md = String::from_utf8(read(one.join("summary.md"))).unwrap();
+    assert!(
+        md.contains("## Overall") && md.contains("## short") && md.contains("## long"),
+        "{md}"
+    );
+    assert!(
+        !md.contains("## Paired differences"),
+        "the per-arm sections give way to the suite's"
+    );
+}
+
+#[test]
+fn a_suite_without_its_baseline_in_a_group_is_refused() {
+    for (text, want) in [
+        (
+            SUITE.replace(r#"(name: "long.scripted""#, r#"(name: "long.follower""#),
+            "group `long` has no arm labelled `scripted`",
+        ),
+        (
+            SUITE.replace(r#""short.random""#, r#""shortrandom""#),
+            "arm `shortrandom` is not named GROUP.LABEL",
+        ),
+    ] {
+        let (_, msg) = load_err(&text);
+        assert!(
+            msg.contains("group_baseline") && msg.contains(want),
+            "{msg}"
+        );
+    }
+}

@@ -37,7 +37,7 @@ impl Plugin for CorePlugin {
     fn build(&self, sim: &mut SimBuilder) {
         let scenario = sim.scenario_arc();
         let map = FloorMap::from_scenario(&scenario);
-        let people: Vec<(f64, f64)> = (0..scenario.people.count)
+        let people: Vec<(f64, f64)> = (0..scenario.people.total())
             .map(|_| (scenario.people.radius, scenario.people.height))
             .collect();
         let physics = Physics::new(

@@ -309,3 +309,55 @@ impl Policy for ScriptedPolicy {
         }
     }
 }
+
+/// The goal-seeking baseline (robot_sf's and the crowd-navigation field's "goal" policy):
+/// heads straight for the due gate, through its middle to a point
+/// [`GoalSeekingPolicy::beyond`] past it along its forward axis, with no route, no map and
+/// no eye for people; it turns when the heading error exceeds `turn_threshold`.
+#[derive(Debug, Clone)]
+pub struct GoalSeekingPolicy {
+    /// Heading error above which the policy turns, radians.
+    pub turn_threshold: f64,
+    /// How far past the gate's middle it aims once the gate is close, metres.
+    pub beyond: f64,
+}
+
+impl Default for GoalSeekingPolicy {
+    fn default() -> Self {
+        Self {
+            turn_threshold: 0.12,
+            beyond: 0.6,
+        }
+    }
+}
+
+impl Policy for GoalSeekingPolicy {
+    fn name(&self) -> String {
+        "goal".into()
+    }
+
+    fn act(&mut self, _observation: &Observation, ctx: &PolicyContext) -> usize {
+        let (forward, left, right) = steering_actions(ctx.scenario);
+        let Some(gate) = ctx.map.gates.get(ctx.truth.next_gate) else {
+            return forward;
+        };
+        let pose = ctx.truth.pose;
+        // Aim at the gate's middle from afar, and through it once within a metre of its line,
+        // so the robot crosses in the gate's direction rather than stopping on it.
+        let before = (gate.mid - pose.position()).dot(&gate.forward);
+        let target = if before > 1.0 {
+            gate.mid - gate.forward * 0.3
+        } else {
+            gate.mid + gate.forward * self.beyond
+        };
+        let d = target - pose.position();
+        let err = wrap_angle(d.y.atan2(d.x) - pose.theta);
+        if err.abs() <= self.turn_threshold {
+            forward
+        } else if err > 0.0 {
+            left
+        } else {
+            right
+        }
+    }
+}

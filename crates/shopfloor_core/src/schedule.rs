@@ -545,7 +545,7 @@ impl SimBuilder {
             return Err(EnvError::Build(self.errors.join("; ")));
         }
         let people = &self.scenario.people;
-        if people.count > 0 && !self.pedestrian_models.contains(&people.model) {
+        if people.total() > 0 && !self.pedestrian_models.contains(&people.model) {
             return Err(EnvError::Build(format!(
                 "people.model: unknown pedestrian model `{}` (registered: {}); \
                  add the plugin that provides it",

@@ -117,7 +117,7 @@ impl Plugin for SocialMetricsPlugin {
 }
 
 fn clear_state(scenario: Res<ScenarioConfig>, mut state: ResMut<SocialMetricsState>) {
-    let n = scenario.0.people.count as usize;
+    let n = scenario.0.people.total() as usize;
     state.intimate = vec![false; n];
     state.personal = vec![false; n];
 }
@@ -167,7 +167,7 @@ pub fn social_metrics(
         record_collision(&mut metrics, c);
     }
 
-    if scenario.0.people.count == 0 {
+    if scenario.0.people.total() == 0 {
         return;
     }
     let Ok((pose, vel)) = robot.single() else {
@@ -175,7 +175,7 @@ pub fn social_metrics(
     };
     let robot_radius = scenario.0.robot.footprint_radius;
     let robot_vel = Vec2::new(pose.theta.cos(), pose.theta.sin()) * vel.v;
-    let n = scenario.0.people.count as usize;
+    let n = scenario.0.people.total() as usize;
     if state.intimate.len() != n {
         state.intimate = vec![false; n];
         state.personal = vec![false; n];

@@ -173,6 +173,11 @@ pub struct ExperimentFile {
     /// Plot settings.
     #[serde(default)]
     pub plots: PlotSettings,
+    /// A benchmark suite: every arm is named `GROUP.LABEL` (a group per scenario), each is
+    /// compared with the arm labelled this in its own group (paired over shared seeds), and
+    /// the report has a table per group and one overall table per label.
+    #[serde(default)]
+    pub group_baseline: Option<String>,
 }
 
 fn one() -> u64 {
@@ -344,6 +349,9 @@ pub fn prepare(
             .position(|a| &a.name == b)
             .ok_or_else(|| invalid_at("baseline", format!("no arm is named `{b}`")))?,
     };
+    if let Some(label) = &file.group_baseline {
+        crate::suite::check_groups(&plans, label).map_err(|m| invalid_at("group_baseline", m))?;
+    }
     Ok(Prepared {
         plan: Plan {
             name,
@@ -353,6 +361,7 @@ pub fn prepare(
             baseline,
             metrics,
             plots: file.plots.clone(),
+            group_baseline: file.group_baseline.clone(),
         },
         experiment: origin.to_string(),
         arms,

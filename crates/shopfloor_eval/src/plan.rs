@@ -87,6 +87,11 @@ pub struct Plan {
     pub metrics: Vec<String>,
     /// Plot settings.
     pub plots: PlotSettings,
+    /// With arms named `GROUP.LABEL` (a benchmark suite: one group per scenario), the label
+    /// every arm is compared with inside its own group, and the report's overall table per
+    /// label (see [`crate::suite`]); `None` compares every arm with [`Plan::baseline`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub group_baseline: Option<String>,
 }
 
 /// One episode of the plan.
@@ -251,6 +256,7 @@ mod tests {
             baseline: 0,
             metrics: vec![],
             plots: PlotSettings::default(),
+            group_baseline: None,
         }
     }
 

@@ -3,6 +3,7 @@
 //! like the paper's Figures 9 and 12). All of them derive from the plan, the rows and the
 //! trajectories the batch recorded ([`PlotData`]): the report runs no episode.
 
+pub use shopfloor_report::paired::p_value;
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -103,6 +104,9 @@ pub fn markdown(plan: &Plan, s: &Summary, pngs: &[String]) -> String {
         "{} episodes ({} failed), shopfloor {}{shard}. Intervals are 95%: Wilson for rates, Student-t for means.\n",
         s.episodes, s.failures, s.shopfloor_version
     );
+    if let Some(suite) = &s.suite {
+        let _ = writeln!(md, "{}", crate::suite::markdown(suite));
+    }
     let _ = writeln!(md, "## Arms\n");
     let mut t = Table::new([
         "arm",
@@ -150,9 +154,31 @@ pub fn markdown(plan: &Plan, s: &Summary, pngs: &[String]) -> String {
         }
         let _ = writeln!(md);
     }
+    // A suite's tables above replace the per-arm sections (hundreds of arms wide).
+    if s.suite.is_none() {
+        per_arm_sections(&mut md, s);
+    }
+    let _ = writeln!(md, "## Files\n");
+    let _ = writeln!(
+        md,
+        "- `episodes.csv`: one row per episode, with its replay key"
+    );
+    let _ = writeln!(
+        md,
+        "- `failures.csv`: the {} failed episodes; re-run one with `shopfloor replay KEY --from <this folder>`",
+        s.failures
+    );
+    for p in pngs {
+        let _ = writeln!(md, "- `{p}`");
+    }
+    md
+}
+
+/// The outcome, metric and difference tables of a plain (non-suite) evaluation.
+fn per_arm_sections(md: &mut String, s: &Summary) {
     let labels: BTreeSet<&String> = s.arms.iter().flat_map(|a| a.outcomes.keys()).collect();
     if !labels.is_empty() {
-        let _ = writeln!(md, "## Outcomes\n");
+        let _ = writeln!(*md, "## Outcomes\n");
         let mut t = Table::new(
             std::iter::once("arm".to_string()).chain(labels.iter().map(|l| l.to_string())),
         );
@@ -165,7 +191,7 @@ pub fn markdown(plan: &Plan, s: &Summary, pngs: &[String]) -> String {
                 ),
             );
         }
-        let _ = writeln!(md, "{t}");
+        let _ = writeln!(*md, "{t}");
     }
     let mut t = Table::new(
         std::iter::once("metric".to_string()).chain(s.arms.iter().map(|a| a.name.clone())),
@@ -187,9 +213,9 @@ pub fn markdown(plan: &Plan, s: &Summary, pngs: &[String]) -> String {
             },
         )));
     }
-    let _ = writeln!(md, "## Metrics (mean [95% CI])\n\n{t}");
+    let _ = writeln!(*md, "## Metrics (mean [95% CI])\n\n{t}");
     if !s.comparisons.is_empty() {
-        let _ = writeln!(md, "## Differences (a - b, 95% CI)\n");
+        let _ = writeln!(*md, "## Differences (a - b, 95% CI)\n");
         let mut t = Table::new([
             "a",
             "b",
@@ -216,25 +242,14 @@ pub fn markdown(plan: &Plan, s: &Summary, pngs: &[String]) -> String {
                 c.steps.fmt(1),
             ]);
         }
-        let _ = writeln!(md, "{t}");
+        let _ = writeln!(*md, "{t}");
     }
     if let Some(t) = paired_table(s) {
-        let _ = writeln!(md, "## Paired differences (a - b over shared seeds)\n\n{t}");
+        let _ = writeln!(
+            *md,
+            "## Paired differences (a - b over shared seeds)\n\n{t}"
+        );
     }
-    let _ = writeln!(md, "## Files\n");
-    let _ = writeln!(
-        md,
-        "- `episodes.csv`: one row per episode, with its replay key"
-    );
-    let _ = writeln!(
-        md,
-        "- `failures.csv`: the {} failed episodes; re-run one with `shopfloor replay KEY --from <this folder>`",
-        s.failures
-    );
-    for p in pngs {
-        let _ = writeln!(md, "- `{p}`");
-    }
-    md
 }
 
 /// The paired differences of the comparisons whose arms share seeds: each rate's difference
@@ -293,17 +308,6 @@ pub fn paired_table(s: &Summary) -> Option<Table> {
     any.then_some(t)
 }
 
-/// A p-value as people read it: `p = ` and three significant digits, `p < 0.0001` below that.
-pub fn p_value(p: f64) -> String {
-    if p < 1e-4 {
-        "p < 0.0001".into()
-    } else if p < 0.01 {
-        format!("p = {p:.4}")
-    } else {
-        format!("p = {p:.3}")
-    }
-}
-
 fn report_error(path: &Path, e: anyhow::Error) -> EvalError {
     EvalError::Report {
         path: path.display().to_string(),
@@ -357,6 +361,15 @@ fn write_plots(
     for (name, title, axis, bars) in charts {
         let path = out.join(name);
         bar_chart(&path, &format!("{}: {title}", plan.name), axis, &bars)
+            .map_err(|e| report_error(&path, e))?;
+        written.push(name.to_string());
+    }
+    if let Some(suite) = &summary.suite {
+        let (rows, columns, cells) = crate::suite::success_grid(suite);
+        let name = "suite_success.png";
+        let path = out.join(name);
+        let title = format!("{}: success (%) by scenario and arm", plan.name);
+        shopfloor_report::plot::heatmap(&path, &title, &rows, &columns, &cells)
             .map_err(|e| report_error(&path, e))?;
         written.push(name.to_string());
     }

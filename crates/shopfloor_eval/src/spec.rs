@@ -18,7 +18,7 @@ use std::sync::Arc;
 use shopfloor_core::Env;
 use shopfloor_core::navigation::DwaPolicy;
 use shopfloor_core::orca::OrcaPolicy;
-use shopfloor_core::policy::{Policy, RandomPolicy, ScriptedPolicy};
+use shopfloor_core::policy::{GoalSeekingPolicy, Policy, RandomPolicy, ScriptedPolicy};
 use shopfloor_core::scenario::Scenario;
 use shopfloor_learn::CheckpointPolicy;
 
@@ -29,13 +29,15 @@ use crate::policies::{
 
 /// The specs [`PolicySpec`] knows, for error messages.
 pub const BUILTIN_SPECS: &str =
-    "scripted, orca, orca:perceived, dwa, dwa:perceived, random or checkpoint:PATH";
+    "scripted, goal, orca, orca:perceived, dwa, dwa:perceived, random or checkpoint:PATH";
 
 /// A policy named by its spec.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum PolicySpec {
     /// `scripted`: the scripted gate follower.
     Scripted,
+    /// `goal`: straight at the due gate, no route, blind to people (the goal-seeking baseline).
+    Goal,
     /// `orca`: the scripted route with ORCA avoidance of people and solids (ground truth).
     Orca,
     /// `orca:perceived`: the same, avoiding the people the robot's lidar tracker perceives.
@@ -62,6 +64,7 @@ impl FromStr for PolicySpec {
     fn from_str(s: &str) -> Result<Self, UnknownPolicy> {
         match s {
             "scripted" => Ok(Self::Scripted),
+            "goal" => Ok(Self::Goal),
             "orca" => Ok(Self::Orca),
             "orca:perceived" => Ok(Self::OrcaPerceived),
             "dwa" => Ok(Self::Dwa),
@@ -79,6 +82,7 @@ impl fmt::Display for PolicySpec {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::Scripted => f.write_str("scripted"),
+            Self::Goal => f.write_str("goal"),
             Self::Orca => f.write_str("orca"),
             Self::OrcaPerceived => f.write_str("orca:perceived"),
             Self::Dwa => f.write_str("dwa"),
@@ -128,6 +132,7 @@ impl PolicySpec {
     pub fn load_for(&self, env: &Env) -> Result<Box<dyn Policy>, String> {
         Ok(match self {
             Self::Scripted => Box::new(ScriptedPolicy::default()),
+            Self::Goal => Box::new(GoalSeekingPolicy::default()),
             Self::Orca => Box::new(OrcaPolicy::default()),
             Self::OrcaPerceived => {
                 crate::policies::check_tracker(env)?;
@@ -163,6 +168,9 @@ impl PolicySpec {
             Self::DwaPerceived => Ok(Arc::new(
                 DwaFactory::new(request.map, request.scenario).perceived(),
             )),
+            Self::Goal => Ok(Arc::new(FnFactory(|| {
+                Ok(Box::new(GoalSeekingPolicy::default()) as Box<dyn Policy>)
+            }))),
             Self::Random => Ok(Arc::new(FnFactory(|| {
                 Ok(Box::new(RandomPolicy::default()) as Box<dyn Policy>)
             }))),
@@ -174,7 +182,7 @@ impl PolicySpec {
     }
 }
 
-/// The built-in specs: `scripted`, `orca`, `orca:perceived`, `dwa`, `dwa:perceived`, `random`,
+/// The built-in specs: `scripted`, `goal`, `orca`, `orca:perceived`, `dwa`, `dwa:perceived`, `random`,
 /// and `checkpoint:PATH` (a trained network, loaded
 /// once per arm and shared), as [`PolicySpec`] parses them.
 #[derive(Debug, Clone, Copy, Default)]
@@ -198,6 +206,7 @@ mod tests {
     fn display_of_parse_round_trips() {
         for s in [
             "scripted",
+            "goal",
             "orca",
             "orca:perceived",
             "dwa",
@@ -216,8 +225,8 @@ mod tests {
             assert_eq!(
                 err,
                 format!(
-                    "unknown policy `{bad}`: expected scripted, orca, orca:perceived, dwa, \
-                     dwa:perceived, random or checkpoint:PATH"
+                    "unknown policy `{bad}`: expected scripted, goal, orca, orca:perceived, \
+                     dwa, dwa:perceived, random or checkpoint:PATH"
                 )
             );
         }

@@ -9,9 +9,10 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 use shopfloor_core::components::CollisionKind;
-use shopfloor_report::paired::{PairedMean, PairedRate, paired_mean, paired_rate};
 use shopfloor_report::stats::{Interval, mean_difference, mean_interval, rate_difference, wilson};
 
+pub use crate::pairing::PairedComparison;
+use crate::pairing::paired_comparison;
 use crate::plan::{Plan, Shard};
 use crate::results::Row;
 
@@ -94,61 +95,6 @@ pub struct Comparison {
     pub paired: Option<PairedComparison>,
 }
 
-/// The difference `a - b` over the episodes two arms ran with the same seed and episode index
-/// (the same start, the same people until the robots' paths diverge).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct PairedComparison {
-    /// Pairs compared.
-    pub pairs: u64,
-    /// Success (McNemar's exact test, Newcombe's paired interval).
-    pub success_rate: PairedRate,
-    /// Any collision.
-    pub collision_rate: PairedRate,
-    /// A collision with a person.
-    pub person_collision_rate: PairedRate,
-    /// Episode reward (paired t).
-    pub reward: PairedMean,
-    /// Control steps (paired t).
-    pub steps: PairedMean,
-}
-
-/// The paired comparison of the rows of `a` and `b` that share a (seed, episode), or `None`.
-fn paired_comparison(a: &[&Row], b: &[&Row]) -> Option<PairedComparison> {
-    let b_by_episode: BTreeMap<(u64, u64), &Row> = b
-        .iter()
-        .map(|r| ((r.key.seed, r.key.episode), *r))
-        .collect();
-    let mut a_sorted: Vec<&Row> = a.to_vec();
-    a_sorted.sort_by_key(|r| (r.key.seed, r.key.episode));
-    let pairs: Vec<(&Row, &Row)> = a_sorted
-        .into_iter()
-        .filter_map(|ra| {
-            b_by_episode
-                .get(&(ra.key.seed, ra.key.episode))
-                .map(|rb| (ra, *rb))
-        })
-        .collect();
-    if pairs.is_empty() {
-        return None;
-    }
-    let flags = |f: fn(&Row) -> bool| -> Vec<(bool, bool)> {
-        pairs.iter().map(|(x, y)| (f(x), f(y))).collect()
-    };
-    let nums = |f: fn(&Row) -> f64| -> (Vec<f64>, Vec<f64>) {
-        pairs.iter().map(|(x, y)| (f(x), f(y))).unzip()
-    };
-    let (reward_a, reward_b) = nums(|r| r.reward);
-    let (steps_a, steps_b) = nums(|r| r.steps as f64);
-    Some(PairedComparison {
-        pairs: pairs.len() as u64,
-        success_rate: paired_rate(&flags(|r| r.success)),
-        collision_rate: paired_rate(&flags(is_collision)),
-        person_collision_rate: paired_rate(&flags(|r| r.collision == Some(CollisionKind::Person))),
-        reward: paired_mean(&reward_a, &reward_b),
-        steps: paired_mean(&steps_a, &steps_b),
-    })
-}
-
 /// What `summary.json` holds.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
@@ -166,8 +112,12 @@ pub struct Summary {
     pub failures: usize,
     /// Per-arm statistics, in plan order.
     pub arms: Vec<ArmSummary>,
-    /// Differences: every arm against the baseline, then every other pair.
+    /// Differences: every arm against the baseline, then every other pair (in a suite, every
+    /// arm against its group's baseline only).
     pub comparisons: Vec<Comparison>,
+    /// A suite's tables (plans with `group_baseline`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub suite: Option<crate::suite::SuiteSummary>,
 }
 
 fn rate(rows: &[&Row], f: impl Fn(&Row) -> bool) -> (u64, u64) {
@@ -259,12 +209,21 @@ pub fn summarize(plan: &Plan, rows: &[Row], shard: Option<Shard>) -> Summary {
         .collect();
     let mut pairs = Vec::new();
     let b = plan.baseline;
-    for a in (0..plan.arms.len()).filter(|&a| a != b) {
-        pairs.push((a, b));
-    }
-    for x in (0..plan.arms.len()).filter(|&x| x != b) {
-        for y in (x + 1..plan.arms.len()).filter(|&y| y != b) {
-            pairs.push((y, x));
+    if let Some(label) = &plan.group_baseline {
+        for a in 0..plan.arms.len() {
+            match crate::suite::baseline_of(plan, label, a) {
+                Some(base) if base != a => pairs.push((a, base)),
+                _ => {}
+            }
+        }
+    } else {
+        for a in (0..plan.arms.len()).filter(|&a| a != b) {
+            pairs.push((a, b));
+        }
+        for x in (0..plan.arms.len()).filter(|&x| x != b) {
+            for y in (x + 1..plan.arms.len()).filter(|&y| y != b) {
+                pairs.push((y, x));
+            }
         }
     }
     let comparisons = pairs
@@ -294,5 +253,9 @@ pub fn summarize(plan: &Plan, rows: &[Row], shard: Option<Shard>) -> Summary {
         failures: rows.iter().filter(|r| r.failed()).count(),
         arms,
         comparisons,
+        suite: plan
+            .group_baseline
+            .as_ref()
+            .map(|label| crate::suite::summarize_suite(plan, rows, label)),
     }
 }

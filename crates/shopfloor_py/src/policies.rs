@@ -16,7 +16,9 @@ use shopfloor_core::episode::{EpisodeResult, run_episode};
 use shopfloor_core::navigation::DwaPolicy;
 use shopfloor_core::observation::Observation;
 use shopfloor_core::orca::OrcaPolicy;
-use shopfloor_core::policy::{Policy, PolicyContext, RandomPolicy, ScriptedPolicy};
+use shopfloor_core::policy::{
+    GoalSeekingPolicy, Policy, PolicyContext, RandomPolicy, ScriptedPolicy,
+};
 use shopfloor_eval::PolicySpec;
 use shopfloor_learn::CheckpointPolicy;
 use shopfloor_learn::checkpoint::{CheckpointError, ObservationMeta};
@@ -175,7 +177,8 @@ impl PyPolicy {
     }
 
     /// The policy a spec names, read as experiment arms and `shopfloor run --policy` read it:
-    /// `scripted`, `orca` (the scripted route with ORCA avoidance of people, ground truth),
+    /// `scripted`, `goal` (straight at the due gate), `orca` (the scripted route with ORCA
+    /// avoidance of people, ground truth),
     /// `orca:perceived` (the same avoiding the people the lidar tracks; with `env`, checks that
     /// it has a lidar), `dwa` and `dwa:perceived` (the route with a dynamic-window planner),
     /// `random` or `checkpoint:PATH` (then as [`Self::checkpoint`]). An
@@ -185,6 +188,7 @@ impl PyPolicy {
     fn from_spec(py: Python<'_>, spec: &str, env: Option<PyRef<'_, PyEnv>>) -> PyResult<Self> {
         match spec.parse::<PolicySpec>() {
             Ok(PolicySpec::Scripted) => Ok(Self::scripted()),
+            Ok(PolicySpec::Goal) => Ok(Self::new(Box::new(GoalSeekingPolicy::default()))),
             Ok(PolicySpec::Orca) => Ok(Self::new(Box::new(OrcaPolicy::default()))),
             Ok(PolicySpec::OrcaPerceived) => {
                 if let Some(env) = env {

@@ -39,6 +39,17 @@ pub struct PairedMean {
     pub p_value: f64,
 }
 
+/// A p-value as people read it: `p = ` and three significant digits, `p < 0.0001` below that.
+pub fn p_value(p: f64) -> String {
+    if p < 1e-4 {
+        "p < 0.0001".into()
+    } else if p < 0.01 {
+        format!("p = {p:.4}")
+    } else {
+        format!("p = {p:.3}")
+    }
+}
+
 /// McNemar's exact two-sided test: `a_only` and `b_only` are the discordant pair counts. The
 /// p-value is twice the smaller binomial tail of `Binomial(a_only + b_only, 1/2)`, at most 1
 /// (what `scipy.stats.binomtest(a_only, a_only + b_only).pvalue` gives).

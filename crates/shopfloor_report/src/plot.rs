@@ -273,6 +273,83 @@ fn draw_bar_chart(tmp: &Path, path: &Path, title: &str, y_label: &str, bars: &[B
     Ok(())
 }
 
+/// A grid of percentages (rows x columns, `None` for an empty cell) drawn as coloured cells
+/// with their values written in: red at 0%, yellow at 50%, green at 100%.
+pub fn heatmap(
+    path: &Path,
+    title: &str,
+    rows: &[String],
+    columns: &[String],
+    cells: &[Vec<Option<f64>>],
+) -> Result<()> {
+    let tmp = shopfloor_core::io::temp_path_keeping_extension(path);
+    let drawn = draw_heatmap(&tmp, path, title, rows, columns, cells);
+    shopfloor_core::io::commit_temp(&tmp, path, drawn)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+fn heat_colour(pct: f64) -> RGBColor {
+    let t = (pct / 100.0).clamp(0.0, 1.0);
+    let (r, g) = if t < 0.5 {
+        (1.0, t * 2.0)
+    } else {
+        (2.0 - t * 2.0, 1.0)
+    };
+    RGBColor((60.0 + 180.0 * r) as u8, (60.0 + 160.0 * g) as u8, 70)
+}
+
+fn draw_heatmap(
+    tmp: &Path,
+    path: &Path,
+    title: &str,
+    rows: &[String],
+    columns: &[String],
+    cells: &[Vec<Option<f64>>],
+) -> Result<()> {
+    ensure_font();
+    if rows.is_empty() || columns.is_empty() {
+        return Err(anyhow!("no cells to plot in {}", path.display()));
+    }
+    let (cell_w, cell_h, left, top) = (110u32, 30u32, 190u32, 110u32);
+    let size = (
+        left + cell_w * columns.len() as u32 + 20,
+        top + cell_h * rows.len() as u32 + 20,
+    );
+    let root = BitMapBackend::new(tmp, size).into_drawing_area();
+    root.fill(&WHITE)?;
+    root.draw_text(
+        title,
+        &("sans-serif", 20).into_font().color(&BLACK),
+        (10, 8),
+    )?;
+    let small = ("sans-serif", 13).into_font().color(&BLACK);
+    for (j, c) in columns.iter().enumerate() {
+        let x = (left + cell_w * j as u32 + 4) as i32;
+        // Two lines of at most 14 characters each, so long labels fit above their column.
+        let (a, b) = c.split_at(c.len().min(14));
+        root.draw_text(a, &small, (x, top as i32 - 40))?;
+        root.draw_text(b, &small, (x, top as i32 - 22))?;
+    }
+    for (i, r) in rows.iter().enumerate() {
+        let y = (top + cell_h * i as u32) as i32;
+        root.draw_text(r, &small, (10, y + 8))?;
+        for (j, v) in cells.get(i).into_iter().flatten().enumerate() {
+            let x = (left + cell_w * j as u32) as i32;
+            let rect = [(x, y), (x + cell_w as i32 - 2, y + cell_h as i32 - 2)];
+            match v {
+                Some(pct) => {
+                    root.draw(&Rectangle::new(rect, heat_colour(*pct).filled()))?;
+                    root.draw_text(&format!("{pct:.0}%"), &small, (x + 38, y + 8))?;
+                }
+                None => root.draw(&Rectangle::new(rect, RGBColor(230, 230, 230).filled()))?,
+            }
+        }
+    }
+    root.present()
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
 /// A trajectory to draw over the floor map.
 #[derive(Debug, Clone)]
 pub struct Trajectory {

@@ -49,7 +49,7 @@ impl Plugin for OrcaPlugin {
         sim.register_pedestrian_model(MODEL_NAME);
         let scenario = sim.scenario_arc();
         let cfg = &scenario.people;
-        if cfg.model != MODEL_NAME || cfg.count == 0 {
+        if cfg.model != MODEL_NAME || cfg.total() == 0 {
             return;
         }
         let params = match OrcaModelParams::from_config(cfg) {
@@ -65,7 +65,7 @@ impl Plugin for OrcaPlugin {
             .expect("the core plugin inserts the floor map")
             .clone();
         let edges = scenario.floor.perimeter.is_none();
-        let top_speed = cfg.speed.0.max(cfg.speed.1);
+        let top_speed = cfg.top_speed();
         sim.insert_resource(OrcaModel::new(params, &map, edges, top_speed, cfg.radius))
             .init_resource::<model::OrcaScratch>();
         let world = sim.world_mut();

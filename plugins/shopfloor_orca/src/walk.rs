@@ -9,9 +9,7 @@ use bevy_ecs::prelude::Component;
 use shopfloor_core::components::Pose2;
 use shopfloor_core::floor_map::FloorMap;
 use shopfloor_core::geometry::Vec2;
-use shopfloor_core::people::{
-    PeopleGrid, Person, PersonRng, Walk, draw_range, sample_free_position,
-};
+use shopfloor_core::people::{PeopleGrid, Person, PersonRng, Walk, arrival_pause, plan_next_leg};
 use shopfloor_core::scenario::PeopleConfig;
 
 use crate::params::OrcaModelParams;
@@ -108,19 +106,23 @@ pub fn preferred_velocity(
         }
     }
     if had_path && walk.path.is_empty() {
-        walk.pause_left = draw_range(&mut rng.0, ctx.cfg.pause_s);
+        let reach = ctx.params.waypoint_radius;
+        walk.pause_left = arrival_pause(ctx.cfg, pos, reach, &mut rng.0, walk);
         *walker = OrcaWalker::default();
         return Vec2::zeros();
     }
     if walk.path.is_empty() {
-        for _ in 0..20 {
-            let goal = sample_free_position(ctx.cfg, ctx.map, &mut rng.0, &[]);
-            if let Some(path) = ctx.grid.0.plan(pos, goal, clearance, PLAN_COMFORT) {
-                walk.path = path;
-                walk.speed = draw_range(&mut rng.0, ctx.cfg.speed);
-                break;
-            }
-        }
+        let (cfg, map, grid) = (ctx.cfg, ctx.map, ctx.grid);
+        plan_next_leg(
+            cfg,
+            map,
+            grid,
+            pos,
+            clearance,
+            PLAN_COMFORT,
+            &mut rng.0,
+            walk,
+        );
     }
     match walk.path.first() {
         Some(&next) => {

@@ -62,7 +62,7 @@ impl Plugin for SocialForcePlugin {
         sim.register_pedestrian_model(MODEL_NAME);
         let scenario = sim.scenario_arc();
         let cfg = &scenario.people;
-        if cfg.model != MODEL_NAME || cfg.count == 0 {
+        if cfg.model != MODEL_NAME || cfg.total() == 0 {
             return;
         }
         let params = match self.defaults.with_config(cfg) {

@@ -24,7 +24,7 @@ use shopfloor_core::components::{
 use shopfloor_core::floor_map::FloorMap;
 use shopfloor_core::geometry::Vec2;
 use shopfloor_core::people::{
-    GiveWay, PeopleGrid, Person, PersonRng, Walk, draw_range, sample_free_position,
+    GiveWay, PeopleGrid, Person, PersonRng, Walk, arrival_pause, plan_next_leg,
 };
 
 use crate::force::{self, Walker};
@@ -167,19 +167,21 @@ fn plan_step(ctx: &PlanContext, person: &Person, pose: &Pose2, state: PlanState)
         }
     }
     if had_path && walk.path.is_empty() {
-        walk.pause_left = draw_range(&mut rng.0, cfg.pause_s);
+        walk.pause_left = arrival_pause(cfg, pos, p.waypoint_radius, &mut rng.0, walk);
         *sw = SocialWalker::default();
         return stand;
     }
     if walk.path.is_empty() {
-        for _ in 0..20 {
-            let goal = sample_free_position(cfg, map, &mut rng.0, &[]);
-            if let Some(path) = grid.0.plan(pos, goal, clearance, PLAN_COMFORT) {
-                walk.path = path;
-                walk.speed = draw_range(&mut rng.0, cfg.speed);
-                break;
-            }
-        }
+        plan_next_leg(
+            cfg,
+            map,
+            grid,
+            pos,
+            clearance,
+            PLAN_COMFORT,
+            &mut rng.0,
+            walk,
+        );
     }
     match walk.path.first() {
         Some(&next) => match (next - pos).try_normalize(1e-9) {

@@ -8,6 +8,7 @@ mod policy;
 mod replay;
 mod run;
 mod scenario;
+mod scenario_walk;
 mod snapshot;
 mod train;
 

@@ -20,7 +20,8 @@ use crate::{BadInput, Setup};
 pub struct RunArgs {
     /// Scenario file or bundled name (factory, factory_people, corridor); default factory.
     pub scenario: Option<String>,
-    /// Policy: scripted, orca (the scripted route avoiding people with ORCA), orca:perceived,
+    /// Policy: scripted, goal (straight at the due gate, no route), orca (the scripted route
+    /// avoiding people with ORCA), orca:perceived,
     /// dwa (the scripted route followed by a dynamic-window planner), dwa:perceived, random or
     /// checkpoint:PATH (a checkpoint file, or a run folder: its kept parameters).
     #[arg(long, default_value = "scripted")]

@@ -1,6 +1,6 @@
 //! `shopfloor scenario check|sample|gallery FILE`: validate a scenario file without running it,
 //! write one drawn world of a scenario distribution as a plain scenario file, and draw a
-//! picture of a dozen drawn worlds.
+//! picture of a dozen drawn worlds (`walk`, in `scenario_walk`, draws people's paths).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -64,6 +64,28 @@ enum Action {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Drive one episode of each plain scenario with a policy and draw the robot's and every
+    /// person's path, one panel per scenario, into one PNG.
+    Walk {
+        /// Scenario files or bundled names.
+        #[arg(required = true)]
+        files: Vec<String>,
+        /// The robot's policy (as `shopfloor run --policy`).
+        #[arg(long, default_value = "scripted")]
+        policy: crate::policies::PolicySpec,
+        /// Seed of the episode (default: each scenario's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Most control steps to draw (the episode may end sooner).
+        #[arg(long, default_value_t = 600)]
+        steps: u32,
+        /// Panels per row.
+        #[arg(long, default_value_t = 4)]
+        columns: usize,
+        /// The PNG to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 /// Runs the command.
@@ -83,6 +105,14 @@ pub fn run(args: ScenarioArgs, setup: &Setup) -> anyhow::Result<()> {
             columns,
             out,
         } => gallery(&file, seed, count, columns, &out),
+        Action::Walk {
+            files,
+            policy,
+            seed,
+            steps,
+            columns,
+            out,
+        } => super::scenario_walk::run(&files, &policy, seed, steps, columns, &out, setup),
     }
 }
 

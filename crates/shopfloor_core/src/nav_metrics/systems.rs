@@ -67,7 +67,7 @@ fn start_episode(
         state.accumulator = None;
         return;
     };
-    let people = (s.people.count > 0).then_some(s.people.count as usize);
+    let people = (s.people.total() > 0).then_some(s.people.total() as usize);
     state.start = pose.position();
     state.accumulator = Some(NavAccumulator::new(
         &s.metrics,

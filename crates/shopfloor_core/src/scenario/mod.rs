@@ -36,7 +36,7 @@ pub use observation::{
     GATE_AHEAD_RANGE, GATE_FRAME_SCALE, GATE_WIDTH_SCALE, ObservationSpec, PoseSource, VectorField,
     default_vector,
 };
-pub use people::{PeopleConfig, Region};
+pub use people::{PeopleConfig, PersonRoute, Region, RouteMode, Waypoint};
 pub use safety::{
     EvasionConfig, LidarCheckConfig, SafetyConfig, SafetyMode, SeparationConfig, SeparationTarget,
 };

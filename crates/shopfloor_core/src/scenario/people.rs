@@ -7,7 +7,8 @@ use serde::{Deserialize, Serialize};
 
 use super::{Appearance, Rgb, Xy};
 
-/// People walking on the floor.
+/// People walking on the floor: `count` people walking where their model sends them, plus
+/// the authored people of `routes` (see docs/people.md "Authored people").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PeopleConfig {
@@ -48,6 +49,100 @@ pub struct PeopleConfig {
     /// Model parameters by name; each model documents its own and their defaults.
     #[serde(default)]
     pub params: BTreeMap<String, f64>,
+    /// Authored people: each route is walked by one person or a group (besides the `count`
+    /// people the model sends to random goals). Skipped when empty, so scenarios without it
+    /// serialise and hash as before it existed.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub routes: Vec<PersonRoute>,
+    /// Named rectangles a route's waypoint can draw its point from (`In("door")`).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub regions: BTreeMap<String, Region>,
+}
+
+impl PeopleConfig {
+    /// How many people the floor holds: the `count` random walkers and every authored route's
+    /// group.
+    pub fn total(&self) -> u32 {
+        self.count.saturating_add(
+            self.routes
+                .iter()
+                .map(|r| r.group)
+                .fold(0u32, u32::saturating_add),
+        )
+    }
+
+    /// The fastest walking speed any person may draw, m/s.
+    pub fn top_speed(&self) -> f64 {
+        self.routes
+            .iter()
+            .filter_map(|r| r.speed)
+            .fold(self.speed.0.max(self.speed.1), |m, (a, b)| m.max(a).max(b))
+    }
+}
+
+/// A route walked by one person or a group of 2-5 walking abreast.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PersonRoute {
+    /// Where to walk, in order; the first waypoint is where the route's people start. One
+    /// waypoint makes a standing person or group.
+    pub waypoints: Vec<Waypoint>,
+    /// What happens after the last waypoint (default `Once`: stand there).
+    #[serde(default)]
+    pub mode: RouteMode,
+    /// How many people walk the route together, 1-5 (default 1); they walk side by side,
+    /// `people.radius * 2 + 0.3` m apart across the walking direction, with shared speeds and
+    /// pauses, and a standing group stands in a ring around its waypoint.
+    #[serde(default = "one")]
+    pub group: u32,
+    /// Walking speed range per leg, m/s (default `people.speed`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed: Option<(f64, f64)>,
+    /// Pause at each waypoint reached, seconds (default `people.pause_s`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pause_s: Option<(f64, f64)>,
+    /// Wait before walking the first leg, seconds (default 0 to 0).
+    #[serde(default = "zero_range", skip_serializing_if = "is_zero_range")]
+    pub start_s: (f64, f64),
+    /// Every `At` waypoint moves by up to this much on each axis, drawn per episode, metres
+    /// (default 0); a jittered point that is not free stays where it was written.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub jitter_m: f64,
+}
+
+/// A waypoint of a [`PersonRoute`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Waypoint {
+    /// A point on the floor, metres: `At(4.0, 2.5)`.
+    At(f64, f64),
+    /// A free point drawn in the named region of `people.regions` each time the route
+    /// heads there: `In("door")`.
+    In(String),
+}
+
+/// What a route's people do after its last waypoint.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum RouteMode {
+    /// Stand at the last waypoint for the rest of the episode.
+    #[default]
+    Once,
+    /// Walk on to the first waypoint and round again.
+    Loop,
+    /// Walk the waypoints back in reverse order, and forth again.
+    BackAndForth,
+}
+
+fn one() -> u32 {
+    1
+}
+fn zero_range() -> (f64, f64) {
+    (0.0, 0.0)
+}
+fn is_zero_range(r: &(f64, f64)) -> bool {
+    *r == (0.0, 0.0)
+}
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// An axis-aligned rectangle on the floor.
@@ -96,6 +191,8 @@ impl Default for PeopleConfig {
             appearance: Appearance::default(),
             start_clearance: default_clearance(),
             params: BTreeMap::new(),
+            routes: Vec::new(),
+            regions: BTreeMap::new(),
         }
     }
 }

@@ -6,6 +6,7 @@
 
 mod capacity;
 mod drivable;
+mod people_routes;
 mod raster;
 mod route;
 mod sweep;
@@ -441,6 +442,9 @@ fn placement(c: &mut Checker, s: &Scenario) {
         }
     }
     let p = &s.people;
+    if regions_ok && c.issues.is_empty() {
+        people_routes::route_geometry(c, s, &map);
+    }
     let people_ok = p.radius.is_finite()
         && p.radius > 0.0
         && p.radius <= 10.0
@@ -791,6 +795,7 @@ fn validate_people(c: &mut Checker, s: &Scenario) {
         c.finite(format_args!("people.params.{k}"), *v);
     }
     validate_appearance(c, p);
+    people_routes::route_numbers(c, s);
     c.finite("reward.person_intrusion", s.reward.person_intrusion);
     c.range(
         "reward.personal_space_m",

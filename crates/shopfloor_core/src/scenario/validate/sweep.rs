@@ -120,8 +120,8 @@ pub(super) fn physics_step_short(c: &mut Checker, s: &Scenario) {
         }
     };
     need("the robot", s.robot.max_speed, s.robot.footprint_radius);
-    if s.people.count > 0 {
-        need("a person", s.people.speed.1, s.people.radius);
+    if s.people.total() > 0 {
+        need("a person", s.people.top_speed(), s.people.radius);
     }
 }
 

@@ -17,6 +17,10 @@
 //! waiting walks elsewhere, as people on a shop floor let a robot pass. A walker never sees
 //! the robot behind or beside it, and the robot still hits a walker it drives into.
 //!
+//! Authored people (`people.routes`, see [`routes`]) walk their routes under whichever model
+//! the scenario names; the models plan their legs with [`plan_next_leg`] and pause with
+//! [`arrival_pause`], which is what an outside model calls too.
+//!
 //! A parameter the model does not know is a build error naming `people.params.<name>`.
 //! Outside plugins add more models by registering a name with
 //! [`SimBuilder::register_pedestrian_model`] and setting `PlanarVelocity` in `SimSystems::Move`
@@ -27,6 +31,8 @@
 //! and the robot and clear every solid; a floor too crowded for that within [`SPAWN_TRIES`]
 //! draws per person fails the reset with an error naming `people.count` (validation already
 //! rejects counts beyond what random placement can reach, see docs/scenario.md).
+
+pub mod routes;
 
 use std::sync::Arc;
 
@@ -43,6 +49,7 @@ use crate::scenario::PeopleConfig;
 use crate::schedule::{Plugin, ResetSystems, SimBuilder, SimSystems};
 
 pub use crate::components::Person;
+pub use routes::{RouteWalk, arrival_pause, plan_next_leg};
 
 /// The per-person random stream (`people.<index>`), reseeded every episode.
 #[derive(Component)]
@@ -61,6 +68,8 @@ pub struct Walk {
     pub stuck_for: f64,
     /// Station the worker is heading to or dwelling at.
     pub station: Option<usize>,
+    /// Where an authored person is on its route (`None` for the random walkers).
+    pub route: Option<Box<RouteWalk>>,
 }
 
 /// The people the built-in models move, with their walking state (never the robot).
@@ -90,7 +99,7 @@ impl Plugin for PeoplePlugin {
         sim.register_pedestrian_model("random_walk")
             .register_pedestrian_model("worker");
         let cfg = sim.scenario().people.clone();
-        if cfg.count == 0 {
+        if cfg.total() == 0 {
             return;
         }
         let problems = match cfg.model.as_str() {
@@ -107,7 +116,7 @@ impl Plugin for PeoplePlugin {
             crate::planning::grid_resolution(map.size),
             cfg.radius,
         ))));
-        for index in 0..cfg.count as usize {
+        for index in 0..cfg.total() as usize {
             sim.world_mut().spawn((
                 Person {
                     index,
@@ -358,8 +367,38 @@ pub fn place_people(
     let mut avoid: Vec<(Vec2, f64)> = robot.iter().map(|p| (p.position(), near_robot)).collect();
     let mut sorted: Vec<_> = people.iter_mut().collect();
     sorted.sort_by_key(|(p, ..)| p.index);
+    let random = (cfg.count as usize).min(sorted.len());
+    // Authored people first, at their routes' starts (validation keeps those apart), so the
+    // random walkers spawn clear of them; without routes nothing changes for the random ones.
+    let slots = routes::authored_slots(cfg);
+    let mut route_spots: Vec<(Vec2, f64)> = Vec::new();
+    let mut current_route = None;
+    for (person, pose, vel, rng, walk) in sorted[random..].iter_mut() {
+        rng.0 = streams.stream(&format!("people.{}", person.index));
+        **vel = PlanarVelocity::default();
+        **walk = Walk::default();
+        let Some(&slot) = slots.get(person.index - random) else {
+            continue;
+        };
+        // A route's members are kept clear of the routes before theirs, not of each other
+        // (their lanes keep them apart), so they all draw alike.
+        if current_route != Some(slot.0) {
+            avoid.append(&mut route_spots);
+            current_route = Some(slot.0);
+        }
+        let (route_walk, spot, heading, wait) = RouteWalk::start(cfg, &map, &streams, slot, &avoid);
+        **pose = Pose2 {
+            x: spot.x,
+            y: spot.y,
+            theta: heading,
+        };
+        walk.pause_left = wait;
+        walk.route = Some(Box::new(route_walk));
+        route_spots.push((spot, cfg.radius * 2.0 + SPAWN_GAP));
+    }
+    avoid.append(&mut route_spots);
     let mut placed = 0;
-    for (person, pose, vel, rng, walk) in sorted.iter_mut() {
+    for (person, pose, vel, rng, walk) in sorted[..random].iter_mut() {
         rng.0 = streams.stream(&format!("people.{}", person.index));
         let spot = if placed == person.index {
             try_sample_free_position(cfg, &map, &mut rng.0, &avoid)
@@ -384,8 +423,8 @@ pub fn place_people(
         **vel = PlanarVelocity::default();
         **walk = Walk::default();
     }
-    if placed < sorted.len() {
-        failure.0 = Some(crowded_message(cfg, placed, sorted.len(), near_robot));
+    if placed < random {
+        failure.0 = Some(crowded_message(cfg, placed, random, near_robot));
     }
 }
 
@@ -469,6 +508,11 @@ impl RobotInView {
     }
 }
 
+/// Extra clearance over the body radius that the built-in models' planned paths keep, metres.
+pub const PLAN_MARGIN: f64 = 0.05;
+/// Clearance beyond the margin that the people's planner prefers, metres.
+pub const PLAN_COMFORT: f64 = 0.3;
+
 /// Follows the current path; returns true when its end is reached.
 fn follow(walk: &mut Walk, pose: &mut Pose2, vel: &mut PlanarVelocity, dt: f64) -> bool {
     while let Some(&next) = walk.path.first() {
@@ -527,20 +571,21 @@ pub fn random_walk(
             continue;
         }
         if walk.path.is_empty() {
-            for _ in 0..20 {
-                let goal = sample_free_position(cfg, &map, &mut rng.0, &[]);
-                if let Some(path) = grid
-                    .0
-                    .plan(pose.position(), goal, person.radius + 0.05, 0.3)
-                {
-                    walk.path = path;
-                    walk.speed = draw_range(&mut rng.0, cfg.speed);
-                    break;
-                }
-            }
+            let clearance = person.radius + PLAN_MARGIN;
+            let at = pose.position();
+            plan_next_leg(
+                cfg,
+                &map,
+                &grid,
+                at,
+                clearance,
+                PLAN_COMFORT,
+                &mut rng.0,
+                &mut walk,
+            );
         }
         if follow(&mut walk, &mut pose, &mut vel, dt) && was_moving {
-            walk.pause_left = draw_range(&mut rng.0, cfg.pause_s);
+            walk.pause_left = arrival_pause(cfg, pose.position(), 0.05, &mut rng.0, &mut walk);
         }
         give_way.apply(person.radius, &pose, &mut vel);
     }
@@ -600,6 +645,27 @@ pub fn worker(
             walk.pause_left -= dt;
             vel.x = 0.0;
             vel.y = 0.0;
+            continue;
+        }
+        if walk.route.is_some() {
+            if walk.path.is_empty() {
+                let clearance = person.radius + PLAN_MARGIN;
+                let at = pose.position();
+                plan_next_leg(
+                    cfg,
+                    &map,
+                    &grid,
+                    at,
+                    clearance,
+                    PLAN_COMFORT,
+                    &mut rng.0,
+                    &mut walk,
+                );
+            }
+            if follow(&mut walk, &mut pose, &mut vel, dt) && was_moving {
+                walk.pause_left = arrival_pause(cfg, pose.position(), 0.05, &mut rng.0, &mut walk);
+            }
+            give_way.apply(person.radius, &pose, &mut vel);
             continue;
         }
         if walk.path.is_empty() {
