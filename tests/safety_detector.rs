@@ -60,6 +60,42 @@ fn dataset_generation_is_deterministic_and_balanced() {
 }
 
 #[test]
+fn a_plain_share_mixes_cylinder_frames_into_a_human_dataset_by_frame() {
+    use shopfloor_safety::dataset::FrameGenerator;
+    let scenario = Scenario::bundled("factory_people").unwrap();
+    let mut cfg = DatasetConfig::new(200, 3, 2.0);
+    let human = FrameGenerator::new(&scenario, cfg.clone()).unwrap();
+    cfg.plain_share = 0.5;
+    let mixed = FrameGenerator::new(&scenario, cfg.clone()).unwrap();
+    let (mut plain, mut drawn) = (0, 0);
+    // Positive frames (even indices) place a person: a human one has a drawn top hue, a plain
+    // cylinder none.
+    for index in (0..80).step_by(2) {
+        let m = mixed.sample("train", index).unwrap();
+        assert_eq!(m.label, 1);
+        if m.person_hue < 0.0 {
+            plain += 1;
+        } else {
+            drawn += 1;
+            // A frame that keeps the scenario's bodies is the frame the human generator draws.
+            assert_eq!(m.image, human.sample("train", index).unwrap().image);
+        }
+        assert_eq!(
+            m.image,
+            mixed.sample("train", index).unwrap().image,
+            "deterministic"
+        );
+    }
+    assert!((10..=30).contains(&plain), "{plain} plain of 40");
+    assert!(drawn > 0);
+    cfg.plain_share = 1.5;
+    let e = FrameGenerator::new(&scenario, cfg)
+        .err()
+        .expect("a share above 1 is refused");
+    assert!(e.to_string().contains("plain-body share 1.5"), "{e}");
+}
+
+#[test]
 fn training_on_a_small_dataset_beats_chance() {
     // The training pipeline on a task 700 frames can teach: the first release's plain bodies
     // (colour tells); the shipped detector's human silhouettes need tens of thousands of frames.

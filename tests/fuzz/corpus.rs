@@ -30,11 +30,13 @@ fn ron_files(dir: &str) -> Vec<(String, String)> {
 /// Named file texts.
 pub type Files = Vec<(String, String)>;
 
-/// `scenarios/*.ron`, with `maps/...` paths made absolute.
+/// `scenarios/*.ron` and the suite's `scenarios/benchmark/*.ron` (authored people), with
+/// `maps/...` paths made absolute.
 pub static SCENARIOS: LazyLock<Vec<(String, String)>> = LazyLock::new(|| {
     let maps = root().join("scenarios/maps/");
     ron_files("scenarios")
         .into_iter()
+        .chain(ron_files("scenarios/benchmark"))
         .map(|(n, t)| {
             let t = t.replace("\"maps/", &format!("\"{}", maps.display()));
             (n, t)

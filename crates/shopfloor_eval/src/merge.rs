@@ -54,6 +54,9 @@ pub fn merge(
                 "already holds results; choose another --out",
             ));
         }
+    }
+    // A merge killed before its first file landed leaves only temp files: clean those too.
+    if out.is_dir() {
         shopfloor_core::io::remove_stale_temps(out)
             .map_err(|e| EvalError::io(out, "cleaning up", e))?;
     }

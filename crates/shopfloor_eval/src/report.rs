@@ -372,8 +372,47 @@ fn write_plots(
         shopfloor_report::plot::heatmap(&path, &title, &rows, &columns, &cells)
             .map_err(|e| report_error(&path, e))?;
         written.push(name.to_string());
+        written.extend(write_sweeps(plan, suite, out)?);
     }
     written.extend(write_trajectory_plots(plan, data, out)?);
+    Ok(written)
+}
+
+/// A suite's sweeps (groups named `PREFIX_N`): success and person collisions against N.
+fn write_sweeps(
+    plan: &Plan,
+    suite: &crate::suite::SuiteSummary,
+    out: &Path,
+) -> Result<Vec<String>, EvalError> {
+    use shopfloor_report::plot::{Line, line_chart};
+    let mut written = Vec::new();
+    for sweep in crate::suite::sweeps(suite) {
+        for (what, axis, pick) in [
+            ("success", "success (%)", 1usize),
+            ("person_collisions", "person collisions (%)", 2),
+        ] {
+            let lines: Vec<Line> = sweep
+                .lines
+                .iter()
+                .enumerate()
+                .map(|(k, (label, points))| Line {
+                    label: label.clone(),
+                    points: points
+                        .iter()
+                        .map(|p| (p.0, if pick == 1 { p.1 } else { p.2 }))
+                        .collect(),
+                    colour: PALETTE[k % PALETTE.len()],
+                    width: 2,
+                })
+                .collect();
+            let name = format!("sweep_{}_{what}.png", sweep.prefix);
+            let path = out.join(&name);
+            let title = format!("{}: {} against {} N", plan.name, axis, sweep.prefix);
+            line_chart(&path, &title, &format!("{}_N", sweep.prefix), axis, &lines)
+                .map_err(|e| report_error(&path, e))?;
+            written.push(name);
+        }
+    }
     Ok(written)
 }
 

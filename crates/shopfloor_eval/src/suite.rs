@@ -275,3 +275,90 @@ pub fn success_grid(s: &SuiteSummary) -> (Vec<String>, Vec<String>, Vec<Vec<Opti
         .collect();
     (groups, labels, cells)
 }
+
+/// One point of a sweep: (N, success %, person collisions %).
+pub type SweepPoint = (f64, f64, f64);
+
+/// A sweep: the groups named `PREFIX_N` (N a whole number, e.g. `factory_people_16`), at least
+/// two of them, drawn as success and person collisions against N, one line per label.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sweep {
+    /// The groups' common prefix.
+    pub prefix: String,
+    /// Per label, in order of first appearance: (N, success %, person collisions %), by N.
+    pub lines: Vec<(String, Vec<SweepPoint>)>,
+}
+
+/// `PREFIX_N` split into the prefix and N.
+fn sweep_point(group: &str) -> Option<(&str, f64)> {
+    let (prefix, n) = group.rsplit_once('_')?;
+    if prefix.is_empty() || n.is_empty() || !n.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    n.parse::<f64>().ok().map(|n| (prefix, n))
+}
+
+/// The suite's sweeps, in order of their first group.
+pub fn sweeps(s: &SuiteSummary) -> Vec<Sweep> {
+    let mut out: Vec<Sweep> = Vec::new();
+    let mut counts: BTreeMap<&str, usize> = BTreeMap::new();
+    for g in &s.groups {
+        if let Some((prefix, _)) = sweep_point(&g.group) {
+            *counts.entry(prefix).or_default() += 1;
+        }
+    }
+    for g in &s.groups {
+        let Some((prefix, n)) = sweep_point(&g.group) else {
+            continue;
+        };
+        if counts[prefix] < 2 {
+            continue;
+        }
+        let sweep = match out.iter_mut().position(|w| w.prefix == prefix) {
+            Some(i) => &mut out[i],
+            None => {
+                out.push(Sweep {
+                    prefix: prefix.to_string(),
+                    lines: Vec::new(),
+                });
+                out.last_mut().expect("just pushed")
+            }
+        };
+        for r in g.rows.iter().filter(|r| r.episodes > 0) {
+            let point = (
+                n,
+                r.success_rate.value * 100.0,
+                r.person_collision_rate.value * 100.0,
+            );
+            match sweep.lines.iter_mut().find(|(l, _)| *l == r.label) {
+                Some((_, points)) => points.push(point),
+                None => sweep.lines.push((r.label.clone(), vec![point])),
+            }
+        }
+    }
+    for w in &mut out {
+        for (_, points) in &mut w.lines {
+            points.sort_by(|a, b| a.0.total_cmp(&b.0));
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_split_into_groups_labels_and_sweep_points() {
+        assert_eq!(split_name("doorway.dwa"), Some(("doorway", "dwa")));
+        assert_eq!(split_name("a.b.c"), Some(("a.b", "c")));
+        assert_eq!(split_name("plain"), None);
+        assert_eq!(split_name(".x"), None);
+        assert_eq!(
+            sweep_point("factory_people_16"),
+            Some(("factory_people", 16.0))
+        );
+        assert_eq!(sweep_point("factory_people"), None);
+        assert_eq!(sweep_point("circle_x3"), None);
+    }
+}

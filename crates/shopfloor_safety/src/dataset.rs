@@ -24,6 +24,10 @@
 //! | `far` | 0 | a person beyond `near_distance` (hard negative; half of them within 1.5 m of it) |
 //! | `lookalike` | 0 | a person-sized look-alike within `near_distance` (hard negative) |
 //!
+//! With `plain_share` above 0 that share of the frames (drawn per frame from the stream
+//! `detector.<split>.body`) shows plain cylinder bodies in `people.colour`, the rest the
+//! scenario's own, so one detector learns both.
+//!
 //! Even frame indices are positives and odd ones negatives, so the classes are balanced
 //! exactly. A draw whose rendered label disagrees with its kind's label is drawn again from
 //! the same stream.
@@ -93,6 +97,16 @@ pub struct DatasetConfig {
     /// scenario hash already covers their effect.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub overrides: Vec<(String, String)>,
+    /// Share of frames whose people are plain cylinders in `people.colour` (the default body,
+    /// `people.appearance` left out), beside frames with the scenario's own bodies; which one
+    /// a frame gets is drawn from its own stream `detector.<split>.body`. 0 (the default) keeps
+    /// the scenario's bodies everywhere.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub plain_share: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 impl DatasetConfig {
@@ -110,6 +124,7 @@ impl DatasetConfig {
             max_lookalikes: 4,
             depth_range: 2.0 * near_distance,
             overrides: Vec::new(),
+            plain_share: 0.0,
         }
     }
 
@@ -129,6 +144,12 @@ impl DatasetConfig {
             return Err(SafetyError::Invalid(format!(
                 "--frames {} is too few: every split needs at least one frame per class (use 12 or more)",
                 self.frames
+            )));
+        }
+        if !(0.0..=1.0).contains(&self.plain_share) {
+            return Err(SafetyError::Invalid(format!(
+                "the plain-body share {} is out of range: allowed [0, 1]",
+                self.plain_share
             )));
         }
         if self.shard_frames == 0 {
@@ -272,6 +293,8 @@ pub struct FrameGenerator {
     base_map: FloorMap,
     camera: ColumnCamera,
     cfg: DatasetConfig,
+    /// The generator of the plain-body frames (`plain_share` above 0).
+    plain: Option<Box<FrameGenerator>>,
 }
 
 fn uniform(rng: &mut SimRng, lo: f64, hi: f64) -> f64 {
@@ -303,16 +326,34 @@ impl FrameGenerator {
                 scenario.name
             )));
         }
+        let plain = if cfg.plain_share > 0.0 {
+            let mut s = scenario.clone();
+            s.people.appearance = shopfloor_core::scenario::Appearance::default();
+            let own = DatasetConfig {
+                plain_share: 0.0,
+                ..cfg.clone()
+            };
+            Some(Box::new(Self::new(&s, own)?))
+        } else {
+            None
+        };
         Ok(Self {
             base_map: FloorMap::from_scenario(scenario),
             camera: ColumnCamera::from_scenario(scenario),
             scenario: scenario.clone(),
             cfg,
+            plain,
         })
     }
 
     /// Frame `index` of `split`.
     pub fn sample(&self, split: &str, index: u64) -> Result<Sample, SafetyError> {
+        if let Some(plain) = &self.plain {
+            let mut body = derive_rng(self.cfg.seed, index, &format!("detector.{split}.body"));
+            if body.random_range(0.0..1.0) < self.cfg.plain_share {
+                return plain.sample(split, index);
+            }
+        }
         let mut rng = derive_rng(self.cfg.seed, index, &format!("detector.{split}"));
         let kind = if index.is_multiple_of(2) {
             (index / 2 % 2) as u8

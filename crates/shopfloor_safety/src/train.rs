@@ -448,19 +448,22 @@ fn detector_meta(
         threshold: cfg.threshold,
         label: label_definition(m.config.near_distance),
         near_distance: m.config.near_distance,
-        training: serde_json::json!({
-            "command": command,
-            "config": cfg,
-            "best_epoch": best_epoch,
-            "dataset": {
-                "scenario": m.scenario,
-                "scenario_hash": m.scenario_hash,
-                "seed": m.config.seed,
-                "overrides": m.config.overrides,
-                "frames": m.splits.iter().map(|s| (s.name.clone(), s.frames)).collect::<std::collections::BTreeMap<_, _>>(),
-            },
-            "pretrained": false,
-        }),
+        training: with_plain_share(
+            serde_json::json!({
+                "command": command,
+                "config": cfg,
+                "best_epoch": best_epoch,
+                "dataset": {
+                    "scenario": m.scenario,
+                    "scenario_hash": m.scenario_hash,
+                    "seed": m.config.seed,
+                    "overrides": m.config.overrides,
+                    "frames": m.splits.iter().map(|s| (s.name.clone(), s.frames)).collect::<std::collections::BTreeMap<_, _>>(),
+                },
+                "pretrained": false,
+            }),
+            m.config.plain_share,
+        ),
         test: Some(test),
     }
 }
@@ -506,4 +509,13 @@ fn plot(out: &Path, rows: &[EpochRow]) -> Result<(), SafetyError> {
     )
     .map_err(fail(loss.clone()))?;
     Ok(())
+}
+
+/// Records a dataset's plain-body share in the training metadata (only when it had one, so
+/// detectors trained on one body keep their bytes).
+fn with_plain_share(mut training: serde_json::Value, share: f64) -> serde_json::Value {
+    if share > 0.0 {
+        training["dataset"]["plain_share"] = serde_json::json!(share);
+    }
+    training
 }

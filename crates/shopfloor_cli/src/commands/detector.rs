@@ -67,6 +67,10 @@ struct DatasetArgs {
     /// shards), or accept a finished one made with the same arguments.
     #[arg(long)]
     resume: bool,
+    /// Share of frames whose people are plain cylinders (the default body) beside the
+    /// scenario's own bodies, e.g. 0.25 to train one detector for both.
+    #[arg(long, default_value_t = 0.0)]
+    plain_share: f64,
     /// Set a scenario field for this dataset, `PATH=RON` as in an experiment's overrides (e.g.
     /// `--set 'people.appearance.clothing.hue_deg=[(0.0, 180.0), (260.0, 360.0)]'`); repeatable,
     /// recorded in the manifest.
@@ -175,6 +179,7 @@ fn dataset(a: DatasetArgs) -> anyhow::Result<()> {
     cfg.test_fraction = a.test_fraction;
     cfg.shard_frames = a.shard_frames;
     cfg.overrides = overrides;
+    cfg.plain_share = a.plain_share;
     if let Some(r) = a.depth_range {
         cfg.depth_range = r;
     }

@@ -112,8 +112,9 @@ fn in_lane(map: &FloorMap, base: Vec2, dir: Vec2, offset: f64, radius: f64) -> V
 impl RouteWalk {
     /// Starts member `member` of route `route` for the episode: its stream, its jittered
     /// points, and where it starts (position, heading, wait before walking). A start drawn in
-    /// a region keeps `d` from every `(q, d)` of `avoid` (the same list for every member, so
-    /// they all draw alike).
+    /// a region or moved by `jitter_m` keeps `d` from every `(q, d)` of `avoid` (the same list
+    /// for every member, so they all draw alike; a jittered start that would not stays where
+    /// it was written).
     pub fn start(
         cfg: &PeopleConfig,
         map: &FloorMap,
@@ -123,10 +124,12 @@ impl RouteWalk {
     ) -> (Self, Vec2, f64, f64) {
         let r = &cfg.routes[route];
         let mut rng = streams.stream(&format!("people.routes.{route}"));
+        let clear = |q: Vec2| avoid.iter().all(|(o, d)| (q - o).norm() >= *d);
         let points = r
             .waypoints
             .iter()
-            .map(|w| match w {
+            .enumerate()
+            .map(|(i, w)| match w {
                 Waypoint::At(x, y) => {
                     let p = Vec2::new(*x, *y);
                     if r.jitter_m <= 0.0 {
@@ -134,11 +137,9 @@ impl RouteWalk {
                     }
                     let j = r.jitter_m;
                     let q = p + Vec2::new(rng.random_range(-j..=j), rng.random_range(-j..=j));
-                    Some(if map.is_free(q, cfg.radius + 0.05) {
-                        q
-                    } else {
-                        p
-                    })
+                    // A jittered start also keeps clear of the people placed before.
+                    let ok = map.is_free(q, cfg.radius + 0.05) && (i > 0 || clear(q));
+                    Some(if ok { q } else { p })
                 }
                 Waypoint::In(_) => None,
             })
