@@ -1,7 +1,7 @@
 //! The bundled crowd-navigation suite (`scenarios/benchmark/`, docs/benchmark.md): every
 //! scenario is valid, the scripted follower solves its empty version, and its people do what
 //! its docs say (a geometric check per scenario); `experiments/benchmark.ron` covers every
-//! scenario with the same ten arms.
+//! scenario with the same eleven arms.
 
 use std::path::{Path, PathBuf};
 
@@ -287,12 +287,12 @@ fn rack_aisle_pickers_pause_in_the_aisle_and_station_workers_walk_between_statio
 }
 
 #[test]
-fn the_benchmark_experiment_runs_every_scenario_with_the_same_ten_arms() {
+fn the_benchmark_experiment_runs_every_scenario_with_the_same_eleven_arms() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/benchmark.ron");
     let prepared = load_experiment(&path, &shopfloor::default_plugins(), &BuiltinPolicies).unwrap();
     let plan = &prepared.plan;
     assert_eq!(plan.group_baseline.as_deref(), Some("orca_perceived"));
-    assert_eq!(plan.arms.len(), SUITE.len() * 10);
+    assert_eq!(plan.arms.len(), SUITE.len() * 11);
     for name in SUITE {
         let labels: Vec<&str> = plan
             .arms
@@ -308,6 +308,7 @@ fn the_benchmark_experiment_runs_every_scenario_with_the_same_ten_arms() {
                 "orca_perceived",
                 "dwa",
                 "dwa_perceived",
+                "social_force",
                 "general",
                 "general_brake",
                 "general_full",

@@ -29,6 +29,7 @@ pub mod diff_drive;
 pub mod env;
 pub mod episode;
 pub mod floor_map;
+pub mod force_policy;
 pub mod geometry;
 pub mod io;
 pub mod mission;

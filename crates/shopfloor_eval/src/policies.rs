@@ -111,6 +111,23 @@ where
     }
 }
 
+/// A factory of policies that read the people tracker (`social_force:perceived`): `check`
+/// fails unless the environment's robot has one.
+pub struct TrackedFactory<F>(pub F);
+
+impl<F> PolicyFactory for TrackedFactory<F>
+where
+    F: Fn() -> Result<Box<dyn Policy>, String> + Send + Sync,
+{
+    fn make(&self) -> Result<Box<dyn Policy>, String> {
+        (self.0)()
+    }
+
+    fn check(&self, env: &Env) -> Result<(), String> {
+        check_tracker(env)
+    }
+}
+
 /// What a resolver gets to build an arm's factory.
 #[derive(Debug, Clone, Copy)]
 pub struct PolicyRequest<'a> {
@@ -220,15 +237,16 @@ impl PolicyFactory for DwaFactory {
     }
 }
 
-/// Fails unless `env`'s robot has a people tracker (for `orca:perceived`, `dwa:perceived`).
+/// Fails unless `env`'s robot has a people tracker (for `orca:perceived`, `dwa:perceived`,
+/// `social_force:perceived`).
 pub fn check_tracker(env: &Env) -> Result<(), String> {
     if PolicyContext::from_env(env).perceived_people().is_some() {
         Ok(())
     } else {
         Err(
-            "policy orca:perceived avoids the people the lidar tracks, but the robot has no \
-             lidar: set sensors.lidar (in an experiment arm, overrides: {\"sensors.lidar\": \
-             Some(())})"
+            "a `:perceived` policy (orca:perceived, dwa:perceived, social_force:perceived) \
+             avoids the people the lidar tracks, but the robot has no lidar: set sensors.lidar \
+             (in an experiment arm, overrides: {\"sensors.lidar\": Some(())})"
                 .into(),
         )
     }

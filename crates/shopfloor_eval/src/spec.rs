@@ -16,6 +16,7 @@ use std::str::FromStr;
 use std::sync::Arc;
 
 use shopfloor_core::Env;
+use shopfloor_core::force_policy::SocialForcePolicy;
 use shopfloor_core::navigation::DwaPolicy;
 use shopfloor_core::orca::OrcaPolicy;
 use shopfloor_core::policy::{GoalSeekingPolicy, Policy, RandomPolicy, ScriptedPolicy};
@@ -24,12 +25,12 @@ use shopfloor_learn::CheckpointPolicy;
 
 use crate::policies::{
     DwaFactory, FnFactory, OrcaFactory, PolicyFactory, PolicyRequest, PolicyResolver,
-    ScriptedFactory, resolve_path,
+    ScriptedFactory, TrackedFactory, resolve_path,
 };
 
 /// The specs [`PolicySpec`] knows, for error messages.
-pub const BUILTIN_SPECS: &str =
-    "scripted, goal, orca, orca:perceived, dwa, dwa:perceived, random or checkpoint:PATH";
+pub const BUILTIN_SPECS: &str = "scripted, goal, orca, orca:perceived, dwa, dwa:perceived, \
+     social_force, social_force:perceived, random or checkpoint:PATH";
 
 /// A policy named by its spec.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -47,6 +48,11 @@ pub enum PolicySpec {
     Dwa,
     /// `dwa:perceived`: the same, avoiding the people the robot's lidar tracker perceives.
     DwaPerceived,
+    /// `social_force`: the scripted route driven as a social-force particle among the people
+    /// (ground truth).
+    SocialForce,
+    /// `social_force:perceived`: the same among the people the lidar tracker perceives.
+    SocialForcePerceived,
     /// `random`: uniformly random actions.
     Random,
     /// `checkpoint:PATH`: a trained network, from a checkpoint file or a run folder.
@@ -69,6 +75,8 @@ impl FromStr for PolicySpec {
             "orca:perceived" => Ok(Self::OrcaPerceived),
             "dwa" => Ok(Self::Dwa),
             "dwa:perceived" => Ok(Self::DwaPerceived),
+            "social_force" => Ok(Self::SocialForce),
+            "social_force:perceived" => Ok(Self::SocialForcePerceived),
             "random" => Ok(Self::Random),
             _ => match s.strip_prefix("checkpoint:") {
                 Some(path) if !path.is_empty() => Ok(Self::Checkpoint(path.to_string())),
@@ -87,6 +95,8 @@ impl fmt::Display for PolicySpec {
             Self::OrcaPerceived => f.write_str("orca:perceived"),
             Self::Dwa => f.write_str("dwa"),
             Self::DwaPerceived => f.write_str("dwa:perceived"),
+            Self::SocialForce => f.write_str("social_force"),
+            Self::SocialForcePerceived => f.write_str("social_force:perceived"),
             Self::Random => f.write_str("random"),
             Self::Checkpoint(path) => write!(f, "checkpoint:{path}"),
         }
@@ -143,6 +153,11 @@ impl PolicySpec {
                 crate::policies::check_tracker(env)?;
                 Box::new(DwaPolicy::default().perceived())
             }
+            Self::SocialForce => Box::new(SocialForcePolicy::default()),
+            Self::SocialForcePerceived => {
+                crate::policies::check_tracker(env)?;
+                Box::new(SocialForcePolicy::default().perceived())
+            }
             Self::Random => Box::new(RandomPolicy::default()),
             Self::Checkpoint(path) => {
                 let policy = load_checkpoint(Path::new(path))?;
@@ -168,6 +183,12 @@ impl PolicySpec {
             Self::DwaPerceived => Ok(Arc::new(
                 DwaFactory::new(request.map, request.scenario).perceived(),
             )),
+            Self::SocialForce => Ok(Arc::new(FnFactory(|| {
+                Ok(Box::new(SocialForcePolicy::default()) as Box<dyn Policy>)
+            }))),
+            Self::SocialForcePerceived => Ok(Arc::new(TrackedFactory(|| {
+                Ok(Box::new(SocialForcePolicy::default().perceived()) as Box<dyn Policy>)
+            }))),
             Self::Goal => Ok(Arc::new(FnFactory(|| {
                 Ok(Box::new(GoalSeekingPolicy::default()) as Box<dyn Policy>)
             }))),
@@ -211,6 +232,8 @@ mod tests {
             "orca:perceived",
             "dwa",
             "dwa:perceived",
+            "social_force",
+            "social_force:perceived",
             "random",
             "checkpoint:runs/late",
             "checkpoint:assets/policy_late.safetensors",
@@ -226,7 +249,8 @@ mod tests {
                 err,
                 format!(
                     "unknown policy `{bad}`: expected scripted, goal, orca, orca:perceived, \
-                     dwa, dwa:perceived, random or checkpoint:PATH"
+                     dwa, dwa:perceived, social_force, social_force:perceived, random or \
+                     checkpoint:PATH"
                 )
             );
         }

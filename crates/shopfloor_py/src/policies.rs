@@ -13,6 +13,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use shopfloor_core::Env;
 use shopfloor_core::episode::{EpisodeResult, run_episode};
+use shopfloor_core::force_policy::SocialForcePolicy;
 use shopfloor_core::navigation::DwaPolicy;
 use shopfloor_core::observation::Observation;
 use shopfloor_core::orca::OrcaPolicy;
@@ -181,6 +182,7 @@ impl PyPolicy {
     /// avoidance of people, ground truth),
     /// `orca:perceived` (the same avoiding the people the lidar tracks; with `env`, checks that
     /// it has a lidar), `dwa` and `dwa:perceived` (the route with a dynamic-window planner),
+    /// `social_force` and `social_force:perceived` (the route driven by social forces),
     /// `random` or `checkpoint:PATH` (then as [`Self::checkpoint`]). An
     /// unknown spec raises `ValueError`.
     #[staticmethod]
@@ -204,6 +206,16 @@ impl PyPolicy {
                         .map_err(PyValueError::new_err)?;
                 }
                 Ok(Self::new(Box::new(DwaPolicy::default().perceived())))
+            }
+            Ok(PolicySpec::SocialForce) => Ok(Self::new(Box::new(SocialForcePolicy::default()))),
+            Ok(PolicySpec::SocialForcePerceived) => {
+                if let Some(env) = env {
+                    shopfloor_eval::policies::check_tracker(&env.env)
+                        .map_err(PyValueError::new_err)?;
+                }
+                Ok(Self::new(Box::new(
+                    SocialForcePolicy::default().perceived(),
+                )))
             }
             Ok(PolicySpec::Random) => Ok(Self::random()),
             Ok(PolicySpec::Checkpoint(path)) => Self::checkpoint(py, path.into(), env),
