@@ -10,7 +10,9 @@
 //! - scenario, config and experiment files that are not UTF-8 (the CLI files target) gave an
 //!   I/O error with no place in the file: now `file:line:col:`;
 //! - `procedural.ron` with `robot.axle_length` = 1e-300 (`scenario_struct`) gave NaN
-//!   observations: a wheel track under a centimetre is now refused.
+//!   observations: a wheel track under a centimetre is now refused;
+//! - `warehouse.ron` with `sensors.gps.bias` = (1e300, ..) (`scenario_struct`, seed
+//!   1798126996039089136) gave a NaN reward: a bias beyond 1 km is now refused.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -317,6 +319,83 @@ fn a_vanishing_axle_is_refused_and_tiny_numbers_run_finite() {
             );
             if st.terminated || st.truncated {
                 break;
+            }
+        }
+    }
+}
+
+/// `warehouse.ron` with `sensors.gps.bias.0` = 1e300 (found by `scenario_struct` with seed
+/// 1798126996039089136: the reward of the first step was NaN, the estimate having gone to
+/// 1e300 m): validation refuses a bias beyond 1000 m, naming the field. And every number of
+/// the warehouse distribution and of a suite scenario (authored people) set to 1e300 either
+/// fails validation or runs with finite observations and rewards.
+#[test]
+fn a_huge_gps_bias_is_refused_and_huge_numbers_run_finite() {
+    use shopfloor_core::scenario::{Scenario, validate};
+    let mut s = Scenario::bundled("warehouse").unwrap();
+    s.sensors.gps.bias = (1e300, 0.0);
+    let issues = validate(&s);
+    assert!(
+        issues
+            .iter()
+            .any(|i| i.field == "sensors.gps.bias.0" && i.message.contains("allowed [-1000, 1000]")),
+        "{issues:?}"
+    );
+    fn leaves(v: &Value, path: String, out: &mut Vec<String>) {
+        match v {
+            Value::Number(_) => out.push(path),
+            Value::Array(a) => {
+                for (i, x) in a.iter().enumerate() {
+                    leaves(x, format!("{path}/{i}"), out)
+                }
+            }
+            Value::Object(o) => {
+                for (k, x) in o {
+                    leaves(x, format!("{path}/{k}"), out)
+                }
+            }
+            _ => {}
+        }
+    }
+    let suite = root().join("scenarios/benchmark/group_crossing.ron");
+    for base in [
+        Scenario::bundled("warehouse").unwrap(),
+        Scenario::from_path(&suite).unwrap(),
+    ] {
+        let tree = serde_json::to_value(&base).unwrap();
+        let mut paths = Vec::new();
+        leaves(&tree, String::new(), &mut paths);
+        for p in &paths {
+            let mut t = tree.clone();
+            *t.pointer_mut(p).unwrap() = serde_json::json!(1e300);
+            let Ok(s) = serde_json::from_value::<Scenario>(t) else {
+                continue;
+            };
+            if !validate(&s).is_empty() {
+                continue;
+            }
+            let seed = s.seed;
+            let n = s.actions.len();
+            let mut env = match shopfloor::standard_plugins().build(s) {
+                Ok(env) => env,
+                // A model parameter out of its range is a build error naming it.
+                Err(e) => {
+                    assert!(e.to_string().contains("people.params."), "{p}: {e}");
+                    continue;
+                }
+            };
+            let (obs, _) = env.reset(Some(seed));
+            assert!(obs.vector.iter().all(|x| x.is_finite()), "{p}: after reset");
+            for step in 1..=3 {
+                let st = env.step(step % n).unwrap();
+                assert!(
+                    st.observation.vector.iter().all(|x| x.is_finite()) && st.reward.is_finite(),
+                    "{} {p} = 1e300: non-finite at step {step}",
+                    base.name
+                );
+                if st.terminated || st.truncated {
+                    break;
+                }
             }
         }
     }

@@ -619,7 +619,9 @@ fn has_free_spot(map: &FloorMap, min: Vec2, max: Vec2, r: f64) -> bool {
 fn validate_sensors(c: &mut Checker, s: &Scenario) {
     let g = &s.sensors.gps;
     c.range("sensors.gps.noise_std", g.noise_std, 0.0, 1000.0);
-    c.point("sensors.gps.bias", g.bias);
+    // As large as the noise may be: a bias of 1e300 m made the estimate's rewards NaN (fuzzing).
+    c.range("sensors.gps.bias.0", g.bias.0, -1000.0, 1000.0);
+    c.range("sensors.gps.bias.1", g.bias.1, -1000.0, 1000.0);
     c.positive("sensors.gps.rate_hz", g.rate_hz, 10_000.0);
     if let Some(d) = &g.dropout {
         c.range("sensors.gps.dropout.rate_per_s", d.rate_per_s, 0.0, 1000.0);
