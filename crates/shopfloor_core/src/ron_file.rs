@@ -51,9 +51,51 @@ pub fn parse_ron<T: DeserializeOwned>(
     text: &str,
     origin: &str,
 ) -> Result<T, RonParseError> {
-    options
-        .from_str(text)
-        .map_err(|e| RonParseError::new(origin, &e))
+    options.from_str(text).map_err(|e| {
+        let mut err = RonParseError::new(origin, &e);
+        err.message = with_field(text, err.line, err.col, &err.message);
+        err
+    })
+}
+
+/// A type error (`Expected option`, `Expected float`, ...) names no field: add the field whose
+/// value it is (the last `name:` before the place), and for an option how to write one.
+fn with_field(text: &str, line: usize, col: usize, message: &str) -> String {
+    if !message.starts_with("Expected ") {
+        return message.to_string();
+    }
+    let offset: usize = text
+        .split_inclusive('\n')
+        .take(line.saturating_sub(1))
+        .map(str::len)
+        .sum::<usize>()
+        + text.lines().nth(line.saturating_sub(1)).map_or(0, |l| {
+            l.chars()
+                .take(col.saturating_sub(1))
+                .map(char::len_utf8)
+                .sum()
+        });
+    let before = &text[..offset.min(text.len())];
+    let field = before.rfind(':').and_then(|colon| {
+        let name: String = before[..colon]
+            .chars()
+            .rev()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+            .collect::<Vec<_>>()
+            .into_iter()
+            .rev()
+            .collect();
+        (!name.is_empty() && !name.starts_with(|c: char| c.is_ascii_digit())).then_some(name)
+    });
+    let hint = if message == "Expected option" {
+        " (an optional field is written `Some(...)`, or left out)"
+    } else {
+        ""
+    };
+    match field {
+        Some(f) => format!("{message} for field `{f}`{hint}"),
+        None => format!("{message}{hint}"),
+    }
 }
 
 #[cfg(test)]
@@ -65,6 +107,30 @@ mod tests {
         let e = utf8_text(b"(a: 1,\n  b: \"\xff\")".to_vec(), "f.ron").unwrap_err();
         assert_eq!((e.line, e.col), (2, 7), "{e}");
         assert_eq!(utf8_text(b"(\n)".to_vec(), "f.ron").unwrap(), "(\n)");
+    }
+
+    #[test]
+    fn a_type_error_names_its_field_and_an_option_says_how_to_write_one() {
+        #[derive(Debug, serde::Deserialize)]
+        #[allow(dead_code)]
+        struct S {
+            a: u32,
+            speed: Option<(f64, f64)>,
+        }
+        let e = parse_ron::<S>(
+            &ron::Options::default(),
+            "(a: 1,\n speed: (0.3, 0.4))",
+            "f.ron",
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.message,
+            "Expected option for field `speed` (an optional field is written `Some(...)`, or left out)",
+            "{e}"
+        );
+        let e = parse_ron::<S>(&ron::Options::default(), "(a: \"x\", speed: None)", "f.ron")
+            .unwrap_err();
+        assert!(e.message.contains("for field `a`"), "{e}");
     }
 
     #[test]
