@@ -570,24 +570,56 @@ pub fn random_walk(
             vel.y = 0.0;
             continue;
         }
+        let legs = Legs {
+            cfg,
+            map: &map,
+            grid: &grid,
+            dt,
+        };
+        legs.walk(
+            person, &mut pose, &mut vel, &mut rng.0, &mut walk, was_moving,
+        );
+        give_way.apply(person.radius, &pose, &mut vel);
+    }
+}
+
+/// What walking planned legs reads: `random_walk`'s legs, and authored people's under `worker`.
+struct Legs<'a> {
+    cfg: &'a PeopleConfig,
+    map: &'a FloorMap,
+    grid: &'a PeopleGrid,
+    dt: f64,
+}
+
+impl Legs<'_> {
+    /// Plans a leg when the path ran out ([`plan_next_leg`]), follows it, and pauses on
+    /// arriving ([`arrival_pause`]).
+    fn walk(
+        &self,
+        person: &Person,
+        pose: &mut Pose2,
+        vel: &mut PlanarVelocity,
+        rng: &mut SimRng,
+        walk: &mut Walk,
+        was_moving: bool,
+    ) {
         if walk.path.is_empty() {
             let clearance = person.radius + PLAN_MARGIN;
             let at = pose.position();
             plan_next_leg(
-                cfg,
-                &map,
-                &grid,
+                self.cfg,
+                self.map,
+                self.grid,
                 at,
                 clearance,
                 PLAN_COMFORT,
-                &mut rng.0,
-                &mut walk,
+                rng,
+                walk,
             );
         }
-        if follow(&mut walk, &mut pose, &mut vel, dt) && was_moving {
-            walk.pause_left = arrival_pause(cfg, pose.position(), 0.05, &mut rng.0, &mut walk);
+        if follow(walk, pose, vel, self.dt) && was_moving {
+            walk.pause_left = arrival_pause(self.cfg, pose.position(), 0.05, rng, walk);
         }
-        give_way.apply(person.radius, &pose, &mut vel);
     }
 }
 
@@ -648,23 +680,15 @@ pub fn worker(
             continue;
         }
         if walk.route.is_some() {
-            if walk.path.is_empty() {
-                let clearance = person.radius + PLAN_MARGIN;
-                let at = pose.position();
-                plan_next_leg(
-                    cfg,
-                    &map,
-                    &grid,
-                    at,
-                    clearance,
-                    PLAN_COMFORT,
-                    &mut rng.0,
-                    &mut walk,
-                );
-            }
-            if follow(&mut walk, &mut pose, &mut vel, dt) && was_moving {
-                walk.pause_left = arrival_pause(cfg, pose.position(), 0.05, &mut rng.0, &mut walk);
-            }
+            let legs = Legs {
+                cfg,
+                map: &map,
+                grid: &grid,
+                dt,
+            };
+            legs.walk(
+                person, &mut pose, &mut vel, &mut rng.0, &mut walk, was_moving,
+            );
             give_way.apply(person.radius, &pose, &mut vel);
             continue;
         }
