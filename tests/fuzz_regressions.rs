@@ -276,6 +276,12 @@ fn a_vanishing_axle_is_refused_and_tiny_numbers_run_finite() {
             .any(|i| i.field == "robot.axle_length" && i.message.contains("allowed [0.01, 10]")),
         "{issues:?}"
     );
+    assert!(numbers_of(&Scenario::bundled("procedural").unwrap()).len() > 100);
+    every_number_runs_finite(&Scenario::bundled("procedural").unwrap(), 1e-300, 4);
+}
+
+/// The JSON pointers of every number in `s`'s serde tree.
+fn numbers_of(s: &shopfloor_core::scenario::Scenario) -> Vec<String> {
     fn leaves(v: &Value, path: String, out: &mut Vec<String>) {
         match v {
             Value::Number(_) => out.push(path),
@@ -292,14 +298,20 @@ fn a_vanishing_axle_is_refused_and_tiny_numbers_run_finite() {
             _ => {}
         }
     }
-    let base = Scenario::bundled("procedural").unwrap();
-    let tree = serde_json::to_value(&base).unwrap();
     let mut paths = Vec::new();
-    leaves(&tree, String::new(), &mut paths);
-    assert!(paths.len() > 100, "{}", paths.len());
-    for p in &paths {
+    leaves(&serde_json::to_value(s).unwrap(), String::new(), &mut paths);
+    paths
+}
+
+/// Sets every number of `base` in turn to `value`: the scenario is refused by the schema or by
+/// validation, or fails to build naming a model parameter, or runs `steps` steps with finite
+/// observations and rewards.
+fn every_number_runs_finite(base: &shopfloor_core::scenario::Scenario, value: f64, steps: usize) {
+    use shopfloor_core::scenario::{Scenario, validate};
+    let tree = serde_json::to_value(base).unwrap();
+    for p in numbers_of(base) {
         let mut t = tree.clone();
-        *t.pointer_mut(p).unwrap() = serde_json::json!(1e-300);
+        *t.pointer_mut(&p).unwrap() = serde_json::json!(value);
         let Ok(s) = serde_json::from_value::<Scenario>(t) else {
             continue;
         };
@@ -308,14 +320,21 @@ fn a_vanishing_axle_is_refused_and_tiny_numbers_run_finite() {
         }
         let seed = s.seed;
         let n = s.actions.len();
-        let mut env = shopfloor::standard_plugins().build(s).unwrap();
+        let mut env = match shopfloor::standard_plugins().build(s) {
+            Ok(env) => env,
+            Err(e) => {
+                assert!(e.to_string().contains("people.params."), "{p}: {e}");
+                continue;
+            }
+        };
         let (obs, _) = env.reset(Some(seed));
         assert!(obs.vector.iter().all(|x| x.is_finite()), "{p}: after reset");
-        for step in 1..=4 {
+        for step in 1..=steps {
             let st = env.step(step % n).unwrap();
             assert!(
                 st.observation.vector.iter().all(|x| x.is_finite()) && st.reward.is_finite(),
-                "{p} = 1e-300: non-finite at step {step}"
+                "{} {p} = {value}: non-finite at step {step}",
+                base.name
             );
             if st.terminated || st.truncated {
                 break;
@@ -341,64 +360,9 @@ fn a_huge_gps_bias_is_refused_and_huge_numbers_run_finite() {
             .any(|i| i.field == "sensors.gps.bias.0" && i.message.contains("allowed [-1000, 1000]")),
         "{issues:?}"
     );
-    fn leaves(v: &Value, path: String, out: &mut Vec<String>) {
-        match v {
-            Value::Number(_) => out.push(path),
-            Value::Array(a) => {
-                for (i, x) in a.iter().enumerate() {
-                    leaves(x, format!("{path}/{i}"), out)
-                }
-            }
-            Value::Object(o) => {
-                for (k, x) in o {
-                    leaves(x, format!("{path}/{k}"), out)
-                }
-            }
-            _ => {}
-        }
-    }
     let suite = root().join("scenarios/benchmark/group_crossing.ron");
-    for base in [
-        Scenario::bundled("warehouse").unwrap(),
-        Scenario::from_path(&suite).unwrap(),
-    ] {
-        let tree = serde_json::to_value(&base).unwrap();
-        let mut paths = Vec::new();
-        leaves(&tree, String::new(), &mut paths);
-        for p in &paths {
-            let mut t = tree.clone();
-            *t.pointer_mut(p).unwrap() = serde_json::json!(1e300);
-            let Ok(s) = serde_json::from_value::<Scenario>(t) else {
-                continue;
-            };
-            if !validate(&s).is_empty() {
-                continue;
-            }
-            let seed = s.seed;
-            let n = s.actions.len();
-            let mut env = match shopfloor::standard_plugins().build(s) {
-                Ok(env) => env,
-                // A model parameter out of its range is a build error naming it.
-                Err(e) => {
-                    assert!(e.to_string().contains("people.params."), "{p}: {e}");
-                    continue;
-                }
-            };
-            let (obs, _) = env.reset(Some(seed));
-            assert!(obs.vector.iter().all(|x| x.is_finite()), "{p}: after reset");
-            for step in 1..=3 {
-                let st = env.step(step % n).unwrap();
-                assert!(
-                    st.observation.vector.iter().all(|x| x.is_finite()) && st.reward.is_finite(),
-                    "{} {p} = 1e300: non-finite at step {step}",
-                    base.name
-                );
-                if st.terminated || st.truncated {
-                    break;
-                }
-            }
-        }
-    }
+    every_number_runs_finite(&Scenario::bundled("warehouse").unwrap(), 1e300, 3);
+    every_number_runs_finite(&Scenario::from_path(&suite).unwrap(), 1e300, 3);
 }
 
 /// 1426 people on factory_people's floor (found by `scenario_struct` as a 5 s hang: the spawn
