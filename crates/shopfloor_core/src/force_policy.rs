@@ -178,22 +178,10 @@ impl Policy for SocialForcePolicy {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::observation::TruthObservationPlugin;
-    use crate::scenario::Scenario;
-    use crate::schedule::SimBuilder;
 
     #[test]
     fn without_people_it_completes_the_factory_mission() {
-        let s = Scenario::bundled("factory").unwrap();
-        let mut sim = SimBuilder::new(s);
-        sim.add_plugin(TruthObservationPlugin);
-        let mut env = sim.build().unwrap();
-        let mut policy = SocialForcePolicy::default();
-        for episode in 0..2 {
-            let r = crate::episode::run_episode(&mut env, &mut policy, 0, episode, false, &mut ())
-                .unwrap();
-            assert!(r.success(), "episode {episode}: {:?}", r.outcome);
-        }
+        crate::test_support::assert_completes_factory(&mut SocialForcePolicy::default(), 2);
     }
 
     #[test]

@@ -50,6 +50,8 @@ pub mod scenario;
 pub mod schedule;
 pub mod social;
 pub mod spaces;
+#[cfg(test)]
+mod test_support;
 
 pub use core_plugin::{CorePlugin, sample_start};
 pub use env::{Env, EnvError, Info, PersonTruth, Step, Truth, WorldRebuilds};

@@ -62,6 +62,15 @@ fn bounds(points: impl Iterator<Item = (f64, f64)>) -> Option<((f64, f64), (f64,
     })
 }
 
+/// Draws a picture into a temp file beside `path` with `draw`, then moves it into place, so a
+/// killed run never leaves a half-written PNG; errors name `path`.
+fn write_png(path: &Path, draw: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let tmp = shopfloor_core::io::temp_path_keeping_extension(path);
+    let drawn = draw(&tmp);
+    shopfloor_core::io::commit_temp(&tmp, path, drawn)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
 /// Draws lines into a PNG.
 pub fn line_chart(
     path: &Path,
@@ -70,10 +79,9 @@ pub fn line_chart(
     y_label: &str,
     lines: &[Line],
 ) -> Result<()> {
-    let tmp = shopfloor_core::io::temp_path_keeping_extension(path);
-    let drawn = draw_line_chart(&tmp, path, title, x_label, y_label, lines);
-    shopfloor_core::io::commit_temp(&tmp, path, drawn)
-        .with_context(|| format!("writing {}", path.display()))
+    write_png(path, |tmp| {
+        draw_line_chart(tmp, path, title, x_label, y_label, lines)
+    })
 }
 
 /// Draws [`line_chart`]'s picture into the temp file `tmp` (messages name `path`).
@@ -206,10 +214,7 @@ pub struct Bar {
 
 /// A bar chart with error bars.
 pub fn bar_chart(path: &Path, title: &str, y_label: &str, bars: &[Bar]) -> Result<()> {
-    let tmp = shopfloor_core::io::temp_path_keeping_extension(path);
-    let drawn = draw_bar_chart(&tmp, path, title, y_label, bars);
-    shopfloor_core::io::commit_temp(&tmp, path, drawn)
-        .with_context(|| format!("writing {}", path.display()))
+    write_png(path, |tmp| draw_bar_chart(tmp, path, title, y_label, bars))
 }
 
 /// Draws [`bar_chart`]'s picture into the temp file `tmp` (messages name `path`).
@@ -282,10 +287,9 @@ pub fn heatmap(
     columns: &[String],
     cells: &[Vec<Option<f64>>],
 ) -> Result<()> {
-    let tmp = shopfloor_core::io::temp_path_keeping_extension(path);
-    let drawn = draw_heatmap(&tmp, path, title, rows, columns, cells);
-    shopfloor_core::io::commit_temp(&tmp, path, drawn)
-        .with_context(|| format!("writing {}", path.display()))
+    write_png(path, |tmp| {
+        draw_heatmap(tmp, path, title, rows, columns, cells)
+    })
 }
 
 fn heat_colour(pct: f64) -> RGBColor {
@@ -373,10 +377,9 @@ pub fn floor_plot(
     map: &FloorMap,
     trajectories: &[Trajectory],
 ) -> Result<()> {
-    let tmp = shopfloor_core::io::temp_path_keeping_extension(path);
-    let drawn = draw_floor_plot(&tmp, path, title, map, trajectories);
-    shopfloor_core::io::commit_temp(&tmp, path, drawn)
-        .with_context(|| format!("writing {}", path.display()))
+    write_png(path, |tmp| {
+        draw_floor_plot(tmp, path, title, map, trajectories)
+    })
 }
 
 /// One panel of a [`floor_gallery`]: a caption, a floor map and trajectories on it.
@@ -388,10 +391,9 @@ pub fn floor_gallery(path: &Path, title: &str, maps: &[Panel], columns: usize) -
     if maps.is_empty() {
         return Err(anyhow!("a gallery needs at least one map"));
     }
-    let tmp = shopfloor_core::io::temp_path_keeping_extension(path);
-    let drawn = draw_floor_gallery(&tmp, path, title, maps, columns.max(1));
-    shopfloor_core::io::commit_temp(&tmp, path, drawn)
-        .with_context(|| format!("writing {}", path.display()))
+    write_png(path, |tmp| {
+        draw_floor_gallery(tmp, path, title, maps, columns.max(1))
+    })
 }
 
 fn draw_floor_gallery(

@@ -232,23 +232,11 @@ impl DwaPolicy {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::observation::TruthObservationPlugin;
-    use crate::scenario::Scenario;
-    use crate::schedule::SimBuilder;
 
     #[test]
     fn without_people_it_completes_the_factory_mission() {
-        let s = Scenario::bundled("factory").unwrap();
-        let mut sim = SimBuilder::new(s);
-        sim.add_plugin(TruthObservationPlugin);
-        let mut env = sim.build().unwrap();
         let mut policy = DwaPolicy::default();
-        for episode in 0..3 {
-            let result =
-                crate::episode::run_episode(&mut env, &mut policy, 0, episode, false, &mut ())
-                    .unwrap();
-            assert!(result.success(), "{result:?}");
-        }
+        crate::test_support::assert_completes_factory(&mut policy, 3);
         assert_eq!(policy.name(), "dwa");
         assert_eq!(DwaPolicy::default().perceived().name(), "dwa:perceived");
     }

@@ -237,18 +237,6 @@ mod tests {
 
     #[test]
     fn without_people_it_completes_the_factory_mission() {
-        use crate::observation::TruthObservationPlugin;
-        use crate::schedule::SimBuilder;
-        let s = Scenario::bundled("factory").unwrap();
-        let mut sim = SimBuilder::new(s);
-        sim.add_plugin(TruthObservationPlugin);
-        let mut env = sim.build().unwrap();
-        let mut policy = OrcaPolicy::default();
-        for episode in 0..3 {
-            let result =
-                crate::episode::run_episode(&mut env, &mut policy, 0, episode, false, &mut ())
-                    .unwrap();
-            assert!(result.success(), "{result:?}");
-        }
+        crate::test_support::assert_completes_factory(&mut OrcaPolicy::default(), 3);
     }
 }

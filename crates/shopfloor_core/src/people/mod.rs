@@ -558,6 +558,12 @@ pub fn random_walk(
     let dt = clock.control_period;
     let replan_after = param(cfg, "replan_after_s", 1.0);
     let give_way = RobotInView::new(cfg, &scenario, &robot);
+    let legs = Legs {
+        cfg,
+        map: &map,
+        grid: &grid,
+        dt,
+    };
     for (person, mut pose, mut vel, mut rng, mut walk) in &mut people {
         let was_moving = !walk.path.is_empty();
         if stuck(&mut walk, &vel, was_moving, dt, replan_after) {
@@ -570,12 +576,6 @@ pub fn random_walk(
             vel.y = 0.0;
             continue;
         }
-        let legs = Legs {
-            cfg,
-            map: &map,
-            grid: &grid,
-            dt,
-        };
         legs.walk(
             person, &mut pose, &mut vel, &mut rng.0, &mut walk, was_moving,
         );
@@ -666,6 +666,12 @@ pub fn worker(
     );
     let replan_after = param(cfg, "replan_after_s", 1.0);
     let give_way = RobotInView::new(cfg, &scenario, &robot);
+    let legs = Legs {
+        cfg,
+        map: &map,
+        grid: &grid,
+        dt,
+    };
     for (person, mut pose, mut vel, mut rng, mut walk) in &mut people {
         let was_moving = !walk.path.is_empty();
         if stuck(&mut walk, &vel, was_moving, dt, replan_after) {
@@ -680,12 +686,6 @@ pub fn worker(
             continue;
         }
         if walk.route.is_some() {
-            let legs = Legs {
-                cfg,
-                map: &map,
-                grid: &grid,
-                dt,
-            };
             legs.walk(
                 person, &mut pose, &mut vel, &mut rng.0, &mut walk, was_moving,
             );
