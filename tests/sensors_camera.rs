@@ -1,4 +1,5 @@
-//! The RGB-D camera: the column renderer against the per-pixel reference on random poses,
+//! The RGB-D camera: the column renderer against the per-pixel reference on random poses
+//! (the factory, short and tall objects, a real map),
 //! exact depth of a wall straight ahead, and a post of a known colour in the expected columns.
 
 use rand::{RngExt, SeedableRng};
@@ -87,10 +88,11 @@ fn column_vs_reference(s: Scenario, n: usize, seed: u64) -> Diff {
     let mut d = Diff::default();
     let mut done = 0;
     while done < n {
-        let p = Vec2::new(
-            rng.random_range(0.0..map.size.x),
-            rng.random_range(0.0..map.size.y),
-        );
+        let p = map.origin
+            + Vec2::new(
+                rng.random_range(0.0..map.size.x),
+                rng.random_range(0.0..map.size.y),
+            );
         // A pose the robot could be in: clear of solids and people.
         let r = s.robot.footprint_radius;
         if !map.is_free(p, r) || people.iter().any(|&(c, pr)| (c - p).norm() < r + pr) {
@@ -136,6 +138,19 @@ fn assert_equal_images(d: &Diff) {
 fn column_renderer_equals_reference_in_factory() {
     let d = column_vs_reference(Scenario::bundled("factory_people").unwrap(), 50, 3);
     eprintln!("factory: {d:?}");
+    assert_equal_images(&d);
+}
+
+/// A SLAM map of a 30 x 50 m warehouse in its own frame (origin below zero): hundreds of
+/// boxes in view, long racks beside the robot, many boxes that share faces.
+#[test]
+fn column_renderer_equals_reference_on_a_real_map() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/held_out/real_maps/nav2_warehouse.ron"
+    );
+    let d = column_vs_reference(Scenario::from_path(path).unwrap(), 40, 11);
+    eprintln!("nav2 warehouse: {d:?}");
     assert_equal_images(&d);
 }
 

@@ -7,15 +7,18 @@
 //!
 //! 1. **Cull** (once per frame, rapier): the broad phase's BVH gives the colliders whose boxes
 //!    meet the box of the view wedge (camera to `max_range`); each one that is an upright
-//!    cylinder or a box turned about z becomes a prism, and its footprint's projection gives
-//!    the columns it can cover.
+//!    cylinder or a box turned about z becomes a prism, and the projection of its footprint's
+//!    part in front of the camera gives the columns it can cover (a long wall beside the robot
+//!    covers only its side of the image).
 //! 2. **Cast** (once per column): the column's ray crosses each prism that may cover it,
 //!    giving the exact interval `[t_in, t_out]` the ray spends over its footprint.
-//! 3. **Fill**: pixel `v` hits prism `[z_lo, z_hi]` on its side at `t_in` when
+//! 3. **Fill**: the frame starts as the background (the floor in the rows that reach it, sky
+//!    above). Pixel `v` hits prism `[z_lo, z_hi]` on its side at `t_in` when
 //!    `z_lo <= cz + s_v t_in <= z_hi`, or its top (bottom) face where `cz + s_v t = z_hi`
-//!    (`z_lo`) before `t_out`; the floor `z = 0` at `t = cz / -s_v`. Prisms are visited nearest
-//!    first with a per-column depth buffer, so every pixel gets its nearest hit: exact for this
-//!    world, for the cost of one BVH query per frame and a few operations per pixel.
+//!    (`z_lo`) before `t_out`; the floor `z = 0` at `t = cz / -s_v`. The side's rows are one
+//!    run, found from the geometry and checked with the pixel test itself, so a column costs a
+//!    few operations per pixel that sees a prism. Prisms are visited nearest first with a
+//!    per-column depth buffer, so every pixel gets its nearest hit: exact for this world.
 
 use std::cell::RefCell;
 
@@ -47,18 +50,14 @@ pub struct ColumnCamera {
     rows: Vec<f64>,
     /// Depth of the floor in each row; infinite when the row misses it within range.
     floor_depth: Vec<f64>,
-    floor_rgb: Vec<[u8; 3]>,
-    /// `FLOOR` or `NONE` per row, the column's start.
-    floor_src: Vec<u16>,
     /// Rows that miss the floor within range.
     sky_rows: usize,
+    /// The image with no prism in view: the floor where rows reach it, nothing above.
+    background: CameraFrame,
+    /// Lighting of a top face (seen from above) and of a bottom face (from below).
+    light_up: f32,
+    light_down: f32,
 }
-
-/// Where a pixel's nearest hit came from.
-const NONE: u16 = u16::MAX;
-const FLOOR: u16 = u16::MAX - 1;
-/// Span indices are stored doubled; the low bit marks a top or bottom face.
-const CAP: u16 = 1;
 
 /// One prism along a column's ray.
 #[derive(Debug, Clone, Copy)]
@@ -69,7 +68,8 @@ struct Span {
     z_hi: f64,
     label: u8,
     colour: Rgb,
-    side_rgb: [u8; 3],
+    /// Lighting of the side face where the ray enters (shaded only if a pixel shows it).
+    side_light: f32,
 }
 
 /// A prism that may be in view, and the columns it can cover.
@@ -87,8 +87,16 @@ struct Candidate {
 struct Scratch {
     candidates: Vec<Candidate>,
     columns: Vec<Vec<Span>>,
+    fill: FillScratch,
+}
+
+/// One column's working buffers.
+#[derive(Default)]
+struct FillScratch {
+    /// Nearest hit so far per row.
     depth: Vec<f64>,
-    src: Vec<u16>,
+    /// Span indices, nearest first.
+    order: Vec<u32>,
 }
 
 thread_local! {
@@ -151,7 +159,7 @@ impl ColumnCamera {
             })
             .collect();
         let up = lighting([0.0, 0.0, 1.0]);
-        let floor_rgb = floor_depth
+        let floor_rgb: Vec<[u8; 3]> = floor_depth
             .iter()
             .map(|&t| {
                 if t.is_finite() {
@@ -161,11 +169,21 @@ impl ColumnCamera {
                 }
             })
             .collect();
-        let floor_src: Vec<u16> = floor_depth
-            .iter()
-            .map(|t| if t.is_finite() { FLOOR } else { NONE })
-            .collect();
-        let sky_rows = floor_src.iter().filter(|&&s| s == NONE).count();
+        let sky_rows = floor_depth.iter().filter(|t| t.is_infinite()).count();
+        let mut background = CameraFrame::new(width as u32, height as u32);
+        for v in 0..height {
+            let (d, c, l) = if floor_depth[v].is_finite() {
+                (floor_depth[v] as f32, floor_rgb[v], PixelLabel::Floor)
+            } else {
+                (0.0, [0, 0, 0], PixelLabel::Nothing)
+            };
+            for u in 0..width {
+                let i = background.index(u, v);
+                background.depth[i] = d;
+                background.rgb[3 * i..3 * i + 3].copy_from_slice(&c);
+                background.label[i] = l.to_u8();
+            }
+        }
         Self {
             width,
             height,
@@ -176,9 +194,10 @@ impl ColumnCamera {
             cols,
             rows,
             floor_depth,
-            floor_rgb,
-            floor_src,
             sky_rows,
+            background,
+            light_up: up,
+            light_down: lighting([0.0, 0.0, -1.0]),
         }
     }
 
@@ -268,17 +287,24 @@ impl ColumnCamera {
         out: &mut CameraFrame,
     ) {
         out.resize(self.width as u32, self.height as u32);
+        self.background(out);
         SCRATCH.with(|s| {
             let s = &mut *s.borrow_mut();
             self.cull(physics, colours, bodies, pose, s);
             self.cast(pose, s);
             let cz = self.mount.2;
-            for u in 0..self.width {
-                let mut spans = std::mem::take(&mut s.columns[u]);
-                self.fill(u, cz, &mut spans, &mut s.depth, &mut s.src, out);
-                s.columns[u] = spans;
+            for (u, spans) in s.columns.iter_mut().enumerate() {
+                self.fill(u, cz, spans, &mut s.fill, out);
             }
         });
+    }
+
+    /// Fills `out` (of this camera's size) with what the camera sees where no prism is in
+    /// the way: the floor in the rows that reach it within range, nothing above.
+    fn background(&self, out: &mut CameraFrame) {
+        out.depth.copy_from_slice(&self.background.depth);
+        out.rgb.copy_from_slice(&self.background.rgb);
+        out.label.copy_from_slice(&self.background.label);
     }
 
     /// Step 1: the prisms that may be in view, with the columns each can cover.
@@ -385,40 +411,48 @@ impl ColumnCamera {
                 ((centre - half).tan(), (centre + half).tan())
             }
             Footprint2::Rect { c, ux, uy, hx, hy } => {
+                // The columns of the rectangle's part in front of the camera (`f > 0`): its
+                // corners there, and where an edge crosses the camera's plane a point seen at
+                // the side's infinite offset (both sides if it passes through the camera).
+                // A long wall beside the robot so covers only its side of the image.
+                let corners =
+                    [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(sx, sy)| {
+                        to_cam([
+                            c[0] + sx * hx * ux[0] + sy * hy * uy[0],
+                            c[1] + sx * hx * ux[1] + sy * hy * uy[1],
+                        ])
+                    });
                 let mut x0 = f64::INFINITY;
                 let mut x1 = f64::NEG_INFINITY;
-                let mut behind = 0;
-                for (sx, sy) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
-                    let p = [
-                        c[0] + sx * hx * ux[0] + sy * hy * uy[0],
-                        c[1] + sx * hx * ux[1] + sy * hy * uy[1],
-                    ];
-                    let (f, l) = to_cam(p);
-                    if f <= NEAR {
-                        behind += 1;
-                    } else {
+                for k in 0..4 {
+                    let (f, l) = corners[k];
+                    let (g, m) = corners[(k + 1) % 4];
+                    if f > 0.0 {
                         x0 = x0.min(l / f);
                         x1 = x1.max(l / f);
                     }
+                    if (f > 0.0) != (g > 0.0) {
+                        let l_plane = l + (m - l) * (f / (f - g));
+                        if l_plane >= 0.0 {
+                            x1 = f64::INFINITY;
+                        }
+                        if l_plane <= 0.0 {
+                            x0 = f64::NEG_INFINITY;
+                        }
+                    }
                 }
-                match behind {
-                    0 => (x0, x1),
-                    4 => return None,
-                    _ => return all,
+                if x0 > x1 {
+                    return None;
                 }
+                (x0, x1)
             }
         };
         // Column u looks along x = (u + 0.5 - W / 2) / fx; widen by a column for rounding.
         let centre = self.width as f64 * 0.5 - 0.5;
         let u0 = (x0 * self.fx + centre).floor() - 1.0;
         let u1 = (x1 * self.fx + centre).ceil() + 1.0;
-        if u1 < 0.0 || u0 > (self.width - 1) as f64 {
-            return None;
-        }
-        Some((
-            u0.max(0.0) as usize,
-            u1.min((self.width - 1) as f64) as usize,
-        ))
+        let last = self.width as f64 - 1.0;
+        (u1 >= 0.0 && u0 <= last).then(|| (u0.max(0.0) as usize, u1.min(last) as usize))
     }
 
     /// Step 2: each column's ray against the prisms that may cover it.
@@ -430,16 +464,16 @@ impl ColumnCamera {
             col.clear();
         }
         for c in &s.candidates {
+            let footprint = c.prism.seen_from(o2);
             for u in c.u0..=c.u1 {
                 let x = self.cols[u];
                 let h = [fwd[0] + x * right[0], fwd[1] + x * right[1]];
-                let Some(cross) = c.prism.crossing(o2, h) else {
+                let Some(cross) = footprint.crossing(h) else {
                     continue;
                 };
                 if cross.t_in > self.max_range {
                     continue;
                 }
-                let k = lighting([cross.normal[0] as f32, cross.normal[1] as f32, 0.0]);
                 s.columns[u].push(Span {
                     t_in: cross.t_in,
                     t_out: cross.t_out,
@@ -447,10 +481,37 @@ impl ColumnCamera {
                     z_hi: c.prism.z_hi,
                     label: c.label,
                     colour: c.colour,
-                    side_rgb: shade(c.colour, k, cross.t_in as f32, self.max_range as f32),
+                    side_light: lighting([cross.normal[0] as f32, cross.normal[1] as f32, 0.0]),
                 });
             }
         }
+    }
+
+    /// About the row whose ray has `slope` (any row where the slope is not finite).
+    fn row_at(&self, slope: f64) -> usize {
+        let v = self.height as f64 * 0.5 - 0.5 - slope * self.fx;
+        // Saturating, and 0 for NaN: an estimate that `first_not` corrects.
+        v.max(0.0) as usize
+    }
+
+    /// The first row of `lo..hi` where `holds` (true on a prefix of the range, then false)
+    /// is false, searched from the estimate `guess`: a step or two where the guess comes
+    /// from the same geometry (a binary search's dependent chain costs far more).
+    fn first_not(
+        &self,
+        holds: impl Fn(usize) -> bool,
+        guess: usize,
+        lo: usize,
+        hi: usize,
+    ) -> usize {
+        let mut v = guess.clamp(lo, hi);
+        while v > lo && !holds(v - 1) {
+            v -= 1;
+        }
+        while v < hi && holds(v) {
+            v += 1;
+        }
+        v
     }
 
     /// Rows whose rays may meet the rectangle `[t_in, t_out] x [z_lo, z_hi]` of the column's
@@ -465,96 +526,163 @@ impl ColumnCamera {
         let d = (sp.z_hi - cz) / sp.t_out;
         let s_min = a.min(b);
         let s_max = c.max(d);
+        // Truncation (cheaper than floor and ceil) widened by one row more on each side.
         let centre = self.height as f64 * 0.5 - 0.5;
-        let v0 = (centre - s_max * self.fx).floor() - 1.0;
-        let v1 = (centre - s_min * self.fx).ceil() + 2.0;
-        let clamp = |v: f64| v.clamp(0.0, self.height as f64) as usize;
+        let v0 = (centre - s_max * self.fx) as isize - 2;
+        let v1 = (centre - s_min * self.fx) as isize + 3;
+        let clamp = |v: isize| v.clamp(0, self.height as isize) as usize;
         (clamp(v0), clamp(v1))
     }
 
-    /// Step 3: the nearest hit of every pixel of column `u`.
-    fn fill(
-        &self,
-        u: usize,
-        cz: f64,
-        spans: &mut [Span],
-        depth: &mut Vec<f64>,
-        src: &mut Vec<u16>,
-        out: &mut CameraFrame,
-    ) {
-        // Nearest first (insertion sort: a handful of spans, often nearly sorted).
-        for i in 1..spans.len() {
+    /// Step 3: the nearest hit of every pixel of column `u`. `out` already holds the
+    /// background (floor and sky), so only pixels that see a prism are written.
+    ///
+    /// Prisms are visited nearest first by `t_in` and a pixel takes a hit only when it is
+    /// strictly nearer than what it holds, so the pixel ends with its nearest hit (the first
+    /// in that order on ties). A hit on a prism's side lies at its `t_in`, which no later prism
+    /// can undercut, so it is final when written; a hit on a top or bottom face may still be
+    /// overwritten by a nearer side further down the list.
+    fn fill(&self, u: usize, cz: f64, spans: &[Span], s: &mut FillScratch, out: &mut CameraFrame) {
+        if spans.is_empty() {
+            return;
+        }
+        // Nearest first, ties in the order the spans came (a stable insertion sort of their
+        // indices: a handful of spans, and moving indices costs less than moving spans).
+        let order = &mut s.order;
+        order.clear();
+        order.extend(0..spans.len() as u32);
+        for i in 1..order.len() {
             let mut j = i;
-            while j > 0 && spans[j - 1].t_in > spans[j].t_in {
-                spans.swap(j - 1, j);
+            while j > 0 && spans[order[j - 1] as usize].t_in > spans[order[j] as usize].t_in {
+                order.swap(j - 1, j);
                 j -= 1;
             }
         }
-        depth.clear();
-        depth.extend_from_slice(&self.floor_depth);
-        src.clear();
-        src.extend_from_slice(&self.floor_src);
-        // Rows that see nothing yet; while there are some, no prism can be skipped.
+        let depth = &mut s.depth;
+        depth.resize(self.height, 0.0);
+        depth.copy_from_slice(&self.floor_depth);
+        // Rows that see nothing yet (infinite depth); while there are some, no prism can be
+        // skipped. Once every row sees something, a prism that starts beyond the farthest
+        // pixel is hidden; `far` is that depth, recomputed only after pixels changed.
         let mut open = self.sky_rows;
-        for (i, sp) in spans.iter().enumerate() {
-            if open == 0 && sp.t_in >= depth.iter().copied().fold(0.0, f64::max) {
-                break;
+        let mut far = f64::INFINITY;
+        let mut changed = true;
+        let w = self.width;
+        let max_range = self.max_range as f32;
+        for sp in order.iter().map(|&i| &spans[i as usize]) {
+            if open == 0 {
+                if changed {
+                    far = depth.iter().copied().fold(0.0, f64::max);
+                    changed = false;
+                }
+                if sp.t_in >= far {
+                    break;
+                }
             }
             let (v0, v1) = self.rows_of(sp, cz);
-            for v in v0..v1 {
-                // Every hit on this prism is at `t >= t_in`: a pixel already this near is final.
-                if depth[v] <= sp.t_in {
-                    continue;
-                }
-                let sv = self.rows[v];
-                let z_in = cz + sv * sp.t_in;
-                let (t, cap) = if z_in >= sp.z_lo && z_in <= sp.z_hi {
-                    (sp.t_in, 0)
-                } else if z_in > sp.z_hi && sv < 0.0 {
-                    ((sp.z_hi - cz) / sv, CAP)
-                } else if z_in < sp.z_lo && sv > 0.0 {
-                    ((sp.z_lo - cz) / sv, CAP)
-                } else {
-                    continue;
-                };
+            // The height where row v's ray reaches the side, `cz + s_v t_in`, never rises
+            // with v, so the rows above the side (over its top), on it, and below it (under
+            // its bottom) are three runs, found with the very comparisons a pixel test makes.
+            let above = |v: usize| cz + self.rows[v] * sp.t_in > sp.z_hi;
+            let on = |v: usize| cz + self.rows[v] * sp.t_in >= sp.z_lo;
+            let a = self.first_not(above, self.row_at((sp.z_hi - cz) / sp.t_in), v0, v1);
+            let b = self.first_not(on, self.row_at((sp.z_lo - cz) / sp.t_in), a, v1);
+            // A face hit at `t` is taken when it lies within the prism's extent and range,
+            // and nearer than what the pixel holds; a top face is seen from above only.
+            let mut cap = |v: usize, z: f64, k: f32, depth: &mut [f64]| {
+                let t = (z - cz) / self.rows[v];
                 if t <= sp.t_out && t < depth[v] && t <= self.max_range {
-                    if src[v] == NONE {
-                        open -= 1;
-                    }
+                    open -= usize::from(depth[v] == f64::INFINITY);
+                    changed = true;
                     depth[v] = t;
-                    src[v] = ((i as u16) << 1) | cap;
+                    let rgb = shade(sp.colour, k, t as f32, max_range);
+                    out.put(v * w + u, t as f32, rgb, sp.label);
+                }
+            };
+            for v in v0..a {
+                if depth[v] > sp.t_in && self.rows[v] < 0.0 {
+                    cap(v, sp.z_hi, self.light_up, depth);
+                }
+            }
+            for v in b..v1 {
+                if depth[v] > sp.t_in && self.rows[v] > 0.0 {
+                    cap(v, sp.z_lo, self.light_down, depth);
+                }
+            }
+            if a < b && sp.t_in <= sp.t_out && sp.t_in <= self.max_range {
+                let rgb = shade(sp.colour, sp.side_light, sp.t_in as f32, max_range);
+                let t32 = sp.t_in as f32;
+                for (v, d) in (a..b).zip(&mut depth[a..b]) {
+                    if *d > sp.t_in {
+                        open -= usize::from(*d == f64::INFINITY);
+                        changed = true;
+                        *d = sp.t_in;
+                        out.put(v * w + u, t32, rgb, sp.label);
+                    }
                 }
             }
         }
-        let w = self.width;
-        let up = lighting([0.0, 0.0, 1.0]);
-        let down = lighting([0.0, 0.0, -1.0]);
-        let max_range = self.max_range as f32;
-        for v in 0..self.height {
-            let idx = v * w + u;
-            let (d, rgb, label) = match src[v] {
-                NONE => (0.0, [0, 0, 0], PixelLabel::Nothing.to_u8()),
-                FLOOR => (
-                    self.floor_depth[v] as f32,
-                    self.floor_rgb[v],
-                    PixelLabel::Floor.to_u8(),
-                ),
-                code => {
-                    let sp = &spans[(code >> 1) as usize];
-                    if code & CAP == 0 {
-                        (sp.t_in as f32, sp.side_rgb, sp.label)
-                    } else {
-                        let d = depth[v] as f32;
-                        let k = if self.rows[v] < 0.0 { up } else { down };
-                        (d, shade(sp.colour, k, d, max_range), sp.label)
-                    }
-                }
-            };
-            out.depth[idx] = d;
-            out.rgb[3 * idx] = rgb[0];
-            out.rgb[3 * idx + 1] = rgb[1];
-            out.rgb[3 * idx + 2] = rgb[2];
-            out.label[idx] = label;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn wall(c: [f64; 2], hx: f64) -> Prism {
+        Prism {
+            fp: Footprint2::Rect {
+                c,
+                ux: [1.0, 0.0],
+                uy: [0.0, 1.0],
+                hx,
+                hy: 0.1,
+            },
+            z_lo: 0.0,
+            z_hi: 2.0,
         }
+    }
+
+    #[test]
+    fn a_wall_beside_the_robot_covers_only_its_side_of_the_image() {
+        let camera = ColumnCamera::new(&CameraConfig::default(), Rgb(0.5, 0.5, 0.5));
+        let w = camera.width();
+        let pose = Pose2 {
+            x: 0.0,
+            y: 0.0,
+            theta: 0.0,
+        };
+        let (o, fwd, right) = camera.frame(pose);
+        // From 5 m behind to 5 m ahead, 1 m to the left (+y is left when facing +x).
+        let (u0, u1) = camera
+            .columns_of(&wall([0.0, 1.0], 5.0), o, fwd, right)
+            .unwrap();
+        assert_eq!(u0, 0);
+        assert!(u1 < w / 2, "the left wall reaches column {u1}");
+        let (u0, u1) = camera
+            .columns_of(&wall([0.0, -1.0], 5.0), o, fwd, right)
+            .unwrap();
+        assert!(u0 > w / 2 && u1 == w - 1, "the right wall spans {u0}..{u1}");
+        // Entirely behind: nothing; through the camera: every column.
+        assert!(
+            camera
+                .columns_of(&wall([-3.0, 0.0], 1.0), o, fwd, right)
+                .is_none()
+        );
+        assert_eq!(
+            camera.columns_of(&wall([0.0, 0.0], 1.0), o, fwd, right),
+            Some((0, w - 1))
+        );
+    }
+
+    #[test]
+    fn the_row_search_finds_the_first_row_that_fails() {
+        let camera = ColumnCamera::new(&CameraConfig::default(), Rgb(0.5, 0.5, 0.5));
+        let holds = |v: usize| v < 17;
+        for guess in [0, 5, 16, 17, 18, 40, 64, 500] {
+            assert_eq!(camera.first_not(holds, guess, 3, 60), 17, "from {guess}");
+        }
+        assert_eq!(camera.first_not(|_| true, 10, 3, 60), 60);
+        assert_eq!(camera.first_not(|_| false, 10, 3, 60), 3);
     }
 }

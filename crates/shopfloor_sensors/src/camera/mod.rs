@@ -98,6 +98,14 @@ impl CameraFrame {
         [self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]]
     }
 
+    /// Sets pixel `i` (row-major index).
+    #[inline]
+    pub(crate) fn put(&mut self, i: usize, depth: f32, rgb: [u8; 3], label: u8) {
+        self.depth[i] = depth;
+        self.rgb[3 * i..3 * i + 3].copy_from_slice(&rgb);
+        self.label[i] = label;
+    }
+
     /// The policy's grayscale: the luminance of each pixel's shaded colour in `[0, 1]`
     /// (0 where nothing is seen). `out` must hold one value per pixel.
     pub fn luminance_into(&self, out: &mut [f32]) {

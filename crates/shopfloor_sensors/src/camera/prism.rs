@@ -118,13 +118,51 @@ impl Prism {
     }
 
     /// Where the horizontal ray `o + t h` (any `t >= 0`) crosses the footprint.
+    #[cfg(test)]
     pub fn crossing(&self, o: [f64; 2], h: [f64; 2]) -> Option<Crossing> {
+        self.seen_from(o).crossing(h)
+    }
+
+    /// The footprint as rays from `o` meet it: what does not depend on the ray's direction,
+    /// computed once for all the columns a prism covers.
+    pub fn seen_from(&self, o: [f64; 2]) -> FromOrigin {
         match self.fp {
             Footprint2::Circle { c, r } => {
                 let d = [o[0] - c[0], o[1] - c[1]];
+                FromOrigin::Circle {
+                    d,
+                    r,
+                    cc: d[0] * d[0] + d[1] * d[1] - r * r,
+                }
+            }
+            Footprint2::Rect { c, ux, uy, hx, hy } => {
+                let d = [o[0] - c[0], o[1] - c[1]];
+                let along = |u: [f64; 2]| d[0] * u[0] + d[1] * u[1];
+                FromOrigin::Rect {
+                    axes: [(ux, hx, along(ux)), (uy, hy, along(uy))],
+                }
+            }
+        }
+    }
+}
+
+/// A footprint relative to a ray origin (see [`Prism::seen_from`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum FromOrigin {
+    /// A disc: origin minus centre, radius, and `|d|^2 - r^2`.
+    Circle { d: [f64; 2], r: f64, cc: f64 },
+    /// A rectangle: per axis, the unit axis, the half extent and the origin's offset along it.
+    Rect { axes: [([f64; 2], f64, f64); 2] },
+}
+
+impl FromOrigin {
+    /// Where the ray from the origin along `h` (any `t >= 0`) crosses the footprint.
+    #[inline]
+    pub fn crossing(&self, h: [f64; 2]) -> Option<Crossing> {
+        match *self {
+            FromOrigin::Circle { d, r, cc } => {
                 let a = h[0] * h[0] + h[1] * h[1];
                 let b = d[0] * h[0] + d[1] * h[1];
-                let cc = d[0] * d[0] + d[1] * d[1] - r * r;
                 let disc = b * b - a * cc;
                 if disc < 0.0 {
                     return None;
@@ -148,14 +186,11 @@ impl Prism {
                     normal: [p[0] / r, p[1] / r],
                 })
             }
-            Footprint2::Rect { c, ux, uy, hx, hy } => {
-                let d = [o[0] - c[0], o[1] - c[1]];
-                let axes = [(ux, hx), (uy, hy)];
+            FromOrigin::Rect { axes } => {
                 let mut t_in = f64::NEG_INFINITY;
                 let mut t_out = f64::INFINITY;
                 let mut normal = [0.0, 0.0];
-                for (u, e) in axes {
-                    let p = d[0] * u[0] + d[1] * u[1];
+                for (u, e, p) in axes {
                     let v = h[0] * u[0] + h[1] * u[1];
                     if v.abs() < 1e-15 {
                         if p.abs() > e {
