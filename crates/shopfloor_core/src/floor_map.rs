@@ -5,7 +5,7 @@
 
 use bevy_ecs::prelude::Resource;
 
-use crate::geometry::{Footprint, Vec2, v2};
+use crate::geometry::{Footprint, PreparedFootprint, Vec2, v2};
 use crate::scenario::{Rgb, Scenario, Shape};
 
 /// What a solid (or a moving body) is; the camera labels and collision kinds derive from it.
@@ -95,6 +95,22 @@ impl GateGeometry {
     /// Unit vector from the left post to the right post.
     pub fn across(&self) -> Vec2 {
         (self.right - self.left).normalize()
+    }
+}
+
+/// A map's solids prepared for distance queries ([`FloorMap::distances`]): each prepared
+/// footprint with the radius of a disc about its centre that holds it.
+#[derive(Debug, Clone)]
+pub struct SolidDistances(Vec<(PreparedFootprint, f64)>);
+
+impl SolidDistances {
+    /// Whether some solid lies within `d` of `p` (`clearance(p) <= d`), stopping at the first;
+    /// a solid whose bounding disc is farther than `d` is passed over without its distance.
+    pub fn within(&self, p: Vec2, d: f64) -> bool {
+        self.0.iter().any(|(f, r)| {
+            let reach = d + r + 1e-9;
+            (p - f.center()).norm_squared() <= reach * reach && f.distance(p) <= d
+        })
     }
 }
 
@@ -219,6 +235,17 @@ impl FloorMap {
             .iter()
             .map(|s| s.footprint.distance(p))
             .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The solids' distances with their rotations worked out once, for many queries (a
+    /// lidar scan's hits): the same answers as [`Self::clearance`], bit for bit.
+    pub fn distances(&self) -> SolidDistances {
+        SolidDistances(
+            self.solids
+                .iter()
+                .map(|s| (s.footprint.prepared(), s.footprint.bounding_radius()))
+                .collect(),
+        )
     }
 
     /// The first solid a disc of radius `r` at `p` overlaps.

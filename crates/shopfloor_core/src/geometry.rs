@@ -36,6 +36,13 @@ pub struct PreparedFootprint {
 }
 
 impl PreparedFootprint {
+    /// The footprint's centre.
+    pub fn center(&self) -> Vec2 {
+        match self.shape {
+            Footprint::Circle { center, .. } | Footprint::Rect { center, .. } => center,
+        }
+    }
+
     /// Euclidean distance from `p` to the footprint; 0 inside.
     pub fn distance(&self, p: Vec2) -> f64 {
         match self.shape {
@@ -108,11 +115,22 @@ impl Footprint {
         self.prepared().distance(p)
     }
 
+    /// The radius of the smallest disc about the centre that holds the footprint.
+    pub fn bounding_radius(&self) -> f64 {
+        match *self {
+            Footprint::Circle { radius, .. } => radius,
+            Footprint::Rect { half, .. } => half.norm(),
+        }
+    }
+
     /// The footprint with its rotation worked out once, for many distance queries (rasters).
     pub fn prepared(&self) -> PreparedFootprint {
         PreparedFootprint {
             shape: *self,
             sin_cos: match *self {
+                // Exactly what `sin_cos` gives for 0 (a distance reads the sine only through
+                // `abs`, so -0 is alike), without the call: most solids are not turned.
+                Footprint::Rect { yaw: 0.0, .. } => (0.0, 1.0),
                 Footprint::Rect { yaw, .. } => yaw.sin_cos(),
                 Footprint::Circle { .. } => (0.0, 1.0),
             },

@@ -199,11 +199,15 @@ fn nearest_gap(
     let (sin, cos) = pose.theta.sin_cos();
     let half_width = rt.radius + rt.cfg.width_margin_m;
     let mut nearest = f64::INFINITY;
-    for (k, (&range, &hit)) in scan.ranges.iter().zip(&scan.hits).enumerate() {
+    let beams = scan
+        .ranges
+        .iter()
+        .zip(&scan.hits)
+        .zip(lidar.beam_directions(pose));
+    for ((&range, &hit), d) in beams {
         if !hit {
             continue;
         }
-        let d = lidar.beam_direction(pose, k);
         let world = Vec2::new(
             origin[0] + f64::from(range) * d[0],
             origin[1] + f64::from(range) * d[1],

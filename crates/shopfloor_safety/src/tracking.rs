@@ -123,13 +123,18 @@ pub fn estimates(
     let origin = lidar.origin(pose);
     let sensor = Vec2::new(origin[0], origin[1]);
     let mut clusters: Vec<(usize, usize, Vec2, Vec<Vec2>)> = Vec::new();
-    for (k, (&range, &hit)) in scan.ranges.iter().zip(&scan.hits).enumerate() {
+    let solids = map.distances();
+    let beams = scan
+        .ranges
+        .iter()
+        .zip(&scan.hits)
+        .zip(lidar.beam_directions(pose));
+    for (k, ((&range, &hit), d)) in beams.enumerate() {
         if !hit {
             continue;
         }
-        let d = lidar.beam_direction(pose, k);
         let p = sensor + Vec2::new(d[0], d[1]) * f64::from(range);
-        if map.clearance(p) <= map_tolerance {
+        if solids.within(p, map_tolerance) {
             continue;
         }
         match clusters.last_mut() {

@@ -107,6 +107,13 @@ impl Lidar {
         rotate(self.dirs[k], pose.theta.sin_cos())
     }
 
+    /// The unit directions of every beam in order, for a robot at `pose` (each the same as
+    /// [`Self::beam_direction`] gives, for the cost of one `sin_cos`).
+    pub fn beam_directions(&self, pose: Pose2) -> impl Iterator<Item = [f64; 2]> + '_ {
+        let sc = pose.theta.sin_cos();
+        self.dirs.iter().map(move |&d| rotate(d, sc))
+    }
+
     /// The unit directions of every beam for a robot heading `theta`, into `out`.
     pub(crate) fn directions_into(&self, theta: f64, out: &mut Vec<[f64; 2]>) {
         let sc = theta.sin_cos();
