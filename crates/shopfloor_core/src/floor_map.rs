@@ -319,4 +319,33 @@ mod tests {
         }
         assert_eq!(SolidKind::from_user_data(0), None);
     }
+
+    #[test]
+    fn prepared_distances_answer_as_clearance_does() {
+        use rand::{RngExt, SeedableRng};
+        let map = FloorMap::from_scenario(&Scenario::bundled("factory").unwrap());
+        let turned = map
+            .solids
+            .iter()
+            .filter(|s| matches!(s.footprint, Footprint::Rect { yaw, .. } if yaw != 0.0));
+        assert!(turned.count() > 0, "factory has turned solids to check");
+        let solids = map.distances();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for _ in 0..20_000 {
+            let p = map.origin
+                + Vec2::new(
+                    rng.random_range(-1.0..map.size.x + 1.0),
+                    rng.random_range(-1.0..map.size.y + 1.0),
+                );
+            let d = rng.random_range(0.0..0.5);
+            assert_eq!(
+                solids.within(p, d),
+                map.clearance(p) <= d,
+                "at {p:?} within {d}"
+            );
+            // On the edge of the tolerance too.
+            let c = map.clearance(p);
+            assert!(solids.within(p, c));
+        }
+    }
 }
