@@ -406,9 +406,11 @@ impl ColumnCamera {
                 if f - r <= NEAR || d <= r * (1.0 + 1e-9) {
                     return all;
                 }
-                let centre = l.atan2(f);
-                let half = (r / d).asin();
-                ((centre - half).tan(), (centre + half).tan())
+                // The tangents from the camera, `tan(centre -+ half)` with `tan centre = l / f`
+                // and `tan half = r / sqrt(d^2 - r^2)`, without trigonometry (the disc lies in
+                // front of the camera, so both angles are within a right angle of the axis).
+                let (tc, th) = (l / f, r / (d * d - r * r).sqrt());
+                ((tc - th) / (1.0 + tc * th), (tc + th) / (1.0 - tc * th))
             }
             Footprint2::Rect { c, ux, uy, hx, hy } => {
                 // The columns of the rectangle's part in front of the camera (`f > 0`): its
