@@ -496,26 +496,6 @@ impl ColumnCamera {
         v.max(0.0) as usize
     }
 
-    /// The first row of `lo..hi` where `holds` (true on a prefix of the range, then false)
-    /// is false, searched from the estimate `guess`: a step or two where the guess comes
-    /// from the same geometry (a binary search's dependent chain costs far more).
-    fn first_not(
-        &self,
-        holds: impl Fn(usize) -> bool,
-        guess: usize,
-        lo: usize,
-        hi: usize,
-    ) -> usize {
-        let mut v = guess.clamp(lo, hi);
-        while v > lo && !holds(v - 1) {
-            v -= 1;
-        }
-        while v < hi && holds(v) {
-            v += 1;
-        }
-        v
-    }
-
     /// Rows whose rays may meet the rectangle `[t_in, t_out] x [z_lo, z_hi]` of the column's
     /// vertical plane (a contiguous range, widened by one row for rounding).
     fn rows_of(&self, sp: &Span, cz: f64) -> (usize, usize) {
@@ -587,8 +567,8 @@ impl ColumnCamera {
             // its bottom) are three runs, found with the very comparisons a pixel test makes.
             let above = |v: usize| cz + self.rows[v] * sp.t_in > sp.z_hi;
             let on = |v: usize| cz + self.rows[v] * sp.t_in >= sp.z_lo;
-            let a = self.first_not(above, self.row_at((sp.z_hi - cz) / sp.t_in), v0, v1);
-            let b = self.first_not(on, self.row_at((sp.z_lo - cz) / sp.t_in), a, v1);
+            let a = first_not(above, self.row_at((sp.z_hi - cz) / sp.t_in), v0, v1);
+            let b = first_not(on, self.row_at((sp.z_lo - cz) / sp.t_in), a, v1);
             // A face hit at `t` is taken when it lies within the prism's extent and range,
             // and nearer than what the pixel holds; a top face is seen from above only.
             let mut cap = |v: usize, z: f64, k: f32, depth: &mut [f64]| {
@@ -625,6 +605,20 @@ impl ColumnCamera {
             }
         }
     }
+}
+
+/// The first row of `lo..hi` where `holds` (true on a prefix of the range, then false)
+/// is false, searched from the estimate `guess`: a step or two where the guess comes
+/// from the same geometry (a binary search's dependent chain costs far more).
+fn first_not(holds: impl Fn(usize) -> bool, guess: usize, lo: usize, hi: usize) -> usize {
+    let mut v = guess.clamp(lo, hi);
+    while v > lo && !holds(v - 1) {
+        v -= 1;
+    }
+    while v < hi && holds(v) {
+        v += 1;
+    }
+    v
 }
 
 #[cfg(test)]
@@ -679,12 +673,11 @@ mod tests {
 
     #[test]
     fn the_row_search_finds_the_first_row_that_fails() {
-        let camera = ColumnCamera::new(&CameraConfig::default(), Rgb(0.5, 0.5, 0.5));
         let holds = |v: usize| v < 17;
         for guess in [0, 5, 16, 17, 18, 40, 64, 500] {
-            assert_eq!(camera.first_not(holds, guess, 3, 60), 17, "from {guess}");
+            assert_eq!(first_not(holds, guess, 3, 60), 17, "from {guess}");
         }
-        assert_eq!(camera.first_not(|_| true, 10, 3, 60), 60);
-        assert_eq!(camera.first_not(|_| false, 10, 3, 60), 3);
+        assert_eq!(first_not(|_| true, 10, 3, 60), 60);
+        assert_eq!(first_not(|_| false, 10, 3, 60), 3);
     }
 }
