@@ -18,6 +18,7 @@ mod column;
 mod label;
 pub(crate) mod prism;
 pub(crate) mod reference;
+mod scene;
 pub mod shading;
 
 use bevy_ecs::prelude::*;
@@ -30,6 +31,7 @@ use shopfloor_core::scenario::Rgb;
 pub use column::{ColumnCamera, PeopleBodies, UNKNOWN_COLOUR};
 pub use label::{POST_BASE, PixelLabel};
 pub use reference::render_reference;
+pub use scene::CameraScene;
 
 use crate::ensure_robot_component;
 use crate::sets::SensorSystems;
@@ -184,7 +186,9 @@ impl Plugin for CameraPlugin {
         let colours = SceneColours::new(&s, sim.world().resource::<FloorMap>());
         let camera = ColumnCamera::from_scenario(&s);
         let frame = camera.new_frame();
+        let scene = CameraScene::new(sim.world().resource::<Physics>(), &colours);
         sim.insert_resource(colours);
+        sim.insert_resource(scene);
         ensure_robot_component(sim, RgbdCamera(camera));
         ensure_robot_component(sim, frame);
         sim.add_perceive_systems(|| SensorSystems::Camera.configure(camera_system));
@@ -193,6 +197,7 @@ impl Plugin for CameraPlugin {
 
 fn camera_system(
     physics: Res<Physics>,
+    scene: Res<CameraScene>,
     colours: Res<SceneColours>,
     people: Query<(&Person, &Pose2, &PersonLook), Without<Robot>>,
     mut bodies: Local<PeopleBodies>,
@@ -203,7 +208,8 @@ fn camera_system(
         bodies.set(person.index, look.body(pose.position()));
     }
     for (pose, camera, mut frame) in &mut q {
-        camera.0.render_with_bodies(
+        camera.0.render_scene(
+            &scene,
             &physics,
             &|k| colours.colour(k),
             &bodies,

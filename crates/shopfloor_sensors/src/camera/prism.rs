@@ -117,6 +117,14 @@ impl Prism {
         None
     }
 
+    /// The smallest disc about the footprint's centre that holds it: centre and radius.
+    pub fn bounding_disc(&self) -> ([f64; 2], f64) {
+        match self.fp {
+            Footprint2::Circle { c, r } => (c, r),
+            Footprint2::Rect { c, hx, hy, .. } => (c, (hx * hx + hy * hy).sqrt()),
+        }
+    }
+
     /// Where the horizontal ray `o + t h` (any `t >= 0`) crosses the footprint.
     #[cfg(test)]
     pub fn crossing(&self, o: [f64; 2], h: [f64; 2]) -> Option<Crossing> {

@@ -1,0 +1,193 @@
+//! The static part of what the camera sees, prepared once per world: the prisms of the walls,
+//! obstacles, map solids and posts with their labels and colours, filed in a uniform grid on
+//! the floor so that a frame looks only at the cells its view reaches.
+//!
+//! A frame of [`ColumnCamera::render_scene`](super::ColumnCamera::render_scene) takes the static
+//! prisms from here and the people from the physics world, instead of asking rapier's broad
+//! phase for every collider near the view and reading each one's shape again: on a 30 x 50 m
+//! real map that query returns over a hundred map solids per frame, most of them out of the view
+//! or behind the first rack.
+
+use rapier3d::prelude::ColliderHandle;
+use shopfloor_core::floor_map::SolidKind;
+use shopfloor_core::physics::Physics;
+use shopfloor_core::scenario::Rgb;
+
+use super::label::PixelLabel;
+use super::prism::{Footprint2, Prism};
+use super::{SceneColours, UNKNOWN_COLOUR};
+
+/// Side of a grid cell, metres: about the spacing of an occupancy map's solids, so a cell
+/// holds a few.
+const CELL: f64 = 1.0;
+
+/// One static prism as the camera shows it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct SceneSolid {
+    pub prism: Prism,
+    pub label: u8,
+    pub colour: Rgb,
+}
+
+/// The static prisms of one world and the grid that files them (see the module docs).
+#[derive(bevy_ecs::prelude::Resource, Debug, Clone, PartialEq)]
+pub struct CameraScene {
+    solids: Vec<SceneSolid>,
+    origin: [f64; 2],
+    cols: usize,
+    rows: usize,
+    /// Per cell (row-major), the range of `items` that lists the solids touching it.
+    starts: Vec<u32>,
+    items: Vec<u32>,
+    /// How many colliders the physics world held when the scene was taken: a world that has
+    /// gained or lost one since is not the world the scene describes.
+    colliders: usize,
+}
+
+impl CameraScene {
+    /// The static part of `physics`' world: every collider but the robot's and the people's
+    /// that is a vertical prism, in the order of the collider set, coloured by `colours`.
+    pub fn new(physics: &Physics, colours: &SceneColours) -> Self {
+        let moving: Vec<ColliderHandle> = std::iter::once(physics.robot)
+            .chain(physics.people.iter().copied())
+            .collect();
+        let solids: Vec<SceneSolid> = physics
+            .world
+            .colliders
+            .iter()
+            .filter(|(handle, _)| !moving.contains(handle))
+            .filter_map(|(_, co)| {
+                let prism = Prism::of(co)?;
+                let (label, colour) = match SolidKind::from_user_data(co.user_data) {
+                    Some(k) => (PixelLabel::of(k).to_u8(), colours.colour(k)),
+                    None => (PixelLabel::Obstacle.to_u8(), UNKNOWN_COLOUR),
+                };
+                Some(SceneSolid {
+                    prism,
+                    label,
+                    colour,
+                })
+            })
+            .collect();
+        let boxes: Vec<[f64; 4]> = solids.iter().map(|s| extent(&s.prism)).collect();
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for b in &boxes {
+            lo = [lo[0].min(b[0]), lo[1].min(b[1])];
+            hi = [hi[0].max(b[2]), hi[1].max(b[3])];
+        }
+        if boxes.is_empty() {
+            (lo, hi) = ([0.0; 2], [0.0; 2]);
+        }
+        let span = |a: f64, b: f64| (((b - a) / CELL).floor() as usize + 1).min(1 << 14);
+        let (cols, rows) = (span(lo[0], hi[0]), span(lo[1], hi[1]));
+        let mut scene = Self {
+            solids,
+            origin: lo,
+            cols,
+            rows,
+            starts: Vec::new(),
+            items: Vec::new(),
+            colliders: physics.world.colliders.len(),
+        };
+        // Counting sort of (cell, solid) pairs into one list per cell.
+        let mut counts = vec![0u32; cols * rows + 1];
+        let cells_of = |b: &[f64; 4]| {
+            let (c0, r0) = scene.cell_at(b[0], b[1]);
+            let (c1, r1) = scene.cell_at(b[2], b[3]);
+            (r0..=r1).flat_map(move |r| (c0..=c1).map(move |c| r * cols + c))
+        };
+        for b in &boxes {
+            for cell in cells_of(b) {
+                counts[cell + 1] += 1;
+            }
+        }
+        for i in 1..counts.len() {
+            counts[i] += counts[i - 1];
+        }
+        let mut next = counts.clone();
+        let mut items = vec![0u32; *counts.last().unwrap_or(&0) as usize];
+        for (k, b) in boxes.iter().enumerate() {
+            for cell in cells_of(b) {
+                items[next[cell] as usize] = k as u32;
+                next[cell] += 1;
+            }
+        }
+        scene.starts = counts;
+        scene.items = items;
+        scene
+    }
+
+    /// Number of static prisms.
+    pub fn len(&self) -> usize {
+        self.solids.len()
+    }
+
+    /// Whether there is no static prism.
+    pub fn is_empty(&self) -> bool {
+        self.solids.is_empty()
+    }
+
+    /// Whether the scene still describes `physics`' world (no collider added or removed).
+    pub fn describes(&self, physics: &Physics) -> bool {
+        physics.world.colliders.len() == self.colliders
+    }
+
+    pub(crate) fn solid(&self, k: u32) -> &SceneSolid {
+        &self.solids[k as usize]
+    }
+
+    /// The cell holding a point, clamped to the grid.
+    fn cell_at(&self, x: f64, y: f64) -> (usize, usize) {
+        let at = |v: f64, o: f64, n: usize| (((v - o) / CELL).floor().max(0.0) as usize).min(n - 1);
+        (
+            at(x, self.origin[0], self.cols),
+            at(y, self.origin[1], self.rows),
+        )
+    }
+
+    /// Calls `each` with the index of every solid filed in a cell that meets the box
+    /// `[x0, x1] x [y0, y1]` and whose centre passes `cell_wanted`, once per cell it is filed
+    /// in (a solid may come more than once).
+    pub(crate) fn for_each_near(
+        &self,
+        [x0, y0, x1, y1]: [f64; 4],
+        cell_wanted: impl Fn([f64; 2], f64) -> bool,
+        mut each: impl FnMut(u32),
+    ) {
+        if self.solids.is_empty() {
+            return;
+        }
+        let (c0, r0) = self.cell_at(x0, y0);
+        let (c1, r1) = self.cell_at(x1, y1);
+        // A cell's bounding disc: its centre and half its diagonal.
+        let half_diagonal = CELL * std::f64::consts::FRAC_1_SQRT_2;
+        for r in r0..=r1 {
+            for c in c0..=c1 {
+                let centre = [
+                    self.origin[0] + (c as f64 + 0.5) * CELL,
+                    self.origin[1] + (r as f64 + 0.5) * CELL,
+                ];
+                if !cell_wanted(centre, half_diagonal) {
+                    continue;
+                }
+                let cell = r * self.cols + c;
+                let (a, b) = (self.starts[cell] as usize, self.starts[cell + 1] as usize);
+                for &k in &self.items[a..b] {
+                    each(k);
+                }
+            }
+        }
+    }
+}
+
+/// The box `[x0, y0, x1, y1]` around a prism's footprint.
+fn extent(prism: &Prism) -> [f64; 4] {
+    match prism.fp {
+        Footprint2::Circle { c, r } => [c[0] - r, c[1] - r, c[0] + r, c[1] + r],
+        Footprint2::Rect { c, ux, uy, hx, hy } => {
+            let ex = ux[0].abs() * hx + uy[0].abs() * hy;
+            let ey = ux[1].abs() * hx + uy[1].abs() * hy;
+            [c[0] - ex, c[1] - ey, c[0] + ex, c[1] + ey]
+        }
+    }
+}
