@@ -2,7 +2,10 @@
 //! renderer against the per-pixel 3-D ray-cast reference (after checking that they render the
 //! same images); and the cost of people's bodies: the same poses with three people placed in
 //! view (1.2, 2 and 3 m ahead), seen as plain cylinders and as human silhouettes
-//! (`people.appearance.body: Human`, seven prisms each).
+//! (`people.appearance.body: Human`, seven prisms each). Then the static scene the
+//! environment's camera renders from ([`CameraScene`]) against rapier's broad phase, on
+//! factory.ron and on a 30 x 50 m real map (the Nav2 warehouse, 1,874 map solids) along the
+//! scripted follower's route there.
 //!
 //! Run: `cargo bench --bench camera`
 
@@ -19,7 +22,7 @@ use shopfloor::core::rng::derive_rng;
 use shopfloor::core::scenario::{Appearance, BodyShape};
 use shopfloor_sensors::SensorsPlugin;
 use shopfloor_sensors::camera::{
-    CameraFrame, ColumnCamera, PeopleBodies, SceneColours, render_reference,
+    CameraFrame, CameraScene, ColumnCamera, PeopleBodies, SceneColours, render_reference,
 };
 
 /// Robot poses every 5 steps along the scripted route of factory.ron (seed 0, episode 0).
@@ -175,6 +178,58 @@ fn main() {
             i = (i + 1) % scenes.len();
             let (physics, bodies, pose) = &scenes[i];
             camera.render_with_bodies(physics, &|k| colours.colour(k), bodies, *pose, &mut frame);
+            black_box(&frame);
+        })
+    });
+    let scene = CameraScene::new(physics, &colours);
+    let nobody = PeopleBodies::default();
+    group.bench_function("column_scene", |b| {
+        b.iter(|| {
+            i = (i + 1) % poses.len();
+            let colour = |k| colours.colour(k);
+            camera.render_scene(&scene, physics, &colour, &nobody, poses[i], &mut frame);
+            black_box(&frame);
+        })
+    });
+    group.finish();
+
+    // A real map: the broad phase lists over a hundred map solids per frame.
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/held_out/real_maps/nav2_warehouse.ron"
+    );
+    let real = Scenario::from_path(path).expect("the Nav2 warehouse scenario");
+    let mut sim = SimBuilder::new(real.clone());
+    sim.add_plugin(SensorsPlugin);
+    let mut real_env = sim.build().expect("the Nav2 warehouse builds");
+    let real_poses = route_poses(&mut real_env);
+    let real_world = real_env.world();
+    let real_physics = real_world.resource::<Physics>();
+    let real_colours = SceneColours::new(&real, real_world.resource::<FloorMap>());
+    let real_scene = CameraScene::new(real_physics, &real_colours);
+    let real_camera = ColumnCamera::from_scenario(&real);
+    let mut group = c.benchmark_group("camera_64x64_nav2_warehouse");
+    group.bench_function("column", |b| {
+        b.iter(|| {
+            i = (i + 1) % real_poses.len();
+            let colour = |k| real_colours.colour(k);
+            real_camera.render(real_physics, &colour, real_poses[i], &mut frame);
+            black_box(&frame);
+        })
+    });
+    group.bench_function("column_scene", |b| {
+        b.iter(|| {
+            i = (i + 1) % real_poses.len();
+            let colour = |k| real_colours.colour(k);
+            let pose = real_poses[i];
+            real_camera.render_scene(
+                &real_scene,
+                real_physics,
+                &colour,
+                &nobody,
+                pose,
+                &mut frame,
+            );
             black_box(&frame);
         })
     });

@@ -39,6 +39,8 @@ pub struct CameraScene {
     /// Per cell (row-major), the range of `items` that lists the solids touching it.
     starts: Vec<u32>,
     items: Vec<u32>,
+    /// Per cell, the top of the highest solid filed in it (minus infinity for none).
+    tops: Vec<f64>,
     /// How many colliders the physics world held when the scene was taken: a world that has
     /// gained or lost one since is not the world the scene describes.
     colliders: usize,
@@ -87,6 +89,7 @@ impl CameraScene {
             rows,
             starts: Vec::new(),
             items: Vec::new(),
+            tops: Vec::new(),
             colliders: physics.world.colliders.len(),
         };
         // Counting sort of (cell, solid) pairs into one list per cell.
@@ -106,12 +109,15 @@ impl CameraScene {
         }
         let mut next = counts.clone();
         let mut items = vec![0u32; *counts.last().unwrap_or(&0) as usize];
+        let mut tops = vec![f64::NEG_INFINITY; cols * rows];
         for (k, b) in boxes.iter().enumerate() {
             for cell in cells_of(b) {
                 items[next[cell] as usize] = k as u32;
                 next[cell] += 1;
+                tops[cell] = tops[cell].max(scene.solids[k].prism.z_hi);
             }
         }
+        scene.tops = tops;
         scene.starts = counts;
         scene.items = items;
         scene
@@ -145,40 +151,43 @@ impl CameraScene {
         )
     }
 
-    /// Calls `each` with the index of every solid filed in a cell that meets the box
-    /// `[x0, x1] x [y0, y1]` and whose centre passes `cell_wanted`, once per cell it is filed
-    /// in (a solid may come more than once).
-    pub(crate) fn for_each_near(
+    /// Calls `each` with every cell that meets the box `[x0, y0, x1, y1]`: its index and
+    /// the centre of its bounding disc, of radius [`CELL_RADIUS`].
+    pub(crate) fn for_each_cell(
         &self,
         [x0, y0, x1, y1]: [f64; 4],
-        cell_wanted: impl Fn([f64; 2], f64) -> bool,
-        mut each: impl FnMut(u32),
+        mut each: impl FnMut(u32, [f64; 2]),
     ) {
         if self.solids.is_empty() {
             return;
         }
         let (c0, r0) = self.cell_at(x0, y0);
         let (c1, r1) = self.cell_at(x1, y1);
-        // A cell's bounding disc: its centre and half its diagonal.
-        let half_diagonal = CELL * std::f64::consts::FRAC_1_SQRT_2;
         for r in r0..=r1 {
             for c in c0..=c1 {
                 let centre = [
                     self.origin[0] + (c as f64 + 0.5) * CELL,
                     self.origin[1] + (r as f64 + 0.5) * CELL,
                 ];
-                if !cell_wanted(centre, half_diagonal) {
-                    continue;
-                }
-                let cell = r * self.cols + c;
-                let (a, b) = (self.starts[cell] as usize, self.starts[cell + 1] as usize);
-                for &k in &self.items[a..b] {
-                    each(k);
-                }
+                each((r * self.cols + c) as u32, centre);
             }
         }
     }
+
+    /// The solids filed in a cell (each touches it).
+    pub(crate) fn items(&self, cell: u32) -> &[u32] {
+        let cell = cell as usize;
+        &self.items[self.starts[cell] as usize..self.starts[cell + 1] as usize]
+    }
+
+    /// The top of the highest solid filed in a cell (minus infinity for none).
+    pub(crate) fn top(&self, cell: u32) -> f64 {
+        self.tops[cell as usize]
+    }
 }
+
+/// Radius of a cell's bounding disc: half its diagonal.
+pub(crate) const CELL_RADIUS: f64 = CELL * std::f64::consts::FRAC_1_SQRT_2;
 
 /// The box `[x0, y0, x1, y1]` around a prism's footprint.
 fn extent(prism: &Prism) -> [f64; 4] {

@@ -1,0 +1,219 @@
+//! The camera's prepared static scene ([`CameraScene`]) gives the very images of asking
+//! rapier's broad phase, bit for bit: on real maps, among people with human bodies, after a
+//! collider was added to the world, and in the environment's camera after drawn worlds refill.
+
+use bevy_ecs::prelude::{With, Without};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use shopfloor::core::geometry::Vec2;
+use shopfloor::core::people::Person;
+use shopfloor::core::person_look::PersonLook;
+use shopfloor::core::physics::Physics;
+use shopfloor::core::prelude::*;
+use shopfloor_sensors::SensorsPlugin;
+use shopfloor_sensors::camera::{
+    CameraFrame, CameraScene, ColumnCamera, PeopleBodies, PixelLabel, SceneColours,
+};
+
+fn env_for(s: Scenario) -> Env {
+    let mut sim = SimBuilder::new(s);
+    sim.add_plugin(SensorsPlugin);
+    sim.build().unwrap()
+}
+
+fn scenario(path: &str) -> Scenario {
+    Scenario::from_path(format!("{}/{path}", env!("CARGO_MANIFEST_DIR"))).unwrap()
+}
+
+/// The people's bodies as the environment's camera sees them.
+fn bodies_of(env: &mut Env) -> PeopleBodies {
+    let mut bodies = PeopleBodies::default();
+    let world = env.world_mut();
+    let mut q = world.query_filtered::<(&Person, &Pose2, &PersonLook), Without<Robot>>();
+    for (person, pose, look) in q.iter(world) {
+        bodies.set(person.index, look.body(pose.position()));
+    }
+    bodies
+}
+
+fn assert_same(a: &CameraFrame, b: &CameraFrame, what: &str, pose: Pose2) {
+    let bits = |f: &CameraFrame| f.depth.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
+    assert!(
+        bits(a) == bits(b) && a.rgb == b.rgb && a.label == b.label,
+        "{what}: the scene's image differs from the broad phase's at {pose:?}"
+    );
+}
+
+/// Random free poses of `env`'s world rendered both ways; returns how many pixels saw a solid
+/// and how many a person.
+fn compare_paths(
+    env: &mut Env,
+    s: &Scenario,
+    views: usize,
+    seed: u64,
+    what: &str,
+) -> (usize, usize) {
+    let bodies = bodies_of(env);
+    let world = env.world();
+    let physics = world.resource::<Physics>();
+    let map = world.resource::<FloorMap>();
+    let colours = SceneColours::new(s, map);
+    let scene = CameraScene::new(physics, &colours);
+    assert!(scene.describes(physics));
+    let camera = ColumnCamera::from_scenario(s);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let (mut a, mut b) = (camera.new_frame(), camera.new_frame());
+    let (mut done, mut seen, mut people) = (0, 0, 0);
+    let person = PixelLabel::Person.to_u8();
+    while done < views {
+        let p = map.origin
+            + Vec2::new(
+                rng.random_range(0.0..map.size.x),
+                rng.random_range(0.0..map.size.y),
+            );
+        if !map.is_free(p, s.robot.footprint_radius) {
+            continue;
+        }
+        let pose = Pose2 {
+            x: p.x,
+            y: p.y,
+            theta: rng.random_range(-std::f64::consts::PI..std::f64::consts::PI),
+        };
+        let colour = |k| colours.colour(k);
+        camera.render_with_bodies(physics, &colour, &bodies, pose, &mut a);
+        camera.render_scene(&scene, physics, &colour, &bodies, pose, &mut b);
+        assert_same(&a, &b, what, pose);
+        seen += a.label.iter().filter(|&&l| l > 1).count();
+        people += a.label.iter().filter(|&&l| l == person).count();
+        done += 1;
+    }
+    (seen, people)
+}
+
+#[test]
+fn the_scene_gives_the_broad_phase_images_on_real_maps() {
+    for path in [
+        "scenarios/held_out/real_maps/nav2_warehouse.ron",
+        "scenarios/held_out/real_maps/willow_garage.ron",
+        "scenarios/warehouse.ron",
+    ] {
+        let s = scenario(path);
+        let mut env = env_for(s.clone());
+        env.reset(Some(7));
+        let (seen, _) = compare_paths(&mut env, &s, 150, 3, path);
+        assert!(
+            seen > 150 * 500,
+            "{path}: too little in view ({seen} pixels)"
+        );
+    }
+}
+
+#[test]
+fn the_scene_gives_the_broad_phase_images_among_people() {
+    let s = Scenario::bundled("factory_people").unwrap();
+    let mut env = env_for(s.clone());
+    env.reset(Some(2));
+    let mut people_seen = 0;
+    for round in 0..4 {
+        for k in 0..40 {
+            let over = env
+                .step((k + round) % 3)
+                .map_or(true, |step| step.terminated || step.truncated);
+            if over {
+                env.reset(None);
+            }
+        }
+        people_seen += compare_paths(&mut env, &s, 60, round as u64, "factory_people").1;
+    }
+    assert!(
+        people_seen > 500,
+        "people should be in view: {people_seen} pixels"
+    );
+}
+
+#[test]
+fn a_world_that_gained_a_collider_is_rendered_from_the_broad_phase() {
+    use shopfloor::core::external::rapier3d::prelude::{ColliderBuilder, Pose, Vector};
+    let s = Scenario::bundled("factory").unwrap();
+    let env = env_for(s.clone());
+    let world = env.world();
+    let map = world.resource::<FloorMap>();
+    let colours = SceneColours::new(&s, map);
+    let mut physics = Physics::new(map, 0.25, 0.3, &[]);
+    let scene = CameraScene::new(&physics, &colours);
+    let camera = ColumnCamera::from_scenario(&s);
+    let pose = Pose2 {
+        x: 3.0,
+        y: 3.0,
+        theta: 0.0,
+    };
+    // A box straight ahead that the scene was not taken with.
+    physics.world.insert_collider(
+        ColliderBuilder::cuboid(0.3, 0.3, 1.0).position(Pose::from_parts(
+            Vector::new(5.0, 3.0, 1.0),
+            Default::default(),
+        )),
+        None,
+    );
+    physics.refresh();
+    assert!(!scene.describes(&physics));
+    let (mut a, mut b) = (camera.new_frame(), camera.new_frame());
+    let colour = |k| colours.colour(k);
+    camera.render_with_bodies(&physics, &colour, &PeopleBodies::default(), pose, &mut a);
+    camera.render_scene(
+        &scene,
+        &physics,
+        &colour,
+        &PeopleBodies::default(),
+        pose,
+        &mut b,
+    );
+    assert_same(&a, &b, "a gained collider", pose);
+    let centre = a.index(camera.width() / 2, camera.height() / 2);
+    let ahead = 4.7 - camera.frame(pose).0[0];
+    assert!(
+        (a.depth[centre] as f64 - ahead).abs() < 1e-3,
+        "the new box should be {ahead} m ahead, not {}",
+        a.depth[centre]
+    );
+}
+
+/// Drawn worlds refill the environment's world in place; its camera must render each new
+/// world, not the first one's scene.
+#[test]
+fn the_environments_camera_renders_each_drawn_world() {
+    let mut s = scenario("scenarios/procedural.ron");
+    s.sensors.camera.enabled = true;
+    let mut env = env_for(s.clone());
+    let mut last: Option<Vec<u8>> = None;
+    for seed in 0..4 {
+        env.reset(Some(seed));
+        let world = env.world_mut();
+        let pose = {
+            let mut q = world.query_filtered::<&Pose2, With<Robot>>();
+            *q.single(world).unwrap()
+        };
+        let frame = {
+            let mut q = world.query_filtered::<&CameraFrame, With<Robot>>();
+            q.single(world).unwrap().clone()
+        };
+        let drawn = env.scenario().clone();
+        let world = env.world();
+        let physics = world.resource::<Physics>();
+        let colours = SceneColours::new(&drawn, world.resource::<FloorMap>());
+        assert!(
+            *world.resource::<CameraScene>() == CameraScene::new(physics, &colours),
+            "draw {seed}: the camera's scene is not this world's"
+        );
+        let camera = ColumnCamera::from_scenario(&drawn);
+        let mut expected = camera.new_frame();
+        camera.render(physics, &|k| colours.colour(k), pose, &mut expected);
+        assert_same(&frame, &expected, "a drawn world", pose);
+        assert_ne!(
+            last.as_ref(),
+            Some(&frame.label),
+            "draw {seed} looks like the last"
+        );
+        last = Some(frame.label);
+    }
+}
