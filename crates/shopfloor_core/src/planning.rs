@@ -15,64 +15,77 @@ use crate::geometry::Vec2;
 #[derive(Default)]
 struct Search {
     search: u32,
-    stamp: Vec<u32>,
-    cost: Vec<f64>,
-    from: Vec<usize>,
-    done: Vec<bool>,
+    cells: Vec<Node>,
     open: BinaryHeap<Reverse<(u64, usize)>>,
+}
+
+/// One cell's A* state, kept together so a visit touches one cache line.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    stamp: u32,
+    done: bool,
+    from: usize,
+    cost: f64,
+}
+
+impl Node {
+    const FRESH: Node = Node {
+        stamp: 0,
+        done: false,
+        from: usize::MAX,
+        cost: f64::INFINITY,
+    };
 }
 
 impl Search {
     fn begin(&mut self, cells: usize) {
-        if self.stamp.len() != cells || self.search == u32::MAX {
-            self.stamp = vec![0; cells];
-            self.cost = vec![f64::INFINITY; cells];
-            self.from = vec![usize::MAX; cells];
-            self.done = vec![false; cells];
+        if self.cells.len() != cells || self.search == u32::MAX {
+            self.cells = vec![Node::FRESH; cells];
             self.search = 0;
         }
         self.search += 1;
         self.open.clear();
     }
 
-    fn touch(&mut self, i: usize) {
-        if self.stamp[i] != self.search {
-            self.stamp[i] = self.search;
-            self.cost[i] = f64::INFINITY;
-            self.from[i] = usize::MAX;
-            self.done[i] = false;
+    /// Cell `i` as this search sees it (fresh when an earlier search left it).
+    #[inline]
+    fn node(&self, i: usize) -> Node {
+        let n = self.cells[i];
+        if n.stamp == self.search {
+            n
+        } else {
+            Node::FRESH
         }
     }
 
     fn g(&self, i: usize) -> f64 {
-        if self.stamp[i] == self.search {
-            self.cost[i]
-        } else {
-            f64::INFINITY
-        }
+        self.node(i).cost
     }
 
     fn parent(&self, i: usize) -> usize {
-        if self.stamp[i] == self.search {
-            self.from[i]
-        } else {
-            usize::MAX
-        }
+        self.node(i).from
     }
 
     fn closed(&self, i: usize) -> bool {
-        self.stamp[i] == self.search && self.done[i]
+        self.node(i).done
     }
 
     fn set(&mut self, i: usize, cost: f64, parent: usize) {
-        self.touch(i);
-        self.cost[i] = cost;
-        self.from[i] = parent;
+        self.cells[i] = Node {
+            stamp: self.search,
+            done: false,
+            from: parent,
+            cost,
+        };
     }
 
     fn close(&mut self, i: usize) {
-        self.touch(i);
-        self.done[i] = true;
+        let n = self.node(i);
+        self.cells[i] = Node {
+            stamp: self.search,
+            done: true,
+            ..n
+        };
     }
 }
 
@@ -259,7 +272,8 @@ impl ClearanceGrid {
         let mut cells = SEARCH.with(|search| {
             let search = &mut *search.borrow_mut();
             search.begin(n);
-            let h = |c: (usize, usize)| (self.center(c) - self.center(goal)).norm();
+            let goal_centre = self.center(goal);
+            let h = |c: (usize, usize)| (self.center(c) - goal_centre).norm();
             search.set(idx(start), 0.0, usize::MAX);
             // Non-negative f64 bit patterns order like the values; the index breaks ties.
             search.open.push(Reverse((h(start).to_bits(), idx(start))));
@@ -271,6 +285,7 @@ impl ClearanceGrid {
                 if ci == idx(goal) {
                     break;
                 }
+                let g = search.g(ci);
                 let c = (ci % self.width, ci / self.width);
                 for (di, dj) in [
                     (-1, 0),
@@ -302,7 +317,7 @@ impl ClearanceGrid {
                     } else {
                         0.0
                     };
-                    let cost = search.g(ci) + step * (1.0 + penalty);
+                    let cost = g + step * (1.0 + penalty);
                     if cost < search.g(ni) {
                         search.set(ni, cost, ci);
                         search.open.push(Reverse(((cost + h(nc)).to_bits(), ni)));

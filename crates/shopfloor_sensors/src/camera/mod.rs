@@ -11,8 +11,10 @@
 //! plane `z = 0`; the robot's own body is not seen.
 //!
 //! **Renderers.** [`ColumnCamera::render`] (one ray per column, exact for the world's vertical
-//! prisms) is what runs every step; [`render_reference`] (one ray per pixel) checks it.
-//! Both shade with [`shading`].
+//! prisms, culling with rapier's broad phase) and [`ColumnCamera::render_scene`] (the same
+//! images from a [`CameraScene`] of the world's static prisms prepared once; what the
+//! environment's camera runs every step); [`render_reference`] (one ray per pixel) checks
+//! them. All shade with [`shading`].
 
 mod column;
 mod label;

@@ -5,20 +5,21 @@
 //! direction `h_u` and differ only in their slope `s_v` (rise per metre of depth). With `h_u`'s
 //! forward component 1, the ray `o + t h_u` reaches depth `t`.
 //!
-//! 1. **Cull** (once per frame, rapier): the broad phase's BVH gives the colliders whose boxes
-//!    meet the box of the view wedge (camera to `max_range`); each one that is an upright
-//!    cylinder or a box turned about z becomes a prism, and the projection of its footprint's
-//!    part in front of the camera gives the columns it can cover (a long wall beside the robot
-//!    covers only its side of the image).
-//! 2. **Cast** (once per column): the column's ray crosses each prism that may cover it,
-//!    giving the exact interval `[t_in, t_out]` the ray spends over its footprint.
+//! 1. **Cull** (once per frame, [`gather`]): the prisms whose bounding discs meet the view wedge
+//!    (camera to `max_range`), from rapier's broad phase or from a prepared
+//!    [`CameraScene`]; the projection of each footprint's part in front of the camera gives the
+//!    columns it can cover (a long wall beside the robot covers only its side of the image).
+//! 2. **Cast** (once per column, [`cast`]): the column's ray crosses each prism that may cover
+//!    it, giving the exact interval `[t_in, t_out]` the ray spends over its footprint; what a
+//!    nearer floor-to-top prism hides is never cast.
 //! 3. **Fill**: the frame starts as the background (the floor in the rows that reach it, sky
 //!    above). Pixel `v` hits prism `[z_lo, z_hi]` on its side at `t_in` when
 //!    `z_lo <= cz + s_v t_in <= z_hi`, or its top (bottom) face where `cz + s_v t = z_hi`
 //!    (`z_lo`) before `t_out`; the floor `z = 0` at `t = cz / -s_v`. The side's rows are one
 //!    run, found from the geometry and checked with the pixel test itself, so a column costs a
 //!    few operations per pixel that sees a prism. Prisms are visited nearest first with a
-//!    per-column depth buffer, so every pixel gets its nearest hit: exact for this world.
+//!    per-column depth buffer, so every pixel gets its nearest hit: exact for this world
+//!    ([`fill`]).
 
 use std::cell::RefCell;
 
