@@ -1,6 +1,19 @@
 //! Step 1 of the column renderer: the prisms that may be in view, from rapier's broad phase
 //! or from a prepared [`CameraScene`], each with the columns it can cover.
 
+use rapier3d::prelude::*;
+use shopfloor_core::components::Pose2;
+use shopfloor_core::floor_map::SolidKind;
+use shopfloor_core::person_look::BodyPart;
+use shopfloor_core::physics::Physics;
+use shopfloor_core::scenario::Rgb;
+
+use super::cast::{BANDS, Caster, band};
+use super::{Candidate, ColumnCamera, Look, PeopleBodies, Scratch, UNKNOWN_COLOUR};
+use crate::camera::label::PixelLabel;
+use crate::camera::prism::{Footprint2, Prism};
+use crate::camera::scene::{CELL_RADIUS, CameraScene};
+
 /// The part of the floor plane that the columns' rays sweep within range, for culling prisms
 /// by their bounding discs.
 pub(super) struct ViewWedge {
@@ -69,19 +82,6 @@ impl ViewWedge {
         !(f - radius > self.max_range || clear(x0 * f - l, n0) || clear(l - x1 * f, n1))
     }
 }
-
-use rapier3d::prelude::*;
-use shopfloor_core::components::Pose2;
-use shopfloor_core::floor_map::SolidKind;
-use shopfloor_core::person_look::BodyPart;
-use shopfloor_core::physics::Physics;
-use shopfloor_core::scenario::Rgb;
-
-use super::cast::{BANDS, Caster, band};
-use super::{Candidate, ColumnCamera, Look, PeopleBodies, Scratch, UNKNOWN_COLOUR};
-use crate::camera::label::PixelLabel;
-use crate::camera::prism::{Footprint2, Prism};
-use crate::camera::scene::{CELL_RADIUS, CameraScene};
 
 impl ColumnCamera {
     /// The view from `pose`: its wedge, and the box `[x0, y0, x1, y1]` around it.
