@@ -176,14 +176,7 @@ impl ColumnCamera {
         if scene.len() <= FEW_SOLIDS {
             // A hall's few solids: cells would cost more than they cull.
             for k in 0..scene.len() as u32 {
-                let solid = scene.solid(k);
-                let look = Look {
-                    prism: solid.prism,
-                    label: solid.label,
-                    colour: solid.colour,
-                    key: k,
-                };
-                self.consider(&wedge, look, &mut s.candidates);
+                self.consider(&wedge, Self::scene_look(scene, k), &mut s.candidates);
             }
             return self.cast(pose, s);
         }
@@ -254,15 +247,8 @@ impl ColumnCamera {
                 if std::mem::replace(&mut s.stamps[k as usize], s.frame_stamp) == s.frame_stamp {
                     continue;
                 }
-                let solid = scene.solid(k);
-                let look = Look {
-                    prism: solid.prism,
-                    label: solid.label,
-                    colour: solid.colour,
-                    key: k,
-                };
                 let listed = s.candidates.len();
-                self.consider(&wedge, look, &mut s.candidates);
+                self.consider(&wedge, Self::scene_look(scene, k), &mut s.candidates);
                 if let Some(&c) = s.candidates.get(listed)
                     && caster.is_occluder(&c)
                 {
@@ -271,6 +257,17 @@ impl ColumnCamera {
             }
         }
         caster.finish(s);
+    }
+
+    /// Static solid `k` of a scene as the camera shows it, keyed by its place.
+    fn scene_look(scene: &CameraScene, k: u32) -> Look {
+        let solid = scene.solid(k);
+        Look {
+            prism: solid.prism,
+            label: solid.label,
+            colour: solid.colour,
+            key: k,
+        }
     }
 
     /// A body part as the camera shows it.
