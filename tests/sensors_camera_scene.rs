@@ -217,3 +217,55 @@ fn the_environments_camera_renders_each_drawn_world() {
         last = Some(frame.label);
     }
 }
+
+/// A 1 km floor gets coarse cells (its grid stays bounded); the images stay the broad phase's.
+#[test]
+fn the_scene_gives_the_broad_phase_images_on_a_huge_floor() {
+    let pillars: Vec<String> = (0..90)
+        .map(|k| {
+            let (x, y) = (3.0 + (k % 15) as f64 * 1.7, 3.0 + (k / 15) as f64 * 1.9);
+            format!(
+                "(shape: Box(center: ({x}, {y}), size: (0.4, 0.5), yaw_deg: {k}.0), height: 2.0)"
+            )
+        })
+        .collect();
+    let text = format!(
+        r#"(
+        floor: (size: (1000.0, 1000.0), perimeter: Some(())),
+        obstacles: [{}],
+        gates: [(posts: ((40.0, 30.0), (43.0, 30.0)), colour: (0.0, 1.0, 0.0))],
+        robot: (start: Pose(position: (10.0, 25.0), heading_deg: 0.0)),
+    )"#,
+        pillars.join(", ")
+    );
+    let s = Scenario::from_ron_str(&text, "huge floor").unwrap();
+    let map = FloorMap::from_scenario(&s);
+    let physics = Physics::new(&map, 0.25, 0.3, &[]);
+    let colours = SceneColours::new(&s, &map);
+    let scene = CameraScene::new(&physics, &colours);
+    let camera = ColumnCamera::from_scenario(&s);
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let (mut a, mut b) = (camera.new_frame(), camera.new_frame());
+    let mut seen = 0;
+    for _ in 0..200 {
+        let p = Vec2::new(rng.random_range(0.5..32.0), rng.random_range(0.5..16.0));
+        if !map.is_free(p, 0.3) {
+            continue;
+        }
+        let pose = Pose2 {
+            x: p.x,
+            y: p.y,
+            theta: rng.random_range(-std::f64::consts::PI..std::f64::consts::PI),
+        };
+        let colour = |k| colours.colour(k);
+        let nobody = PeopleBodies::default();
+        camera.render_with_bodies(&physics, &colour, &nobody, pose, &mut a);
+        camera.render_scene(&scene, &physics, &colour, &nobody, pose, &mut b);
+        assert_same(&a, &b, "a 1 km floor", pose);
+        seen += a.label.iter().filter(|&&l| l > 1).count();
+    }
+    assert!(
+        seen > 100 * 300,
+        "the pillars should be in view: {seen} pixels"
+    );
+}

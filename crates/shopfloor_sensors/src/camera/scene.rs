@@ -18,8 +18,13 @@ use super::prism::{Footprint2, Prism};
 use super::{SceneColours, UNKNOWN_COLOUR};
 
 /// Side of a grid cell, metres: about the spacing of an occupancy map's solids, so a cell
-/// holds a few.
+/// holds a few. Floors too large for [`MAX_CELLS`] such cells get coarser ones.
 const CELL: f64 = 1.0;
+
+/// The most cells a scene's grid has (and [`MAX_SIDE`] along either axis), so a 10 km floor
+/// does not need 10^8 of them.
+const MAX_CELLS: f64 = 65_536.0;
+const MAX_SIDE: f64 = 4_096.0;
 
 /// One static prism as the camera shows it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -34,6 +39,9 @@ pub(crate) struct SceneSolid {
 pub struct CameraScene {
     solids: Vec<SceneSolid>,
     origin: [f64; 2],
+    /// Side of a cell, metres; `None` when the solids' extent is not finite (no grid: every
+    /// solid is listed).
+    cell: Option<f64>,
     cols: usize,
     rows: usize,
     /// Per cell (row-major), the range of `items` that lists the solids touching it.
@@ -80,11 +88,19 @@ impl CameraScene {
         if boxes.is_empty() {
             (lo, hi) = ([0.0; 2], [0.0; 2]);
         }
-        let span = |a: f64, b: f64| (((b - a) / CELL).floor() as usize + 1).min(1 << 14);
-        let (cols, rows) = (span(lo[0], hi[0]), span(lo[1], hi[1]));
+        let (w, h) = (hi[0] - lo[0], hi[1] - lo[1]);
+        let side = CELL
+            .max((w * h / MAX_CELLS).sqrt())
+            .max(w / MAX_SIDE)
+            .max(h / MAX_SIDE);
+        let finite = w.is_finite() && h.is_finite() && lo[0].is_finite() && lo[1].is_finite();
+        let cell = finite.then_some(side);
+        let span = |extent: f64| cell.map_or(1, |c| (extent / c).floor() as usize + 1);
+        let (cols, rows) = (span(w), span(h));
         let mut scene = Self {
             solids,
             origin: lo,
+            cell,
             cols,
             rows,
             starts: Vec::new(),
@@ -133,6 +149,12 @@ impl CameraScene {
         self.solids.is_empty()
     }
 
+    /// Side of a grid cell, metres, and the radius of a cell's bounding disc (half its
+    /// diagonal); `None` when the scene has no grid (every solid is to be listed).
+    pub(crate) fn cell(&self) -> Option<(f64, f64)> {
+        self.cell.map(|c| (c, c * std::f64::consts::FRAC_1_SQRT_2))
+    }
+
     /// Whether the scene still describes `physics`' world (no collider added or removed).
     pub fn describes(&self, physics: &Physics) -> bool {
         physics.world.colliders.len() == self.colliders
@@ -144,7 +166,10 @@ impl CameraScene {
 
     /// The cell holding a point, clamped to the grid.
     fn cell_at(&self, x: f64, y: f64) -> (usize, usize) {
-        let at = |v: f64, o: f64, n: usize| (((v - o) / CELL).floor().max(0.0) as usize).min(n - 1);
+        let Some(cell) = self.cell else {
+            return (0, 0);
+        };
+        let at = |v: f64, o: f64, n: usize| (((v - o) / cell).floor().max(0.0) as usize).min(n - 1);
         (
             at(x, self.origin[0], self.cols),
             at(y, self.origin[1], self.rows),
@@ -158,16 +183,16 @@ impl CameraScene {
         [x0, y0, x1, y1]: [f64; 4],
         mut each: impl FnMut(u32, [f64; 2]),
     ) {
-        if self.solids.is_empty() {
+        let Some(cell) = self.cell.filter(|_| !self.solids.is_empty()) else {
             return;
-        }
+        };
         let (c0, r0) = self.cell_at(x0, y0);
         let (c1, r1) = self.cell_at(x1, y1);
         for r in r0..=r1 {
             for c in c0..=c1 {
                 let centre = [
-                    self.origin[0] + (c as f64 + 0.5) * CELL,
-                    self.origin[1] + (r as f64 + 0.5) * CELL,
+                    self.origin[0] + (c as f64 + 0.5) * cell,
+                    self.origin[1] + (r as f64 + 0.5) * cell,
                 ];
                 each((r * self.cols + c) as u32, centre);
             }
@@ -186,9 +211,6 @@ impl CameraScene {
     }
 }
 
-/// Radius of a cell's bounding disc: half its diagonal.
-pub(crate) const CELL_RADIUS: f64 = CELL * std::f64::consts::FRAC_1_SQRT_2;
-
 /// The box `[x0, y0, x1, y1]` around a prism's footprint.
 fn extent(prism: &Prism) -> [f64; 4] {
     match prism.fp {
@@ -197,6 +219,74 @@ fn extent(prism: &Prism) -> [f64; 4] {
             let ex = ux[0].abs() * hx + uy[0].abs() * hy;
             let ey = ux[1].abs() * hx + uy[1].abs() * hy;
             [c[0] - ex, c[1] - ey, c[0] + ex, c[1] + ey]
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shopfloor_core::floor_map::FloorMap;
+    use shopfloor_core::scenario::Scenario;
+
+    /// A square floor of `side` metres with its perimeter and `n` pillars in a row.
+    fn scene_of(side: f64, n: usize) -> CameraScene {
+        let pillars: Vec<String> = (0..n)
+            .map(|k| {
+                format!(
+                    "(shape: Box(center: ({}, 5.0), size: (0.4, 0.4)), height: 2.0)",
+                    3.0 + k as f64 * 0.9
+                )
+            })
+            .collect();
+        let text = format!(
+            r#"(
+            floor: (size: ({side}, {side}), perimeter: Some(())),
+            obstacles: [{}],
+            gates: [(posts: ((40.0, 30.0), (43.0, 30.0)), colour: (0.0, 1.0, 0.0))],
+            robot: (start: Pose(position: (10.0, 25.0), heading_deg: 0.0)),
+        )"#,
+            pillars.join(", ")
+        );
+        let s = Scenario::from_ron_str(&text, "scene test").unwrap();
+        let map = FloorMap::from_scenario(&s);
+        let physics = Physics::new(&map, 0.25, 0.3, &[]);
+        CameraScene::new(&physics, &SceneColours::new(&s, &map))
+    }
+
+    #[test]
+    fn a_huge_floor_gets_coarser_cells_not_more_of_them() {
+        let small = scene_of(100.0, 80);
+        assert_eq!(small.cell().unwrap().0, CELL);
+        let huge = scene_of(1_000.0, 80);
+        let (cell, _) = huge.cell().unwrap();
+        assert!(cell > 3.8, "cells of {cell} m on a 1 km floor");
+        assert!((huge.cols * huge.rows) as f64 <= MAX_CELLS * 1.01);
+    }
+
+    #[test]
+    fn every_solid_is_filed_in_every_cell_its_box_meets() {
+        let scene = scene_of(100.0, 80);
+        let (cell, _) = scene.cell().unwrap();
+        for (k, solid) in scene.solids.iter().enumerate() {
+            let b = extent(&solid.prism);
+            // Points of the box, including its corners, lie in cells that list the solid.
+            for (fx, fy) in [(0.0, 0.0), (1.0, 1.0), (0.5, 0.5), (0.0, 1.0), (1.0, 0.0)] {
+                let (x, y) = (b[0] + fx * (b[2] - b[0]), b[1] + fy * (b[3] - b[1]));
+                let (c, r) = scene.cell_at(x, y);
+                let listed = scene.items((r * scene.cols + c) as u32);
+                assert!(
+                    listed.contains(&(k as u32)),
+                    "solid {k} missing at ({x}, {y})"
+                );
+                // And the cell's disc holds the point.
+                let centre = [
+                    scene.origin[0] + (c as f64 + 0.5) * cell,
+                    scene.origin[1] + (r as f64 + 0.5) * cell,
+                ];
+                let d = ((x - centre[0]).powi(2) + (y - centre[1]).powi(2)).sqrt();
+                assert!(d <= cell * std::f64::consts::FRAC_1_SQRT_2 + 1e-9);
+            }
         }
     }
 }

@@ -12,7 +12,7 @@ use super::cast::{BANDS, Caster, band};
 use super::{Candidate, ColumnCamera, Look, PeopleBodies, Scratch, UNKNOWN_COLOUR};
 use crate::camera::label::PixelLabel;
 use crate::camera::prism::{Footprint2, Prism};
-use crate::camera::scene::{CELL_RADIUS, CameraScene};
+use crate::camera::scene::CameraScene;
 
 /// The part of the floor plane that the columns' rays sweep within range, for culling prisms
 /// by their bounding discs.
@@ -173,13 +173,14 @@ impl ColumnCamera {
                 key += 1;
             }
         }
-        if scene.len() <= FEW_SOLIDS {
-            // A hall's few solids: cells would cost more than they cull.
+        let grid = scene.cell().filter(|_| scene.len() > FEW_SOLIDS);
+        let Some((_, cell_radius)) = grid else {
+            // A hall's few solids (cells would cost more than they cull), or no grid.
             for k in 0..scene.len() as u32 {
                 self.consider(&wedge, Self::scene_look(scene, k), &mut s.candidates);
             }
             return self.cast(pose, s);
-        }
+        };
         let people = s.candidates.len();
         let mut z_top = s
             .candidates
@@ -191,7 +192,7 @@ impl ColumnCamera {
         let cells = &mut s.cells;
         cells.clear();
         scene.for_each_cell(bounds, |cell, centre| {
-            if scene.items(cell).is_empty() || !wedge.may_see_disc(centre, CELL_RADIUS) {
+            if scene.items(cell).is_empty() || !wedge.may_see_disc(centre, cell_radius) {
                 return;
             }
             z_top = z_top.max(scene.top(cell));
@@ -232,7 +233,7 @@ impl ColumnCamera {
             let disc = Prism {
                 fp: Footprint2::Circle {
                     c: centre,
-                    r: CELL_RADIUS,
+                    r: cell_radius,
                 },
                 z_lo: 0.0,
                 z_hi: 0.0,
