@@ -44,19 +44,19 @@ fn assert_same(a: &CameraFrame, b: &CameraFrame, what: &str, pose: Pose2) {
     );
 }
 
-/// Random free poses of `env`'s world rendered both ways; returns how many pixels saw a solid
-/// and how many a person.
-fn compare_paths(
-    env: &mut Env,
+/// `views` random free poses in the box `lo..hi` rendered both ways, from the broad phase and
+/// from a scene taken now; returns how many pixels saw a solid and how many a person.
+#[allow(clippy::too_many_arguments)]
+fn compare_views(
+    physics: &Physics,
+    map: &FloorMap,
     s: &Scenario,
+    bodies: &PeopleBodies,
+    (lo, hi): (Vec2, Vec2),
     views: usize,
     seed: u64,
     what: &str,
 ) -> (usize, usize) {
-    let bodies = bodies_of(env);
-    let world = env.world();
-    let physics = world.resource::<Physics>();
-    let map = world.resource::<FloorMap>();
     let colours = SceneColours::new(s, map);
     let scene = CameraScene::new(physics, &colours);
     assert!(scene.describes(physics));
@@ -66,11 +66,7 @@ fn compare_paths(
     let (mut done, mut seen, mut people) = (0, 0, 0);
     let person = PixelLabel::Person.to_u8();
     while done < views {
-        let p = map.origin
-            + Vec2::new(
-                rng.random_range(0.0..map.size.x),
-                rng.random_range(0.0..map.size.y),
-            );
+        let p = Vec2::new(rng.random_range(lo.x..hi.x), rng.random_range(lo.y..hi.y));
         if !map.is_free(p, s.robot.footprint_radius) {
             continue;
         }
@@ -80,14 +76,38 @@ fn compare_paths(
             theta: rng.random_range(-std::f64::consts::PI..std::f64::consts::PI),
         };
         let colour = |k| colours.colour(k);
-        camera.render_with_bodies(physics, &colour, &bodies, pose, &mut a);
-        camera.render_scene(&scene, physics, &colour, &bodies, pose, &mut b);
+        camera.render_with_bodies(physics, &colour, bodies, pose, &mut a);
+        camera.render_scene(&scene, physics, &colour, bodies, pose, &mut b);
         assert_same(&a, &b, what, pose);
         seen += a.label.iter().filter(|&&l| l > 1).count();
         people += a.label.iter().filter(|&&l| l == person).count();
         done += 1;
     }
     (seen, people)
+}
+
+/// [`compare_views`] over the whole floor of `env`'s world, with its people.
+fn compare_paths(
+    env: &mut Env,
+    s: &Scenario,
+    views: usize,
+    seed: u64,
+    what: &str,
+) -> (usize, usize) {
+    let bodies = bodies_of(env);
+    let world = env.world();
+    let map = world.resource::<FloorMap>();
+    let floor = (map.origin, map.origin + map.size);
+    compare_views(
+        world.resource::<Physics>(),
+        map,
+        s,
+        &bodies,
+        floor,
+        views,
+        seed,
+        what,
+    )
 }
 
 #[test]
@@ -241,29 +261,18 @@ fn the_scene_gives_the_broad_phase_images_on_a_huge_floor() {
     let s = Scenario::from_ron_str(&text, "huge floor").unwrap();
     let map = FloorMap::from_scenario(&s);
     let physics = Physics::new(&map, 0.25, 0.3, &[]);
-    let colours = SceneColours::new(&s, &map);
-    let scene = CameraScene::new(&physics, &colours);
-    let camera = ColumnCamera::from_scenario(&s);
-    let mut rng = ChaCha8Rng::seed_from_u64(5);
-    let (mut a, mut b) = (camera.new_frame(), camera.new_frame());
-    let mut seen = 0;
-    for _ in 0..200 {
-        let p = Vec2::new(rng.random_range(0.5..32.0), rng.random_range(0.5..16.0));
-        if !map.is_free(p, 0.3) {
-            continue;
-        }
-        let pose = Pose2 {
-            x: p.x,
-            y: p.y,
-            theta: rng.random_range(-std::f64::consts::PI..std::f64::consts::PI),
-        };
-        let colour = |k| colours.colour(k);
-        let nobody = PeopleBodies::default();
-        camera.render_with_bodies(&physics, &colour, &nobody, pose, &mut a);
-        camera.render_scene(&scene, &physics, &colour, &nobody, pose, &mut b);
-        assert_same(&a, &b, "a 1 km floor", pose);
-        seen += a.label.iter().filter(|&&l| l > 1).count();
-    }
+    let near_pillars = (Vec2::new(0.5, 0.5), Vec2::new(32.0, 16.0));
+    let nobody = PeopleBodies::default();
+    let (seen, _) = compare_views(
+        &physics,
+        &map,
+        &s,
+        &nobody,
+        near_pillars,
+        100,
+        5,
+        "a 1 km floor",
+    );
     assert!(
         seen > 100 * 300,
         "the pillars should be in view: {seen} pixels"

@@ -65,21 +65,16 @@ impl ViewWedge {
         }
     }
 
-    /// Whether a column's ray may meet the prism within range: not when its bounding disc
-    /// lies beyond the range or wholly outside one of the wedge's edges.
-    fn may_see(&self, prism: &Prism) -> bool {
-        let (c, radius) = prism.bounding_disc();
-        self.may_see_disc(c, radius)
-    }
-
-    /// [`Self::may_see`] for a disc.
-    fn may_see_disc(&self, c: [f64; 2], radius: f64) -> bool {
+    /// Whether a column's ray may meet a disc within range: not when it lies beyond the range
+    /// or wholly outside one of the wedge's edges. Gives the depth of its centre when it may.
+    fn may_see_disc(&self, c: [f64; 2], radius: f64) -> Option<f64> {
         let d = [c[0] - self.o[0], c[1] - self.o[1]];
         let f = d[0] * self.fwd[0] + d[1] * self.fwd[1];
         let l = d[0] * self.right[0] + d[1] * self.right[1];
         let [(x0, n0), (x1, n1)] = self.edges;
         let clear = |outside: f64, n: f64| outside > radius * n + CULL_SLACK;
-        !(f - radius > self.max_range || clear(x0 * f - l, n0) || clear(l - x1 * f, n1))
+        let hidden = f - radius > self.max_range || clear(x0 * f - l, n0) || clear(l - x1 * f, n1);
+        (!hidden).then_some(f)
     }
 }
 
@@ -192,12 +187,13 @@ impl ColumnCamera {
         let cells = &mut s.cells;
         cells.clear();
         scene.for_each_cell(bounds, |cell, centre| {
-            if scene.items(cell).is_empty() || !wedge.may_see_disc(centre, cell_radius) {
+            if scene.items(cell).is_empty() {
                 return;
             }
+            let Some(depth) = wedge.may_see_disc(centre, cell_radius) else {
+                return;
+            };
             z_top = z_top.max(scene.top(cell));
-            let depth =
-                (centre[0] - wedge.o[0]) * wedge.fwd[0] + (centre[1] - wedge.o[1]) * wedge.fwd[1];
             let b = band(depth, self.max_range);
             starts[b + 1] += 1;
             cells.push((cell, centre, b as u32));
@@ -298,13 +294,12 @@ impl ColumnCamera {
 
     /// Lists `look` as a candidate when a column's ray may meet it within range.
     pub(super) fn consider(&self, wedge: &ViewWedge, look: Look, candidates: &mut Vec<Candidate>) {
-        if !wedge.may_see(&look.prism) {
+        let (c, radius) = look.prism.bounding_disc();
+        let Some(centre) = wedge.may_see_disc(c, radius) else {
             return;
-        }
+        };
         let (o, fwd, right) = (wedge.origin, wedge.fwd, wedge.right);
         if let Some((u0, u1, nearest)) = self.columns_of(&look.prism, o, fwd, right) {
-            let (c, _) = look.prism.bounding_disc();
-            let centre = (c[0] - o[0]) * fwd[0] + (c[1] - o[1]) * fwd[1];
             candidates.push(Candidate {
                 prism: look.prism,
                 label: look.label,
