@@ -38,6 +38,8 @@ fn scripted_solves_factory() {
 fn follower_fails(s: &Scenario, seed: u64, episode: u64) -> Option<String> {
     let mut s = s.clone();
     s.people.count = 0;
+    s.people.routes.clear();
+    s.people.flows.clear();
     if let Some(v) = &mut s.variation {
         v.people = None;
     }

@@ -23,6 +23,7 @@ const GOLDEN: &[(&str, u64)] = &[
     ("procedural", 0x1d01_5805_6ed3_00b5),
     ("warehouse", 0x15b9_2988_c406_06ac),
     ("mixed", 0xb8d5_2069_c890_6b7f),
+    ("shift_change_flows", 0x63e6_30f3_c206_70ca),
 ];
 
 /// FNV-1a, 64 bit: a stable hash that needs no dependency.

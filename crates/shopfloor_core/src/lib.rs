@@ -56,7 +56,9 @@ mod test_support;
 pub use core_plugin::{CorePlugin, sample_start};
 pub use env::{Env, EnvError, Info, PersonTruth, Step, Truth, WorldRebuilds};
 pub use observation::{Observation, ObservationLayout, TruthObservationPlugin};
-pub use schedule::{Plugin, PluginSet, ResetSystems, SafetySystems, SimBuilder, SimSystems};
+pub use schedule::{
+    PeopleSystems, Plugin, PluginSet, ResetSystems, SafetySystems, SimBuilder, SimSystems,
+};
 
 /// The shopfloor version, recorded in replay keys and checkpoints.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

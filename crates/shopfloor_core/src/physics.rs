@@ -76,6 +76,12 @@ pub struct Physics {
     events: EventSink,
 }
 
+/// Where person `index`'s collider waits while the person is not on the floor: 2 km below
+/// and left of the origin, in a row 3 m apart, beyond every sensor's reach.
+pub fn parking_spot(index: usize) -> Vec2 {
+    Vec2::new(-2000.0 - 3.0 * index as f64, -2000.0)
+}
+
 /// The rotation that stands parry's y-axis cylinders upright (z up).
 pub fn upright() -> Rotation {
     Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2)
@@ -158,7 +164,11 @@ impl Physics {
                             InteractionTestMode::And,
                         ))
                         .position(Pose::from_parts(
-                            Vector::new(-2000.0 - 3.0 * i as f32, -2000.0, (height * 0.5) as f32),
+                            Vector::new(
+                                parking_spot(i).x as f32,
+                                parking_spot(i).y as f32,
+                                (height * 0.5) as f32,
+                            ),
                             upright(),
                         )),
                     None,
@@ -192,6 +202,12 @@ impl Physics {
                 upright(),
             ));
         }
+    }
+
+    /// Moves person `index`'s collider to its parking spot, far from any floor, where it
+    /// waits while the person is off the floor (a flow's person between visits).
+    pub fn park_person(&mut self, index: usize) {
+        self.set_person_position(index, parking_spot(index));
     }
 
     /// Moves person `index`'s collider to a position.

@@ -11,7 +11,9 @@
 //!    `CommandOverride`.
 //! 3. [`SimSystems::Actuate`]: the proposal or the override is committed as `DriveCommand`
 //!    (the diff-drive's wheel limits are applied in the physics step).
-//! 4. [`SimSystems::Move`]: pedestrian models choose people's velocities.
+//! 4. [`SimSystems::Move`]: pedestrian models choose people's velocities (before them, in
+//!    [`PeopleSystems::Flows`], people of `people.flows` leave at their sinks and enter at their
+//!    sources).
 //! 5. [`SimSystems::Physics`]: rapier sub-steps, poses, contacts become `Collision` messages.
 //! 6. [`SimSystems::Mission`]: gate crossings, reward, termination and truncation.
 //! 7. [`SimSystems::Perceive`]: sensors read the new state; the observation is assembled.
@@ -89,6 +91,18 @@ pub enum SafetySystems {
     Override,
 }
 
+/// People entering and leaving the floor (`people.flows`, see
+/// [`crate::people::flows`]): one set in each schedule, between two of the core's.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PeopleSystems {
+    /// Reset, after [`ResetSystems::Clear`] and before [`ResetSystems::Spawn`]: every flow's
+    /// person leaves the floor and the flows' clocks restart.
+    Park,
+    /// Tick, after [`SimSystems::Actuate`] and before [`SimSystems::Move`]: people at their
+    /// sinks leave, due arrivals enter.
+    Flows,
+}
+
 /// The phases of an episode reset, in order.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum ResetSystems {
@@ -131,6 +145,7 @@ enum Phase {
     Safety(SafetySystems),
     Reset(ResetSystems),
     Perceive,
+    Flows,
 }
 
 /// The systems a build added, in order: each call's phase and the Rust type of what it added
@@ -170,6 +185,11 @@ impl Schedules {
         // Rules only push requests whose combination is order-independent, so they need no
         // order among themselves.
         tick.configure_sets(SafetySystems::Decide.ambiguous_with(SafetySystems::Decide));
+        tick.configure_sets(
+            PeopleSystems::Flows
+                .after(SimSystems::Actuate)
+                .before(SimSystems::Move),
+        );
         let mut reset = new_schedule(ResetSchedule);
         reset.configure_sets(
             (
@@ -180,6 +200,11 @@ impl Schedules {
                 ResetSystems::Perceive,
             )
                 .chain(),
+        );
+        reset.configure_sets(
+            PeopleSystems::Park
+                .after(ResetSystems::Clear)
+                .before(ResetSystems::Spawn),
         );
         Self { tick, reset }
     }
@@ -394,6 +419,24 @@ impl SimBuilder {
             .push((Phase::Reset(set), std::any::type_name_of_val(&systems)));
         if let Some(s) = &mut self.schedules {
             s.reset.add_systems(systems.in_set(set));
+        }
+        self
+    }
+
+    /// Adds the flows' systems: `tick` to [`PeopleSystems::Flows`], `reset` to
+    /// [`PeopleSystems::Park`].
+    pub(crate) fn add_flow_systems<M, N>(
+        &mut self,
+        tick: impl IntoScheduleConfigs<ScheduleSystem, M>,
+        reset: impl IntoScheduleConfigs<ScheduleSystem, N>,
+    ) -> &mut Self {
+        self.touched_outside_plugins();
+        self.signature
+            .added
+            .push((Phase::Flows, std::any::type_name_of_val(&tick)));
+        if let Some(s) = &mut self.schedules {
+            s.tick.add_systems(tick.in_set(PeopleSystems::Flows));
+            s.reset.add_systems(reset.in_set(PeopleSystems::Park));
         }
         self
     }

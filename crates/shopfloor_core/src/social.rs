@@ -184,6 +184,10 @@ pub fn social_metrics(
     let mut min_ttc = TTC_CAP_S;
     let (mut any_intimate, mut any_personal) = (false, false);
     let (mut intimate_entries, mut personal_entries) = (0.0, 0.0);
+    // Last tick's zones; a person not on the floor now (a flow's person who left) is in none,
+    // so the next one to use its index enters afresh.
+    let was_intimate = std::mem::replace(&mut state.intimate, vec![false; n]);
+    let was_personal = std::mem::replace(&mut state.personal, vec![false; n]);
     for (person, ppose, pvel) in &people {
         let rel = ppose.position() - pose.position();
         let reach = robot_radius + person.radius;
@@ -196,10 +200,10 @@ pub fn social_metrics(
         let i = person.index;
         let intimate = gap < INTIMATE_DISTANCE;
         let personal = gap < PERSONAL_DISTANCE;
-        if intimate && !state.intimate[i] {
+        if intimate && !was_intimate[i] {
             intimate_entries += 1.0;
         }
-        if personal && !state.personal[i] {
+        if personal && !was_personal[i] {
             personal_entries += 1.0;
         }
         state.intimate[i] = intimate;

@@ -3,6 +3,7 @@
 //! user sees what the people of a scenario do (the benchmark suite's picture in
 //! docs/benchmark.md is drawn this way).
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use shopfloor_core::components::{Person, Pose2, Robot};
@@ -15,11 +16,36 @@ use shopfloor_report::plot::{PALETTE, Panel, Trajectory, floor_gallery};
 use crate::policies::PolicySpec;
 use crate::{BadInput, Setup};
 
-/// The robot's and each person's positions, after reset and after every step.
+/// The robot's and each person's positions, after reset and after every step: one path per
+/// visit to the floor (a flow's person that leaves and enters again walks a new path).
 struct Walked {
     robot: Vec<(f64, f64)>,
-    people: Vec<Vec<(f64, f64)>>,
+    /// Each visit's person index and path, in the order visits began.
+    people: Vec<(usize, Vec<(f64, f64)>)>,
+    /// The visit each person on the floor is walking, by person index.
+    open: BTreeMap<usize, usize>,
     success: bool,
+}
+
+impl Walked {
+    /// Adds one step's positions: a person seen for the first time, or again after being off
+    /// the floor, begins a new visit.
+    fn record(&mut self, robot: Point, people: Vec<(usize, Point)>) {
+        self.robot.push(robot);
+        let mut open = BTreeMap::new();
+        for (index, p) in people {
+            let visit = match self.open.get(&index) {
+                Some(&v) => v,
+                None => {
+                    self.people.push((index, Vec::new()));
+                    self.people.len() - 1
+                }
+            };
+            self.people[visit].1.push(p);
+            open.insert(index, visit);
+        }
+        self.open = open;
+    }
 }
 
 /// A point on the floor, metres.
@@ -48,15 +74,12 @@ fn walk(env: &mut Env, policy: &mut dyn Policy, seed: u64, steps: u32) -> anyhow
     let mut walked = Walked {
         robot: Vec::new(),
         people: Vec::new(),
+        open: BTreeMap::new(),
         success: false,
     };
     let record = |env: &mut Env, w: &mut Walked| {
         let (robot, people) = positions(env);
-        w.robot.push(robot);
-        w.people.resize(people.len(), Vec::new());
-        for (k, (_, p)) in people.into_iter().enumerate() {
-            w.people[k].push(p);
-        }
+        w.record(robot, people);
     };
     record(env, &mut walked);
     while !env.is_done() && env.info().step < steps {
@@ -106,7 +129,7 @@ pub fn run(
             .people
             .into_iter()
             .enumerate()
-            .map(|(k, points)| Trajectory {
+            .map(|(k, (_, points))| Trajectory {
                 points,
                 colour: PALETTE[2 + k % (PALETTE.len() - 2)],
                 failed: false,

@@ -19,7 +19,12 @@
 //!
 //! Authored people (`people.routes`, see [`routes`]) walk their routes under whichever model
 //! the scenario names; the models plan their legs with [`plan_next_leg`] and pause with
-//! [`arrival_pause`], which is what an outside model calls too.
+//! [`arrival_pause`], which is what an outside model calls too. People of `people.flows` (see
+//! [`flows`]) enter and leave the floor during an episode and walk routes the same way; off
+//! the floor they carry [`flows::Parked`] instead of [`Person`], so a model's query over
+//! `Person` sees only the people on the floor. A model that keeps per-person state of its own
+//! should key it on the point it is walking to (as `social_force` and `orca` do), since a
+//! flow's entity is reused by later arrivals.
 //!
 //! A parameter the model does not know is a build error naming `people.params.<name>`.
 //! Outside plugins add more models by registering a name with
@@ -32,6 +37,7 @@
 //! draws per person fails the reset with an error naming `people.count` (validation already
 //! rejects counts beyond what random placement can reach, see docs/scenario.md).
 
+pub mod flows;
 pub mod routes;
 
 use std::sync::Arc;
@@ -116,8 +122,10 @@ impl Plugin for PeoplePlugin {
             crate::planning::grid_resolution(map.size),
             cfg.radius,
         ))));
+        let pooled = flow_slots(&cfg);
+        let first_pooled = cfg.total() as usize - pooled.len();
         for index in 0..cfg.total() as usize {
-            sim.world_mut().spawn((
+            let mut person = sim.world_mut().spawn((
                 Person {
                     index,
                     radius: cfg.radius,
@@ -128,6 +136,13 @@ impl Plugin for PeoplePlugin {
                 PersonRng(crate::rng::derive_rng(0, 0, "unseeded")),
                 Walk::default(),
             ));
+            if let Some(&flow) = index.checked_sub(first_pooled).and_then(|i| pooled.get(i)) {
+                person.insert(flows::FlowMember { flow });
+            }
+        }
+        if !pooled.is_empty() {
+            sim.init_resource::<flows::FlowClocks>()
+                .add_flow_systems(flows::flow_people, flows::reset_flows);
         }
         sim.add_reset_systems(ResetSystems::Populate, place_people);
         if cfg.appearance.is_human() {
@@ -157,6 +172,16 @@ impl Plugin for PeoplePlugin {
             _ => {}
         }
     }
+}
+
+/// The flow of each pooled person, in person-index order after the `people.count` random
+/// walkers and the routes' people: flow 0's `cap` people, then flow 1's, and so on.
+pub fn flow_slots(cfg: &PeopleConfig) -> Vec<usize> {
+    cfg.flows
+        .iter()
+        .enumerate()
+        .flat_map(|(k, f)| std::iter::repeat_n(k, f.cap as usize))
+        .collect()
 }
 
 /// A model parameter, or its default.

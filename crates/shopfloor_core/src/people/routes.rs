@@ -10,6 +10,8 @@
 //! [`lane_spacing`] apart across the walking direction. The random walkers' streams
 //! (`people.<index>`, indices below `people.count`) never see an authored person's draws.
 
+use std::sync::Arc;
+
 use rand::RngExt;
 
 use crate::floor_map::FloorMap;
@@ -25,11 +27,15 @@ pub const ARRIVAL_RADIUS: f64 = 0.35;
 /// Draws for a free point in a region before it falls back to the region's centre.
 const REGION_TRIES: usize = 200;
 
-/// Where an authored person is on its route.
+/// Where an authored person (or a flow's person) is on its route.
 #[derive(Debug, Clone)]
 pub struct RouteWalk {
-    /// Index into `people.routes`.
+    /// Index into `people.routes`, or into `people.flows` for a flow's person.
     pub route: usize,
+    /// For a flow's person, the flow's index and the arrival's number in the episode.
+    pub flow: Option<(usize, u32)>,
+    /// The route walked (`people.routes[route]`, or [`PeopleConfig::flow_route`]).
+    pub spec: Arc<PersonRoute>,
     /// Member of the group, 0-based.
     pub member: usize,
     /// The route's stream (the same copy for every member).
@@ -123,6 +129,7 @@ impl RouteWalk {
         avoid: &[(Vec2, f64)],
     ) -> (Self, Vec2, f64, f64) {
         let r = &cfg.routes[route];
+        let spec = Arc::new(r.clone());
         let mut rng = streams.stream(&format!("people.routes.{route}"));
         let clear = |q: Vec2| avoid.iter().all(|(o, d)| (q - o).norm() >= *d);
         let points = r
@@ -146,6 +153,8 @@ impl RouteWalk {
             .collect();
         let mut walk = Self {
             route,
+            flow: None,
+            spec,
             member,
             rng,
             points,
@@ -176,12 +185,50 @@ impl RouteWalk {
         (walk, spot, ahead.y.atan2(ahead.x), wait)
     }
 
-    fn route<'a>(&self, cfg: &'a PeopleConfig) -> &'a PersonRoute {
-        &cfg.routes[self.route]
+    /// Flow `flow`'s person of arrival `arrival`, entering at `at` (a free point of the
+    /// source region the flow drew): it heads for the route's second waypoint at once, drawing
+    /// from its own stream `people.flows.<flow>.<arrival>`. Returns the walk and its heading.
+    pub fn enter(
+        cfg: &PeopleConfig,
+        streams: &RngStreams,
+        spec: Arc<PersonRoute>,
+        (flow, arrival): (usize, u32),
+        at: Vec2,
+    ) -> (Self, f64) {
+        let rng = streams.stream(&format!("people.flows.{flow}.{arrival}"));
+        let points = spec
+            .waypoints
+            .iter()
+            .enumerate()
+            .map(|(i, w)| match w {
+                _ if i == 0 => Some(at),
+                Waypoint::At(x, y) => Some(Vec2::new(*x, *y)),
+                Waypoint::In(_) => None,
+            })
+            .collect();
+        let walk = Self {
+            route: flow,
+            flow: Some((flow, arrival)),
+            spec,
+            member: 0,
+            rng,
+            points,
+            next: 1,
+            backwards: false,
+            from: at,
+            target: None,
+            done: false,
+        };
+        let ahead = walk.nominal(cfg, 1).unwrap_or(at) - at;
+        (walk, ahead.y.atan2(ahead.x))
+    }
+
+    fn route(&self) -> &PersonRoute {
+        &self.spec
     }
 
     fn nominal(&self, cfg: &PeopleConfig, i: usize) -> Option<Vec2> {
-        self.points[i].or_else(|| nominal_point(cfg, &self.route(cfg).waypoints[i]))
+        self.points[i].or_else(|| nominal_point(cfg, &self.route().waypoints[i]))
     }
 
     /// The group's point of waypoint `i`: its jittered point, or a free point drawn in its
@@ -196,12 +243,13 @@ impl RouteWalk {
         if let Some(p) = self.points[i] {
             return p;
         }
-        let Waypoint::In(name) = &self.route(cfg).waypoints[i] else {
+        let Waypoint::In(name) = &self.route().waypoints[i] else {
             unreachable!("only region waypoints have no fixed point");
         };
         let Some(region) = cfg.regions.get(name) else {
             return map.centre();
         };
+        let region = region.clone();
         let (lo, hi) = (
             Vec2::new(region.min.0, region.min.1),
             Vec2::new(region.max.0, region.max.1),
@@ -227,7 +275,7 @@ impl RouteWalk {
         }
         if self.target.is_none() {
             let base = self.base_point(cfg, map, self.next, &[]);
-            let r = self.route(cfg);
+            let r = Arc::clone(&self.spec);
             let speed = draw_range(&mut self.rng, r.speed.unwrap_or(cfg.speed));
             let offset = lane_offset(self.member, r.group, cfg.radius);
             let point = in_lane(map, base, base - self.from, offset, cfg.radius);
@@ -238,11 +286,10 @@ impl RouteWalk {
     }
 
     /// Moves on to the next waypoint after arriving at the current one.
-    fn advance(&mut self, cfg: &PeopleConfig) {
-        let r = self.route(cfg);
-        let last = r.waypoints.len() - 1;
+    fn advance(&mut self) {
+        let last = self.spec.waypoints.len() - 1;
         self.target = None;
-        match r.mode {
+        match self.spec.mode {
             RouteMode::Once if self.next == last => self.done = true,
             RouteMode::Once => self.next += 1,
             RouteMode::Loop => self.next = (self.next + 1) % (last + 1),
@@ -315,9 +362,9 @@ pub fn arrival_pause(
     };
     match route.target {
         Some((target, _)) if (target - pos).norm() <= reach.max(ARRIVAL_RADIUS) + 1e-9 => {
-            let pause = route.route(cfg).pause_s.unwrap_or(cfg.pause_s);
+            let pause = route.route().pause_s.unwrap_or(cfg.pause_s);
             let pause = draw_range(&mut route.rng, pause);
-            route.advance(cfg);
+            route.advance();
             pause
         }
         _ => 0.0,

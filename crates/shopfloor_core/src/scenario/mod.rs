@@ -36,7 +36,7 @@ pub use observation::{
     GATE_AHEAD_RANGE, GATE_FRAME_SCALE, GATE_WIDTH_SCALE, ObservationSpec, PoseSource, VectorField,
     default_vector,
 };
-pub use people::{PeopleConfig, PersonRoute, Region, RouteMode, Waypoint};
+pub use people::{PeopleConfig, PersonFlow, PersonRoute, Region, RouteMode, Waypoint};
 pub use safety::{
     EvasionConfig, LidarCheckConfig, SafetyConfig, SafetyMode, SeparationConfig, SeparationTarget,
 };
@@ -74,6 +74,10 @@ pub const BUNDLED: &[(&str, &str)] = &[
         include_str!("../../../../scenarios/warehouse.ron"),
     ),
     ("mixed", include_str!("../../../../scenarios/mixed.ron")),
+    (
+        "shift_change_flows",
+        include_str!("../../../../scenarios/shift_change_flows.ron"),
+    ),
 ];
 
 /// One semantic problem in a scenario, with the path of the field it is about.

@@ -8,7 +8,8 @@ use serde::{Deserialize, Serialize};
 use super::{Appearance, Rgb, Xy};
 
 /// People walking on the floor: `count` people walking where their model sends them, plus
-/// the authored people of `routes` (see docs/people.md "Authored people").
+/// the authored people of `routes` and the people `flows` bring onto the floor and take off it
+/// (see docs/people.md "Authored people" and "Flows").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PeopleConfig {
@@ -57,18 +58,30 @@ pub struct PeopleConfig {
     /// Named rectangles a route's waypoint can draw its point from (`In("door")`).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub regions: BTreeMap<String, Region>,
+    /// Flows: people who enter the floor in a source region at a seeded rate, walk to a sink
+    /// region and leave the floor there. Skipped when empty, so scenarios without it
+    /// serialise and hash as before it existed.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub flows: Vec<PersonFlow>,
 }
 
 impl PeopleConfig {
-    /// How many people the floor holds: the `count` random walkers and every authored route's
-    /// group.
+    /// How many people the floor can hold at once: the `count` random walkers, every
+    /// authored route's group and every flow's `cap` (person indices run in that order).
     pub fn total(&self) -> u32 {
-        self.count.saturating_add(
-            self.routes
-                .iter()
-                .map(|r| r.group)
-                .fold(0u32, u32::saturating_add),
-        )
+        self.count
+            .saturating_add(
+                self.routes
+                    .iter()
+                    .map(|r| r.group)
+                    .fold(0u32, u32::saturating_add),
+            )
+            .saturating_add(
+                self.flows
+                    .iter()
+                    .map(|f| f.cap)
+                    .fold(0u32, u32::saturating_add),
+            )
     }
 
     /// The fastest walking speed any person may draw, m/s.
@@ -76,8 +89,67 @@ impl PeopleConfig {
         self.routes
             .iter()
             .filter_map(|r| r.speed)
+            .chain(self.flows.iter().filter_map(|f| f.speed))
             .fold(self.speed.0.max(self.speed.1), |m, (a, b)| m.max(a).max(b))
     }
+
+    /// The route a person of flow `k` walks: a free point of its source region, its `via`
+    /// waypoints, then a free point of its sink region, once, with the flow's speeds and
+    /// pauses.
+    pub fn flow_route(&self, k: usize) -> PersonRoute {
+        let f = &self.flows[k];
+        let waypoints = std::iter::once(Waypoint::In(f.from.clone()))
+            .chain(f.via.iter().cloned())
+            .chain(std::iter::once(Waypoint::In(f.to.clone())))
+            .collect();
+        PersonRoute {
+            waypoints,
+            mode: RouteMode::Once,
+            group: 1,
+            speed: f.speed,
+            pause_s: Some(f.pause_s),
+            start_s: zero_range(),
+            jitter_m: 0.0,
+        }
+    }
+}
+
+/// A flow of people: arrivals at a seeded rate (a Poisson process, `per_minute` on average)
+/// enter the floor at free points of the `from` region, walk through `via` to a free point
+/// of the `to` region and leave the floor there. An arrival that finds the flow at its `cap`,
+/// or no free spot in its source (people or the robot in the way), waits and enters as soon
+/// as there is room, so arrivals are delayed, never lost.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PersonFlow {
+    /// Source: the name of the `people.regions` rectangle people enter in (a door, a dock).
+    pub from: String,
+    /// Sink: the name of the `people.regions` rectangle people walk to and leave the floor in.
+    pub to: String,
+    /// Waypoints walked between source and sink (default none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub via: Vec<Waypoint>,
+    /// Arrivals per minute on average, above 0 and at most 600.
+    pub per_minute: f64,
+    /// The most people of this flow on the floor at once, 1-256 (default 8).
+    #[serde(default = "default_cap")]
+    pub cap: u32,
+    /// Seconds before the flow starts (default 0).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub start_s: f64,
+    /// How many people the flow brings in an episode in all (default: no limit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limit: Option<u32>,
+    /// Walking speed range per leg, m/s (default `people.speed`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed: Option<(f64, f64)>,
+    /// Pause at each `via` waypoint, seconds (default 0 to 0: people walk through).
+    #[serde(default = "zero_range", skip_serializing_if = "is_zero_range")]
+    pub pause_s: (f64, f64),
+}
+
+fn default_cap() -> u32 {
+    8
 }
 
 /// A route walked by one person or a group of 2-5 walking abreast.
@@ -193,6 +265,7 @@ impl Default for PeopleConfig {
             params: BTreeMap::new(),
             routes: Vec::new(),
             regions: BTreeMap::new(),
+            flows: Vec::new(),
         }
     }
 }

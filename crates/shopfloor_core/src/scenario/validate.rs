@@ -6,6 +6,7 @@
 
 mod capacity;
 mod drivable;
+mod people_flows;
 mod people_routes;
 mod raster;
 mod route;
@@ -444,6 +445,7 @@ fn placement(c: &mut Checker, s: &Scenario) {
     let p = &s.people;
     if regions_ok && c.issues.is_empty() {
         people_routes::route_geometry(c, s, &map);
+        people_flows::flow_geometry(c, s, &map);
     }
     let people_ok = p.radius.is_finite()
         && p.radius > 0.0
@@ -607,12 +609,18 @@ fn robot_start(c: &mut Checker, s: &Scenario, map: &FloorMap) -> bool {
 /// Whether a disc of radius `r` is free at any point of a 16 x 16 grid of sample points in the
 /// rectangle (stops at the first).
 fn has_free_spot(map: &FloorMap, min: Vec2, max: Vec2, r: f64) -> bool {
+    first_free_spot(map, min, max, r).is_some()
+}
+
+/// The first point of a 16 x 16 grid of sample points in the rectangle where a disc of radius
+/// `r` is free.
+fn first_free_spot(map: &FloorMap, min: Vec2, max: Vec2, r: f64) -> Option<Vec2> {
     const N: usize = 16;
-    (0..N * N).any(|k| {
+    (0..N * N).find_map(|k| {
         let fx = ((k / N) as f64 + 0.5) / N as f64;
         let fy = ((k % N) as f64 + 0.5) / N as f64;
         let p = Vec2::new(min.x + fx * (max.x - min.x), min.y + fy * (max.y - min.y));
-        map.is_free(p, r)
+        map.is_free(p, r).then_some(p)
     })
 }
 
@@ -798,6 +806,7 @@ fn validate_people(c: &mut Checker, s: &Scenario) {
     }
     validate_appearance(c, p);
     people_routes::route_numbers(c, s);
+    people_flows::flow_numbers(c, s);
     c.finite("reward.person_intrusion", s.reward.person_intrusion);
     c.range(
         "reward.personal_space_m",

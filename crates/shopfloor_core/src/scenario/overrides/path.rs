@@ -146,7 +146,7 @@ pub fn check_exists(root: &Value, segs: &[Seg]) -> Result<(), String> {
 /// default (the `metrics` section; `map`, `sensors.lidar`, `safety.separation`,
 /// `safety.evasion` and `safety.lidar_check` while they are `None`; `safety.confirm_frames`,
 /// `safety.range_check`, `reward.person_intrusion`, `reward.personal_space_m` and
-/// `people.appearance`, `people.routes` and `people.regions` while they hold their defaults), so
+/// `people.appearance`, `people.routes`, `people.flows` and `people.regions` while they hold their defaults), so
 /// those can be overridden by path too
 /// (`"metrics.nav": false`, `"sensors.lidar": {"beams": 90}`, `"safety.separation": Some(())`).
 /// The test `every_field_a_scenario_can_hold_is_in_the_override_base` fails for a field left out.
@@ -166,6 +166,7 @@ pub fn override_base(scenario: &Scenario) -> Value {
                 serde_json::to_value(crate::scenario::Appearance::default()).expect("plain data")
             });
             people.entry("routes").or_insert(Value::Array(Vec::new()));
+            people.entry("flows").or_insert(Value::Array(Vec::new()));
             people
                 .entry("regions")
                 .or_insert(Value::Object(Default::default()));

@@ -97,8 +97,8 @@ pub(super) fn route_numbers(c: &mut Checker, s: &Scenario) {
         c.push(
             "people.routes",
             format!(
-                "{} people in all (people.count and every route's group) is out of range: \
-                 allowed at most 10000",
+                "{} people in all (people.count, every route's group and every flow's cap) is \
+                 out of range: allowed at most 10000",
                 p.total()
             ),
         );

@@ -1,0 +1,187 @@
+//! Flows (`people.flows`): numbers in range, source and sink regions that exist and have room
+//! for a person, `via` waypoints in free space, and every leg from source through `via` to
+//! sink walkable on the people's planning grid (a flow through a wall is an error naming the
+//! part it cannot reach).
+
+use crate::floor_map::FloorMap;
+use crate::geometry::{Vec2, v2};
+use crate::people::routes::nominal_point;
+use crate::people::{PLAN_COMFORT, PLAN_MARGIN};
+use crate::planning::{ClearanceGrid, grid_resolution};
+use crate::scenario::{PeopleConfig, Scenario, Waypoint};
+
+use super::{Checker, first_free_spot, has_free_spot};
+
+/// The most flows a scenario may author, people a flow may hold at once, and `via` waypoints.
+const MAX_FLOWS: usize = 100;
+const MAX_CAP: u32 = 256;
+const MAX_VIA: usize = 1_000;
+
+/// The field a flow's synthesised route waypoint `k` came from (`from`, `via[j]` or `to`).
+fn part(p: &PeopleConfig, i: usize, k: usize) -> String {
+    let via = p.flows[i].via.len();
+    let f = format!("people.flows[{i}]");
+    match k {
+        0 => format!("{f}.from"),
+        k if k <= via => format!("{f}.via[{}]", k - 1),
+        _ => format!("{f}.to"),
+    }
+}
+
+fn region_name_known(c: &mut Checker, p: &PeopleConfig, field: String, name: &str) {
+    if p.regions.contains_key(name) {
+        return;
+    }
+    let known: Vec<&str> = p.regions.keys().map(String::as_str).collect();
+    c.push(
+        field,
+        format!(
+            "no region named `{name}` in people.regions (named: {})",
+            if known.is_empty() {
+                "none".to_string()
+            } else {
+                known.join(", ")
+            }
+        ),
+    );
+}
+
+/// Numbers and names, on any scenario (no floor map needed).
+pub(super) fn flow_numbers(c: &mut Checker, s: &Scenario) {
+    let p = &s.people;
+    if p.flows.len() > MAX_FLOWS {
+        c.push(
+            "people.flows",
+            format!(
+                "{} flows is too many: allowed at most {MAX_FLOWS}",
+                p.flows.len()
+            ),
+        );
+        return;
+    }
+    for (i, flow) in p.flows.iter().enumerate() {
+        let f = format!("people.flows[{i}]");
+        region_name_known(c, p, format!("{f}.from"), &flow.from);
+        region_name_known(c, p, format!("{f}.to"), &flow.to);
+        c.positive(format_args!("{f}.per_minute"), flow.per_minute, 600.0);
+        if !(1..=MAX_CAP).contains(&flow.cap) {
+            c.push(
+                format!("{f}.cap"),
+                format!(
+                    "{} is out of range: allowed [1, {MAX_CAP}] people",
+                    flow.cap
+                ),
+            );
+        }
+        if flow.limit == Some(0) {
+            c.push(
+                format!("{f}.limit"),
+                "0 is out of range: a flow's limit is at least 1 person (leave it out for no limit)",
+            );
+        }
+        c.range(format_args!("{f}.start_s"), flow.start_s, 0.0, 1e6);
+        if let Some(speed) = flow.speed {
+            c.ordered(format_args!("{f}.speed"), speed, 0.0, 20.0);
+        }
+        c.ordered(format_args!("{f}.pause_s"), flow.pause_s, 0.0, 1e6);
+        if flow.via.len() > MAX_VIA {
+            c.push(
+                format!("{f}.via"),
+                format!(
+                    "{} waypoints is too many: allowed at most {MAX_VIA}",
+                    flow.via.len()
+                ),
+            );
+            continue;
+        }
+        for (k, w) in flow.via.iter().enumerate() {
+            match w {
+                Waypoint::At(x, y) => {
+                    c.point(format_args!("{f}.via[{k}]"), (*x, *y));
+                }
+                Waypoint::In(name) => region_name_known(c, p, format!("{f}.via[{k}]"), name),
+            }
+        }
+    }
+}
+
+/// Geometry on the floor map, once the numbers are sound.
+pub(super) fn flow_geometry(c: &mut Checker, s: &Scenario, map: &FloorMap) {
+    let p = &s.people;
+    if p.flows.is_empty() {
+        return;
+    }
+    let r = p.radius;
+    let before = c.issues.len();
+    for (i, flow) in p.flows.iter().enumerate() {
+        for (field, name, what) in [("from", &flow.from, "source"), ("to", &flow.to, "sink")] {
+            let Some(region) = p.regions.get(name) else {
+                continue;
+            };
+            if !has_free_spot(map, v2(region.min), v2(region.max), r) {
+                c.push(
+                    format!("people.flows[{i}].{field}"),
+                    format!(
+                        "the {what} region `{name}` has no free space for a person of \
+                         people.radius = {r} m: move it clear of solids and onto the floor"
+                    ),
+                );
+            }
+        }
+        for (k, w) in flow.via.iter().enumerate() {
+            if let Waypoint::At(x, y) = w
+                && !map.is_free(Vec2::new(*x, *y), r)
+            {
+                c.push(
+                    format!("people.flows[{i}].via[{k}]"),
+                    format!(
+                        "({x}, {y}) is not free for a person of people.radius = {r} m: it lies \
+                         in or beside a solid, or off the floor"
+                    ),
+                );
+            }
+        }
+    }
+    if c.issues.len() > before {
+        return;
+    }
+    let grid = ClearanceGrid::for_radius(map, grid_resolution(map.size), r);
+    for i in 0..p.flows.len() {
+        let route = p.flow_route(i);
+        for b in 1..route.waypoints.len() {
+            let a = b - 1;
+            let (Some(from), Some(to)) = (
+                free_point(p, map, &route.waypoints[a]),
+                free_point(p, map, &route.waypoints[b]),
+            ) else {
+                continue;
+            };
+            if grid.plan(from, to, r + PLAN_MARGIN, PLAN_COMFORT).is_none() {
+                c.push(
+                    part(p, i, b),
+                    format!(
+                        "no walkable way from {} at ({:.2}, {:.2}) to ({:.2}, {:.2}) for a \
+                         person of people.radius = {r} m: walls or solids cut it off",
+                        part(p, i, a),
+                        from.x,
+                        from.y,
+                        to.x,
+                        to.y
+                    ),
+                );
+            }
+        }
+    }
+}
+
+/// A free point a waypoint stands for: an `At` point, or the first free point of a grid over
+/// its region (a region's centre may lie inside a solid).
+fn free_point(p: &PeopleConfig, map: &FloorMap, w: &Waypoint) -> Option<Vec2> {
+    match w {
+        Waypoint::At(..) => nominal_point(p, w),
+        Waypoint::In(name) => {
+            let region = p.regions.get(name)?;
+            first_free_spot(map, v2(region.min), v2(region.max), p.radius)
+        }
+    }
+}

@@ -1,0 +1,396 @@
+//! Flows (`people.flows`) through the Env API: people enter in the source region at the flow's
+//! rate, walk to the sink and leave the floor there, never more than `cap` at once, under
+//! every pedestrian model; flows are deterministic per (scenario, seed), a reset takes
+//! everyone off, adding a flow leaves the other people's streams alone, parked people are
+//! invisible to the Env's truth and the camera, and bad flows are validation errors naming
+//! the field.
+
+use std::collections::BTreeSet;
+
+use shopfloor::core::people::flows::{FlowMember, Parked};
+use shopfloor::core::people::{Person, Walk};
+use shopfloor::core::prelude::*;
+use shopfloor::core::scenario::{ActionSpec, PersonFlow, Region, Waypoint};
+
+/// A 20 x 12 m walled floor, one gate far away, a robot that stands still at (1.5, 1.5), no
+/// camera, truth observations; a source on the west side and a sink on the east.
+fn open_floor(model: &str) -> Scenario {
+    let text = r#"(
+        name: "flows", description: "", version: 1,
+        floor: (size: (20.0, 12.0), perimeter: Some((thickness: 0.3, height: 2.0))),
+        gates: [(name: "g", posts: ((19.0, 11.5), (19.0, 10.0)), colour: (0.1, 0.7, 0.2))],
+        robot: (start: Pose(position: (1.5, 1.5), heading_deg: 0.0)),
+        timing: (control_period: 0.1, physics_substeps: 2, max_steps: 100000),
+        sensors: (camera: (enabled: false)),
+        observation: (image: false, vector: [Heading], pose_source: Truth),
+    )"#;
+    let mut s = Scenario::from_ron_str(text, "flows").unwrap();
+    s.actions = vec![ActionSpec {
+        name: "stop".into(),
+        v: 0.0,
+        w: 0.0,
+    }];
+    s.people.model = model.into();
+    s.people.speed = (1.0, 1.2);
+    s.people.pause_s = (0.0, 0.0);
+    s.people.regions.insert(
+        "west".into(),
+        Region {
+            min: (2.0, 5.0),
+            max: (4.0, 8.0),
+        },
+    );
+    s.people.regions.insert(
+        "east".into(),
+        Region {
+            min: (16.0, 4.0),
+            max: (18.0, 7.0),
+        },
+    );
+    s.people.flows = vec![flow(30.0, 4)];
+    s
+}
+
+fn flow(per_minute: f64, cap: u32) -> PersonFlow {
+    PersonFlow {
+        from: "west".into(),
+        to: "east".into(),
+        via: vec![Waypoint::At(10.0, 9.0)],
+        per_minute,
+        cap,
+        start_s: 0.0,
+        limit: None,
+        speed: None,
+        pause_s: (0.0, 0.0),
+    }
+}
+
+fn env_for(s: Scenario) -> Env {
+    shopfloor::default_plugins().build(s).unwrap()
+}
+
+/// Who is on the floor: a person's index and, for a flow's person, its arrival's number.
+type Who = (usize, Option<u32>);
+
+/// Everyone on the floor, in person-index order, and where.
+fn on_floor(env: &mut Env) -> Vec<(Who, (f64, f64))> {
+    let world = env.world_mut();
+    let mut q = world.query::<(&Person, &Pose2, &Walk)>();
+    let mut v: Vec<_> = q
+        .iter(world)
+        .map(|(p, x, w)| {
+            let arrival = w.route.as_ref().and_then(|r| r.flow).map(|f| f.1);
+            ((p.index, arrival), (x.x, x.y))
+        })
+        .collect();
+    v.sort_by_key(|t| t.0.0);
+    v
+}
+
+/// How many of the flows' pooled people are on the floor, and how many are parked.
+fn pool(env: &mut Env) -> (usize, usize) {
+    let world = env.world_mut();
+    let present = world
+        .query_filtered::<(), (
+            bevy_ecs::query::With<FlowMember>,
+            bevy_ecs::query::With<Person>,
+        )>()
+        .iter(world)
+        .count();
+    let parked = world
+        .query_filtered::<(), bevy_ecs::query::With<Parked>>()
+        .iter(world)
+        .count();
+    (present, parked)
+}
+
+/// Each step's people on the floor over `ticks` steps from `reset(seed)`.
+fn run(s: &Scenario, seed: u64, ticks: usize) -> Vec<Vec<(Who, (f64, f64))>> {
+    let mut env = env_for(s.clone());
+    env.reset(Some(seed));
+    let mut out = vec![on_floor(&mut env)];
+    for _ in 0..ticks {
+        env.step(0).unwrap();
+        out.push(on_floor(&mut env));
+    }
+    out
+}
+
+/// A visit to the floor that ended (a flow's person left): who, first and last position.
+type Visit = (Who, (f64, f64), (f64, f64));
+
+/// The visits that ended, in order of leaving.
+fn visits(steps: &[Vec<(Who, (f64, f64))>]) -> Vec<Visit> {
+    let mut done = Vec::new();
+    let mut open: Vec<Visit> = Vec::new();
+    for step in steps {
+        let here: BTreeSet<Who> = step.iter().map(|t| t.0).collect();
+        open.retain(|v| {
+            let stays = here.contains(&v.0);
+            if !stays {
+                done.push(*v);
+            }
+            stays
+        });
+        for &(who, p) in step {
+            match open.iter_mut().find(|v| v.0 == who) {
+                Some(v) => v.2 = p,
+                None => open.push((who, p, p)),
+            }
+        }
+    }
+    done
+}
+
+/// Within `m` metres of the rectangle on each axis.
+fn near(p: (f64, f64), r: &Region, m: f64) -> bool {
+    p.0 >= r.min.0 - m && p.0 <= r.max.0 + m && p.1 >= r.min.1 - m && p.1 <= r.max.1 + m
+}
+
+#[test]
+fn people_enter_at_the_source_walk_to_the_sink_and_leave_under_every_model() {
+    for model in ["random_walk", "worker", "social_force", "orca"] {
+        let s = open_floor(model);
+        let steps = run(&s, 5, 1200);
+        let (west, east) = (&s.people.regions["west"], &s.people.regions["east"]);
+        let done = visits(&steps);
+        // 30 a minute for 120 s, at most 4 at once, each walk about 20 m: people come and go.
+        assert!(
+            done.len() >= 10,
+            "{model}: only {} people came and left",
+            done.len()
+        );
+        for (i, from, to) in &done {
+            // First seen after the step it entered in (one step of walking at most).
+            assert!(
+                near(*from, west, 0.15),
+                "{model}: {i:?} entered at {from:?}"
+            );
+            // It leaves once within arrival reach of its point in the sink.
+            assert!(near(*to, east, 0.5), "{model}: {i:?} left at {to:?}");
+        }
+        let most = steps.iter().map(Vec::len).max().unwrap();
+        assert!(most <= 4, "{model}: {most} people on the floor with cap 4");
+        // Indices are the pool's: no random walkers, four slots.
+        assert!(steps.iter().flatten().all(|t| t.0.0 < 4), "{model}");
+    }
+}
+
+#[test]
+fn flows_are_deterministic_and_the_seed_matters() {
+    let s = open_floor("social_force");
+    let a = run(&s, 9, 600);
+    assert_eq!(a, run(&s, 9, 600));
+    assert_ne!(a, run(&s, 10, 600));
+}
+
+#[test]
+fn a_reset_takes_every_flow_person_off_the_floor() {
+    let mut s = open_floor("random_walk");
+    s.people.count = 2;
+    let mut env = env_for(s);
+    env.reset(Some(1));
+    assert_eq!(pool(&mut env), (0, 4));
+    assert_eq!(
+        env.people().len(),
+        2,
+        "only the random walkers are in the truth"
+    );
+    for _ in 0..300 {
+        env.step(0).unwrap();
+    }
+    let (present, parked) = pool(&mut env);
+    assert!(present > 0 && present + parked == 4, "{present} {parked}");
+    assert_eq!(env.people().len(), 2 + present);
+    env.reset(Some(1));
+    assert_eq!(pool(&mut env), (0, 4));
+}
+
+#[test]
+fn the_cap_and_the_limit_hold_and_arrivals_wait_rather_than_vanish() {
+    // 600 a minute into a cap of 2: the flow stays full, and entries follow departures.
+    let mut s = open_floor("random_walk");
+    s.people.flows = vec![flow(600.0, 2)];
+    let steps = run(&s, 3, 900);
+    assert!(steps.iter().all(|t| t.len() <= 2));
+    assert!(steps[100..].iter().filter(|t| t.len() == 2).count() > 600);
+    // A limit of 3 brings three people in all.
+    s.people.flows[0].limit = Some(3);
+    let done = visits(&run(&s, 3, 1500));
+    assert_eq!(done.len(), 3, "{done:?}");
+    // Nobody before start_s.
+    s.people.flows[0].start_s = 20.0;
+    let steps = run(&s, 3, 250);
+    assert!(steps[..200].iter().all(Vec::is_empty));
+    assert!(!steps[201..].iter().all(Vec::is_empty));
+}
+
+#[test]
+fn adding_a_flow_leaves_the_random_walkers_streams_alone() {
+    let mut plain = open_floor("random_walk");
+    plain.people.count = 3;
+    plain.people.flows.clear();
+    let mut with = plain.clone();
+    with.people.flows = vec![flow(30.0, 4)];
+    let a = run(&plain, 4, 500);
+    let b = run(&with, 4, 500);
+    for (a, b) in a.iter().zip(&b) {
+        let walkers: Vec<_> = b.iter().filter(|t| t.0.0 < 3).copied().collect();
+        assert_eq!(a, &walkers);
+    }
+    assert!(b.iter().any(|t| t.len() > 3), "the flow brought nobody");
+}
+
+#[test]
+fn parked_people_are_not_seen_by_the_camera() {
+    // The robot looks straight at the source; the picture with the flow not yet started
+    // equals the picture without any flow.
+    let mut s = open_floor("random_walk");
+    s.robot.start = shopfloor::core::scenario::Start::Pose {
+        position: (1.0, 6.5),
+        heading_deg: 0.0,
+    };
+    s.sensors.camera.enabled = true;
+    s.observation.image = true;
+    s.people.appearance.body = shopfloor::core::scenario::BodyShape::Human;
+    s.people.flows[0].start_s = 1000.0;
+    let mut without = s.clone();
+    without.people.flows.clear();
+    let mut a = env_for(s.clone());
+    let mut b = env_for(without);
+    assert_eq!(
+        a.reset(Some(2)).0.image.clone(),
+        b.reset(Some(2)).0.image.clone(),
+        "a parked person shows in the image"
+    );
+    // Once people come, the camera sees them.
+    s.people.flows[0].start_s = 0.0;
+    s.people.flows[0].per_minute = 600.0;
+    let mut c = env_for(s);
+    let first = c.reset(Some(2)).0.image.clone();
+    let mut changed = false;
+    for _ in 0..30 {
+        changed |= c.step(0).unwrap().observation.image != first;
+    }
+    assert!(changed, "people entering in view never showed");
+}
+
+fn issues(s: &Scenario) -> Vec<(String, String)> {
+    shopfloor::core::scenario::validate(s)
+        .into_iter()
+        .map(|i| (i.field, i.message))
+        .collect()
+}
+
+fn has(issues: &[(String, String)], field: &str, text: &str) -> bool {
+    issues.iter().any(|(f, m)| f == field && m.contains(text))
+}
+
+#[test]
+fn bad_flows_are_errors_that_name_the_field() {
+    let s = open_floor("random_walk");
+    assert!(issues(&s).is_empty(), "{:?}", issues(&s));
+
+    let mut s = open_floor("random_walk");
+    s.people.flows[0].from = "nowhere".into();
+    s.people.flows[0].per_minute = 0.0;
+    s.people.flows[0].cap = 0;
+    s.people.flows[0].limit = Some(0);
+    s.people.flows[0].speed = Some((2.0, 1.0));
+    s.people.flows[0].via = vec![Waypoint::In("nor_here".into())];
+    let i = issues(&s);
+    for (field, text) in [
+        ("people.flows[0].from", "no region named `nowhere`"),
+        ("people.flows[0].per_minute", "out of range"),
+        ("people.flows[0].cap", "allowed [1, 256]"),
+        ("people.flows[0].limit", "at least 1"),
+        ("people.flows[0].speed", "reversed"),
+        ("people.flows[0].via[0]", "no region named `nor_here`"),
+    ] {
+        assert!(has(&i, field, text), "{field}: {i:?}");
+    }
+
+    // A source under a machine has no room; a sink walled in cannot be reached.
+    let mut s = open_floor("random_walk");
+    s.obstacles = vec![shopfloor::core::scenario::Obstacle {
+        name: "crate".into(),
+        shape: shopfloor::core::scenario::Shape::Box {
+            center: (3.0, 6.5),
+            size: (3.0, 4.0),
+            yaw_deg: 0.0,
+        },
+        height: 1.0,
+        colour: shopfloor::core::scenario::Rgb(0.5, 0.5, 0.5),
+    }];
+    let i = issues(&s);
+    assert!(
+        has(&i, "people.flows[0].from", "no free space for a person"),
+        "{i:?}"
+    );
+    let mut s = open_floor("random_walk");
+    let corners = [(15.0, 3.0), (19.0, 3.0), (19.0, 8.0), (15.0, 8.0)];
+    s.walls = (0..4)
+        .map(|k| shopfloor::core::scenario::Wall {
+            from: corners[k],
+            to: corners[(k + 1) % 4],
+            thickness: 0.2,
+            height: 2.0,
+            colour: shopfloor::core::scenario::Rgb(0.5, 0.5, 0.5),
+        })
+        .collect();
+    let i = issues(&s);
+    assert!(
+        has(
+            &i,
+            "people.flows[0].to",
+            "no walkable way from people.flows[0].via[0]"
+        ),
+        "{i:?}"
+    );
+    let mut s = open_floor("random_walk");
+    s.people.flows[0].via = vec![Waypoint::At(30.0, 5.0)];
+    let i = issues(&s);
+    assert!(has(&i, "people.flows[0].via[0]", "not free"), "{i:?}");
+}
+
+#[test]
+fn flows_read_from_a_file_and_a_typo_names_the_line() {
+    let s = Scenario::from_path(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/shift_change_flows.ron"),
+    )
+    .unwrap();
+    assert_eq!(s.people.flows.len(), 2);
+    assert_eq!(s.people.total(), 10);
+    let text = r#"(
+    name: "t",
+    floor: (size: (10.0, 10.0)),
+    gates: [(name: "g", posts: ((9.0, 6.0), (9.0, 4.0)), colour: (0.1, 0.7, 0.2))],
+    people: (regions: {"a": (min: (1.0, 1.0), max: (2.0, 2.0))},
+             flows: [(from: "a", to: "a", per_minit: 3.0)]),
+)"#;
+    let e = Scenario::from_ron_str(text, "typo.ron")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("typo.ron:6:"), "{e}");
+    assert!(e.contains("per_minit"), "{e}");
+}
+
+#[test]
+fn scenarios_without_flows_serialise_as_before() {
+    let s = Scenario::bundled("factory_people").unwrap();
+    assert!(!s.to_ron().contains("flows:"));
+    let mut with = s.clone();
+    with.people.regions.insert(
+        "a".into(),
+        Region {
+            min: (1.0, 1.0),
+            max: (2.0, 2.0),
+        },
+    );
+    with.people.flows = vec![flow(3.0, 2)];
+    with.people.flows[0].from = "a".into();
+    with.people.flows[0].to = "a".into();
+    assert_ne!(with.content_hash(), s.content_hash());
+    let back = Scenario::from_ron_str(&with.to_ron(), "round trip").unwrap();
+    assert_eq!(back.people.flows, with.people.flows);
+}
