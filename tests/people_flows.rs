@@ -394,3 +394,26 @@ fn scenarios_without_flows_serialise_as_before() {
     let back = Scenario::from_ron_str(&with.to_ron(), "round trip").unwrap();
     assert_eq!(back.people.flows, with.people.flows);
 }
+
+/// What `--jobs`, shards and resumes rely on: an episode's flows depend on (seed, episode)
+/// only, not on the episodes the environment ran before.
+#[test]
+fn an_episode_is_the_same_whether_or_not_others_ran_before() {
+    let s = open_floor("orca");
+    let episode = |env: &mut Env, e: u64| {
+        env.reset_episode(7, e);
+        let mut out = vec![on_floor(env)];
+        for _ in 0..400 {
+            env.step(0).unwrap();
+            out.push(on_floor(env));
+        }
+        out
+    };
+    let mut warm = env_for(s.clone());
+    episode(&mut warm, 0);
+    episode(&mut warm, 1);
+    let after_others = episode(&mut warm, 2);
+    let fresh = episode(&mut env_for(s), 2);
+    assert_eq!(after_others, fresh);
+    assert!(after_others.iter().any(|t| !t.is_empty()));
+}

@@ -39,6 +39,10 @@ pub struct Variation {
     /// When set, the people count is drawn uniformly from this inclusive range.
     #[serde(default)]
     pub people: Option<(u32, u32)>,
+    /// When set, every flow's `people.flows[..].per_minute` is scaled by one factor drawn
+    /// uniformly from this range each episode (a quiet or a busy shift), in (0, 100].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flow_rate: Option<(f64, f64)>,
     /// Draws tried before the distribution is declared unsatisfiable (default 50).
     #[serde(default = "default_budget")]
     pub budget: u32,
@@ -318,6 +322,12 @@ fn apply_variation(v: &Variation, world: &mut Scenario, rng: &mut SimRng) {
     if let Some((lo, hi)) = v.people {
         world.people.count = rng.random_range(lo..=hi.max(lo));
     }
+    if let Some(range) = v.flow_rate {
+        let factor = crate::rng::draw_range(rng, range);
+        for flow in &mut world.people.flows {
+            flow.per_minute *= factor;
+        }
+    }
 }
 
 /// Range checks of a distribution's own numbers (the drawn worlds get the full validation).
@@ -363,6 +373,16 @@ pub(super) fn validate_distribution(s: &Scenario, issues: &mut Vec<Issue>) {
         check("variation.gates.yaw_deg", v.gates.yaw_deg, 0.0, 180.0);
         check("variation.start_shift_m", v.start_shift_m, 0.0, 100.0);
         check("variation.budget", v.budget as f64, 1.0, 10_000.0);
+        if let Some((lo, hi)) = v.flow_rate {
+            check("variation.flow_rate.0", lo, 1e-6, 100.0);
+            check("variation.flow_rate.1", hi, 1e-6, 100.0);
+            if lo > hi {
+                push(
+                    "variation.flow_rate",
+                    format!("({lo}, {hi}) is reversed: write (low, high)"),
+                );
+            }
+        }
         if let Some((lo, hi)) = v.people
             && lo > hi
         {
@@ -437,6 +457,7 @@ mod tests {
             },
             start_shift_m: 0.3,
             people: Some((0, 3)),
+            flow_rate: None,
             budget: 50,
         });
         let a = s.draw_world(1, 4).unwrap();
@@ -444,5 +465,44 @@ mod tests {
         assert_ne!(a, s.draw_world(1, 5).unwrap());
         assert!(a.variation.is_none() && !a.is_distribution());
         assert!(validate(&a).is_empty());
+    }
+
+    #[test]
+    fn flow_rates_scale_by_one_drawn_factor_per_world() {
+        let mut s = Scenario::bundled("shift_change_flows").unwrap();
+        let written: Vec<f64> = s.people.flows.iter().map(|f| f.per_minute).collect();
+        let plain = Variation {
+            obstacles: ObstacleJitter::default(),
+            gates: GateJitter::default(),
+            start_shift_m: 0.0,
+            people: None,
+            flow_rate: None,
+            budget: 50,
+        };
+        s.variation = Some(Variation {
+            flow_rate: Some((0.5, 2.0)),
+            ..plain.clone()
+        });
+        let factors: Vec<f64> = (0..20)
+            .map(|e| {
+                let w = s.draw_world(1, e).unwrap();
+                let f = w.people.flows[0].per_minute / written[0];
+                assert!((w.people.flows[1].per_minute / written[1] - f).abs() < 1e-12);
+                assert!((0.5..=2.0).contains(&f));
+                assert!(validate(&w).is_empty());
+                f
+            })
+            .collect();
+        assert!(factors.iter().any(|&f| f < 0.9) && factors.iter().any(|&f| f > 1.5));
+        s.variation = Some(Variation {
+            flow_rate: Some((2.0, 0.5)),
+            ..plain
+        });
+        let mut issues = Vec::new();
+        validate_distribution(&s, &mut issues);
+        assert!(
+            issues.iter().any(|i| i.field == "variation.flow_rate"),
+            "{issues:?}"
+        );
     }
 }
