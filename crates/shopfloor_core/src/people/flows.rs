@@ -113,7 +113,7 @@ pub fn reset_flows(world: &mut World) {
         park(world, e);
     }
     let cfg = world.resource::<ScenarioConfig>().0.people.clone();
-    let streams = world.resource::<RngStreams>().clone();
+    let streams = *world.resource::<RngStreams>();
     let clocks = cfg
         .flows
         .iter()
@@ -225,7 +225,7 @@ fn enter(
     let Some(Parked(person)) = world.get::<Parked>(e).copied() else {
         return;
     };
-    let streams = world.resource::<RngStreams>().clone();
+    let streams = *world.resource::<RngStreams>();
     let arrival = clock.entered;
     let (route, heading) =
         RouteWalk::enter(cfg, &streams, Arc::clone(&clock.route), (k, arrival), at);
