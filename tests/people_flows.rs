@@ -33,22 +33,18 @@ fn open_floor(model: &str) -> Scenario {
     s.people.model = model.into();
     s.people.speed = (1.0, 1.2);
     s.people.pause_s = (0.0, 0.0);
-    s.people.regions.insert(
-        "west".into(),
-        Region {
-            min: (2.0, 5.0),
-            max: (4.0, 8.0),
-        },
-    );
-    s.people.regions.insert(
-        "east".into(),
-        Region {
-            min: (16.0, 4.0),
-            max: (18.0, 7.0),
-        },
-    );
+    s.people
+        .regions
+        .insert("west".into(), region((2.0, 5.0), (4.0, 8.0)));
+    s.people
+        .regions
+        .insert("east".into(), region((16.0, 4.0), (18.0, 7.0)));
     s.people.flows = vec![flow(30.0, 4)];
     s
+}
+
+fn region(min: (f64, f64), max: (f64, f64)) -> Region {
+    Region { min, max }
 }
 
 fn flow(per_minute: f64, cap: u32) -> PersonFlow {
@@ -380,13 +376,9 @@ fn scenarios_without_flows_serialise_as_before() {
     let s = Scenario::bundled("factory_people").unwrap();
     assert!(!s.to_ron().contains("flows:"));
     let mut with = s.clone();
-    with.people.regions.insert(
-        "a".into(),
-        Region {
-            min: (1.0, 1.0),
-            max: (2.0, 2.0),
-        },
-    );
+    with.people
+        .regions
+        .insert("a".into(), region((1.0, 1.0), (2.0, 2.0)));
     with.people.flows = vec![flow(3.0, 2)];
     with.people.flows[0].from = "a".into();
     with.people.flows[0].to = "a".into();

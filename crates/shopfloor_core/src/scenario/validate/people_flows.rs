@@ -10,6 +10,7 @@ use crate::people::{PLAN_COMFORT, PLAN_MARGIN};
 use crate::planning::{ClearanceGrid, grid_resolution};
 use crate::scenario::{PeopleConfig, Scenario, Waypoint};
 
+use super::people_routes::{points_free, region_named};
 use super::{Checker, first_free_spot, has_free_spot};
 
 /// The most flows a scenario may author, people a flow may hold at once, and `via` waypoints.
@@ -28,24 +29,6 @@ fn part(p: &PeopleConfig, i: usize, k: usize) -> String {
     }
 }
 
-fn region_name_known(c: &mut Checker, p: &PeopleConfig, field: String, name: &str) {
-    if p.regions.contains_key(name) {
-        return;
-    }
-    let known: Vec<&str> = p.regions.keys().map(String::as_str).collect();
-    c.push(
-        field,
-        format!(
-            "no region named `{name}` in people.regions (named: {})",
-            if known.is_empty() {
-                "none".to_string()
-            } else {
-                known.join(", ")
-            }
-        ),
-    );
-}
-
 /// Numbers and names, on any scenario (no floor map needed).
 pub(super) fn flow_numbers(c: &mut Checker, s: &Scenario) {
     let p = &s.people;
@@ -61,8 +44,8 @@ pub(super) fn flow_numbers(c: &mut Checker, s: &Scenario) {
     }
     for (i, flow) in p.flows.iter().enumerate() {
         let f = format!("people.flows[{i}]");
-        region_name_known(c, p, format!("{f}.from"), &flow.from);
-        region_name_known(c, p, format!("{f}.to"), &flow.to);
+        region_named(c, p, format_args!("{f}.from"), &flow.from);
+        region_named(c, p, format_args!("{f}.to"), &flow.to);
         c.positive(format_args!("{f}.per_minute"), flow.per_minute, 600.0);
         if !(1..=MAX_CAP).contains(&flow.cap) {
             c.push(
@@ -99,7 +82,7 @@ pub(super) fn flow_numbers(c: &mut Checker, s: &Scenario) {
                 Waypoint::At(x, y) => {
                     c.point(format_args!("{f}.via[{k}]"), (*x, *y));
                 }
-                Waypoint::In(name) => region_name_known(c, p, format!("{f}.via[{k}]"), name),
+                Waypoint::In(name) => region_named(c, p, format_args!("{f}.via[{k}]"), name),
             }
         }
     }
@@ -128,19 +111,9 @@ pub(super) fn flow_geometry(c: &mut Checker, s: &Scenario, map: &FloorMap) {
                 );
             }
         }
-        for (k, w) in flow.via.iter().enumerate() {
-            if let Waypoint::At(x, y) = w
-                && !map.is_free(Vec2::new(*x, *y), r)
-            {
-                c.push(
-                    format!("people.flows[{i}].via[{k}]"),
-                    format!(
-                        "({x}, {y}) is not free for a person of people.radius = {r} m: it lies \
-                         in or beside a solid, or off the floor"
-                    ),
-                );
-            }
-        }
+        points_free(c, map, r, &flow.via, |k| {
+            format!("people.flows[{i}].via[{k}]")
+        });
     }
     if c.issues.len() > before {
         return;

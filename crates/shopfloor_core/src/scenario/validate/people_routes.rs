@@ -3,12 +3,14 @@
 //! for the body's radius (a route through a wall is an error naming the waypoint it cannot
 //! reach), and starts that put no one on top of anyone else or of the robot.
 
+use std::fmt::Display;
+
 use crate::floor_map::FloorMap;
 use crate::geometry::{Vec2, v2};
 use crate::people::routes::{lane_offset, nominal_point, ring_spot};
 use crate::people::{PLAN_COMFORT, PLAN_MARGIN, SPAWN_GAP};
 use crate::planning::{ClearanceGrid, grid_resolution};
-use crate::scenario::{RouteMode, Scenario, Start, Waypoint};
+use crate::scenario::{PeopleConfig, RouteMode, Scenario, Start, Waypoint};
 
 use super::{Checker, has_free_spot};
 
@@ -75,21 +77,9 @@ pub(super) fn route_numbers(c: &mut Checker, s: &Scenario) {
                 Waypoint::At(x, y) => {
                     c.point(format_args!("{f}.waypoints[{k}]"), (*x, *y));
                 }
-                Waypoint::In(name) if !p.regions.contains_key(name) => {
-                    let known: Vec<&str> = p.regions.keys().map(String::as_str).collect();
-                    c.push(
-                        format!("{f}.waypoints[{k}]"),
-                        format!(
-                            "no region named `{name}` in people.regions (named: {})",
-                            if known.is_empty() {
-                                "none".to_string()
-                            } else {
-                                known.join(", ")
-                            }
-                        ),
-                    );
+                Waypoint::In(name) => {
+                    region_named(c, p, format_args!("{f}.waypoints[{k}]"), name);
                 }
-                Waypoint::In(_) => {}
             }
         }
     }
@@ -122,25 +112,57 @@ pub(super) fn route_geometry(c: &mut Checker, s: &Scenario, map: &FloorMap) {
     }
     let before = c.issues.len();
     for (i, route) in p.routes.iter().enumerate() {
-        for (k, w) in route.waypoints.iter().enumerate() {
-            if let Waypoint::At(x, y) = w
-                && !map.is_free(Vec2::new(*x, *y), r)
-            {
-                c.push(
-                    format!("people.routes[{i}].waypoints[{k}]"),
-                    format!(
-                        "({x}, {y}) is not free for a person of people.radius = {r} m: it lies \
-                         in or beside a solid, or off the floor"
-                    ),
-                );
-            }
-        }
+        points_free(c, map, r, &route.waypoints, |k| {
+            format!("people.routes[{i}].waypoints[{k}]")
+        });
     }
     if c.issues.len() > before {
         return;
     }
     legs_walkable(c, s, map);
     starts_apart(c, s, map);
+}
+
+/// A region name `people.regions` holds; otherwise an issue on `field` listing the names.
+pub(super) fn region_named(c: &mut Checker, p: &PeopleConfig, field: impl Display, name: &str) {
+    if p.regions.contains_key(name) {
+        return;
+    }
+    let known: Vec<&str> = p.regions.keys().map(String::as_str).collect();
+    c.push(
+        field.to_string(),
+        format!(
+            "no region named `{name}` in people.regions (named: {})",
+            if known.is_empty() {
+                "none".to_string()
+            } else {
+                known.join(", ")
+            }
+        ),
+    );
+}
+
+/// Every `At` waypoint is free for a body of radius `r`; otherwise an issue on `field(k)`.
+pub(super) fn points_free(
+    c: &mut Checker,
+    map: &FloorMap,
+    r: f64,
+    waypoints: &[Waypoint],
+    field: impl Fn(usize) -> String,
+) {
+    for (k, w) in waypoints.iter().enumerate() {
+        if let Waypoint::At(x, y) = w
+            && !map.is_free(Vec2::new(*x, *y), r)
+        {
+            c.push(
+                field(k),
+                format!(
+                    "({x}, {y}) is not free for a person of people.radius = {r} m: it lies in \
+                     or beside a solid, or off the floor"
+                ),
+            );
+        }
+    }
 }
 
 /// Every leg (and a `Loop`'s way back to its first waypoint) has a path on the people's grid.
