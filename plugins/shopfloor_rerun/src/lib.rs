@@ -14,7 +14,7 @@
 //! | `world/gates/<k>` | gate `k`'s two posts in the gate's colour, labelled with its name | static |
 //! | `world/robot` | the robot's position (and `world/robot/heading`, an arrow) | every step |
 //! | `world/robot/trajectory` | the path so far | every 5 steps and the last |
-//! | `world/people` | people as cylinders | every step, when there are people |
+//! | `world/people` | the people on the floor as cylinders | every step, when the scenario has people |
 //! | `camera/rgb`, `camera/depth` | the camera's RGB and depth images | every step, when the robot has a camera |
 //! | `metrics/reward` | the step's reward | every step |
 //! | `metrics/episode_reward` | the sum so far | every step |
@@ -366,7 +366,9 @@ impl StepObserver for RerunRecorder {
                 .iter(world)
                 .map(|(who, pose)| (who.index, *pose, *who))
                 .collect();
-            if !people.is_empty() {
+            // An empty batch too, when the floor has emptied (people of `people.flows` left),
+            // so the viewer does not keep showing the last ones.
+            if scenario.people.total() > 0 {
                 people.sort_by_key(|(i, _, _)| *i);
                 let people_colour = colour(scenario.people.colour);
                 results.push((
