@@ -99,6 +99,9 @@ pub struct SocialMetricsState {
     pub intimate: Vec<bool>,
     /// Person `i` is inside the personal zone.
     pub personal: Vec<bool>,
+    /// Last tick's `intimate` and `personal` (buffers kept between ticks).
+    was_intimate: Vec<bool>,
+    was_personal: Vec<bool>,
 }
 
 /// Records the ground-truth safety and social metrics. Added by the core plugin.
@@ -186,8 +189,14 @@ pub fn social_metrics(
     let (mut intimate_entries, mut personal_entries) = (0.0, 0.0);
     // Last tick's zones; a person not on the floor now (a flow's person who left) is in none,
     // so the next one to use its index enters afresh.
-    let was_intimate = std::mem::replace(&mut state.intimate, vec![false; n]);
-    let was_personal = std::mem::replace(&mut state.personal, vec![false; n]);
+    let state = &mut *state;
+    std::mem::swap(&mut state.intimate, &mut state.was_intimate);
+    std::mem::swap(&mut state.personal, &mut state.was_personal);
+    state.intimate.clear();
+    state.intimate.resize(n, false);
+    state.personal.clear();
+    state.personal.resize(n, false);
+    let (was_intimate, was_personal) = (&state.was_intimate, &state.was_personal);
     for (person, ppose, pvel) in &people {
         let rel = ppose.position() - pose.position();
         let reach = robot_radius + person.radius;

@@ -223,12 +223,8 @@ impl RouteWalk {
         (walk, ahead.y.atan2(ahead.x))
     }
 
-    fn route(&self) -> &PersonRoute {
-        &self.spec
-    }
-
     fn nominal(&self, cfg: &PeopleConfig, i: usize) -> Option<Vec2> {
-        self.points[i].or_else(|| nominal_point(cfg, &self.route().waypoints[i]))
+        self.points[i].or_else(|| nominal_point(cfg, &self.spec.waypoints[i]))
     }
 
     /// The group's point of waypoint `i`: its jittered point, or a free point drawn in its
@@ -243,13 +239,12 @@ impl RouteWalk {
         if let Some(p) = self.points[i] {
             return p;
         }
-        let Waypoint::In(name) = &self.route().waypoints[i] else {
+        let Waypoint::In(name) = &self.spec.waypoints[i] else {
             unreachable!("only region waypoints have no fixed point");
         };
         let Some(region) = cfg.regions.get(name) else {
             return map.centre();
         };
-        let region = region.clone();
         let (lo, hi) = (
             Vec2::new(region.min.0, region.min.1),
             Vec2::new(region.max.0, region.max.1),
@@ -362,7 +357,7 @@ pub fn arrival_pause(
     };
     match route.target {
         Some((target, _)) if (target - pos).norm() <= reach.max(ARRIVAL_RADIUS) + 1e-9 => {
-            let pause = route.route().pause_s.unwrap_or(cfg.pause_s);
+            let pause = route.spec.pause_s.unwrap_or(cfg.pause_s);
             let pause = draw_range(&mut route.rng, pause);
             route.advance();
             pause
