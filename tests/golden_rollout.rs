@@ -24,6 +24,7 @@ const GOLDEN: &[(&str, u64)] = &[
     ("warehouse", 0x15b9_2988_c406_06ac),
     ("mixed", 0xb8d5_2069_c890_6b7f),
     ("shift_change_flows", 0x63e6_30f3_c206_70ca),
+    ("shift_change_groups", 0x018a_21d8_b28f_787a),
 ];
 
 /// FNV-1a, 64 bit: a stable hash that needs no dependency.

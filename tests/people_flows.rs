@@ -58,6 +58,8 @@ fn flow(per_minute: f64, cap: u32) -> PersonFlow {
         limit: None,
         speed: None,
         pause_s: (0.0, 0.0),
+        group: 1,
+        initial: 0,
     }
 }
 
@@ -228,13 +230,19 @@ fn adding_a_flow_leaves_the_random_walkers_streams_alone() {
     plain.people.flows.clear();
     let mut with = plain.clone();
     with.people.flows = vec![flow(30.0, 4)];
+    // Groups and people on the floor at the start leave them alone too.
+    let mut grouped = with.clone();
+    grouped.people.flows[0].group = 2;
+    grouped.people.flows[0].initial = 2;
     let a = run(&plain, 4, 500);
-    let b = run(&with, 4, 500);
-    for (a, b) in a.iter().zip(&b) {
-        let walkers: Vec<_> = b.iter().filter(|t| t.0.0 < 3).copied().collect();
-        assert_eq!(a, &walkers);
+    for with in [with, grouped] {
+        let b = run(&with, 4, 500);
+        for (a, b) in a.iter().zip(&b) {
+            let walkers: Vec<_> = b.iter().filter(|t| t.0.0 < 3).copied().collect();
+            assert_eq!(a, &walkers);
+        }
+        assert!(b.iter().any(|t| t.len() > 3), "the flow brought nobody");
     }
-    assert!(b.iter().any(|t| t.len() > 3), "the flow brought nobody");
 }
 
 #[test]
@@ -408,4 +416,158 @@ fn an_episode_is_the_same_whether_or_not_others_ran_before() {
     let fresh = episode(&mut env_for(s), 2);
     assert_eq!(after_others, fresh);
     assert!(after_others.iter().any(|t| !t.is_empty()));
+}
+
+/// Each arrival's people on the floor at each step, by (arrival, position), for one step.
+fn by_arrival(step: &[(Who, (f64, f64))]) -> std::collections::BTreeMap<u32, Vec<(f64, f64)>> {
+    let mut out = std::collections::BTreeMap::<u32, Vec<(f64, f64)>>::new();
+    for &((_, arrival), p) in step {
+        out.entry(arrival.expect("a flow's person"))
+            .or_default()
+            .push(p);
+    }
+    out
+}
+
+fn dist(a: (f64, f64), b: (f64, f64)) -> f64 {
+    ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt()
+}
+
+#[test]
+fn a_group_enters_together_abreast_walks_to_the_sink_and_leaves() {
+    let spacing = shopfloor::core::people::routes::lane_spacing(0.25);
+    for model in ["random_walk", "social_force", "orca"] {
+        let mut s = open_floor(model);
+        s.people.flows = vec![flow(20.0, 6)];
+        s.people.flows[0].group = 3;
+        let steps = run(&s, 11, 1500);
+        let mut seen = BTreeSet::new();
+        let mut whole_groups = 0;
+        for step in &steps {
+            assert!(step.len() <= 6, "{model}: {} people with cap 6", step.len());
+            for (arrival, members) in by_arrival(step) {
+                if seen.insert(arrival) {
+                    // The step it enters: all three at once, in lanes `spacing` apart.
+                    assert_eq!(members.len(), 3, "{model}: arrival {arrival} {members:?}");
+                    let mut gaps: Vec<f64> = (0..3)
+                        .flat_map(|i| (i + 1..3).map(move |j| (i, j)))
+                        .map(|(i, j)| dist(members[i], members[j]))
+                        .collect();
+                    gaps.sort_by(f64::total_cmp);
+                    assert!(
+                        (gaps[0] - spacing).abs() < 0.2 && (gaps[2] - 2.0 * spacing).abs() < 0.3,
+                        "{model}: arrival {arrival} entered with gaps {gaps:?}"
+                    );
+                    whole_groups += 1;
+                }
+            }
+        }
+        assert!(
+            whole_groups >= 4,
+            "{model}: only {whole_groups} groups came"
+        );
+        let east = &s.people.regions["east"];
+        let done = visits(&steps);
+        assert!(done.len() >= 9, "{model}: {} people left", done.len());
+        for (who, _, to) in &done {
+            assert!(near(*to, east, 1.2), "{model}: {who:?} left at {to:?}");
+        }
+    }
+}
+
+#[test]
+fn initial_people_start_along_the_route_and_walk_on_to_the_sink() {
+    let mut s = open_floor("social_force");
+    s.people.flows[0].initial = 3;
+    s.people.flows[0].start_s = 1000.0;
+    let steps = run(&s, 6, 700);
+    let first = &steps[0];
+    assert_eq!(first.len(), 3, "{first:?}");
+    // On the route's polyline (west's centre, the via point, east's centre) within the
+    // jitter, numbered 0, 1, 2.
+    let path = [(3.0, 6.5), (10.0, 9.0), (17.0, 5.5)];
+    let off_path = |p: (f64, f64)| {
+        path.windows(2)
+            .map(|w| {
+                let (a, b) = (w[0], w[1]);
+                let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+                let t =
+                    (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
+                dist(p, (a.0 + t * dx, a.1 + t * dy))
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    for (i, &((_, arrival), p)) in first.iter().enumerate() {
+        assert_eq!(arrival, Some(i as u32));
+        assert!(
+            off_path(p) <= 0.51,
+            "{p:?} is {} m off the route",
+            off_path(p)
+        );
+    }
+    // They walk on to the sink and leave; nobody else comes before start_s.
+    let done = visits(&steps);
+    assert_eq!(done.len(), 3, "{done:?}");
+    assert!(steps.last().unwrap().is_empty());
+    let east = &s.people.regions["east"];
+    assert!(
+        done.iter().all(|(_, _, to)| near(*to, east, 0.5)),
+        "{done:?}"
+    );
+    // Deterministic per seed; another seed puts them elsewhere.
+    assert_eq!(run(&s, 6, 5)[0], *first);
+    assert_ne!(run(&s, 7, 5)[0], *first);
+    // Arrivals at the source are numbered after the initial people.
+    s.people.flows[0].start_s = 0.0;
+    let later: BTreeSet<u32> = run(&s, 6, 300)
+        .iter()
+        .flatten()
+        .filter_map(|t| t.0.1)
+        .collect();
+    assert!(later.contains(&3), "{later:?}");
+}
+
+#[test]
+fn groups_and_initial_people_are_validated() {
+    let mut s = open_floor("random_walk");
+    s.people.flows[0].group = 6;
+    assert!(has(&issues(&s), "people.flows[0].group", "allowed [1, 5]"));
+    s.people.flows[0].group = 3;
+    s.people.flows[0].cap = 2;
+    assert!(has(
+        &issues(&s),
+        "people.flows[0].group",
+        "more than the flow's cap of 2"
+    ));
+    s.people.flows[0].cap = 8;
+    s.people.flows[0].initial = 3;
+    assert!(has(&issues(&s), "people.flows[0].initial", "are 9 people"));
+    s.people.flows[0].initial = 2;
+    assert!(issues(&s).is_empty(), "{:?}", issues(&s));
+    // Five abreast (3.2 m across the walking direction, east) cannot stand in a corridor
+    // 2 m wide between two walls.
+    let mut s = open_floor("random_walk");
+    s.people
+        .regions
+        .insert("west".into(), region((2.0, 5.5), (4.0, 6.5)));
+    s.people.flows[0].via = vec![];
+    s.people.flows[0].group = 5;
+    s.people.flows[0].cap = 8;
+    s.walls = [5.0, 7.0]
+        .iter()
+        .map(|&y| shopfloor::core::scenario::Wall {
+            from: (0.3, y),
+            to: (6.0, y),
+            thickness: 0.2,
+            height: 2.0,
+            colour: shopfloor::core::scenario::Rgb(0.5, 0.5, 0.5),
+        })
+        .collect();
+    assert!(has(
+        &issues(&s),
+        "people.flows[0].group",
+        "fits nowhere in the source"
+    ));
+    s.people.flows[0].group = 2;
+    assert!(issues(&s).is_empty(), "{:?}", issues(&s));
 }

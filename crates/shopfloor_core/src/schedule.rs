@@ -101,6 +101,10 @@ pub enum PeopleSystems {
     /// Tick, after [`SimSystems::Actuate`] and before [`SimSystems::Move`]: people at their
     /// sinks leave, due arrivals enter.
     Flows,
+    /// Reset, after [`ResetSystems::Populate`] and before [`ResetSystems::Init`]: each flow's
+    /// `initial` people are put on the floor along its route (the robot and the other people
+    /// are placed by then).
+    Enter,
 }
 
 /// The phases of an episode reset, in order.
@@ -205,6 +209,11 @@ impl Schedules {
             PeopleSystems::Park
                 .after(ResetSystems::Clear)
                 .before(ResetSystems::Spawn),
+        );
+        reset.configure_sets(
+            PeopleSystems::Enter
+                .after(ResetSystems::Populate)
+                .before(ResetSystems::Init),
         );
         Self { tick, reset }
     }
@@ -425,10 +434,11 @@ impl SimBuilder {
 
     /// Adds the flows' systems: `tick` to [`PeopleSystems::Flows`], `reset` to
     /// [`PeopleSystems::Park`].
-    pub(crate) fn add_flow_systems<M, N>(
+    pub(crate) fn add_flow_systems<M, N, O>(
         &mut self,
         tick: impl IntoScheduleConfigs<ScheduleSystem, M>,
         reset: impl IntoScheduleConfigs<ScheduleSystem, N>,
+        enter: impl IntoScheduleConfigs<ScheduleSystem, O>,
     ) -> &mut Self {
         self.touched_outside_plugins();
         self.signature
@@ -437,6 +447,7 @@ impl SimBuilder {
         if let Some(s) = &mut self.schedules {
             s.tick.add_systems(tick.in_set(PeopleSystems::Flows));
             s.reset.add_systems(reset.in_set(PeopleSystems::Park));
+            s.reset.add_systems(enter.in_set(PeopleSystems::Enter));
         }
         self
     }

@@ -13,10 +13,17 @@
 //! its pauses) and looks like `people.flows.<k>.<n>.look`. No other stream sees a flow's draws,
 //! so adding a flow leaves every other person's draws as they were.
 //!
-//! Arrivals are a Poisson process of rate `per_minute`. An arrival that finds its flow at the
-//! cap, or finds no free spot in the source within [`ENTRY_TRIES`] draws (people, the robot
-//! or solids in the way), waits and enters at the first control step with room: arrivals are
-//! delayed, never lost. A person leaves once it reaches its sink point (its route is done).
+//! Arrivals are a Poisson process of rate `per_minute`; each is `group` people, who enter
+//! together in lanes across the way to their next waypoint and share the arrival's stream, so
+//! they walk abreast as a route's group does. An arrival that finds too few of its flow's
+//! people parked (the cap counts people), or no spot in the source within [`ENTRY_TRIES`]
+//! draws where every member is clear of people, the robot and solids, waits and enters at the
+//! first control step with room: arrivals are delayed, never lost. A person leaves once it
+//! reaches its sink point (its route is done).
+//!
+//! At each reset, after the other people are placed, a flow's `initial` arrivals are put at
+//! points drawn along its route from `people.flows.<k>.initial`, walking on to the sink; the
+//! `i`-th walks and looks by `people.flows.<k>.initial.<i>`.
 
 use std::sync::Arc;
 
@@ -31,7 +38,7 @@ use crate::physics::{Physics, parking_spot};
 use crate::rng::{RngStreams, SimRng};
 use crate::scenario::{PeopleConfig, PersonRoute};
 
-use super::routes::RouteWalk;
+use super::routes::{RouteWalk, nominal_point};
 use super::{Person, PersonRng, SPAWN_GAP, Walk};
 
 /// Draws for a free entry point in a source region per control step before the arrival waits.
@@ -132,9 +139,122 @@ pub fn reset_flows(world: &mut World) {
     world.insert_resource(FlowClocks(clocks));
 }
 
+/// [`PeopleSystems::Enter`](crate::schedule::PeopleSystems::Enter) at reset (scenarios with
+/// flows): each flow's `initial` arrivals are put on the floor at points drawn along its route
+/// (from `people.flows.<k>.initial`), clear of the robot and the people placed before them,
+/// walking on to the sink. An initial arrival that finds no room in [`ENTRY_TRIES`] draws is
+/// left out of that episode.
+pub fn populate_flows(world: &mut World) {
+    let scenario = Arc::clone(&world.resource::<ScenarioConfig>().0);
+    let cfg = &scenario.people;
+    if cfg.flows.iter().all(|f| f.initial == 0) {
+        return;
+    }
+    let robot = robot_disc(world, &scenario);
+    let streams = *world.resource::<RngStreams>();
+    let clocks = std::mem::take(&mut world.resource_mut::<FlowClocks>().0);
+    for (k, clock) in clocks.iter().enumerate() {
+        let flow = &cfg.flows[k];
+        if flow.initial == 0 {
+            continue;
+        }
+        let mut rng = streams.stream(&format!("people.flows.{k}.initial"));
+        let path = route_polyline(world, cfg, &clock.route);
+        for i in 0..flow.initial {
+            let Some(slots) = free_slots(world, k, flow.group) else {
+                break;
+            };
+            let arrival = Arrival::Initial(i);
+            let draw = |rng: &mut SimRng| {
+                let (at, leg) = along(&path, rng)?;
+                Some((at, leg + 1))
+            };
+            if let Some((at, next)) = group_spot(world, cfg, (k, clock), &mut rng, robot, draw) {
+                enter(world, cfg, (k, clock), arrival, (&slots, at, next));
+            }
+        }
+    }
+    world.resource_mut::<FlowClocks>().0 = clocks;
+}
+
+/// Who an arrival of a flow is: the `n`-th to enter at the source in the episode, or the
+/// `i`-th of the people already on the floor at the start.
+#[derive(Debug, Clone, Copy)]
+enum Arrival {
+    Due(u32),
+    Initial(u32),
+}
+
+impl Arrival {
+    /// The stream its walk draws from (every member of a group the same).
+    fn stream(self, k: usize) -> String {
+        match self {
+            Arrival::Due(n) => format!("people.flows.{k}.{n}"),
+            Arrival::Initial(i) => format!("people.flows.{k}.initial.{i}"),
+        }
+    }
+
+    /// The stream member `m`'s look draws from.
+    fn look(self, k: usize, m: usize) -> String {
+        match m {
+            0 => format!("{}.look", self.stream(k)),
+            m => format!("{}.look.{m}", self.stream(k)),
+        }
+    }
+
+    /// Its number in the episode: the people on the floor at the start are `0..initial`, the
+    /// arrivals at the source count on from `initial`.
+    fn number(self, initial: u32) -> u32 {
+        match self {
+            Arrival::Due(n) => initial.saturating_add(n),
+            Arrival::Initial(i) => i,
+        }
+    }
+}
+
+/// The nominal points of a flow's route (regions by their centres), in order.
+fn route_polyline(world: &World, cfg: &PeopleConfig, route: &PersonRoute) -> Vec<Vec2> {
+    let centre = world.resource::<FloorMap>().centre();
+    route
+        .waypoints
+        .iter()
+        .map(|w| nominal_point(cfg, w).unwrap_or(centre))
+        .collect()
+}
+
+/// A point drawn uniformly along the polyline `path` (jittered across its leg by up to
+/// [`ALONG_JITTER`]), and the leg it lies on.
+fn along(path: &[Vec2], rng: &mut SimRng) -> Option<(Vec2, usize)> {
+    let lengths: Vec<f64> = path.windows(2).map(|w| (w[1] - w[0]).norm()).collect();
+    let total: f64 = lengths.iter().sum();
+    let mut s = rng.random::<f64>() * total;
+    let side = rng.random_range(-ALONG_JITTER..=ALONG_JITTER);
+    for (leg, &len) in lengths.iter().enumerate() {
+        if s <= len && len > 0.0 {
+            let d = (path[leg + 1] - path[leg]) / len;
+            return Some((path[leg] + d * s + Vec2::new(-d.y, d.x) * side, leg));
+        }
+        s -= len;
+    }
+    None
+}
+
+/// How far across its leg an initial arrival may stand from the route's line, metres.
+pub const ALONG_JITTER: f64 = 0.5;
+
+/// The robot's position and footprint radius, when there is a robot.
+fn robot_disc(world: &mut World, scenario: &crate::scenario::Scenario) -> Option<(Vec2, f64)> {
+    let radius = scenario.robot.footprint_radius;
+    world
+        .query_filtered::<&Pose2, With<Robot>>()
+        .iter(world)
+        .next()
+        .map(|p| (p.position(), radius))
+}
+
 /// [`PeopleSystems::Flows`](crate::schedule::PeopleSystems::Flows) each tick (scenarios with
 /// flows): people whose route is done leave the floor, then every arrival that is due enters
-/// while its flow is under its cap and its source has room.
+/// while its flow has room under its cap for the arrival's group and its source has room.
 pub fn flow_people(world: &mut World) {
     let leaving: Vec<Entity> = world
         .query_filtered::<(Entity, &Walk), (With<FlowMember>, With<Person>)>()
@@ -148,25 +268,32 @@ pub fn flow_people(world: &mut World) {
     let now = world.resource::<SimClock>().time;
     let scenario = Arc::clone(&world.resource::<ScenarioConfig>().0);
     let cfg = &scenario.people;
-    let robot = {
-        let radius = scenario.robot.footprint_radius;
-        world
-            .query_filtered::<&Pose2, With<Robot>>()
-            .iter(world)
-            .next()
-            .map(|p| (p.position(), radius))
-    };
+    let robot = robot_disc(world, &scenario);
     let mut clocks = std::mem::take(&mut world.resource_mut::<FlowClocks>().0);
     for (k, clock) in clocks.iter_mut().enumerate() {
         let flow = &cfg.flows[k];
+        let region = cfg.regions.get(&flow.from);
+        let draw = |rng: &mut SimRng| {
+            let region = region?;
+            let at = Vec2::new(
+                crate::rng::draw_range(rng, (region.min.0, region.max.0)),
+                crate::rng::draw_range(rng, (region.min.1, region.max.1)),
+            );
+            Some((at, 1))
+        };
         while clock.next_s <= now && flow.limit.is_none_or(|l| clock.entered < l) {
-            let Some(slot) = free_slot(world, k) else {
+            let Some(slots) = free_slots(world, k, flow.group) else {
                 break;
             };
-            let Some(at) = entry_point(world, cfg, k, &mut clock.rng, robot) else {
+            // The clock's stream draws the entry points; the clock itself is read alongside.
+            let mut rng = clock.rng.clone();
+            let spot = group_spot(world, cfg, (k, clock), &mut rng, robot, draw);
+            clock.rng = rng;
+            let Some((at, next)) = spot else {
                 break;
             };
-            enter(world, cfg, slot, clock, (k, at));
+            let arrival = Arrival::Due(clock.entered);
+            enter(world, cfg, (k, clock), arrival, (&slots, at, next));
             clock.entered += 1;
             clock.next_s += interarrival(&mut clock.rng, flow.per_minute);
         }
@@ -174,26 +301,33 @@ pub fn flow_people(world: &mut World) {
     world.resource_mut::<FlowClocks>().0 = clocks;
 }
 
-/// Flow `k`'s parked person of lowest index, when the flow is under its cap.
-fn free_slot(world: &mut World, k: usize) -> Option<Entity> {
-    world
+/// Flow `k`'s `n` parked people of lowest index, when the flow has that many off the floor
+/// (the people on the floor stay within its cap).
+fn free_slots(world: &mut World, k: usize, n: u32) -> Option<Vec<Entity>> {
+    let mut parked: Vec<(usize, Entity)> = world
         .query::<(Entity, &FlowMember, &Parked)>()
         .iter(world)
         .filter(|(_, m, _)| m.flow == k)
-        .min_by_key(|(_, _, p)| p.0.index)
-        .map(|(e, _, _)| e)
+        .map(|(e, _, p)| (p.0.index, e))
+        .collect();
+    if parked.len() < n as usize {
+        return None;
+    }
+    parked.sort_unstable();
+    Some(parked.iter().take(n as usize).map(|&(_, e)| e).collect())
 }
 
-/// A free point of flow `k`'s source, clear of the people on the floor and the robot, in at
+/// A group point for flow `k` from `draw` (a point and the waypoint to head for) where every
+/// member's lane spot is free of solids, of the people on the floor and of the robot, in at
 /// most [`ENTRY_TRIES`] draws.
-fn entry_point(
+fn group_spot(
     world: &mut World,
     cfg: &PeopleConfig,
-    k: usize,
+    (k, clock): (usize, &FlowClock),
     rng: &mut SimRng,
     robot: Option<(Vec2, f64)>,
-) -> Option<Vec2> {
-    let region = cfg.regions.get(&cfg.flows[k].from)?;
+    draw: impl Fn(&mut SimRng) -> Option<(Vec2, usize)>,
+) -> Option<(Vec2, usize)> {
     let people: Vec<(Vec2, f64)> = world
         .query::<(&Person, &Pose2)>()
         .iter(world)
@@ -201,58 +335,85 @@ fn entry_point(
         .collect();
     let map = world.resource::<FloorMap>();
     let r = cfg.radius;
+    let group = cfg.flows[k].group as usize;
     (0..ENTRY_TRIES).find_map(|_| {
-        let p = Vec2::new(
-            crate::rng::draw_range(rng, (region.min.0, region.max.0)),
-            crate::rng::draw_range(rng, (region.min.1, region.max.1)),
-        );
-        let clear_of_people = people
-            .iter()
-            .all(|(q, qr)| (p - q).norm() >= r + qr + SPAWN_GAP);
-        let clear_of_robot = robot.is_none_or(|(q, rr)| (p - q).norm() >= r + rr + ENTRY_ROBOT_GAP);
-        (clear_of_people && clear_of_robot && map.is_free(p, r + 0.05)).then_some(p)
+        let (at, next) = draw(rng)?;
+        let all_free = (0..group).all(|m| {
+            let p = member_walk(cfg, clock, (k, Arrival::Due(0)), (m, next), at)
+                .0
+                .lane_spot(cfg, at);
+            let clear_of_people = people
+                .iter()
+                .all(|(q, qr)| (p - q).norm() >= r + qr + SPAWN_GAP);
+            let clear_of_robot =
+                robot.is_none_or(|(q, rr)| (p - q).norm() >= r + rr + ENTRY_ROBOT_GAP);
+            clear_of_people && clear_of_robot && map.is_free(p, r + 0.05)
+        });
+        all_free.then_some((at, next))
     })
 }
 
-/// Puts parked person `e` on the floor at `at` as the next arrival of flow `k`.
+/// Member `member`'s walk of an arrival of flow `k` at the group point `at`, and its heading.
+fn member_walk(
+    cfg: &PeopleConfig,
+    clock: &FlowClock,
+    (k, arrival): (usize, Arrival),
+    (member, next): (usize, usize),
+    at: Vec2,
+) -> (RouteWalk, f64) {
+    // The stream is only read once the member walks; a placeholder serves for lane spots.
+    let stream = crate::rng::derive_rng(0, 0, "lane");
+    RouteWalk::enter(
+        cfg,
+        Arc::clone(&clock.route),
+        (k, arrival.number(cfg.flows[k].initial)),
+        (member, next),
+        (stream, at),
+    )
+}
+
+/// Puts the parked people `slots` on the floor as `arrival` of flow `k`, a group around `at`
+/// heading for waypoint `next`.
 fn enter(
     world: &mut World,
     cfg: &PeopleConfig,
-    e: Entity,
-    clock: &FlowClock,
-    (k, at): (usize, Vec2),
+    (k, clock): (usize, &FlowClock),
+    arrival: Arrival,
+    (slots, at, next): (&[Entity], Vec2, usize),
 ) {
-    let Some(Parked(person)) = world.get::<Parked>(e).copied() else {
-        return;
-    };
     let streams = *world.resource::<RngStreams>();
-    let arrival = clock.entered;
-    let (route, heading) =
-        RouteWalk::enter(cfg, &streams, Arc::clone(&clock.route), (k, arrival), at);
-    let pose = Pose2 {
-        x: at.x,
-        y: at.y,
-        theta: heading,
-    };
-    let look = world.get::<PersonLook>(e).is_some().then(|| {
-        let mut rng = streams.stream(&format!("people.flows.{k}.{arrival}.look"));
-        PersonLook::new(draw_look(&cfg.appearance, &mut rng), heading)
-    });
-    let mut entity = world.entity_mut(e);
-    entity.remove::<Parked>().insert((
-        person,
-        pose,
-        PlanarVelocity::default(),
-        PersonRng(streams.stream(&format!("people.{}", person.index))),
-        Walk {
-            route: Some(Box::new(route)),
-            ..Walk::default()
-        },
-    ));
-    if let Some(look) = look {
-        entity.insert(look);
+    for (member, &e) in slots.iter().enumerate() {
+        let Some(Parked(person)) = world.get::<Parked>(e).copied() else {
+            continue;
+        };
+        let (mut route, heading) = member_walk(cfg, clock, (k, arrival), (member, next), at);
+        route.rng = streams.stream(&arrival.stream(k));
+        let spot = route.lane_spot(cfg, at);
+        let pose = Pose2 {
+            x: spot.x,
+            y: spot.y,
+            theta: heading,
+        };
+        let look = world.get::<PersonLook>(e).is_some().then(|| {
+            let mut rng = streams.stream(&arrival.look(k, member));
+            PersonLook::new(draw_look(&cfg.appearance, &mut rng), heading)
+        });
+        let mut entity = world.entity_mut(e);
+        entity.remove::<Parked>().insert((
+            person,
+            pose,
+            PlanarVelocity::default(),
+            PersonRng(streams.stream(&format!("people.{}", person.index))),
+            Walk {
+                route: Some(Box::new(route)),
+                ..Walk::default()
+            },
+        ));
+        if let Some(look) = look {
+            entity.insert(look);
+        }
+        world
+            .resource_mut::<Physics>()
+            .set_person_position(person.index, spot);
     }
-    world
-        .resource_mut::<Physics>()
-        .set_person_position(person.index, at);
 }

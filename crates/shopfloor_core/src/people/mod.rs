@@ -141,8 +141,11 @@ impl Plugin for PeoplePlugin {
             }
         }
         if !pooled.is_empty() {
-            sim.init_resource::<flows::FlowClocks>()
-                .add_flow_systems(flows::flow_people, flows::reset_flows);
+            sim.init_resource::<flows::FlowClocks>().add_flow_systems(
+                flows::flow_people,
+                flows::reset_flows,
+                flows::populate_flows,
+            );
         }
         sim.add_reset_systems(ResetSystems::Populate, place_people);
         if cfg.appearance.is_human() {

@@ -32,7 +32,8 @@ const REGION_TRIES: usize = 200;
 pub struct RouteWalk {
     /// Index into `people.routes`, or into `people.flows` for a flow's person.
     pub route: usize,
-    /// For a flow's person, the flow's index and the arrival's number in the episode.
+    /// For a flow's person, the flow's index and the arrival's number in the episode (the
+    /// people on the floor at the start are `0..initial`, later arrivals count on from there).
     pub flow: Option<(usize, u32)>,
     /// The route walked (`people.routes[route]`, or [`PeopleConfig::flow_route`]).
     pub spec: Arc<PersonRoute>,
@@ -97,6 +98,12 @@ pub fn nominal_point(cfg: &PeopleConfig, w: &Waypoint) -> Option<Vec2> {
             .get(name)
             .map(|r| Vec2::new((r.min.0 + r.max.0) / 2.0, (r.min.1 + r.max.1) / 2.0)),
     }
+}
+
+/// The heading from `at` towards the waypoint `walk` heads to.
+fn walk_heading(walk: &RouteWalk, cfg: &PeopleConfig, at: Vec2) -> f64 {
+    let ahead = walk.nominal(cfg, walk.next).unwrap_or(at) - at;
+    ahead.y.atan2(ahead.x)
 }
 
 /// Offsets `base` by `offset` to the left of `dir`, keeping `base` when that spot is not free.
@@ -185,17 +192,18 @@ impl RouteWalk {
         (walk, spot, ahead.y.atan2(ahead.x), wait)
     }
 
-    /// Flow `flow`'s person of arrival `arrival`, entering at `at` (a free point of the
-    /// source region the flow drew): it heads for the route's second waypoint at once, drawing
-    /// from its own stream `people.flows.<flow>.<arrival>`. Returns the walk and its heading.
+    /// Member `member` of a flow's arrival entering the floor, heading for the route's
+    /// waypoint `next` from `at`, the group's point (a free point of the source the flow drew,
+    /// or a point along the route for the people on the floor at the start): it draws from
+    /// `stream` (the same for every member, so a group shares its points, speeds and pauses).
+    /// Returns the walk and its heading.
     pub fn enter(
         cfg: &PeopleConfig,
-        streams: &RngStreams,
         spec: Arc<PersonRoute>,
         (flow, arrival): (usize, u32),
-        at: Vec2,
+        (member, next): (usize, usize),
+        (stream, at): (SimRng, Vec2),
     ) -> (Self, f64) {
-        let rng = streams.stream(&format!("people.flows.{flow}.{arrival}"));
         let points = spec
             .waypoints
             .iter()
@@ -210,17 +218,28 @@ impl RouteWalk {
             route: flow,
             flow: Some((flow, arrival)),
             spec,
-            member: 0,
-            rng,
+            member,
+            rng: stream,
             points,
-            next: 1,
+            next,
             backwards: false,
             from: at,
             target: None,
             done: false,
         };
-        let ahead = walk.nominal(cfg, 1).unwrap_or(at) - at;
-        (walk, ahead.y.atan2(ahead.x))
+        let heading = walk_heading(&walk, cfg, at);
+        (walk, heading)
+    }
+
+    /// This member's lane spot around the group's point `at`, across the way to the waypoint
+    /// heading to (`at` itself for one person).
+    pub fn lane_spot(&self, cfg: &PeopleConfig, at: Vec2) -> Vec2 {
+        let ahead = self.nominal(cfg, self.next).unwrap_or(at) - at;
+        let offset = lane_offset(self.member, self.spec.group, cfg.radius);
+        match ahead.try_normalize(1e-9) {
+            Some(d) if offset != 0.0 => at + Vec2::new(-d.y, d.x) * offset,
+            _ => at,
+        }
     }
 
     fn nominal(&self, cfg: &PeopleConfig, i: usize) -> Option<Vec2> {

@@ -78,6 +78,10 @@ pub const BUNDLED: &[(&str, &str)] = &[
         "shift_change_flows",
         include_str!("../../../../scenarios/shift_change_flows.ron"),
     ),
+    (
+        "shift_change_groups",
+        include_str!("../../../../scenarios/shift_change_groups.ron"),
+    ),
 ];
 
 /// One semantic problem in a scenario, with the path of the field it is about.

@@ -94,8 +94,8 @@ impl PeopleConfig {
     }
 
     /// The route a person of flow `k` walks: a free point of its source region, its `via`
-    /// waypoints, then a free point of its sink region, once, with the flow's speeds and
-    /// pauses.
+    /// waypoints, then a free point of its sink region, once, with the flow's speeds, pauses
+    /// and group.
     pub fn flow_route(&self, k: usize) -> PersonRoute {
         let f = &self.flows[k];
         let waypoints = std::iter::once(Waypoint::In(f.from.clone()))
@@ -105,7 +105,7 @@ impl PeopleConfig {
         PersonRoute {
             waypoints,
             mode: RouteMode::Once,
-            group: 1,
+            group: f.group,
             speed: f.speed,
             pause_s: Some(f.pause_s),
             start_s: zero_range(),
@@ -146,10 +146,27 @@ pub struct PersonFlow {
     /// Pause at each `via` waypoint, seconds (default 0 to 0: people walk through).
     #[serde(default = "zero_range", skip_serializing_if = "is_zero_range")]
     pub pause_s: (f64, f64),
+    /// How many people each arrival is, 1-5 (default 1): a group enters together and walks
+    /// abreast to the sink, as a route's group does; `cap` counts people, so it holds at
+    /// least one group.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub group: u32,
+    /// Arrivals already on the floor when the episode starts (default 0), spread along the
+    /// route between source and sink and walking on to the sink, so an episode starts in the
+    /// flow's steady state rather than on an empty floor. They count against `cap`, not
+    /// against `limit`.
+    #[serde(default, skip_serializing_if = "is_zero_u32")]
+    pub initial: u32,
 }
 
 fn default_cap() -> u32 {
     8
+}
+fn is_one(n: &u32) -> bool {
+    *n == 1
+}
+fn is_zero_u32(n: &u32) -> bool {
+    *n == 0
 }
 
 /// A route walked by one person or a group of 2-5 walking abreast.

@@ -5,7 +5,7 @@
 
 use crate::floor_map::FloorMap;
 use crate::geometry::{Vec2, v2};
-use crate::people::routes::nominal_point;
+use crate::people::routes::{lane_offset, lane_spacing, nominal_point};
 use crate::people::{PLAN_COMFORT, PLAN_MARGIN};
 use crate::planning::{ClearanceGrid, grid_resolution};
 use crate::scenario::{PeopleConfig, Scenario, Waypoint};
@@ -17,6 +17,8 @@ use super::{Checker, first_free_spot, has_free_spot};
 const MAX_FLOWS: usize = 100;
 const MAX_CAP: u32 = 256;
 const MAX_VIA: usize = 1_000;
+/// The most people an arrival's group may be (as for a route's group).
+const MAX_GROUP: u32 = 5;
 
 /// The field a flow's synthesised route waypoint `k` came from (`from`, `via[j]` or `to`).
 fn part(p: &PeopleConfig, i: usize, k: usize) -> String {
@@ -52,6 +54,39 @@ pub(super) fn flow_numbers(c: &mut Checker, s: &Scenario) {
                 format!("{f}.cap"),
                 format!(
                     "{} is out of range: allowed [1, {MAX_CAP}] people",
+                    flow.cap
+                ),
+            );
+        }
+        if !(1..=MAX_GROUP).contains(&flow.group) {
+            c.push(
+                format!("{f}.group"),
+                format!(
+                    "{} is out of range: allowed [1, {MAX_GROUP}] people",
+                    flow.group
+                ),
+            );
+        } else if flow.group.saturating_mul(flow.initial.max(1)) > flow.cap
+            && (1..=MAX_CAP).contains(&flow.cap)
+        {
+            let (field, what) = if flow.initial > 1 {
+                (
+                    "initial",
+                    format!(
+                        "{} groups of {} on the floor at the start are {} people",
+                        flow.initial,
+                        flow.group,
+                        flow.initial.saturating_mul(flow.group)
+                    ),
+                )
+            } else {
+                ("group", format!("a group of {}", flow.group))
+            };
+            c.push(
+                format!("{f}.{field}"),
+                format!(
+                    "{what}, more than the flow's cap of {}: raise people.flows[{i}].cap or \
+                     make fewer",
                     flow.cap
                 ),
             );
@@ -114,6 +149,18 @@ pub(super) fn flow_geometry(c: &mut Checker, s: &Scenario, map: &FloorMap) {
         points_free(c, map, r, &flow.via, |k| {
             format!("people.flows[{i}].via[{k}]")
         });
+        if flow.group > 1 && !group_fits_at_source(p, map, i) {
+            c.push(
+                format!("people.flows[{i}].group"),
+                format!(
+                    "a group of {} abreast ({:.2} m between neighbours) fits nowhere in the \
+                     source region `{}`: make the region wider or the group smaller",
+                    flow.group,
+                    lane_spacing(r),
+                    flow.from
+                ),
+            );
+        }
     }
     if c.issues.len() > before {
         return;
@@ -145,6 +192,34 @@ pub(super) fn flow_geometry(c: &mut Checker, s: &Scenario, map: &FloorMap) {
             }
         }
     }
+}
+
+/// Whether flow `i`'s group fits abreast somewhere in its source (a 16 x 16 grid of points
+/// over the region), facing the route's next waypoint, every member's spot free.
+fn group_fits_at_source(p: &PeopleConfig, map: &FloorMap, i: usize) -> bool {
+    const N: usize = 16;
+    let flow = &p.flows[i];
+    let Some(region) = p.regions.get(&flow.from) else {
+        return true;
+    };
+    let route = p.flow_route(i);
+    let Some(ahead) = nominal_point(p, &route.waypoints[1]) else {
+        return true;
+    };
+    let (lo, hi) = (v2(region.min), v2(region.max));
+    (0..N * N).any(|k| {
+        let fx = ((k / N) as f64 + 0.5) / N as f64;
+        let fy = ((k % N) as f64 + 0.5) / N as f64;
+        let at = Vec2::new(lo.x + fx * (hi.x - lo.x), lo.y + fy * (hi.y - lo.y));
+        let left = match (ahead - at).try_normalize(1e-9) {
+            Some(d) => Vec2::new(-d.y, d.x),
+            None => Vec2::new(0.0, 1.0),
+        };
+        (0..flow.group as usize).all(|m| {
+            let spot = at + left * lane_offset(m, flow.group, p.radius);
+            map.is_free(spot, p.radius + 0.05)
+        })
+    })
 }
 
 /// A free point a waypoint stands for: an `At` point, or the first free point of a grid over
