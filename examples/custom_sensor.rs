@@ -1,21 +1,53 @@
-//! A new sensor as a plugin: a noisy proximity sensor that reports the distance from the robot
-//! to the nearest wall, obstacle or post, draws its noise from its own seeded stream (so turning
-//! it on changes nothing else in the episode), keeps its reading in a component on the robot and
-//! reports the episode's closest approach as a metric.
+//! A new sensor as a plugin, configured from the scenario file: a noisy proximity sensor that
+//! reports the distance from the robot to the nearest wall, obstacle or post, draws its noise
+//! from its own seeded stream (so turning it on changes nothing else in the episode), keeps its
+//! reading in a component on the robot and reports the episode's closest approach as a metric.
+//! Its settings are the scenario's section `plugins: {"proximity": (noise_std: 0.02)}`, so two
+//! scenario files set it up differently, and a value out of range or a typo in the section is an
+//! error that names the field (or the file, line and column).
 //!
 //! Run it with `cargo run --example custom_sensor`.
 
 use rand::RngExt;
+use serde::{Deserialize, Serialize};
 use shopfloor::core::external::bevy_ecs::prelude::*;
 use shopfloor::core::prelude::*;
 use shopfloor::core::rng::SimRng;
 
-/// The sensor's settings.
-#[derive(Debug, Clone, Copy)]
-struct ProximityPlugin {
-    /// Standard deviation of the reading's noise, metres.
+/// The sensor's settings: the scenario's section `plugins: {"proximity": (..)}`.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ProximitySettings {
+    /// Standard deviation of the reading's noise, metres (default 0.02).
+    #[serde(default = "default_noise")]
     noise_std: f64,
 }
+
+fn default_noise() -> f64 {
+    0.02
+}
+
+impl Default for ProximitySettings {
+    fn default() -> Self {
+        Self {
+            noise_std: default_noise(),
+        }
+    }
+}
+
+impl ScenarioSection for ProximitySettings {
+    const NAME: &'static str = "proximity";
+
+    fn validate(&self) -> Vec<shopfloor::core::scenario::Issue> {
+        shopfloor::core::scenario::range_issue("noise_std", self.noise_std, 0.0, 1.0)
+            .into_iter()
+            .collect()
+    }
+}
+
+/// The sensor; its settings come from the scenario.
+#[derive(Debug, Clone, Copy)]
+struct ProximityPlugin;
 
 /// The latest reading, on the robot entity.
 #[derive(Debug, Clone, Copy, Default, Component)]
@@ -30,6 +62,8 @@ struct ProximityRng(SimRng);
 
 impl Plugin for ProximityPlugin {
     fn build(&self, sim: &mut SimBuilder) {
+        // The scenario's section (its default when the file leaves it out), checked.
+        let settings: ProximitySettings = sim.section();
         // Resources first: the noise stream (reseeded at every reset) and the component.
         sim.insert_resource(ProximityRng(shopfloor::core::rng::derive_rng(
             0, 0, "unseeded",
@@ -44,7 +78,7 @@ impl Plugin for ProximityPlugin {
             .insert(Proximity::default());
         // Then systems: reseed in `Init`, read in both `Perceive` phases (reset and tick).
         sim.add_reset_systems(ResetSystems::Init, reseed);
-        let std = self.noise_std;
+        let std = settings.noise_std;
         sim.add_perceive_systems(move || {
             move |map: Res<FloorMap>,
                   mut rng: ResMut<ProximityRng>,
@@ -70,11 +104,27 @@ fn reseed(streams: Res<RngStreams>, mut rng: ResMut<ProximityRng>) {
     rng.0 = streams.stream("sensors.proximity");
 }
 
+/// The bundled factory with the sensor's section set to `section`.
+fn factory_with(section: &str) -> Scenario {
+    let mut scenario = Scenario::bundled("factory").expect("bundled");
+    scenario.plugins.insert(
+        "proximity".into(),
+        PluginSection::from_ron(section).expect("RON text"),
+    );
+    scenario
+}
+
 fn main() {
-    let scenario = Scenario::bundled("factory").expect("bundled");
+    // The section as a scenario file writes it; `to_ron` writes it back as it was.
+    let scenario = factory_with("(noise_std: 0.02)");
+    assert!(
+        scenario
+            .to_ron()
+            .contains("\"proximity\": (noise_std: 0.02)")
+    );
     let plugins = PluginSet::new()
         .with(TruthObservationPlugin)
-        .with(ProximityPlugin { noise_std: 0.02 });
+        .with(ProximityPlugin);
     let mut env = plugins
         .build(scenario.clone())
         .expect("the plugins make a world");
@@ -88,16 +138,34 @@ fn main() {
         .copied()
         .expect("one robot");
     println!(
-        "outcome {}, closest approach {:.3} m, last reading {:.3} m",
+        "noise 0.02 m: outcome {}, closest approach {:.3} m, last reading {:.3} m",
         with.outcome.label(),
         with.metrics["proximity.min_m"],
         robot.distance
     );
 
+    // Another file, another setting: a noiseless sensor reads the true clearance.
+    let mut exact = plugins
+        .build(factory_with("(noise_std: 0.0)"))
+        .expect("a world");
+    let exact =
+        shopfloor::core::episode::run_episode(&mut exact, &mut policy, 7, 0, false, &mut ())
+            .expect("the episode runs");
+    println!(
+        "noise 0 m: closest approach {:.3} m",
+        exact.metrics["proximity.min_m"]
+    );
+
+    // Bad settings are build errors that say where.
+    for bad in ["(noise_std: 5.0)", "(noise_sd: 0.1)"] {
+        let e = plugins.build(factory_with(bad)).err().expect("refused");
+        println!("{bad}: {e}");
+    }
+
     // The sensor's noise has its own stream: the episode is the same without the sensor.
     let mut plain = PluginSet::new()
         .with(TruthObservationPlugin)
-        .build(scenario)
+        .build(Scenario::bundled("factory").expect("bundled"))
         .expect("a world");
     let without =
         shopfloor::core::episode::run_episode(&mut plain, &mut policy, 7, 0, false, &mut ())

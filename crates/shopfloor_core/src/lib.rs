@@ -48,6 +48,7 @@ pub mod ron_file;
 pub mod ros_map;
 pub mod scenario;
 pub mod schedule;
+pub mod sections;
 pub mod social;
 pub mod spaces;
 #[cfg(test)]
@@ -78,9 +79,10 @@ pub mod prelude {
     pub use crate::observation::{Observation, ObservationLayout, TruthObservationPlugin};
     pub use crate::policy::{Policy, PolicyContext, RandomPolicy, ScriptedPolicy};
     pub use crate::rng::RngStreams;
-    pub use crate::scenario::Scenario;
+    pub use crate::scenario::{PluginSection, Scenario};
     pub use crate::schedule::{
         Plugin, PluginSet, ResetSystems, SafetySystems, SimBuilder, SimSystems,
     };
+    pub use crate::sections::ScenarioSection;
     pub use crate::spaces::{Space, Value};
 }

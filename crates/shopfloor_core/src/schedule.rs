@@ -249,6 +249,8 @@ pub struct SimBuilder {
     refilled: std::collections::HashSet<std::any::TypeId>,
     scenario: Arc<Scenario>,
     pedestrian_models: BTreeSet<String>,
+    /// The scenario's plugin sections read so far (`crate::sections`).
+    pub(crate) sections_read: BTreeSet<String>,
     plugins: Vec<String>,
     errors: Vec<String>,
     /// The plugins added so far, kept to rebuild the world of each episode of a distribution.
@@ -316,6 +318,7 @@ impl SimBuilder {
             refilled: Default::default(),
             scenario: Arc::new(scenario),
             pedestrian_models: BTreeSet::new(),
+            sections_read: BTreeSet::new(),
             plugins: Vec::new(),
             errors: Vec::new(),
             recipe: PluginSet::new(),
@@ -595,6 +598,9 @@ impl SimBuilder {
     /// The checks every build makes once the plugins are in, then the observation's layout
     /// (and its fill systems).
     fn finish_assembly(&mut self) -> Result<(), EnvError> {
+        if let Some(unread) = self.unread_sections() {
+            self.errors.push(unread);
+        }
         if !self.errors.is_empty() {
             return Err(EnvError::Build(self.errors.join("; ")));
         }

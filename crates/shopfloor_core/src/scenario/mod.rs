@@ -18,6 +18,7 @@ pub mod overrides;
 mod people;
 mod safety;
 mod schema;
+mod sections;
 mod sensors;
 mod validate;
 mod warehouse;
@@ -41,11 +42,12 @@ pub use safety::{
     EvasionConfig, LidarCheckConfig, SafetyConfig, SafetyMode, SeparationConfig, SeparationTarget,
 };
 pub use schema::*;
+pub use sections::{PluginSection, SectionAt};
 pub use sensors::{
     CameraConfig, EncoderConfig, EstimatorConfig, GpsConfig, GpsDropout, ImuConfig, LIDAR_FIELD,
     LidarConfig, SensorsConfig,
 };
-pub use validate::validate;
+pub use validate::{range_issue, validate};
 pub use warehouse::Warehouse;
 
 use sha2::{Digest, Sha256};
@@ -145,6 +147,7 @@ impl Scenario {
     fn parse(text: &str, origin: &str, base: Option<&Path>) -> Result<Self, ScenarioError> {
         let mut scenario: Scenario =
             crate::ron_file::parse_ron(&ron::Options::default(), text, origin)?;
+        sections::locate(scenario.plugins.iter_mut(), text, origin);
         let invalid = |issues| ScenarioError::Invalid {
             origin: origin.to_string(),
             issues,
@@ -236,12 +239,20 @@ impl Scenario {
     /// files that differ only in layout or comments hash alike. 16 hex digits.
     ///
     /// A loaded `map` is hashed by its files' digest and a pinned detector
-    /// ([`SafetyConfig::pin_detector`]) by its file's digest, not their paths.
+    /// ([`SafetyConfig::pin_detector`]) by its file's digest, not their paths; a plugin
+    /// section by its tokens ([`PluginSection::canonical`]).
     pub fn content_hash(&self) -> String {
-        let canonical = if self.map.is_some() || self.safety.detector_digest.is_some() {
+        let canonical = if self.map.is_some()
+            || self.safety.detector_digest.is_some()
+            || !self.plugins.is_empty()
+        {
             let mut c = self.clone();
             c.map = self.map.as_ref().map(MapConfig::canonical);
             c.safety = self.safety.canonical();
+            for section in c.plugins.values_mut() {
+                *section = PluginSection::from_ron(&section.canonical())
+                    .expect("a section without layout is the same RON value");
+            }
             ron::ser::to_string(&c)
         } else {
             ron::ser::to_string(self)

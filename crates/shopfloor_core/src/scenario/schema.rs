@@ -5,11 +5,13 @@
 //! are measured counter-clockwise from +x. Every struct denies unknown fields, so a typo is an
 //! error that names the field; fields that may be left out have documented defaults.
 
+use std::collections::BTreeMap;
+
 use serde::{Deserialize, Serialize};
 
 use super::{
     Generator, MapConfig, MetricsConfig, NavigationConfig, ObservationSpec, PeopleConfig,
-    SafetyConfig, SensorsConfig, Variation,
+    PluginSection, SafetyConfig, SensorsConfig, Variation,
 };
 
 /// A point or vector on the floor plane, `(x, y)` in metres.
@@ -108,6 +110,11 @@ pub struct Scenario {
     /// when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub generator: Option<Generator>,
+    /// Plugins' own sections by name, each typed and checked by the plugin that reads it when
+    /// the environment is built (`plugins: {"proximity": (noise_std: 0.05)}`, see
+    /// `shopfloor_core::sections`); left out of the RON when empty.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub plugins: BTreeMap<String, PluginSection>,
 }
 
 fn default_name() -> String {

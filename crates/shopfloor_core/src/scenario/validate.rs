@@ -21,6 +21,16 @@ use crate::scenario::{
     VectorField,
 };
 
+/// The issue of `field` when `v` is not a finite value in `[lo, hi]`, worded as every range
+/// check of the scenario is (`3.5 is out of range: allowed [0, 1]`): for plugins' sections
+/// (`shopfloor_core::sections::ScenarioSection::validate`).
+pub fn range_issue(field: impl Display, v: f64, lo: f64, hi: f64) -> Option<Issue> {
+    (!v.is_finite() || v < lo || v > hi).then(|| Issue {
+        field: field.to_string(),
+        message: format!("{v} is out of range: allowed {}", fmt_range(lo, hi)),
+    })
+}
+
 struct Checker {
     issues: Vec<Issue>,
 }
@@ -39,14 +49,12 @@ impl Checker {
 
     /// A finite value in `[lo, hi]`.
     fn range(&mut self, field: impl Display, v: f64, lo: f64, hi: f64) -> bool {
-        if !v.is_finite() || v < lo || v > hi {
-            self.push(
-                field.to_string(),
-                format!("{v} is out of range: allowed {}", fmt_range(lo, hi)),
-            );
-            false
-        } else {
-            true
+        match range_issue(field, v, lo, hi) {
+            Some(issue) => {
+                self.issues.push(issue);
+                false
+            }
+            None => true,
         }
     }
 

@@ -12,7 +12,7 @@
 use serde_json::{Map, Value};
 
 use super::OverrideError;
-use super::path::{Seg, describe, override_base, parse_path};
+use super::path::{Seg, describe, open_plugin_section, override_base, parse_path};
 use crate::scenario::{Scenario, validate};
 
 fn field_list(map: &Map<String, Value>) -> String {
@@ -115,6 +115,7 @@ pub fn apply_json_overrides(
             })
             .collect::<Vec<_>>()
             .join(".");
+        open_plugin_section(&mut root, &segs).map_err(|m| OverrideError::path(key, m))?;
         let node = walk(&mut root, &segs, key)?;
         merge(node, value.clone(), key, &path)?;
         // Type-check after each override, so a wrong type names the override that brought it

@@ -182,8 +182,34 @@ pub fn override_base(scenario: &Scenario) -> Value {
             safety.entry("confirm_frames").or_insert(Value::from(1u32));
             safety.entry("range_check").or_insert(Value::from(false));
         }
+        map.entry("plugins")
+            .or_insert(Value::Object(Default::default()));
     }
     root
+}
+
+/// Makes room for an override of a plugin section (`plugins.proximity`): it may name a section
+/// the scenario does not have yet, which the override adds. A path inside a section is refused:
+/// a section is RON text that only its plugin types, so it is set as a whole.
+pub fn open_plugin_section(root: &mut Value, segs: &[Seg]) -> Result<(), String> {
+    let [Seg::Field(first), Seg::Field(name), rest @ ..] = segs else {
+        return Ok(());
+    };
+    if first != "plugins" {
+        return Ok(());
+    }
+    if !rest.is_empty() {
+        return Err(format!(
+            "a plugin section is set as a whole: override `plugins.{name}` with the section, \
+             e.g. \"plugins.{name}\": (..) (from Python, the section's RON as a string)"
+        ));
+    }
+    if let Some(Value::Object(plugins)) = root.get_mut("plugins") {
+        plugins
+            .entry(name.clone())
+            .or_insert_with(|| Value::String("()".into()));
+    }
+    Ok(())
 }
 
 #[cfg(test)]

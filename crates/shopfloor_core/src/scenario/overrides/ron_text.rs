@@ -16,7 +16,7 @@ use serde::{Deserialize, Deserializer};
 use serde_json::Value;
 
 use super::OverrideError;
-use super::path::{Seg, check_exists, describe, override_base, parse_path};
+use super::path::{Seg, check_exists, describe, open_plugin_section, override_base, parse_path};
 use crate::scenario::Scenario;
 
 /// Overridden paths as a tree.
@@ -59,11 +59,12 @@ pub fn apply_ron_overrides(
     if overrides.is_empty() {
         return Ok(scenario.clone());
     }
-    let base = override_base(scenario);
+    let mut base = override_base(scenario);
     let mut root = BTreeMap::new();
     for (path, ron) in overrides {
         let fail = |message: String| OverrideError::path(path, message);
         let segs = parse_path(path).map_err(fail)?;
+        open_plugin_section(&mut base, &segs).map_err(fail)?;
         check_exists(&base, &segs).map_err(fail)?;
         insert(&mut root, &segs, path, ron).map_err(fail)?;
     }
