@@ -44,6 +44,20 @@ pub static SCENARIOS: LazyLock<Vec<(String, String)>> = LazyLock::new(|| {
         .collect()
 });
 
+/// The bundled factory with plugin sections (`plugins: {..}`, raw RON with comments, lists,
+/// options and enum variants), for the targets that load and round-trip text only: no plugin
+/// of the standard set reads the sections, so building its world is an error by design.
+pub static WITH_SECTIONS: LazyLock<Files> = LazyLock::new(|| {
+    let factory = std::fs::read_to_string(root().join("scenarios/factory.ron")).unwrap();
+    let end = factory.rfind(')').unwrap();
+    let sections = "    plugins: {\n        \"beacon\": (range_m: 2.5, channels: [\"a\", \"b\",], \
+                    mode: Some(Fast)), // trailing\n        \"grid\": [1, 2, /* three */ 3],\n    },\n";
+    vec![(
+        "factory+plugins.ron".into(),
+        format!("{}{sections}{}", &factory[..end], &factory[end..]),
+    )]
+});
+
 /// `configs/*.ron`.
 pub static CONFIGS: LazyLock<Vec<(String, String)>> = LazyLock::new(|| ron_files("configs"));
 

@@ -1,4 +1,5 @@
-//! Target (a): RON text mutations of every bundled scenario through the loader and validator
+//! Target (a): RON text mutations of every bundled scenario (and of one with plugin sections)
+//! through the loader and validator
 //! (`Scenario::from_ron_str`, what `Scenario::from_path` runs on a file's text). An error must
 //! be located (line and column inside the text, or issues naming fields); a scenario that loads
 //! must load again from its canonical RON with the same content hash (the manifest of a results
@@ -8,7 +9,7 @@ use proptest::prelude::*;
 use proptest::sample::Index;
 use shopfloor_core::scenario::Scenario;
 
-use crate::corpus::{SCENARIOS, pick};
+use crate::corpus::{SCENARIOS, WITH_SECTIONS, pick};
 use crate::harness::fuzz;
 use crate::located;
 use crate::mutate::{Mutation, apply, mutations};
@@ -39,8 +40,13 @@ pub fn check_text(text: &str) -> Result<(), String> {
     }
 }
 
+/// Every text the target mutates: the bundled scenarios and one with plugin sections.
+fn corpus() -> Vec<&'static (String, String)> {
+    SCENARIOS.iter().chain(WITH_SECTIONS.iter()).collect()
+}
+
 fn case((file, muts): (Index, Vec<Mutation>)) -> Result<(), String> {
-    let (name, base) = pick(&SCENARIOS, &file);
+    let (name, base) = *pick(&corpus(), &file);
     let text = apply(base, &muts);
     check_text(&text).map_err(|e| format!("{name} mutated: {e}\n--- text ---\n{text}"))
 }
@@ -52,7 +58,7 @@ fn scenario_text_mutations() {
 
 #[test]
 fn bundled_scenarios_round_trip() {
-    for (name, text) in SCENARIOS.iter() {
+    for (name, text) in corpus() {
         check_text(text).unwrap_or_else(|e| panic!("{name}: {e}"));
     }
 }

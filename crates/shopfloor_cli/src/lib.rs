@@ -6,7 +6,21 @@
 //! where the problem is.
 //!
 //! The CLI builds worlds from the plugin set the binary hands it ([`Setup`]); the `shopfloor`
-//! binary passes `shopfloor::standard_plugins`.
+//! binary passes `shopfloor::standard_plugins`. A user's own binary passes its own, so its
+//! plugins (and the scenario sections they read) reach every command:
+//!
+//! ```no_run
+//! fn plugins() -> shopfloor_core::PluginSet {
+//!     // shopfloor::standard_plugins().with(MyPlugin)
+//!     shopfloor_core::PluginSet::new()
+//! }
+//! fn main() -> std::process::ExitCode {
+//!     shopfloor_cli::main_entry(shopfloor_cli::Setup { plugins, recorder: None })
+//! }
+//! ```
+//!
+//! `examples/custom_cli.rs` is such a binary, with the proximity sensor of
+//! `examples/custom_sensor.rs` configured from the scenario file.
 
 mod commands;
 pub mod policies;
@@ -83,7 +97,18 @@ fn error_message(e: &anyhow::Error) -> String {
 
 /// Runs the CLI with the process arguments.
 pub fn main_entry(setup: Setup) -> ExitCode {
-    let cli = match Cli::try_parse() {
+    main_with_args(setup, std::env::args_os())
+}
+
+/// Runs the CLI with `args` (the program's name first, as [`std::env::args_os`] gives them):
+/// what [`main_entry`] does with the process's arguments, for a binary that runs several
+/// commands or a test that runs one.
+pub fn main_with_args<I, T>(setup: Setup, args: I) -> ExitCode
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
         Ok(c) => c,
         Err(e) => {
             let code = e.exit_code();
