@@ -2,61 +2,21 @@
 //! `beeline` (steer straight at the next gate, ignoring obstacles) next to the built-in
 //! `scripted`, `random` and `checkpoint:PATH`, an experiment compares it with the scripted
 //! follower over 10 seeds, and the results folder gets the usual episodes.csv, summary.md,
-//! failures.csv and plots. `shopfloor replay KEY --from DIR` needs the same resolver, so a
-//! policy you want to replay from the command line belongs in `BuiltinPolicies`.
+//! failures.csv and plots. `shopfloor replay KEY --from DIR` needs the same resolver: your own
+//! binary hands it to the command line (`examples/custom_cli.rs`), and then `eval`, `merge`
+//! and `replay` know `beeline` by name.
 //!
 //! (factory.ron keeps the straight lines between stations free of machines, so the beeline
 //! solves it too; among people, in `factory_people`, both policies collide.)
 //!
 //! Run it with `cargo run --example custom_policy_eval` (results go to the temp folder).
 
-use std::sync::Arc;
+#[path = "support/beeline.rs"]
+mod beeline;
 
-use shopfloor::core::geometry::wrap_angle;
-use shopfloor::core::policy::steering_actions;
-use shopfloor::core::prelude::*;
+use beeline::WithBeeline;
+use shopfloor_eval::RunOptions;
 use shopfloor_eval::experiment::{parse_experiment, prepare};
-use shopfloor_eval::{
-    BuiltinPolicies, FnFactory, PolicyFactory, PolicyRequest, PolicyResolver, RunOptions,
-};
-
-/// Turns toward the next gate's midpoint; drives forward when facing it.
-struct Beeline;
-
-impl Policy for Beeline {
-    fn name(&self) -> String {
-        "beeline".into()
-    }
-    fn act(&mut self, _observation: &Observation, ctx: &PolicyContext) -> usize {
-        let (forward, left, right) = steering_actions(ctx.scenario);
-        let Some(gate) = ctx.map.gates.get(ctx.truth.next_gate) else {
-            return forward;
-        };
-        let d = gate.mid - ctx.truth.pose.position();
-        let err = wrap_angle(d.y.atan2(d.x) - ctx.truth.pose.theta);
-        if err.abs() < 0.15 {
-            forward
-        } else if err > 0.0 {
-            left
-        } else {
-            right
-        }
-    }
-}
-
-/// The built-in specs plus `beeline`.
-struct WithBeeline;
-
-impl PolicyResolver for WithBeeline {
-    fn resolve(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, String> {
-        match request.spec {
-            "beeline" => Ok(Arc::new(FnFactory(|| {
-                Ok(Box::new(Beeline) as Box<dyn Policy>)
-            }))),
-            _ => BuiltinPolicies.resolve(request),
-        }
-    }
-}
 
 const EXPERIMENT: &str = r#"(
     name: "beeline",

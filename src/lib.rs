@@ -49,6 +49,7 @@ pub fn default_plugins() -> PluginSet {
 pub fn cli_setup() -> shopfloor_cli::Setup {
     shopfloor_cli::Setup {
         plugins: standard_plugins,
+        policies: &shopfloor_eval::BuiltinPolicies,
         #[cfg(feature = "rerun")]
         recorder: Some(rerun_recorder::open),
         #[cfg(not(feature = "rerun"))]

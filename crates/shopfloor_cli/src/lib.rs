@@ -15,12 +15,17 @@
 //!     shopfloor_core::PluginSet::new()
 //! }
 //! fn main() -> std::process::ExitCode {
-//!     shopfloor_cli::main_entry(shopfloor_cli::Setup { plugins, recorder: None })
+//!     shopfloor_cli::main_entry(shopfloor_cli::Setup {
+//!         plugins,
+//!         policies: &shopfloor_eval::BuiltinPolicies, // or a resolver with your own specs
+//!         recorder: None,
+//!     })
 //! }
 //! ```
 //!
 //! `examples/custom_cli.rs` is such a binary, with the proximity sensor of
-//! `examples/custom_sensor.rs` configured from the scenario file.
+//! `examples/custom_sensor.rs` configured from the scenario file and the `beeline` policy of
+//! `examples/custom_policy_eval.rs` evaluated, merged and replayed by name.
 
 mod commands;
 pub mod policies;
@@ -35,12 +40,25 @@ use shopfloor_core::PluginSet;
 use recording::RecorderFactory;
 
 /// What the binary plugs into the command line.
-#[derive(Debug, Clone, Copy)]
+#[derive(Clone, Copy)]
 pub struct Setup {
     /// The plugins every command builds its worlds from (`shopfloor::standard_plugins`).
     pub plugins: fn() -> PluginSet,
+    /// Turns the policy specs of experiment arms into policies, for `eval`, `merge` and
+    /// `replay` (`shopfloor_eval::BuiltinPolicies`; a user's resolver adds its own specs and
+    /// hands the rest to the built-in one).
+    pub policies: &'static dyn shopfloor_eval::PolicyResolver,
     /// Opens the recorder of `shopfloor replay --record/--spawn`; `None` in a build without one.
     pub recorder: Option<RecorderFactory>,
+}
+
+impl std::fmt::Debug for Setup {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Setup")
+            .field("plugins", &(self.plugins)().names())
+            .field("recorder", &self.recorder.is_some())
+            .finish_non_exhaustive()
+    }
 }
 
 /// Marks an error as the user's input being wrong (exit code 2).

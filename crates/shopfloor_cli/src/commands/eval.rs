@@ -5,7 +5,7 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use clap::Args;
-use shopfloor_eval::{BuiltinPolicies, RunOptions, Shard};
+use shopfloor_eval::{RunOptions, Shard};
 use shopfloor_report::Table;
 
 use super::eval_error;
@@ -43,7 +43,7 @@ pub fn run(args: EvalArgs, setup: &Setup) -> anyhow::Result<()> {
     // SAFETY: called at the start of the command, before this process starts other threads.
     unsafe { shopfloor_learn::runtime::init_cpu_training(1) };
     let plugins = (setup.plugins)();
-    let prepared = shopfloor_eval::load_experiment(&args.experiment, &plugins, &BuiltinPolicies)
+    let prepared = shopfloor_eval::load_experiment(&args.experiment, &plugins, setup.policies)
         .map_err(eval_error)?;
     let jobs = match args.jobs {
         Some(0) => return Err(crate::BadInput("--jobs must be at least 1".into()).into()),

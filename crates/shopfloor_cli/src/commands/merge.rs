@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use shopfloor_eval::{BuiltinPolicies, MergeOptions};
+use shopfloor_eval::MergeOptions;
 
 use super::eval_error;
 use crate::Setup;
@@ -36,7 +36,7 @@ pub fn run(args: MergeArgs, setup: &Setup) -> anyhow::Result<()> {
     let summary = shopfloor_eval::merge(
         &args.dirs,
         &plugins,
-        &BuiltinPolicies,
+        setup.policies,
         &MergeOptions {
             out: args.out.clone(),
             plots: !args.no_plots,

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use shopfloor_core::episode::StepObserver;
-use shopfloor_eval::{BuiltinPolicies, ReplayKey};
+use shopfloor_eval::ReplayKey;
 use shopfloor_report::Table;
 
 use super::eval_error;
@@ -57,9 +57,8 @@ pub fn run(args: ReplayArgs, setup: &Setup) -> anyhow::Result<()> {
     let mut rec = recorder(&args, setup)?;
     let plugins = (setup.plugins)();
     let observer = rec.as_deref_mut().map(|r| r as &mut dyn StepObserver);
-    let replay =
-        shopfloor_eval::replay(&args.key, &args.from, &plugins, &BuiltinPolicies, observer)
-            .map_err(eval_error)?;
+    let replay = shopfloor_eval::replay(&args.key, &args.from, &plugins, setup.policies, observer)
+        .map_err(eval_error)?;
     if let Some(rec) = rec {
         rec.finish()?;
     }
