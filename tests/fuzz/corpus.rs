@@ -51,7 +51,8 @@ pub static WITH_SECTIONS: LazyLock<Files> = LazyLock::new(|| {
     let factory = std::fs::read_to_string(root().join("scenarios/factory.ron")).unwrap();
     let end = factory.rfind(')').unwrap();
     let sections = "    plugins: {\n        \"beacon\": (range_m: 2.5, channels: [\"a\", \"b\",], \
-                    mode: Some(Fast)), // trailing\n        \"grid\": [1, 2, /* three */ 3],\n    },\n";
+                    mode: Some(Fast)), // trailing\n        \"grid\": [1, 2, /* three */ 3],\n        \
+                    \"note\": r#\"a \"quoted\" // not a comment\"#,\n    },\n";
     vec![(
         "factory+plugins.ron".into(),
         format!("{}{sections}{}", &factory[..end], &factory[end..]),

@@ -250,8 +250,10 @@ impl Scenario {
             c.map = self.map.as_ref().map(MapConfig::canonical);
             c.safety = self.safety.canonical();
             for section in c.plugins.values_mut() {
-                *section = PluginSection::from_ron(&section.canonical())
-                    .expect("a section without layout is the same RON value");
+                // A section the canonical form would not keep as RON hashes as written.
+                if let Ok(canonical) = PluginSection::from_ron(&section.canonical()) {
+                    *section = canonical;
+                }
             }
             ron::ser::to_string(&c)
         } else {

@@ -185,6 +185,31 @@ fn canonical_tokens(text: &str) -> String {
                 }
             }
             gap = true;
+        } else if let Some(hashes) = raw_string_start(&chars[i..]) {
+            // r#"..."#: kept as written up to its closing quote and hashes.
+            if gap && out.ends_with(word) {
+                out.push(' ');
+            }
+            let open = hashes + 2;
+            out.extend(&chars[i..i + open]);
+            i += open;
+            while i < chars.len() {
+                let closes = chars[i] == '"'
+                    && chars[i + 1..]
+                        .iter()
+                        .take(hashes)
+                        .filter(|&&h| h == '#')
+                        .count()
+                        == hashes;
+                if closes {
+                    out.extend(&chars[i..i + 1 + hashes]);
+                    i += 1 + hashes;
+                    break;
+                }
+                out.push(chars[i]);
+                i += 1;
+            }
+            gap = false;
         } else if c == '"' || c == '\'' {
             if gap && out.ends_with(word) {
                 out.push(' ');
@@ -220,6 +245,16 @@ fn canonical_tokens(text: &str) -> String {
     out
 }
 
+/// The number of `#` of a raw string (`r"`, `r#"`, ...) starting at `chars[0]`, if one does
+/// (a raw identifier, `r#type`, is not one).
+fn raw_string_start(chars: &[char]) -> Option<usize> {
+    if chars.first() != Some(&'r') {
+        return None;
+    }
+    let hashes = chars[1..].iter().take_while(|&&c| c == '#').count();
+    (chars.get(1 + hashes) == Some(&'"')).then_some(hashes)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -240,6 +275,10 @@ mod tests {
         // Strings keep their spaces, comment markers and escapes.
         assert_eq!(canon("\"a // b \\\" c\""), "\"a // b \\\" c\"");
         assert_eq!(canon("Some( Mode )"), "Some(Mode)");
+        // Raw strings too, whatever quotes and comment markers they hold.
+        let raw = "r#\"say \"hi // there\" \"#";
+        assert_eq!(canon(&format!("[ {raw} , 1 ]")), format!("[{raw},1]"));
+        assert_eq!(canon("(r#type: 1)"), "(r#type:1)");
     }
 
     #[test]
