@@ -1,12 +1,15 @@
 //! A fusion strategy added from outside `shopfloor_learn`: a two-layer MLP on the non-visual
 //! vector (it ignores the camera), registered under the name `mlp`, trained with Double DQN on
-//! the one-gate corridor, then loaded back from its checkpoint through the same registry.
+//! the one-gate corridor, loaded back from its checkpoint through the same registry, and
+//! evaluated as an experiment arm (`checkpoint:PATH`) by a policy resolver whose fusion
+//! networks include `mlp`: the value `shopfloor_cli::Setup::policies` hands every command.
 //!
 //! Run: `cargo run --release --example custom_fusion`
 
 use std::sync::Arc;
 
 use candle_core::Tensor;
+use shopfloor_eval::{BuiltinPolicies, PolicyFactory, PolicyRequest, PolicyResolver};
 use shopfloor_learn::config::{
     EvalConfig, Exploration, OptimizerConfig, TargetUpdate, TrainConfig,
 };
@@ -52,17 +55,39 @@ impl QNetwork for Mlp {
     }
 }
 
+/// The built-in strategies plus `mlp`.
+fn registry_with_mlp() -> FusionRegistry {
+    let mut registry = FusionRegistry::builtin();
+    registry
+        .register(
+            "mlp",
+            "two ReLU layers on the vector; ignores the camera",
+            Arc::new(|spec: &NetSpec, b: &mut ParamBuilder| {
+                Ok(Box::new(Mlp::new(spec, b)?) as Box<dyn QNetwork>)
+            }),
+        )
+        .expect("`mlp` is not a built-in name");
+    registry
+}
+
+/// The built-in policy specs, with checkpoints that may use `mlp`: the value a binary hands
+/// the evaluator (and `shopfloor_cli::Setup::policies`, so that `shopfloor train`, `eval`,
+/// `run --policy checkpoint:PATH` and `replay` of its own command line know `mlp`).
+struct WithMlp;
+
+impl PolicyResolver for WithMlp {
+    fn resolve(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, String> {
+        BuiltinPolicies.resolve(request)
+    }
+    fn fusions(&self) -> FusionRegistry {
+        registry_with_mlp()
+    }
+}
+
 fn main() -> anyhow::Result<()> {
     // SAFETY: first thing in main, before any thread exists.
     unsafe { shopfloor_learn::runtime::init_cpu_training(1) };
-    let mut registry = FusionRegistry::builtin();
-    registry.register(
-        "mlp",
-        "two ReLU layers on the vector; ignores the camera",
-        Arc::new(|spec: &NetSpec, b: &mut ParamBuilder| {
-            Ok(Box::new(Mlp::new(spec, b)?) as Box<dyn QNetwork>)
-        }),
-    )?;
+    let registry = registry_with_mlp();
     println!("registered strategies: {}", registry.names().join(", "));
 
     let scenario = shopfloor_core::scenario::Scenario::bundled("corridor")?;
@@ -120,6 +145,46 @@ fn main() -> anyhow::Result<()> {
         "reloaded {} from {}",
         shopfloor_core::policy::Policy::name(&policy),
         policy.path().display()
+    );
+
+    // Evaluated like any checkpoint, by an experiment arm, once the resolver knows `mlp`.
+    let experiment = shopfloor_eval::experiment::parse_experiment(
+        &format!(
+            r#"(seeds: Range(start: 0, end: 5), plots: (trajectories: 0),
+                arms: [(name: "mlp", scenario: "corridor", policy: "checkpoint:{}")])"#,
+            out.display()
+        ),
+        "<mlp experiment>",
+    )?;
+    let prepare = |policies: &dyn PolicyResolver| {
+        shopfloor_eval::experiment::prepare(
+            &experiment,
+            "mlp".into(),
+            "<mlp experiment>",
+            ".".as_ref(),
+            &plugins,
+            policies,
+        )
+    };
+    assert!(
+        prepare(&BuiltinPolicies).is_err(),
+        "the built-in fusions lack mlp"
+    );
+    let report = shopfloor_eval::run(
+        &prepare(&WithMlp)?,
+        &plugins,
+        &shopfloor_eval::RunOptions {
+            jobs: 1,
+            out: out.join("eval"),
+            resume: false,
+            shard: None,
+            plots: false,
+            progress: false,
+        },
+    )?;
+    println!(
+        "evaluated as an experiment arm: success {}",
+        report.summary.arms[0].success_rate.fmt_percent()
     );
     std::fs::remove_dir_all(&out)?;
     Ok(())

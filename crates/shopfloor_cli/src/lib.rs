@@ -46,7 +46,8 @@ pub struct Setup {
     pub plugins: fn() -> PluginSet,
     /// Turns the policy specs of experiment arms into policies, for `eval`, `merge` and
     /// `replay` (`shopfloor_eval::BuiltinPolicies`; a user's resolver adds its own specs and
-    /// hands the rest to the built-in one).
+    /// hands the rest to the built-in one), and says which fusion networks there are
+    /// (`PolicyResolver::fusions`), for `train`, `experiment` and every `checkpoint:PATH`.
     pub policies: &'static dyn shopfloor_eval::PolicyResolver,
     /// Opens the recorder of `shopfloor replay --record/--spawn`; `None` in a build without one.
     pub recorder: Option<RecorderFactory>,

@@ -237,12 +237,14 @@ fn finish_arm(
         .build(scenario.clone())
         .map_err(|e| invalid("", e.to_string()))?;
     let map = env.floor_map().clone();
+    let fusions = policies.fusions();
     let factory = policies
         .resolve(&PolicyRequest {
             spec,
             scenario: &scenario,
             map: &map,
             base_dir,
+            fusions: &fusions,
         })
         .map_err(|m| invalid(".policy", m))?;
     factory.check(&env).map_err(|m| invalid(".policy", m))?;
@@ -437,7 +439,7 @@ fn prepare_arm(
     if per_seed == 0 {
         return Err(invalid(".episodes_per_seed", "must be at least 1".into()));
     }
-    let (scenario, overrides) = arm_scenario(a, ctx.base_dir, &invalid)?;
+    let (scenario, overrides) = arm_scenario(a, ctx.base_dir, ctx.policies, &invalid)?;
     let (prepared, files) = finish_arm(
         scenario,
         &a.policy,
@@ -475,6 +477,7 @@ fn prepare_arm(
 fn arm_scenario(
     a: &ArmFile,
     base_dir: &Path,
+    policies: &dyn PolicyResolver,
     invalid: &dyn Fn(&str, String) -> EvalError,
 ) -> Result<(Scenario, Vec<(String, String)>), EvalError> {
     let candidate = base_dir.join(&a.scenario);
@@ -506,7 +509,7 @@ fn arm_scenario(
     }
     pin_detector(&mut scenario, base_dir).map_err(|m| invalid(".safety", m))?;
     if let Ok(spec) = a.policy.parse::<crate::spec::PolicySpec>() {
-        spec.adopt_observation(&mut scenario, base_dir)
+        spec.adopt_observation_with(&mut scenario, base_dir, &policies.fusions())
             .map_err(|m| invalid(".policy", m))?;
     }
     let issues = shopfloor_core::scenario::validate(&scenario);

@@ -25,6 +25,7 @@ use shopfloor_core::observation::Observation;
 use shopfloor_core::orca::{Obstacles, OrcaPolicy};
 use shopfloor_core::policy::{Policy, PolicyContext, ScriptedPolicy};
 use shopfloor_core::scenario::Scenario;
+use shopfloor_learn::net::FusionRegistry;
 
 /// Chooses actions for several environments at once.
 ///
@@ -140,12 +141,23 @@ pub struct PolicyRequest<'a> {
     /// The experiment file's folder: relative paths are looked up here first, then in the
     /// current directory.
     pub base_dir: &'a Path,
+    /// The fusion networks a `checkpoint:PATH` may have been trained with (the resolver's
+    /// [`PolicyResolver::fusions`]).
+    pub fusions: &'a FusionRegistry,
 }
 
-/// Turns policy specs into factories.
+/// Turns policy specs into factories, and says which fusion networks checkpoints may use: the
+/// one extension value a binary hands the evaluator (and `shopfloor_cli::Setup` hands every
+/// command) for policies of its own.
 pub trait PolicyResolver: Send + Sync {
     /// The factory for a spec, or why there is none.
     fn resolve(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, String>;
+
+    /// The fusion networks that checkpoints (and training, from the command line) may use:
+    /// the built-in ones unless a resolver adds its own (`FusionRegistry::register`).
+    fn fusions(&self) -> FusionRegistry {
+        FusionRegistry::builtin()
+    }
 }
 
 /// A path relative to `base_dir` if the file exists there, else as given.

@@ -22,6 +22,7 @@ use shopfloor_core::orca::OrcaPolicy;
 use shopfloor_core::policy::{GoalSeekingPolicy, Policy, RandomPolicy, ScriptedPolicy};
 use shopfloor_core::scenario::Scenario;
 use shopfloor_learn::CheckpointPolicy;
+use shopfloor_learn::net::FusionRegistry;
 
 use crate::policies::{
     DwaFactory, FnFactory, OrcaFactory, PolicyFactory, PolicyRequest, PolicyResolver,
@@ -108,13 +109,22 @@ pub fn checkpoint_file(path: &Path) -> PathBuf {
     shopfloor_learn::checkpoint::resolve_policy(path)
 }
 
-/// Loads the checkpoint a path means; fails at once when there is no such file.
+/// Loads the checkpoint a path means, with the built-in fusion networks; fails at once when
+/// there is no such file.
 pub fn load_checkpoint(path: &Path) -> Result<CheckpointPolicy, String> {
+    load_checkpoint_with(path, &FusionRegistry::builtin())
+}
+
+/// [`load_checkpoint`] for a network of `fusions`.
+pub fn load_checkpoint_with(
+    path: &Path,
+    fusions: &FusionRegistry,
+) -> Result<CheckpointPolicy, String> {
     let file = checkpoint_file(path);
     if !file.is_file() {
         return Err(format!("checkpoint file {} does not exist", file.display()));
     }
-    CheckpointPolicy::load(&file).map_err(|e| e.to_string())
+    CheckpointPolicy::load_with(&file, fusions).map_err(|e| e.to_string())
 }
 
 impl PolicySpec {
@@ -127,19 +137,38 @@ impl PolicySpec {
         scenario: &mut Scenario,
         base_dir: &Path,
     ) -> Result<bool, String> {
+        self.adopt_observation_with(scenario, base_dir, &FusionRegistry::builtin())
+    }
+
+    /// [`Self::adopt_observation`] for a checkpoint of a network of `fusions`.
+    pub fn adopt_observation_with(
+        &self,
+        scenario: &mut Scenario,
+        base_dir: &Path,
+        fusions: &FusionRegistry,
+    ) -> Result<bool, String> {
         let Self::Checkpoint(path) = self else {
             return Ok(false);
         };
         if scenario.observation != shopfloor_core::scenario::ObservationSpec::default() {
             return Ok(false);
         }
-        let policy = load_checkpoint(&resolve_path(base_dir, path))?;
+        let policy = load_checkpoint_with(&resolve_path(base_dir, path), fusions)?;
         Ok(policy.meta().observation.adopt_into(scenario))
     }
 
     /// A fresh policy for `env`; a checkpoint must have been trained on `env`'s observation
     /// (image shape, vector fields, action count). A relative path is taken as given.
     pub fn load_for(&self, env: &Env) -> Result<Box<dyn Policy>, String> {
+        self.load_for_with(env, &FusionRegistry::builtin())
+    }
+
+    /// [`Self::load_for`] for a checkpoint of a network of `fusions`.
+    pub fn load_for_with(
+        &self,
+        env: &Env,
+        fusions: &FusionRegistry,
+    ) -> Result<Box<dyn Policy>, String> {
         Ok(match self {
             Self::Scripted => Box::new(ScriptedPolicy::default()),
             Self::Goal => Box::new(GoalSeekingPolicy::default()),
@@ -160,7 +189,7 @@ impl PolicySpec {
             }
             Self::Random => Box::new(RandomPolicy::default()),
             Self::Checkpoint(path) => {
-                let policy = load_checkpoint(Path::new(path))?;
+                let policy = load_checkpoint_with(Path::new(path), fusions)?;
                 policy.check_compatible(env).map_err(|e| e.to_string())?;
                 Box::new(policy)
             }
@@ -197,7 +226,10 @@ impl PolicySpec {
             }))),
             Self::Checkpoint(path) => {
                 let path = resolve_path(request.base_dir, path);
-                Ok(crate::checkpoint::factory(load_checkpoint(&path)?))
+                Ok(crate::checkpoint::factory(load_checkpoint_with(
+                    &path,
+                    request.fusions,
+                )?))
             }
         }
     }
@@ -267,6 +299,7 @@ mod tests {
             scenario: &scenario,
             map: &map,
             base_dir: Path::new("."),
+            fusions: &FusionRegistry::builtin(),
         };
         let factory = BuiltinPolicies.resolve(&request).unwrap();
         let mut policy = factory.make().unwrap();

@@ -11,7 +11,6 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use clap::Args;
-use shopfloor_learn::FusionRegistry;
 use shopfloor_learn::experiment::{
     Experiment, ExperimentError, ExperimentReport, collect_experiment, run_cell, run_experiment,
 };
@@ -58,7 +57,7 @@ pub fn run(args: ExperimentArgs, setup: &Setup) -> anyhow::Result<()> {
         }
         exp.jobs = j;
     }
-    let registry = FusionRegistry::builtin();
+    let registry = setup.policies.fusions();
     for (i, arm) in exp.arms.iter().enumerate() {
         if !registry.contains(&arm.fusion) {
             return Err(BadInput(format!(

@@ -78,12 +78,19 @@ pub fn run(args: RunArgs, setup: &Setup) -> anyhow::Result<()> {
         scenario.safety.mode = mode.clone();
     }
     args.policy
-        .adopt_observation(&mut scenario, std::path::Path::new("."))
+        .adopt_observation_with(
+            &mut scenario,
+            std::path::Path::new("."),
+            &setup.policies.fusions(),
+        )
         .map_err(BadInput)?;
     let seed = args.seed.unwrap_or(scenario.seed);
     let name = scenario.name.clone();
     let mut env = (setup.plugins)().build(scenario)?;
-    let mut policy = args.policy.load_for(&env).map_err(BadInput)?;
+    let mut policy = args
+        .policy
+        .load_for_with(&env, &setup.policies.fusions())
+        .map_err(BadInput)?;
     let pb = bar(args.episodes, "episodes");
     let mut results = Vec::new();
     // A scenario distribution draws each episode's world, and with it the gate count.

@@ -120,10 +120,12 @@ pub fn run(
         let map = FloorMap::from_scenario(&s);
         let mut s = s;
         policy
-            .adopt_observation(&mut s, Path::new("."))
+            .adopt_observation_with(&mut s, Path::new("."), &setup.policies.fusions())
             .map_err(BadInput)?;
         let mut env = (setup.plugins)().build(s)?;
-        let mut driver = policy.load_for(&env).map_err(BadInput)?;
+        let mut driver = policy
+            .load_for_with(&env, &setup.policies.fusions())
+            .map_err(BadInput)?;
         let w = walk(&mut env, driver.as_mut(), seed, steps)?;
         let mut lines: Vec<Trajectory> = w
             .people

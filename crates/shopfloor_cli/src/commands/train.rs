@@ -8,13 +8,13 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use clap::Args;
 use shopfloor_core::Env;
+use shopfloor_learn::CheckpointPolicy;
 use shopfloor_learn::checkpoint::{self, CheckpointError, Progress};
 use shopfloor_learn::config::{Algo, TrainConfig};
 use shopfloor_learn::net::NetError;
 use shopfloor_learn::train::{
     SelectedParams, TrainError, TrainOptions, TrainSummary, export_policy, spec_for,
 };
-use shopfloor_learn::{CheckpointPolicy, FusionRegistry};
 use shopfloor_report::Table;
 
 use crate::BadInput;
@@ -87,7 +87,7 @@ pub fn run(args: TrainArgs, setup: &Setup) -> anyhow::Result<()> {
     unsafe { shopfloor_learn::runtime::init_cpu_training(1) };
     let scenario = super::load_scenario(args.scenario.as_deref())?;
     let cfg = config_of(&args)?;
-    let registry = FusionRegistry::builtin();
+    let registry = setup.policies.fusions();
     if !registry.contains(&cfg.fusion) {
         return Err(BadInput(format!(
             "unknown fusion `{}`: expected one of {}",
@@ -120,7 +120,7 @@ pub fn run(args: TrainArgs, setup: &Setup) -> anyhow::Result<()> {
     };
     if let Some(path) = &args.export {
         let env = plugins.build(scenario.clone())?;
-        export(path, &out, &env, &cfg, &summary)?;
+        export(path, &out, &env, (&cfg, &registry), &summary)?;
     }
 
     let mut stdout = std::io::stdout().lock();
@@ -168,18 +168,19 @@ fn export(
     path: &Path,
     out: &Path,
     env: &Env,
-    cfg: &TrainConfig,
+    (cfg, fusions): (&TrainConfig, &shopfloor_learn::FusionRegistry),
     summary: &TrainSummary,
 ) -> anyhow::Result<()> {
     let (policy, progress) = match summary.selected {
         SelectedParams::Best => {
             let best = out.join(checkpoint::BEST_FILE);
-            let policy = CheckpointPolicy::load(&best).context("reading the best parameters")?;
+            let policy = CheckpointPolicy::load_with(&best, fusions)
+                .context("reading the best parameters")?;
             let progress = policy.meta().progress;
             (policy, progress)
         }
         SelectedParams::Last => (
-            CheckpointPolicy::load(out.join(checkpoint::CHECKPOINT_FILE))
+            CheckpointPolicy::load_with(out.join(checkpoint::CHECKPOINT_FILE), fusions)
                 .context("reading the final checkpoint")?,
             Progress {
                 env_steps: summary.env_steps,
