@@ -5,34 +5,20 @@
 //! invisible to the Env's truth and the camera, and bad flows are validation errors naming
 //! the field.
 
+#[path = "support/people_floor.rs"]
+mod people_floor;
+
 use std::collections::BTreeSet;
 
 use shopfloor::core::people::flows::{FlowMember, Parked};
 use shopfloor::core::people::{Person, Walk};
 use shopfloor::core::prelude::*;
-use shopfloor::core::scenario::{ActionSpec, PersonFlow, Region, Waypoint};
+use shopfloor::core::scenario::{PersonFlow, Region, Waypoint};
 
-/// A 20 x 12 m walled floor, one gate far away, a robot that stands still at (1.5, 1.5), no
-/// camera, truth observations; a source on the west side and a sink on the east.
+/// The shared open floor, walkers at 1.0-1.2 m/s, with a source on the west side and a sink
+/// on the east.
 fn open_floor(model: &str) -> Scenario {
-    let text = r#"(
-        name: "flows", description: "", version: 1,
-        floor: (size: (20.0, 12.0), perimeter: Some((thickness: 0.3, height: 2.0))),
-        gates: [(name: "g", posts: ((19.0, 11.5), (19.0, 10.0)), colour: (0.1, 0.7, 0.2))],
-        robot: (start: Pose(position: (1.5, 1.5), heading_deg: 0.0)),
-        timing: (control_period: 0.1, physics_substeps: 2, max_steps: 100000),
-        sensors: (camera: (enabled: false)),
-        observation: (image: false, vector: [Heading], pose_source: Truth),
-    )"#;
-    let mut s = Scenario::from_ron_str(text, "flows").unwrap();
-    s.actions = vec![ActionSpec {
-        name: "stop".into(),
-        v: 0.0,
-        w: 0.0,
-    }];
-    s.people.model = model.into();
-    s.people.speed = (1.0, 1.2);
-    s.people.pause_s = (0.0, 0.0);
+    let mut s = people_floor::open_floor("flows", model, (1.0, 1.2));
     s.people
         .regions
         .insert("west".into(), region((2.0, 5.0), (4.0, 8.0)));

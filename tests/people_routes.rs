@@ -3,36 +3,20 @@
 //! abreast and standing groups stand in a ring, routes are deterministic and leave the random
 //! walkers' streams alone, and bad routes are validation errors naming the field.
 
+#[path = "support/people_floor.rs"]
+mod people_floor;
+
 use shopfloor::core::people::Person;
 use shopfloor::core::prelude::*;
-use shopfloor::core::scenario::{ActionSpec, PersonRoute, Region, RouteMode, Waypoint};
+use shopfloor::core::scenario::{PersonRoute, Region, RouteMode, Waypoint};
 
 fn env_for(s: Scenario) -> Env {
     shopfloor::default_plugins().build(s).unwrap()
 }
 
-/// A 20 x 12 m walled floor, one gate far away, a robot that stands still at (1.5, 1.5), no
-/// camera, truth observations.
+/// The shared open floor, walkers at 1 m/s.
 fn open_floor(model: &str) -> Scenario {
-    let text = r#"(
-        name: "routes", description: "", version: 1,
-        floor: (size: (20.0, 12.0), perimeter: Some((thickness: 0.3, height: 2.0))),
-        gates: [(name: "g", posts: ((19.0, 11.5), (19.0, 10.0)), colour: (0.1, 0.7, 0.2))],
-        robot: (start: Pose(position: (1.5, 1.5), heading_deg: 0.0)),
-        timing: (control_period: 0.1, physics_substeps: 2, max_steps: 100000),
-        sensors: (camera: (enabled: false)),
-        observation: (image: false, vector: [Heading], pose_source: Truth),
-    )"#;
-    let mut s = Scenario::from_ron_str(text, "routes").unwrap();
-    s.actions = vec![ActionSpec {
-        name: "stop".into(),
-        v: 0.0,
-        w: 0.0,
-    }];
-    s.people.model = model.into();
-    s.people.speed = (1.0, 1.0);
-    s.people.pause_s = (0.0, 0.0);
-    s
+    people_floor::open_floor("routes", model, (1.0, 1.0))
 }
 
 fn route(points: &[(f64, f64)], mode: RouteMode, group: u32) -> PersonRoute {

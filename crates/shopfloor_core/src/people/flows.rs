@@ -38,7 +38,7 @@ use crate::physics::{Physics, parking_spot};
 use crate::rng::{RngStreams, SimRng};
 use crate::scenario::{PeopleConfig, PersonRoute};
 
-use super::routes::{RouteWalk, nominal_point};
+use super::routes::{RouteWalk, lane_spot, nominal_point};
 use super::{Person, PersonRng, SPAWN_GAP, Walk};
 
 /// Draws for a free entry point in a source region per control step before the arrival waits.
@@ -339,9 +339,7 @@ fn group_spot(
     (0..ENTRY_TRIES).find_map(|_| {
         let (at, next) = draw(rng)?;
         let all_free = (0..group).all(|m| {
-            let p = member_walk(cfg, clock, (k, Arrival::Due(0)), (m, next), at)
-                .0
-                .lane_spot(cfg, at);
+            let p = lane_spot(cfg, &clock.route, (m, next), at);
             let clear_of_people = people
                 .iter()
                 .all(|(q, qr)| (p - q).norm() >= r + qr + SPAWN_GAP);
@@ -351,25 +349,6 @@ fn group_spot(
         });
         all_free.then_some((at, next))
     })
-}
-
-/// Member `member`'s walk of an arrival of flow `k` at the group point `at`, and its heading.
-fn member_walk(
-    cfg: &PeopleConfig,
-    clock: &FlowClock,
-    (k, arrival): (usize, Arrival),
-    (member, next): (usize, usize),
-    at: Vec2,
-) -> (RouteWalk, f64) {
-    // The stream is only read once the member walks; a placeholder serves for lane spots.
-    let stream = crate::rng::derive_rng(0, 0, "lane");
-    RouteWalk::enter(
-        cfg,
-        Arc::clone(&clock.route),
-        (k, arrival.number(cfg.flows[k].initial)),
-        (member, next),
-        (stream, at),
-    )
 }
 
 /// Puts the parked people `slots` on the floor as `arrival` of flow `k`, a group around `at`
@@ -386,9 +365,14 @@ fn enter(
         let Some(Parked(person)) = world.get::<Parked>(e).copied() else {
             continue;
         };
-        let (mut route, heading) = member_walk(cfg, clock, (k, arrival), (member, next), at);
-        route.rng = streams.stream(&arrival.stream(k));
-        let spot = route.lane_spot(cfg, at);
+        let (route, heading) = RouteWalk::enter(
+            cfg,
+            Arc::clone(&clock.route),
+            (k, arrival.number(cfg.flows[k].initial)),
+            (member, next),
+            (streams.stream(&arrival.stream(k)), at),
+        );
+        let spot = lane_spot(cfg, &clock.route, (member, next), at);
         let pose = Pose2 {
             x: spot.x,
             y: spot.y,

@@ -100,6 +100,23 @@ pub fn nominal_point(cfg: &PeopleConfig, w: &Waypoint) -> Option<Vec2> {
     }
 }
 
+/// Where member `member` of a group walking `route` stands around the group's point `at`: in
+/// its lane across the way to waypoint `next` (`at` itself for one person, or when `at` is that
+/// waypoint).
+pub fn lane_spot(
+    cfg: &PeopleConfig,
+    route: &PersonRoute,
+    (member, next): (usize, usize),
+    at: Vec2,
+) -> Vec2 {
+    let ahead = nominal_point(cfg, &route.waypoints[next]).unwrap_or(at) - at;
+    let offset = lane_offset(member, route.group, cfg.radius);
+    match ahead.try_normalize(1e-9) {
+        Some(d) if offset != 0.0 => at + Vec2::new(-d.y, d.x) * offset,
+        _ => at,
+    }
+}
+
 /// The heading from `at` towards the waypoint `walk` heads to.
 fn walk_heading(walk: &RouteWalk, cfg: &PeopleConfig, at: Vec2) -> f64 {
     let ahead = walk.nominal(cfg, walk.next).unwrap_or(at) - at;
@@ -229,17 +246,6 @@ impl RouteWalk {
         };
         let heading = walk_heading(&walk, cfg, at);
         (walk, heading)
-    }
-
-    /// This member's lane spot around the group's point `at`, across the way to the waypoint
-    /// heading to (`at` itself for one person).
-    pub fn lane_spot(&self, cfg: &PeopleConfig, at: Vec2) -> Vec2 {
-        let ahead = self.nominal(cfg, self.next).unwrap_or(at) - at;
-        let offset = lane_offset(self.member, self.spec.group, cfg.radius);
-        match ahead.try_normalize(1e-9) {
-            Some(d) if offset != 0.0 => at + Vec2::new(-d.y, d.x) * offset,
-            _ => at,
-        }
     }
 
     fn nominal(&self, cfg: &PeopleConfig, i: usize) -> Option<Vec2> {

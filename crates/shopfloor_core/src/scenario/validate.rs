@@ -71,6 +71,32 @@ impl Checker {
         }
     }
 
+    /// A list of at most `max` entries (`{n} {what} is too many: allowed at most {max}`).
+    fn at_most(&mut self, field: impl Display, n: usize, max: usize, what: &str) -> bool {
+        if n > max {
+            self.push(
+                field.to_string(),
+                format!("{n} {what} is too many: allowed at most {max}"),
+            );
+            false
+        } else {
+            true
+        }
+    }
+
+    /// A whole number of `unit` in `[lo, hi]`.
+    fn count_in(&mut self, field: impl Display, v: u32, (lo, hi): (u32, u32), unit: &str) -> bool {
+        if (lo..=hi).contains(&v) {
+            true
+        } else {
+            self.push(
+                field.to_string(),
+                format!("{v} is out of range: allowed [{lo}, {hi}] {unit}"),
+            );
+            false
+        }
+    }
+
     fn finite(&mut self, field: impl Display, v: f64) -> bool {
         if !v.is_finite() {
             self.push(field.to_string(), format!("{v} is not a finite number"));

@@ -18,7 +18,7 @@ const MAX_FLOWS: usize = 100;
 const MAX_CAP: u32 = 256;
 const MAX_VIA: usize = 1_000;
 /// The most people an arrival's group may be (as for a route's group).
-const MAX_GROUP: u32 = 5;
+const MAX_GROUP: u32 = super::people_routes::MAX_GROUP;
 
 /// The field a flow's synthesised route waypoint `k` came from (`from`, `via[j]` or `to`).
 fn part(p: &PeopleConfig, i: usize, k: usize) -> String {
@@ -34,14 +34,7 @@ fn part(p: &PeopleConfig, i: usize, k: usize) -> String {
 /// Numbers and names, on any scenario (no floor map needed).
 pub(super) fn flow_numbers(c: &mut Checker, s: &Scenario) {
     let p = &s.people;
-    if p.flows.len() > MAX_FLOWS {
-        c.push(
-            "people.flows",
-            format!(
-                "{} flows is too many: allowed at most {MAX_FLOWS}",
-                p.flows.len()
-            ),
-        );
+    if !c.at_most("people.flows", p.flows.len(), MAX_FLOWS, "flows") {
         return;
     }
     for (i, flow) in p.flows.iter().enumerate() {
@@ -49,26 +42,14 @@ pub(super) fn flow_numbers(c: &mut Checker, s: &Scenario) {
         region_named(c, p, format_args!("{f}.from"), &flow.from);
         region_named(c, p, format_args!("{f}.to"), &flow.to);
         c.positive(format_args!("{f}.per_minute"), flow.per_minute, 600.0);
-        if !(1..=MAX_CAP).contains(&flow.cap) {
-            c.push(
-                format!("{f}.cap"),
-                format!(
-                    "{} is out of range: allowed [1, {MAX_CAP}] people",
-                    flow.cap
-                ),
-            );
-        }
-        if !(1..=MAX_GROUP).contains(&flow.group) {
-            c.push(
-                format!("{f}.group"),
-                format!(
-                    "{} is out of range: allowed [1, {MAX_GROUP}] people",
-                    flow.group
-                ),
-            );
-        } else if flow.group.saturating_mul(flow.initial.max(1)) > flow.cap
-            && (1..=MAX_CAP).contains(&flow.cap)
-        {
+        let cap_ok = c.count_in(format_args!("{f}.cap"), flow.cap, (1, MAX_CAP), "people");
+        let group_ok = c.count_in(
+            format_args!("{f}.group"),
+            flow.group,
+            (1, MAX_GROUP),
+            "people",
+        );
+        if group_ok && cap_ok && flow.group.saturating_mul(flow.initial.max(1)) > flow.cap {
             let (field, what) = if flow.initial > 1 {
                 (
                     "initial",
@@ -102,14 +83,12 @@ pub(super) fn flow_numbers(c: &mut Checker, s: &Scenario) {
             c.ordered(format_args!("{f}.speed"), speed, 0.0, 20.0);
         }
         c.ordered(format_args!("{f}.pause_s"), flow.pause_s, 0.0, 1e6);
-        if flow.via.len() > MAX_VIA {
-            c.push(
-                format!("{f}.via"),
-                format!(
-                    "{} waypoints is too many: allowed at most {MAX_VIA}",
-                    flow.via.len()
-                ),
-            );
+        if !c.at_most(
+            format_args!("{f}.via"),
+            flow.via.len(),
+            MAX_VIA,
+            "waypoints",
+        ) {
             continue;
         }
         for (k, w) in flow.via.iter().enumerate() {

@@ -17,18 +17,13 @@ use super::{Checker, has_free_spot};
 /// The most routes a scenario may author, and waypoints a route may have.
 const MAX_ROUTES: usize = 1_000;
 const MAX_WAYPOINTS: usize = 1_000;
+/// The most people walking a route together (or arriving together in a flow).
+pub(super) const MAX_GROUP: u32 = 5;
 
 /// Numbers and names, on any scenario (no floor map needed).
 pub(super) fn route_numbers(c: &mut Checker, s: &Scenario) {
     let p = &s.people;
-    if p.routes.len() > MAX_ROUTES {
-        c.push(
-            "people.routes",
-            format!(
-                "{} routes is too many: allowed at most {MAX_ROUTES}",
-                p.routes.len()
-            ),
-        );
+    if !c.at_most("people.routes", p.routes.len(), MAX_ROUTES, "routes") {
         return;
     }
     for (name, r) in &p.regions {
@@ -49,21 +44,15 @@ pub(super) fn route_numbers(c: &mut Checker, s: &Scenario) {
                 format!("{f}.waypoints"),
                 "a route needs at least one waypoint (one makes a standing person or group)",
             );
-        } else if r.waypoints.len() > MAX_WAYPOINTS {
-            c.push(
-                format!("{f}.waypoints"),
-                format!(
-                    "{} waypoints is too many: allowed at most {MAX_WAYPOINTS}",
-                    r.waypoints.len()
-                ),
+        } else {
+            c.at_most(
+                format_args!("{f}.waypoints"),
+                r.waypoints.len(),
+                MAX_WAYPOINTS,
+                "waypoints",
             );
         }
-        if !(1..=5).contains(&r.group) {
-            c.push(
-                format!("{f}.group"),
-                format!("{} is out of range: allowed [1, 5] people", r.group),
-            );
-        }
+        c.count_in(format_args!("{f}.group"), r.group, (1, MAX_GROUP), "people");
         if let Some(speed) = r.speed {
             c.ordered(format_args!("{f}.speed"), speed, 0.0, 20.0);
         }
