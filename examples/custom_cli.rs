@@ -2,9 +2,9 @@
 //! `train`, `scenario check`, ...) with the standard plugins plus one of yours, here the
 //! proximity sensor of `custom_sensor`, set up by the scenario file's
 //! `plugins: {"proximity": (noise_std: ..)}` section, and with the `beeline` policy of
-//! `custom_policy_eval` known by name to `eval`, `merge` and `replay`. The stock `shopfloor`
-//! binary refuses such a file (no plugin it loads reads the section) and such an arm; this one
-//! runs them.
+//! `custom_policy_eval` known by name to `run`, `eval`, `merge` and `replay`. The stock
+//! `shopfloor` binary refuses such a file (no plugin it loads reads the section) and such an
+//! arm; this one runs them.
 //!
 //! Use it as the CLI: `cargo run --example custom_cli -- scenario check my_floor.ron`,
 //! `cargo run --example custom_cli -- eval my_experiment.ron --out runs/mine`. With no
@@ -67,7 +67,7 @@ fn main() -> ExitCode {
     let (experiment, out_dir) = (experiment.display().to_string(), out.display().to_string());
     for args in [
         vec!["scenario", "check", &file],
-        vec!["run", &file, "--policy", "scripted", "--episodes", "1"],
+        vec!["run", &file, "--policy", "beeline", "--episodes", "1"],
         vec!["eval", &experiment, "--out", &out_dir],
     ] {
         println!("$ custom_cli {}", args.join(" "));

@@ -166,6 +166,12 @@ fn a_section_no_loaded_plugin_reads_is_an_error_naming_what_is_loaded() {
         "{e}"
     );
     assert!(e.contains("sections the loaded plugins read: none"), "{e}");
+    // Plugins are named by their type's name, without its module path.
+    assert!(
+        e.contains("plugins loaded: CorePlugin, PeoplePlugin,"),
+        "{e}"
+    );
+    assert!(e.contains(" TruthObservationPlugin,"), "{e}");
     // A misspelt section name, with the plugin loaded, lists the section it reads.
     let section = s.plugins.remove("beacon").unwrap();
     s.plugins.insert("becon".into(), section);

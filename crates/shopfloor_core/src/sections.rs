@@ -137,7 +137,13 @@ impl SimBuilder {
                          (sections the loaded plugins read: {}; plugins loaded: {}); add the \
                          plugin that reads it, or fix the name",
                         list(self.sections_read().collect()),
-                        list(self.plugins().iter().map(String::as_str).collect()),
+                        // A type name's last segment says which plugin it is.
+                        list(
+                            self.plugins()
+                                .iter()
+                                .map(|p| p.rsplit("::").next().unwrap_or(p))
+                                .collect()
+                        ),
                     )
                 })
                 .collect::<Vec<_>>()

@@ -11,9 +11,9 @@ use shopfloor_report::Table;
 use shopfloor_report::progress::bar;
 use shopfloor_report::stats::{mean_interval, wilson};
 
-use crate::policies::PolicySpec;
+use crate::Setup;
+use crate::policies::CliPolicy;
 use crate::safety::SafetySpec;
-use crate::{BadInput, Setup};
 
 /// Arguments of `shopfloor run`.
 #[derive(Debug, Args)]
@@ -23,9 +23,10 @@ pub struct RunArgs {
     /// Policy: scripted, goal (straight at the due gate, no route), orca (the scripted route
     /// avoiding people with ORCA), orca:perceived,
     /// dwa (the scripted route followed by a dynamic-window planner), dwa:perceived, random or
-    /// checkpoint:PATH (a checkpoint file, or a run folder: its kept parameters).
+    /// checkpoint:PATH (a checkpoint file, or a run folder: its kept parameters); a binary of
+    /// your own also takes the names its policy resolver knows.
     #[arg(long, default_value = "scripted")]
-    pub policy: PolicySpec,
+    pub policy: CliPolicy,
     /// Number of episodes.
     #[arg(long, default_value_t = 10)]
     pub episodes: u64,
@@ -77,20 +78,11 @@ pub fn run(args: RunArgs, setup: &Setup) -> anyhow::Result<()> {
     if let Some(SafetySpec(mode)) = &args.safety {
         scenario.safety.mode = mode.clone();
     }
-    args.policy
-        .adopt_observation_with(
-            &mut scenario,
-            std::path::Path::new("."),
-            &setup.policies.fusions(),
-        )
-        .map_err(BadInput)?;
+    args.policy.adopt_observation(&mut scenario, setup)?;
     let seed = args.seed.unwrap_or(scenario.seed);
     let name = scenario.name.clone();
     let mut env = (setup.plugins)().build(scenario)?;
-    let mut policy = args
-        .policy
-        .load_for_with(&env, &setup.policies.fusions())
-        .map_err(BadInput)?;
+    let mut policy = args.policy.load_for(&env, setup)?;
     let pb = bar(args.episodes, "episodes");
     let mut results = Vec::new();
     // A scenario distribution draws each episode's world, and with it the gate count.

@@ -72,7 +72,7 @@ enum Action {
         files: Vec<String>,
         /// The robot's policy (as `shopfloor run --policy`).
         #[arg(long, default_value = "scripted")]
-        policy: crate::policies::PolicySpec,
+        policy: crate::policies::CliPolicy,
         /// Seed of the episode (default: each scenario's).
         #[arg(long)]
         seed: Option<u64>,

@@ -13,7 +13,7 @@ use shopfloor_core::floor_map::FloorMap;
 use shopfloor_core::policy::{Policy, PolicyContext};
 use shopfloor_report::plot::{PALETTE, Panel, Trajectory, floor_gallery};
 
-use crate::policies::PolicySpec;
+use crate::policies::CliPolicy;
 use crate::{BadInput, Setup};
 
 /// The robot's and each person's positions, after reset and after every step: one path per
@@ -95,7 +95,7 @@ fn walk(env: &mut Env, policy: &mut dyn Policy, seed: u64, steps: u32) -> anyhow
 #[allow(clippy::too_many_arguments)]
 pub fn run(
     files: &[String],
-    policy: &PolicySpec,
+    policy: &CliPolicy,
     seed: Option<u64>,
     steps: u32,
     columns: usize,
@@ -119,13 +119,9 @@ pub fn run(
         let name = s.name.clone();
         let map = FloorMap::from_scenario(&s);
         let mut s = s;
-        policy
-            .adopt_observation_with(&mut s, Path::new("."), &setup.policies.fusions())
-            .map_err(BadInput)?;
+        policy.adopt_observation(&mut s, setup)?;
         let mut env = (setup.plugins)().build(s)?;
-        let mut driver = policy
-            .load_for_with(&env, &setup.policies.fusions())
-            .map_err(BadInput)?;
+        let mut driver = policy.load_for(&env, setup)?;
         let w = walk(&mut env, driver.as_mut(), seed, steps)?;
         let mut lines: Vec<Trajectory> = w
             .people
