@@ -43,6 +43,8 @@ enum Place {
     Plugin,
     /// The workspace root (the `shopfloor` package).
     Root,
+    /// Under `examples/`: a crate as a user writes one, outside shopfloor's crates.
+    User,
 }
 
 #[derive(Debug)]
@@ -90,9 +92,11 @@ fn workspace_members() -> BTreeMap<String, Member> {
             None => Place::Root,
             Some(c) if c.as_os_str() == "crates" => Place::Crate,
             Some(c) if c.as_os_str() == "plugins" => Place::Plugin,
+            Some(c) if c.as_os_str() == "examples" => Place::User,
             Some(_) => panic!(
-                "workspace member `{name}` lives in {}: put crates under crates/ and plugins \
-                 under plugins/ (this test and the README's layering assume so)",
+                "workspace member `{name}` lives in {}: put crates under crates/, plugins \
+                 under plugins/ and user crates under examples/ (this test and the README's \
+                 layering assume so)",
                 relative.display()
             ),
         };
@@ -128,7 +132,7 @@ fn crates_and_plugins_keep_their_layers() {
     let rank = |name: &str| LAYERS.iter().position(|l| *l == name);
     let mut problems = Vec::new();
     for (name, member) in &members {
-        if member.place != Place::Plugin && rank(name).is_none() {
+        if matches!(member.place, Place::Crate | Place::Root) && rank(name).is_none() {
             problems.push(format!(
                 "`{name}` is not in LAYERS of tests/workspace_layering.rs: add it where it \
                  belongs (after every crate it depends on, before every crate that uses it)"
@@ -140,7 +144,11 @@ fn crates_and_plugins_keep_their_layers() {
             };
             let edge = format!("`{name}` depends on `{}`", dep.name);
             match (member.place, target.place) {
-                (Place::Plugin, Place::Crate) | (Place::Root, _) => {}
+                (_, Place::User) => problems.push(format!(
+                    "{edge}: nothing depends on a user crate under examples/ (it stands for a \
+                     crate outside shopfloor)"
+                )),
+                (Place::Plugin, Place::Crate) | (Place::Root | Place::User, _) => {}
                 (Place::Plugin, _) => problems.push(format!(
                     "{edge}: a plugin depends only on crates under crates/ (move the shared \
                      code into a crate)"
@@ -205,6 +213,17 @@ fn rust_files(path: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
+/// The files `#[path = "..."]` attributes in `text` (the source of `file`) name, resolved
+/// against `file`'s folder.
+fn path_modules(file: &Path, text: &str) -> Vec<PathBuf> {
+    let dir = file.parent().unwrap_or(Path::new("."));
+    text.lines()
+        .filter_map(|l| l.trim().strip_prefix("#[path = \""))
+        .filter_map(|rest| rest.split('"').next())
+        .map(|p| dir.join(p))
+        .collect()
+}
+
 #[test]
 fn every_declared_dependency_is_used() {
     let members = workspace_members();
@@ -214,10 +233,22 @@ fn every_declared_dependency_is_used() {
         for part in ["src", "tests", "benches", "examples", "build.rs"] {
             rust_files(&member.dir.join(part), &mut files);
         }
-        let sources: Vec<String> = files
+        let mut sources: Vec<String> = files
             .iter()
             .map(|f| std::fs::read_to_string(f).unwrap_or_default())
             .collect();
+        // Modules compiled in from elsewhere (`#[path = "../../support/x.rs"] mod x;`).
+        let borrowed: Vec<PathBuf> = files
+            .iter()
+            .zip(&sources)
+            .flat_map(|(f, text)| path_modules(f, text))
+            .filter(|p| !files.contains(p))
+            .collect();
+        sources.extend(
+            borrowed
+                .iter()
+                .map(|f| std::fs::read_to_string(f).unwrap_or_default()),
+        );
         for dep in member.dependencies.iter().filter(|d| d.kind.is_none()) {
             let excepted = UNUSED_ON_PURPOSE
                 .iter()
@@ -260,4 +291,16 @@ fn names_crate_reads_rust_paths_only() {
         "safetensors"
     ));
     assert!(!names_crate("use rand_chacha::ChaCha8Rng;", "rand"));
+}
+
+#[test]
+fn path_modules_are_read_relative_to_their_file() {
+    let found = path_modules(
+        Path::new("examples/my_floor/src/lib.rs"),
+        "#[path = \"../../support/mlp.rs\"]\npub mod mlp;\n// #[path = \"not.rs\"]",
+    );
+    assert_eq!(
+        found,
+        vec![PathBuf::from("examples/my_floor/src/../../support/mlp.rs")]
+    );
 }
