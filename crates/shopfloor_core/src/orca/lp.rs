@@ -131,7 +131,9 @@ pub fn program3(
         scratch.clear();
         scratch.extend_from_slice(&lines[..obstacle_lines]);
         let li = lines[i];
-        for lj in &lines[obstacle_lines..i] {
+        // When the failure is on an obstacle line itself (the obstacles alone leave no
+        // velocity), there are no earlier agent lines: RVO2's loop over them is empty.
+        for lj in lines.get(obstacle_lines..i).unwrap_or(&[]) {
             let determinant = cross(li.direction, lj.direction);
             let point = if determinant.abs() <= EPSILON {
                 if li.direction.dot(&lj.direction) > 0.0 {
@@ -217,5 +219,21 @@ mod tests {
         // As an obstacle line, y >= 1 stays hard.
         let v = solve(&[up, down], 1, 2.0, Vec2::new(0.5, 0.0), &mut Vec::new());
         assert!(up.violation(v) <= 1e-9, "{v}");
+    }
+
+    #[test]
+    fn contradictory_obstacle_lines_give_a_finite_velocity_not_a_panic() {
+        // Both lines hard (a person squeezed between two obstacles): the fallback starts on an
+        // obstacle line, with no agent line before it.
+        let up = line(0.0, 1.0, 1.0, 0.0);
+        let down = line(0.0, -1.0, -1.0, 0.0);
+        let agent = line(0.0, 0.5, 0.0, 1.0);
+        for lines in [vec![up, down], vec![up, down, agent]] {
+            let v = solve(&lines, 2, 2.0, Vec2::new(0.5, 0.0), &mut Vec::new());
+            assert!(
+                v.x.is_finite() && v.y.is_finite() && v.norm() <= 2.0 + 1e-9,
+                "{v}"
+            );
+        }
     }
 }
