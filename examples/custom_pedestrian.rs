@@ -8,7 +8,7 @@
 
 use shopfloor::core::components::{Person, PlanarVelocity, SimClock};
 use shopfloor::core::external::bevy_ecs::prelude::*;
-use shopfloor::core::people::param;
+use shopfloor::core::people::{kit, param};
 use shopfloor::core::prelude::*;
 
 /// Registers the `pacer` model.
@@ -26,19 +26,13 @@ struct Pace {
 
 impl Plugin for PacerPlugin {
     fn build(&self, sim: &mut SimBuilder) {
-        // Declaring the name lets scenarios use `people: (model: "pacer")`.
-        sim.register_pedestrian_model("pacer");
-        if sim.scenario().people.model != "pacer" || sim.scenario().people.count == 0 {
+        // The walker kit registers the name (so scenarios may say `people: (model: "pacer")`)
+        // and goes on only when the scenario walks people with it; the parameters are read per
+        // tick below, so there is nothing to check here.
+        if kit::set_up_model(sim, "pacer", |_| Ok::<_, String>(())).is_none() {
             return;
         }
-        let people: Vec<Entity> = sim
-            .world_mut()
-            .query_filtered::<Entity, With<Person>>()
-            .iter(sim.world())
-            .collect();
-        for e in people {
-            sim.world_mut().entity_mut(e).insert(Pace::default());
-        }
+        kit::attach_to_people::<Pace>(sim);
         sim.add_reset_systems(ResetSystems::Init, |mut q: Query<&mut Pace>| {
             for mut p in &mut q {
                 *p = Pace::default();

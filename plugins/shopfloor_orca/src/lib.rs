@@ -31,6 +31,7 @@ pub mod model;
 pub mod params;
 pub mod walk;
 
+use shopfloor_core::people::kit;
 use shopfloor_core::schedule::{Plugin, ResetSystems, SimBuilder, SimSystems};
 
 pub use model::{OrcaModel, orca_step};
@@ -46,36 +47,20 @@ pub struct OrcaPlugin;
 
 impl Plugin for OrcaPlugin {
     fn build(&self, sim: &mut SimBuilder) {
-        sim.register_pedestrian_model(MODEL_NAME);
-        let scenario = sim.scenario_arc();
-        let cfg = &scenario.people;
-        if cfg.model != MODEL_NAME || cfg.total() == 0 {
+        let Some(setup) = kit::set_up_model(sim, MODEL_NAME, OrcaModelParams::from_config) else {
             return;
-        }
-        let params = match OrcaModelParams::from_config(cfg) {
-            Ok(p) => p,
-            Err(e) => {
-                sim.fail(e.to_string());
-                return;
-            }
         };
-        let map = sim
-            .world()
-            .get_resource::<shopfloor_core::floor_map::FloorMap>()
-            .expect("the core plugin inserts the floor map")
-            .clone();
-        let edges = scenario.floor.perimeter.is_none();
-        let top_speed = cfg.top_speed();
-        sim.insert_resource(OrcaModel::new(params, &map, edges, top_speed, cfg.radius))
-            .init_resource::<model::OrcaScratch>();
-        let world = sim.world_mut();
-        let people: Vec<_> = world
-            .query_filtered::<bevy_ecs::entity::Entity, bevy_ecs::query::With<shopfloor_core::people::Person>>()
-            .iter(world)
-            .collect();
-        for e in people {
-            world.entity_mut(e).insert(OrcaWalker::default());
-        }
+        let cfg = &setup.scenario.people;
+        let edges = setup.scenario.floor.perimeter.is_none();
+        sim.insert_resource(OrcaModel::new(
+            setup.params,
+            &setup.map,
+            edges,
+            cfg.top_speed(),
+            cfg.radius,
+        ))
+        .init_resource::<model::OrcaScratch>();
+        kit::attach_to_people::<OrcaWalker>(sim);
         sim.add_reset_systems(ResetSystems::Clear, model::reset_walkers)
             .add_systems(SimSystems::Move, orca_step);
     }

@@ -15,7 +15,9 @@ use shopfloor_core::orca::{Agent, Obstacles, OrcaSolver};
 use shopfloor_core::people::{GiveWay, PeopleGrid, Person, PersonRng, Walk};
 
 use crate::params::OrcaModelParams;
-use crate::walk::{OrcaWalker, WalkContext, WalkState, preferred_velocity};
+use shopfloor_core::people::kit::FollowContext;
+
+use crate::walk::{OrcaWalker, WalkState, preferred_velocity};
 
 /// The model's parameters and the floor's solids as ORCA obstacles.
 #[derive(Resource)]
@@ -52,12 +54,8 @@ pub struct OrcaScratch {
     out: Vec<Vec2>,
 }
 
-/// `ResetSystems::Clear`: forgets the last episode's progress.
-pub fn reset_walkers(mut walkers: Query<&mut OrcaWalker>) {
-    for mut w in &mut walkers {
-        *w = OrcaWalker::default();
-    }
-}
+/// `ResetSystems::Clear`: forgets the last episode's progress (the walker kit's).
+pub use shopfloor_core::people::kit::reset_progress as reset_walkers;
 
 /// An `orca` walker's components.
 type WalkerState<'a> = (
@@ -92,12 +90,13 @@ pub fn orca_step(
     let s = &mut *scratch;
     s.solver.params = p.orca;
     s.agents.clear();
-    let ctx = WalkContext {
-        params: p,
+    let ctx = FollowContext {
         cfg,
         map: &map,
         grid: &grid,
         dt,
+        replan_after_s: p.replan_after_s,
+        waypoint_radius: p.waypoint_radius,
     };
     for (person, pose, vel, rng, walk, walker) in list.iter_mut() {
         let preferred = preferred_velocity(&ctx, person, pose, WalkState { rng, walk, walker });

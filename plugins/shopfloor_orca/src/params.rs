@@ -5,6 +5,9 @@
 use shopfloor_core::orca::OrcaParams;
 use shopfloor_core::scenario::PeopleConfig;
 
+/// A parameter that is unknown or out of range (the walker kit's, shared by every model).
+pub use shopfloor_core::people::kit::ParamError;
+
 /// One parameter of the model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ParamSpec {
@@ -76,29 +79,6 @@ pub const PARAMS: &[ParamSpec] = &[
     },
 ];
 
-/// A parameter that is unknown or out of range.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ParamError {
-    /// A name the model does not know.
-    #[error("people.params.{name}: unknown parameter of pedestrian model `orca` (known: {known})")]
-    Unknown {
-        /// The name given.
-        name: String,
-        /// The known names, comma-separated.
-        known: String,
-    },
-    /// A value outside its range.
-    #[error("people.params.{name}: {value} is out of range: {allowed}")]
-    OutOfRange {
-        /// The parameter.
-        name: &'static str,
-        /// The value given.
-        value: f64,
-        /// What is allowed.
-        allowed: &'static str,
-    },
-}
-
 /// The `orca` model's parameters (see [`PARAMS`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OrcaModelParams {
@@ -158,12 +138,7 @@ impl OrcaModelParams {
     /// order) or out-of-range value (in [`PARAMS`] order) is an error.
     pub fn from_config(cfg: &PeopleConfig) -> Result<Self, ParamError> {
         let known = PARAMS.iter().map(|p| p.name).collect::<Vec<_>>();
-        if let Some(name) = cfg.params.keys().find(|k| !known.contains(&k.as_str())) {
-            return Err(ParamError::Unknown {
-                name: name.clone(),
-                known: known.join(", "),
-            });
-        }
+        shopfloor_core::people::kit::reject_unknown(cfg, crate::MODEL_NAME, &known)?;
         let get = |name: &str| cfg.params.get(name).copied().unwrap_or(default_of(name));
         let whole = |v: f64| v.fract() == 0.0;
         let rules: [(&'static str, bool, &'static str); 9] = [

@@ -41,6 +41,7 @@ pub mod model;
 pub mod params;
 pub mod walls;
 
+use shopfloor_core::people::kit;
 use shopfloor_core::schedule::{Plugin, ResetSystems, SimBuilder, SimSystems};
 
 pub use model::{SocialForceModel, SocialWalker, social_force_step};
@@ -59,35 +60,15 @@ pub struct SocialForcePlugin {
 
 impl Plugin for SocialForcePlugin {
     fn build(&self, sim: &mut SimBuilder) {
-        sim.register_pedestrian_model(MODEL_NAME);
-        let scenario = sim.scenario_arc();
-        let cfg = &scenario.people;
-        if cfg.model != MODEL_NAME || cfg.total() == 0 {
+        let defaults = self.defaults;
+        let Some(setup) = kit::set_up_model(sim, MODEL_NAME, |cfg| defaults.with_config(cfg))
+        else {
             return;
-        }
-        let params = match self.defaults.with_config(cfg) {
-            Ok(p) => p,
-            Err(e) => {
-                sim.fail(e.to_string());
-                return;
-            }
         };
-        let map = sim
-            .world()
-            .get_resource::<shopfloor_core::floor_map::FloorMap>()
-            .expect("the core plugin inserts the floor map")
-            .clone();
-        let edges_repel = scenario.floor.perimeter.is_none();
-        sim.insert_resource(SocialForceModel::new(params, &map, edges_repel))
+        let edges_repel = setup.scenario.floor.perimeter.is_none();
+        sim.insert_resource(SocialForceModel::new(setup.params, &setup.map, edges_repel))
             .init_resource::<model::SocialForceScratch>();
-        let world = sim.world_mut();
-        let people: Vec<_> = world
-            .query_filtered::<bevy_ecs::entity::Entity, bevy_ecs::query::With<shopfloor_core::people::Person>>()
-            .iter(world)
-            .collect();
-        for e in people {
-            world.entity_mut(e).insert(SocialWalker::default());
-        }
+        kit::attach_to_people::<SocialWalker>(sim);
         sim.add_reset_systems(ResetSystems::Clear, model::reset_walkers)
             .add_systems(SimSystems::Move, social_force_step);
     }

@@ -23,32 +23,17 @@ use shopfloor_core::components::{
 };
 use shopfloor_core::floor_map::FloorMap;
 use shopfloor_core::geometry::Vec2;
-use shopfloor_core::people::{
-    GiveWay, PeopleGrid, Person, PersonRng, Walk, arrival_pause, plan_next_leg,
-};
+use shopfloor_core::people::kit::{FollowContext, Heading, WaypointProgress, follow_waypoints};
+use shopfloor_core::people::{GiveWay, PeopleGrid, Person, PersonRng, Walk};
 
 use crate::force::{self, Walker};
 use crate::grid::NeighbourGrid;
 use crate::params::SocialForceParams;
 use crate::walls::WallIndex;
 
-/// Progress needed to count as not stuck, metres.
-const PROGRESS_STEP: f64 = 0.1;
-/// Extra clearance over the body radius that planned paths keep, metres (as `random_walk`).
-const PLAN_MARGIN: f64 = 0.05;
-/// Cost-free clearance beyond the margin that the planner prefers, metres (as `random_walk`).
-const PLAN_COMFORT: f64 = 0.3;
-
-/// Per-person state of the model, beside the core's [`Walk`] (path, leg speed, pause).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Component)]
-pub struct SocialWalker {
-    /// The waypoint progress is measured toward.
-    pub target: Option<Vec2>,
-    /// Closest distance to `target` so far, metres.
-    pub best: f64,
-    /// Seconds since the distance to `target` last shrank by 0.1 m.
-    pub since_progress: f64,
-}
+/// Per-person state of the model, beside the core's [`Walk`] (path, leg speed, pause): its
+/// progress toward the next waypoint (the walker kit's).
+pub type SocialWalker = WaypointProgress;
 
 /// The model's parameters and the static solids indexed for the wall force.
 #[derive(Resource)]
@@ -84,12 +69,8 @@ pub struct SocialForceScratch {
     grid: NeighbourGrid,
 }
 
-/// `ResetSystems::Clear`: forgets the last episode's progress.
-pub fn reset_walkers(mut walkers: Query<&mut SocialWalker>) {
-    for mut w in &mut walkers {
-        *w = SocialWalker::default();
-    }
-}
+/// `ResetSystems::Clear`: forgets the last episode's progress (the walker kit's).
+pub use shopfloor_core::people::kit::reset_progress as reset_walkers;
 
 /// What step 1 decided for one person.
 struct Intent {
@@ -99,15 +80,6 @@ struct Intent {
     standing: bool,
 }
 
-/// What every person's planning step reads this tick.
-struct PlanContext<'a> {
-    p: &'a SocialForceParams,
-    cfg: &'a shopfloor_core::scenario::PeopleConfig,
-    map: &'a FloorMap,
-    grid: &'a PeopleGrid,
-    dt: f64,
-}
-
 /// The person-owned state one planning step updates.
 struct PlanState<'a> {
     rng: &'a mut PersonRng,
@@ -115,15 +87,9 @@ struct PlanState<'a> {
     sw: &'a mut SocialWalker,
 }
 
-/// Step 1 for one person: pause, progress, waypoints, a new goal when needed.
-fn plan_step(ctx: &PlanContext, person: &Person, pose: &Pose2, state: PlanState) -> Intent {
-    let PlanContext {
-        p,
-        cfg,
-        map,
-        grid,
-        dt,
-    } = *ctx;
+/// Step 1 for one person: the walker kit's waypoint step, then the direction and desired
+/// velocity toward the next waypoint.
+fn plan_step(ctx: &FollowContext, person: &Person, pose: &Pose2, state: PlanState) -> Intent {
     let PlanState { rng, walk, sw } = state;
     let pos = pose.position();
     let heading = Vec2::new(pose.theta.cos(), pose.theta.sin());
@@ -132,59 +98,9 @@ fn plan_step(ctx: &PlanContext, person: &Person, pose: &Pose2, state: PlanState)
         dir: heading,
         standing: true,
     };
-    if walk.pause_left > 0.0 {
-        walk.pause_left -= dt;
-        return stand;
-    }
-    if let Some(&next) = walk.path.first() {
-        let d = (next - pos).norm();
-        if sw.target != Some(next) {
-            *sw = SocialWalker {
-                target: Some(next),
-                best: d,
-                since_progress: 0.0,
-            };
-        } else if d < sw.best - PROGRESS_STEP {
-            sw.best = d;
-            sw.since_progress = 0.0;
-        } else {
-            sw.since_progress += dt;
-            if sw.since_progress >= p.replan_after_s {
-                walk.path.clear();
-                *sw = SocialWalker::default();
-            }
-        }
-    }
-    let clearance = person.radius + PLAN_MARGIN;
-    let had_path = !walk.path.is_empty();
-    while let Some(&next) = walk.path.first() {
-        let reached = (next - pos).norm() < p.waypoint_radius;
-        let skip = walk.path.len() >= 2 && grid.0.segment_free(pos, walk.path[1], clearance);
-        if reached || skip {
-            walk.path.remove(0);
-        } else {
-            break;
-        }
-    }
-    if had_path && walk.path.is_empty() {
-        walk.pause_left = arrival_pause(cfg, pos, p.waypoint_radius, &mut rng.0, walk);
-        *sw = SocialWalker::default();
-        return stand;
-    }
-    if walk.path.is_empty() {
-        plan_next_leg(
-            cfg,
-            map,
-            grid,
-            pos,
-            clearance,
-            PLAN_COMFORT,
-            &mut rng.0,
-            walk,
-        );
-    }
-    match walk.path.first() {
-        Some(&next) => match (next - pos).try_normalize(1e-9) {
+    match follow_waypoints(ctx, person, pos, rng, walk, sw) {
+        Heading::Stand => stand,
+        Heading::Toward { next, .. } => match (next - pos).try_normalize(1e-9) {
             Some(dir) => Intent {
                 desired: dir * walk.speed,
                 dir,
@@ -192,7 +108,6 @@ fn plan_step(ctx: &PlanContext, person: &Person, pose: &Pose2, state: PlanState)
             },
             None => stand,
         },
-        None => stand,
     }
 }
 
@@ -237,12 +152,13 @@ pub fn social_force_step(
     // 1. Goals.
     let mut fastest: f64 = 0.0;
     for (person, pose, vel, rng, walk, sw) in list.iter_mut() {
-        let ctx = PlanContext {
-            p,
+        let ctx = FollowContext {
             cfg,
             map: &map,
             grid: &grid,
             dt,
+            replan_after_s: p.replan_after_s,
+            waypoint_radius: p.waypoint_radius,
         };
         let intent = plan_step(&ctx, person, pose, PlanState { rng, walk, sw });
         let v = Vec2::new(vel.x, vel.y);

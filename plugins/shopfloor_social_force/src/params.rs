@@ -4,6 +4,9 @@
 
 use shopfloor_core::scenario::PeopleConfig;
 
+/// A parameter that is unknown or out of range (the walker kit's, shared by every model).
+pub use shopfloor_core::people::kit::ParamError;
+
 /// One parameter of the model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ParamSpec {
@@ -128,31 +131,6 @@ pub const PARAMS: &[ParamSpec] = &[
     },
 ];
 
-/// A parameter that is unknown or out of range.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ParamError {
-    /// A name the model does not know.
-    #[error(
-        "people.params.{name}: unknown parameter of pedestrian model `social_force` (known: {known})"
-    )]
-    Unknown {
-        /// The name given.
-        name: String,
-        /// The known names, comma-separated.
-        known: String,
-    },
-    /// A value outside its range.
-    #[error("people.params.{name}: {value} is out of range: {allowed}")]
-    OutOfRange {
-        /// The parameter.
-        name: &'static str,
-        /// The value given.
-        value: f64,
-        /// What is allowed.
-        allowed: &'static str,
-    },
-}
-
 /// The social-force parameters (see [`PARAMS`] for units, defaults and sources).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SocialForceParams {
@@ -228,12 +206,7 @@ impl SocialForceParams {
     pub fn with_config(&self, cfg: &PeopleConfig) -> Result<Self, ParamError> {
         self.check()?;
         let known = PARAMS.iter().map(|p| p.name).collect::<Vec<_>>();
-        if let Some(name) = cfg.params.keys().find(|k| !known.contains(&k.as_str())) {
-            return Err(ParamError::Unknown {
-                name: name.clone(),
-                known: known.join(", "),
-            });
-        }
+        shopfloor_core::people::kit::reject_unknown(cfg, crate::MODEL_NAME, &known)?;
         let get = |name: &str, fallback: f64| cfg.params.get(name).copied().unwrap_or(fallback);
         let d = *self;
         let p = Self {

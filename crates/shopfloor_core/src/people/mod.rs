@@ -30,7 +30,8 @@
 //! Outside plugins add more models by registering a name with
 //! [`SimBuilder::register_pedestrian_model`] and setting `PlanarVelocity` in `SimSystems::Move`
 //! for people whose scenario model is theirs (see `shopfloor_social_force`); they reuse
-//! [`sample_free_position`], [`PeopleGrid`], [`check_params`] and [`draw_range`].
+//! [`kit`] (set-up, per-person state, parameter errors), [`sample_free_position`],
+//! [`PeopleGrid`], [`check_params`] and [`draw_range`].
 //!
 //! Spawning never puts bodies on top of each other: people keep [`SPAWN_GAP`] from each other
 //! and the robot and clear every solid; a floor too crowded for that within [`SPAWN_TRIES`]
@@ -38,6 +39,7 @@
 //! rejects counts beyond what random placement can reach, see docs/scenario.md).
 
 pub mod flows;
+pub mod kit;
 pub mod routes;
 
 use std::sync::Arc;
