@@ -35,6 +35,7 @@ pub mod io;
 pub mod mission;
 pub mod nav_metrics;
 pub mod navigation;
+pub mod neighbour_grid;
 pub mod observation;
 pub mod orca;
 pub mod people;

@@ -32,11 +32,10 @@
 //! ```
 //!
 //! with `b_ij` the semi-minor axis of the ellipse through `i` whose foci are `j` and `j`'s next
-//! step, found through a uniform grid ([`grid`]) so the cost grows with the neighbours, not
-//! with the square of the crowd.
+//! step, found through a uniform grid (`shopfloor_core::neighbour_grid`) so the cost grows
+//! with the neighbours, not with the square of the crowd.
 
 pub mod force;
-pub mod grid;
 pub mod model;
 pub mod params;
 pub mod walls;

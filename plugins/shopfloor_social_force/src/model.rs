@@ -23,11 +23,11 @@ use shopfloor_core::components::{
 };
 use shopfloor_core::floor_map::FloorMap;
 use shopfloor_core::geometry::Vec2;
+use shopfloor_core::neighbour_grid::NeighbourGrid;
 use shopfloor_core::people::kit::{FollowContext, Heading, WaypointProgress, follow_waypoints};
 use shopfloor_core::people::{GiveWay, PeopleGrid, Person, PersonRng, Walk};
 
 use crate::force::{self, Walker};
-use crate::grid::NeighbourGrid;
 use crate::params::SocialForceParams;
 use crate::walls::WallIndex;
 

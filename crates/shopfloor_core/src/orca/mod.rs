@@ -30,7 +30,6 @@
 //! assert!((v[0].y + v[1].y).abs() < 1e-9);
 //! ```
 
-pub mod grid;
 pub mod lines;
 pub mod lp;
 pub mod obstacles;

@@ -6,11 +6,11 @@
 //! on the order agents are visited in, and neighbour lists are sorted by a total order, so
 //! the same inputs give bit-identical outputs.
 
-use super::grid::AgentGrid;
 use super::lines::{Me, agent_line, obstacle_lines};
 use super::lp::{Line, solve};
 use super::obstacles::{Near, Obstacles};
 use crate::geometry::Vec2;
+use crate::neighbour_grid::NeighbourGrid;
 
 /// The algorithm's parameters (RVO2's agent defaults, in metres and seconds).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -61,7 +61,7 @@ pub struct Agent {
 pub struct OrcaSolver {
     /// Parameters.
     pub params: OrcaParams,
-    grid: AgentGrid,
+    grid: NeighbourGrid,
     positions: Vec<Vec2>,
     candidates: Vec<(f64, usize)>,
     near: Vec<(f64, Near)>,
@@ -86,7 +86,7 @@ impl OrcaSolver {
         self.positions.clear();
         self.positions.extend(agents.iter().map(|a| a.position));
         let mut grid = std::mem::take(&mut self.grid);
-        grid.rebuild(&self.positions, self.params.neighbor_dist);
+        grid.fit(&self.positions, self.params.neighbor_dist);
         for (i, a) in agents.iter().enumerate() {
             if !a.responsive {
                 out.push(a.velocity);
