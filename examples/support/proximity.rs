@@ -79,21 +79,24 @@ impl Plugin for ProximityPlugin {
         // episode's metrics (two systems of a phase that write the same data must be ordered:
         // docs/plugins.md, "Order"), and before the observation is assembled.
         sim.add_perceive_systems(move || {
-            (move |map: Res<FloorMap>,
-                   mut rng: ResMut<ProximityRng>,
-                   mut metrics: ResMut<EpisodeMetrics>,
-                   mut robot: Query<(&Pose2, &mut Proximity), With<Robot>>| {
-                for (pose, mut reading) in &mut robot {
-                    // Box-Muller from the sensor's own stream.
-                    let (u1, u2): (f64, f64) = (rng.0.random::<f64>().max(1e-12), rng.0.random());
-                    let noise = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos() * std;
-                    reading.distance = (map.clearance(pose.position()) + noise).max(0.0);
-                    metrics.min("proximity.min_m", reading.distance);
-                }
-            })
-            .after(SensorSystems::Gps)
-            .after(SensorSystems::Estimate)
-            .before(SensorSystems::Assemble)
+            let read =
+                move |map: Res<FloorMap>,
+                      mut rng: ResMut<ProximityRng>,
+                      mut metrics: ResMut<EpisodeMetrics>,
+                      mut robot: Query<(&Pose2, &mut Proximity), With<Robot>>| {
+                    for (pose, mut reading) in &mut robot {
+                        // Box-Muller from the sensor's own stream.
+                        let (u1, u2): (f64, f64) =
+                            (rng.0.random::<f64>().max(1e-12), rng.0.random());
+                        let noise =
+                            (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos() * std;
+                        reading.distance = (map.clearance(pose.position()) + noise).max(0.0);
+                        metrics.min("proximity.min_m", reading.distance);
+                    }
+                };
+            SensorSystems::Estimate
+                .after_phase(read)
+                .before(SensorSystems::Assemble)
         });
     }
 
