@@ -6,7 +6,10 @@
 //! - no file-level import cycle inside a crate: the graph "file A names an item of file B"
 //!   (`use crate::b::..`, `use super::..`, inline `crate::b::..` paths) has no cycle. A parent
 //!   module re-exporting or declaring its own children is not an edge, so `mod.rs` may
-//!   `pub use child::Item` while the child uses `super::Shared`.
+//!   `pub use child::Item` while the child uses `super::Shared`. An item named through a
+//!   re-export counts as an item of the file that defines it, so `use crate::scenario::Thing`
+//!   (re-exported from `scenario/b.rs`) is an edge to `b`; the cycles that seeing through
+//!   re-exports found and that are not untangled yet are listed in [`KNOWN_CYCLES`].
 //!
 //! The checks are lexical (comments and strings are blanked first), which is enough for this
 //! code base's style; a failure names the function or the files of the cycle.
@@ -353,6 +356,65 @@ fn resolve(path: &Module, files: &BTreeSet<Module>) -> Module {
         .unwrap_or_default()
 }
 
+/// The items files re-export (`pub use path::item;`, `pub use path::{a, b as c};`): `(file,
+/// name) -> the file that defines it`, so an import through a re-export counts as an import
+/// of the defining file.
+fn reexports(
+    codes: &BTreeMap<Module, String>,
+    files: &BTreeSet<Module>,
+) -> BTreeMap<(Module, String), Module> {
+    let mut out = BTreeMap::new();
+    for (m, code) in codes {
+        let flat = code.replace('\n', " ");
+        for stmt in flat.split(';') {
+            let Some(at) = stmt.find("use ") else {
+                continue;
+            };
+            if !stmt[..at].trim().starts_with("pub") {
+                continue;
+            }
+            for u in expand_use(&stmt[at + 4..]) {
+                let mut parts = u.split(" as ");
+                let path = parts.next().unwrap_or("").trim().to_string();
+                let name = match parts.next() {
+                    Some(alias) => alias.trim().to_string(),
+                    None => path.rsplit("::").next().unwrap_or("").trim().to_string(),
+                };
+                if name.is_empty() || name == "*" || name == "self" {
+                    continue;
+                }
+                for target in named_paths(m, &format!("use {path};"), files) {
+                    let t = resolve(&target, files);
+                    if t != *m {
+                        out.insert((m.clone(), name.clone()), t);
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The file that defines what `path` names: the file module holding it, followed through
+/// re-exports of the item after it.
+fn defining_file(
+    path: &Module,
+    files: &BTreeSet<Module>,
+    reexported: &BTreeMap<(Module, String), Module>,
+) -> Module {
+    let mut t = resolve(path, files);
+    for _ in 0..8 {
+        let Some(item) = path.get(t.len()) else {
+            break;
+        };
+        match reexported.get(&(t.clone(), item.clone())) {
+            Some(next) if *next != t => t = next.clone(),
+            _ => break,
+        }
+    }
+    t
+}
+
 fn import_graph(src: &Path) -> BTreeMap<Module, BTreeSet<Module>> {
     let mut paths = Vec::new();
     rust_files(src, &mut paths);
@@ -366,11 +428,12 @@ fn import_graph(src: &Path) -> BTreeMap<Module, BTreeSet<Module>> {
         })
         .collect();
     let files: BTreeSet<Module> = codes.keys().cloned().collect();
+    let reexported = reexports(&codes, &files);
     let mut graph = BTreeMap::new();
     for (m, code) in &codes {
         let mut edges = BTreeSet::new();
         for target in named_paths(m, code, &files) {
-            let t = resolve(&target, &files);
+            let t = defining_file(&target, &files, &reexported);
             let own_descendant = t.len() > m.len() && t[..m.len()] == m[..];
             if t != *m && !own_descendant {
                 edges.insert(t);
@@ -446,6 +509,23 @@ fn cycles(graph: &BTreeMap<Module, BTreeSet<Module>>) -> Vec<Vec<Module>> {
     s.out
 }
 
+/// Cycles that seeing through re-exports found and that are not untangled yet, each with what
+/// untangling it takes (issue "The open house", item 3). The test fails when one of them is
+/// gone (take it off this list) as well as when a new one appears.
+const KNOWN_CYCLES: &[(&str, &str)] = &[
+    (
+        "crates/shopfloor_core: env <-> observation::field <-> observation::layout <-> schedule",
+        "the observation layout types and the builder that registers fields name each other; \
+         the layout wants a module below both",
+    ),
+    (
+        "crates/shopfloor_core: scenario::distribution <-> scenario::map <-> scenario::schema \
+         <-> scenario::validate",
+        "the schema's types (Scenario, Variation, MapConfig, Rgb) live beside the functions \
+         that draw and check them; the pure-data scenario crate separates them",
+    ),
+];
+
 #[test]
 fn no_file_level_import_cycles_inside_a_crate() {
     let mut found = Vec::new();
@@ -466,11 +546,28 @@ fn no_file_level_import_cycles_inside_a_crate() {
             found.push(format!("{}: {}", shown.display(), names.join(" <-> ")));
         }
     }
+    let known: Vec<&str> = KNOWN_CYCLES.iter().map(|(c, _)| *c).collect();
+    let new: Vec<&String> = found
+        .iter()
+        .filter(|c| !known.contains(&c.as_str()))
+        .collect();
+    let gone: Vec<&&str> = known
+        .iter()
+        .filter(|c| !found.iter().any(|f| f == **c))
+        .collect();
     assert!(
-        found.is_empty(),
-        "file-level import cycles (move what both sides need into a module of its own, or \
-         let one side stop naming the other):\n  {}",
-        found.join("\n  ")
+        new.is_empty(),
+        "file-level import cycles, re-exports seen through (move what both sides need into a \
+         module of its own, or let one side stop naming the other):\n  {}",
+        new.iter()
+            .map(|c| c.as_str())
+            .collect::<Vec<_>>()
+            .join("\n  ")
+    );
+    assert!(
+        gone.is_empty(),
+        "these cycles are gone: take them off KNOWN_CYCLES:\n  {}",
+        gone.iter().map(|c| **c).collect::<Vec<_>>().join("\n  ")
     );
 }
 
@@ -488,5 +585,17 @@ fn the_checks_see_what_they_should() {
     assert_eq!(
         expand_use("crate::x::{y, z::{p, q}}"),
         vec!["crate::x::y", "crate::x::z::p", "crate::x::z::q"]
+    );
+    // `a` uses an item that the crate root re-exports from `b`, and `b` uses `a`: a cycle the
+    // re-export hid.
+    let mut codes = BTreeMap::new();
+    codes.insert(Vec::new(), "mod a; mod b; pub use b::Thing;".to_string());
+    codes.insert(vec!["a".to_string()], "use crate::Thing;".to_string());
+    codes.insert(vec!["b".to_string()], "use crate::a::other;".to_string());
+    let files: BTreeSet<Module> = codes.keys().cloned().collect();
+    let reexported = reexports(&codes, &files);
+    assert_eq!(
+        defining_file(&vec!["Thing".to_string()], &files, &reexported),
+        vec!["b".to_string()]
     );
 }

@@ -21,7 +21,6 @@ mod schema;
 mod sections;
 mod sensors;
 mod validate;
-mod warehouse;
 
 use std::fmt;
 use std::path::Path;
@@ -29,6 +28,7 @@ use std::path::Path;
 pub use crate::ros_map::UnknownCells;
 pub use appearance::{Appearance, BodyShape, Clothing};
 pub use distribution::{DrawError, GateJitter, LAYOUT_STREAM, ObstacleJitter, Variation};
+pub use generator::warehouse::Warehouse;
 pub use generator::{Generator, Mixed};
 pub use map::MapConfig;
 pub use metrics::MetricsConfig;
@@ -48,7 +48,6 @@ pub use sensors::{
     LidarConfig, SensorsConfig,
 };
 pub use validate::{range_issue, validate};
-pub use warehouse::Warehouse;
 
 use sha2::{Digest, Sha256};
 

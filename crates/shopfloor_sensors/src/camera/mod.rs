@@ -30,13 +30,16 @@ use shopfloor_core::physics::Physics;
 use shopfloor_core::prelude::*;
 use shopfloor_core::scenario::Rgb;
 
-pub use column::{ColumnCamera, PeopleBodies, UNKNOWN_COLOUR};
+pub use column::{ColumnCamera, PeopleBodies};
 pub use label::{POST_BASE, PixelLabel};
 pub use reference::render_reference;
 pub use scene::CameraScene;
 
 use crate::ensure_robot_component;
 use crate::sets::SensorSystems;
+
+/// Colour of colliders whose `user_data` names no solid.
+pub const UNKNOWN_COLOUR: Rgb = Rgb(0.5, 0.5, 0.5);
 
 /// One RGB-D image, row-major with row 0 at the top.
 #[derive(Component, Debug, Clone, PartialEq, Default)]

@@ -16,7 +16,8 @@ use shopfloor_core::physics::Physics;
 use shopfloor_core::scenario::Rgb;
 
 use super::CameraFrame;
-use super::column::{ColumnCamera, UNKNOWN_COLOUR};
+use super::UNKNOWN_COLOUR;
+use super::column::ColumnCamera;
 use super::label::PixelLabel;
 use super::shading::{lighting, shade};
 

@@ -9,7 +9,8 @@ use shopfloor_core::physics::Physics;
 use shopfloor_core::scenario::Rgb;
 
 use super::cast::{BANDS, Caster, band};
-use super::{Candidate, ColumnCamera, Look, PeopleBodies, Scratch, UNKNOWN_COLOUR};
+use super::{Candidate, ColumnCamera, Look, PeopleBodies, Scratch};
+use crate::camera::UNKNOWN_COLOUR;
 use crate::camera::label::PixelLabel;
 use crate::camera::prism::{Footprint2, Prism};
 use crate::camera::scene::CameraScene;

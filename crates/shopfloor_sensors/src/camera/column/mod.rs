@@ -169,9 +169,6 @@ impl PeopleBodies {
     }
 }
 
-/// Colour of colliders whose `user_data` names no solid.
-pub const UNKNOWN_COLOUR: Rgb = Rgb(0.5, 0.5, 0.5);
-
 impl ColumnCamera {
     /// A camera as configured, seeing the floor in `floor_colour`.
     pub fn new(cfg: &CameraConfig, floor_colour: Rgb) -> Self {

@@ -14,9 +14,10 @@
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
-use super::{Gate, Generator, Issue, Obstacle, Rgb, Scenario, Shape, Start, Wall};
+use super::Generator;
 use crate::geometry::Vec2;
 use crate::rng::SimRng;
+use crate::scenario::{Gate, Issue, Obstacle, Rgb, Scenario, Shape, Start, Wall};
 
 /// The `generator.warehouse` section: a warehouse instead of a hall. The generator's shared
 /// fields (`stations`, `gate_width`, `palette`, `station_spacing`, `budget`) apply; the
@@ -330,7 +331,7 @@ fn open_area(
                 to: frame.world(u, b),
                 thickness: 0.2,
                 height: 3.0,
-                colour: super::schema::default_wall_colour(),
+                colour: crate::scenario::schema::default_wall_colour(),
             })
             .collect();
     }

@@ -8,13 +8,15 @@
 //! drawn world then goes through the scenario validation (routes through every gate in order
 //! with the robot's clearance) and is redrawn when it fails ([`super::distribution`]).
 
+pub(crate) mod warehouse;
+
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
-use super::warehouse::{Warehouse, validate_warehouse};
 use super::{Gate, Issue, Obstacle, Rgb, Scenario, Shape, Start, Wall};
 use crate::geometry::Vec2;
 use crate::rng::SimRng;
+use warehouse::{Warehouse, validate_warehouse};
 
 /// A procedural hall (the `generator` section of a scenario file). The file's `floor` keeps its
 /// colour and perimeter; its size, walls, obstacles, gates and the robot's start are drawn.
@@ -258,7 +260,7 @@ pub(super) fn generate(
     rng: &mut SimRng,
 ) -> Result<(), Issue> {
     match &g.warehouse {
-        Some(w) => super::warehouse::generate(g, w, stations, world, rng),
+        Some(w) => warehouse::generate(g, w, stations, world, rng),
         None => hall(g, stations, world, rng),
     }
 }
