@@ -2,27 +2,25 @@
 //! `Clearance` (the distance from the robot to the nearest wall, obstacle or post, / 2 m, in
 //! `[0, 1]`) with `SimBuilder::register_observation_field`, exactly as the built-in fields are
 //! registered; a scenario then lists it in `observation.vector` like any other. The example
-//! prints the layout, shows the build error of a world without the plugin, trains a small MLP
-//! with Double DQN on `[GateRange, Clearance]` in the one-gate corridor for a short budget,
-//! and checks that the checkpoint records the field's element names.
+//! prints the layout, shows the build error of a world without the plugin, trains the small
+//! `mlp` network of `custom_fusion` with Double DQN on `[GateRange, Clearance]` in the one-gate
+//! corridor for a short budget, and checks that the checkpoint records the field's element
+//! names.
 //!
 //! Run: `cargo run --release --example custom_observation_field`
 
-use std::sync::Arc;
+#[path = "support/mlp.rs"]
+mod mlp;
 
-use candle_core::Tensor;
 use shopfloor::core::external::bevy_ecs::prelude::*;
 use shopfloor::core::observation::{FieldElement, ObservationField, VectorReadings};
 use shopfloor::core::prelude::*;
 use shopfloor::core::scenario::VectorField;
+use shopfloor_eval::PolicyResolver;
 use shopfloor_learn::config::{
     EvalConfig, Exploration, OptimizerConfig, TargetUpdate, TrainConfig,
 };
-use shopfloor_learn::net::{
-    Dense, FusionRegistry, Mode, NetError, NetInput, NetSpec, NetworkConfig, QNetwork,
-};
-use shopfloor_learn::ops::Activation;
-use shopfloor_learn::params::ParamBuilder;
+use shopfloor_learn::net::NetworkConfig;
 use shopfloor_learn::{CheckpointPolicy, TrainOptions, train};
 
 /// The field's name, as scenario files write it.
@@ -60,36 +58,6 @@ impl Plugin for ClearanceFieldPlugin {
     }
 }
 
-/// vector -> hidden ReLU -> Q: a network that reads only the vector.
-struct Mlp {
-    hidden: Dense,
-    out: Dense,
-}
-
-impl QNetwork for Mlp {
-    fn forward(&self, input: &NetInput, mode: Mode) -> candle_core::Result<Tensor> {
-        let v = input
-            .vector
-            .as_ref()
-            .ok_or_else(|| candle_core::Error::Msg("mlp needs the vector".into()))?;
-        let h = self.hidden.forward(v, Activation::Relu, mode)?;
-        self.out.forward(&h, Activation::Identity, mode)
-    }
-}
-
-fn mlp(spec: &NetSpec, b: &mut ParamBuilder) -> Result<Box<dyn QNetwork>, NetError> {
-    if spec.vector_len == 0 {
-        return Err(NetError::MissingVector {
-            fusion: spec.fusion.clone(),
-        });
-    }
-    let h = spec.layers.hidden;
-    Ok(Box::new(Mlp {
-        hidden: Dense::new(&mut b.pp("hidden"), spec.vector_len, h)?,
-        out: Dense::new(&mut b.pp("out"), h, spec.actions)?,
-    }))
-}
-
 fn main() -> anyhow::Result<()> {
     // SAFETY: first thing in main, before any thread exists.
     unsafe { shopfloor_learn::runtime::init_cpu_training(1) };
@@ -116,8 +84,9 @@ fn main() -> anyhow::Result<()> {
     let (obs, _) = env.reset(Some(1));
     println!("first vector: {:?}", obs.vector);
 
-    let mut registry = FusionRegistry::builtin();
-    registry.register("mlp", "one ReLU layer on the vector", Arc::new(mlp))?;
+    // The `mlp` network of examples/custom_fusion.rs (two ReLU layers on the vector), from the
+    // resolver that hands it to every command of a binary.
+    let registry = mlp::WithMlp.fusions();
     let cfg = TrainConfig {
         fusion: "mlp".into(),
         total_steps: 1_500,
