@@ -13,6 +13,8 @@
 //!   observations: a wheel track under a centimetre is now refused;
 //! - `warehouse.ron` with `sensors.gps.bias` = (1e300, ..) (`scenario_struct`, seed
 //!   1798126996039089136) gave a NaN reward: a bias beyond 1 km is now refused.
+//! - twelve ORCA people in `factory_people` (by hand, before the `crowds` target) panicked in
+//!   the solver's 3-D fallback: it now runs like RVO2's.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -435,4 +437,19 @@ fn a_post_far_off_the_floor_is_reported_without_a_route_search() {
             "{name}: {issues:?}"
         );
     }
+}
+
+/// Twelve ORCA people in factory_people (found by hand, before the `crowds` fuzz target): the
+/// solver's 3-D fallback began on an obstacle line and sliced the agent lines backwards, a
+/// panic. The episode now runs to its end.
+#[test]
+fn a_crowd_of_orca_people_squeezed_between_solids_does_not_panic() {
+    let mut s = shopfloor_core::scenario::Scenario::bundled("factory_people").unwrap();
+    s.people.model = "orca".into();
+    s.people.count = 12;
+    let mut env = shopfloor::standard_plugins().build(s).unwrap();
+    let mut policy = shopfloor_core::policy::ScriptedPolicy::default();
+    let result =
+        shopfloor_core::episode::run_episode(&mut env, &mut policy, 2, 0, false, &mut ()).unwrap();
+    assert!(result.steps > 0);
 }
