@@ -70,11 +70,11 @@ impl CliPolicy {
         match self {
             Self::Builtin(spec) => spec.load_for_with(env, &fusions).map_err(BadInput),
             Self::Resolved(name) => {
-                let map = FloorMap::from_scenario(env.scenario());
+                // The world's own map (a real map's boxes are not built twice).
                 let request = PolicyRequest {
                     spec: name,
                     scenario: env.scenario(),
-                    map: &map,
+                    map: env.world().resource::<FloorMap>(),
                     base_dir: Path::new("."),
                     fusions: &fusions,
                 };
