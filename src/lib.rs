@@ -33,6 +33,7 @@ pub fn standard_plugins() -> PluginSet {
         .with(shopfloor_sensors::SensorsPlugin)
         .with(shopfloor_safety::SafetyPlugin)
         .with(shopfloor_safety::SeparationPlugin)
+        .with(shopfloor_safety::ShieldPlugin)
         .with(shopfloor_safety::PeopleTrackingPlugin)
         .with(shopfloor_safety::EvasionPlugin)
         .with(shopfloor_social_force::SocialForcePlugin::default())

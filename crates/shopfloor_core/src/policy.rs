@@ -224,44 +224,16 @@ impl ScriptedPolicy {
         let Some(nav) = &self.navigator else {
             return wanted;
         };
-        let grid = nav.grid();
-        let dt = ctx.scenario.timing.control_period;
-        let clear_of = |action: usize| {
-            let a = &ctx.scenario.actions[action];
-            let horizon = if action == forward || a.w.abs() < 1e-9 {
-                self.check_horizon
-            } else {
-                // The turn toward the target, or a half turn the other way round.
-                let angle = if (a.w > 0.0) == (err > 0.0) {
-                    err.abs()
-                } else {
-                    std::f64::consts::TAU - err.abs()
-                };
-                (angle.min(std::f64::consts::PI) / a.w.abs()).max(self.check_horizon)
-            };
-            let steps = (horizon / dt).ceil().max(1.0) as usize;
-            let poses = crate::navigation::local::rollout(pose, a.v, a.w, dt, steps);
-            crate::navigation::local::least_clearance(grid, &poses)
-        };
         let r = ctx.scenario.robot.footprint_radius + 0.01;
-        if clear_of(wanted) >= r {
-            return wanted;
-        }
-        // Toward the point first: the turn on its side, then forward, then the other turn.
-        let order = if err > 0.0 {
-            [left, forward, right]
-        } else {
-            [right, forward, left]
-        };
-        order
-            .into_iter()
-            .find(|&a| clear_of(a) >= r)
-            .unwrap_or_else(|| {
-                order
-                    .into_iter()
-                    .max_by(|&a, &b| clear_of(a).total_cmp(&clear_of(b)))
-                    .unwrap_or(wanted)
-            })
+        crate::navigation::local::vet_action(
+            nav.grid(),
+            ctx.scenario,
+            pose,
+            err,
+            wanted,
+            self.check_horizon,
+            r,
+        )
     }
 
     /// The navigator the follower holds, once it planned a route.
@@ -275,19 +247,7 @@ impl ScriptedPolicy {
     }
 }
 
-/// Indices of the forward, strongest-left and strongest-right actions of a table.
-pub fn steering_actions(s: &Scenario) -> (usize, usize, usize) {
-    let a = &s.actions;
-    let by = |f: &dyn Fn(usize) -> f64| {
-        (0..a.len())
-            .max_by(|&i, &j| f(i).total_cmp(&f(j)).then(j.cmp(&i)))
-            .unwrap_or(0)
-    };
-    let forward = by(&|i| a[i].v - 10.0 * a[i].w.abs());
-    let left = by(&|i| a[i].w);
-    let right = by(&|i| -a[i].w);
-    (forward, left, right)
-}
+pub use crate::navigation::local::steering_actions;
 
 impl Policy for ScriptedPolicy {
     fn name(&self) -> String {

@@ -105,6 +105,14 @@ impl SimBuilder {
         value
     }
 
+    /// [`SimBuilder::section`] for a plugin that the section's presence turns on: `None` when
+    /// the file leaves it out (`plugins: {"shield": ()}` turns it on with the defaults).
+    pub fn optional_section<T: ScenarioSection>(&mut self) -> Option<T> {
+        let present = self.scenario().plugins.contains_key(T::NAME);
+        let value = self.section::<T>();
+        present.then_some(value)
+    }
+
     /// The plugin sections read so far (by [`SimBuilder::section`]).
     pub fn sections_read(&self) -> impl Iterator<Item = &str> {
         self.sections_read.iter().map(String::as_str)

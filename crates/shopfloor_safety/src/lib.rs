@@ -11,6 +11,9 @@
 //!   (`safety.separation`): a warning field that slows the robot and a protective field that
 //!   stops its translation, both growing with speed, reacting to what the static map does not
 //!   explain (or to anything);
+//! - [`shield`]: [`ShieldPlugin`], the route shield (`plugins: {"shield": ()}`): vets any
+//!   policy's action on the static map's cost grid and turns toward the route instead when it
+//!   would hit a wall, a rack or a gate post;
 //! - [`evasion`]: [`EvasionPlugin`], the evasive rule (`safety.evasion`): moves out of the way
 //!   of a person walking into the robot, tracked from the lidar by [`tracking`]
 //!   ([`PeopleTrackingPlugin`], on whenever the robot has a lidar);
@@ -53,6 +56,7 @@ pub mod lidar_check;
 pub mod localise;
 pub mod model;
 pub mod separation;
+pub mod shield;
 pub mod tracking;
 pub mod train;
 mod train_config;
@@ -63,4 +67,5 @@ pub use detector::{CnnDetector, Detector, OracleDetector};
 pub use error::SafetyError;
 pub use evasion::{EvasionPlugin, EvasionState};
 pub use separation::{SeparationPlugin, SeparationState};
+pub use shield::{ShieldPlugin, ShieldSettings};
 pub use tracking::PeopleTrackingPlugin;
