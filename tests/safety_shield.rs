@@ -134,7 +134,10 @@ fn random_walk_collisions(shield: bool, episodes: u64) -> usize {
 fn a_random_walker_with_the_shield_stays_off_the_solids() {
     let without = random_walk_collisions(false, 12);
     let with = random_walk_collisions(true, 12);
-    assert!(without >= 6, "the random walker hits solids: {without} of 12");
+    assert!(
+        without >= 6,
+        "the random walker hits solids: {without} of 12"
+    );
     assert_eq!(with, 0, "with the shield: {with} of 12");
 }
 

@@ -79,7 +79,8 @@ pub fn vet_action(
     check_horizon: f64,
     r: f64,
 ) -> usize {
-    let clear_of = |action: usize| action_clearance(grid, scenario, pose, err, action, check_horizon);
+    let clear_of =
+        |action: usize| action_clearance(grid, scenario, pose, err, action, check_horizon);
     if clear_of(wanted) >= r {
         return wanted;
     }
