@@ -1,4 +1,4 @@
-//! The ORCA solver alone (`shopfloor_core::orca`, what the `orca` pedestrian model and policy
+//! The ORCA solver alone (`shopfloor_crowd::orca`, what the `orca` pedestrian model and policy
 //! run every tick): one step of 100 agents, and of 100 to 1000 agents at a constant density
 //! (one per 9.3 m^2, the factory's with 30 people) on open floors, where the cost per agent
 //! should stay flat. Agents start on a jittered lattice, walking at 1 m/s to random goals, and
@@ -11,7 +11,7 @@
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rand::{RngExt, SeedableRng};
 use shopfloor::core::geometry::Vec2;
-use shopfloor::core::orca::{Agent, Obstacles, OrcaParams, OrcaSolver};
+use shopfloor::crowd::orca::{Agent, Obstacles, OrcaParams, OrcaSolver};
 
 /// Square metres per agent.
 const AREA_PER_AGENT: f64 = 9.3;

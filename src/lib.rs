@@ -22,6 +22,7 @@ mod rerun_recorder;
 
 pub use shopfloor_core as core;
 pub use shopfloor_core::{Env, Plugin, PluginSet, SimBuilder, SimSystems};
+pub use shopfloor_crowd as crowd;
 pub use shopfloor_report as report;
 
 /// Sensors (GPS, IMU, encoders, camera, lidar, EKF, observation assembly), the safety rules

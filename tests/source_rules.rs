@@ -127,17 +127,24 @@ fn code_only(text: &str) -> String {
             i += 1;
         }
     }
-    match out.rfind("#[cfg(test)]") {
-        Some(at)
-            if out[at..]
-                .trim_start_matches("#[cfg(test)]")
-                .trim_start()
-                .starts_with("mod ") =>
-        {
-            out[..at].to_string()
-        }
-        _ => out,
+    // The last `#[cfg(test)] mod name { .. }` block and what follows it are tests; a
+    // `#[cfg(test)] mod name;` declaration (a test-only file) is left out alone, so the
+    // re-exports after it still count.
+    let Some(at) = out.rfind("#[cfg(test)]") else {
+        return out;
+    };
+    let rest = out[at..].trim_start_matches("#[cfg(test)]").trim_start();
+    let Some(item) = rest.strip_prefix("mod ") else {
+        return out;
+    };
+    let name_end = item
+        .find(|c: char| !(c.is_alphanumeric() || c == '_'))
+        .unwrap_or(item.len());
+    if item[name_end..].trim_start().starts_with(';') {
+        let end = at + out[at..].find(';').map_or(out.len() - at, |k| k + 1);
+        return format!("{}{}", &out[..at], &out[end..]);
     }
+    out[..at].to_string()
 }
 
 fn is_raw_start(b: &[char], i: usize) -> bool {
@@ -514,9 +521,16 @@ fn cycles(graph: &BTreeMap<Module, BTreeSet<Module>>) -> Vec<Vec<Module>> {
 /// gone (take it off this list) as well as when a new one appears.
 const KNOWN_CYCLES: &[(&str, &str)] = &[
     (
-        "crates/shopfloor_core: env <-> observation::field <-> observation::layout <-> schedule",
-        "the observation layout types and the builder that registers fields name each other; \
-         the layout wants a module below both",
+        "crates/shopfloor_core: core_plugin <-> env <-> nav_metrics::episode <-> \
+         nav_metrics::proxemics <-> nav_metrics::systems <-> navigation::fields <-> \
+         navigation::plugin <-> observation::builtin <-> observation::field <-> \
+         observation::layout <-> people <-> schedule <-> social",
+        "every builder adds `CorePlugin` (schedule names core_plugin), which builds the core's \
+         plugins, each naming the builder; and the observation layout types and the builder \
+         that registers fields name each other. Found on 2026-12-25, when a test-only \
+         `mod` declaration in lib.rs stopped hiding the crate root's re-exports from this test \
+         (it had hidden all but the observation part): the builder's constructor wants to live \
+         with the core plugin, and the layout in a module below both",
     ),
     (
         "crates/shopfloor_core: scenario::distribution <-> scenario::map <-> scenario::schema \
@@ -577,6 +591,9 @@ fn the_checks_see_what_they_should() {
         "fn a() {\n    let s = \"}\";\n}\n// fn b() {\n#[cfg(test)]\nmod tests {\n fn c() {}\n}\n",
     );
     assert_eq!(functions(&code), vec![("a".to_string(), 1, 3)]);
+    // A test-only file declared before the crate root's re-exports hides none of them.
+    let root = code_only("mod a;\n#[cfg(test)]\nmod support;\npub use a::Thing;\n");
+    assert!(root.contains("pub use a::Thing;") && !root.contains("support"), "{root}");
     let mut g = BTreeMap::new();
     let (a, b): (Module, Module) = (vec!["a".into()], vec!["b".into()]);
     g.insert(a.clone(), BTreeSet::from([b.clone()]));

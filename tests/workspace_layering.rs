@@ -20,6 +20,7 @@ use serde_json::Value;
 /// from there.
 const LAYERS: &[&str] = &[
     "shopfloor_core",
+    "shopfloor_crowd",
     "shopfloor_report",
     "shopfloor_sensors",
     "shopfloor_nn",

@@ -98,3 +98,24 @@ def test_the_scenario_hash_follows_the_detector_bytes_not_its_path(tmp_path, mon
     copy.write_bytes(shipped.read_bytes()[:-4] + b"\0\0\0\0")
     other = shopfloor.make("factory_people", safety="detector:sub/renamed.safetensors").native.scenario_hash
     assert other not in hashes
+
+
+def test_the_route_shield_is_a_plugin_section_from_python():
+    """`plugins.shield` as its RON text turns the route shield on: driving forward from the
+    factory's start, it steps in before the robot reaches a solid and counts it; a bad value
+    is the builder's located message."""
+    env = shopfloor.make("factory", **{"plugins.shield": "(pose: Truth)"})
+    env.reset(seed=0)
+    for _ in range(200):
+        _, _, terminated, truncated, info = env.step(0)
+        if terminated or truncated:
+            break
+    assert info["metrics"]["shield.interventions"] > 0
+    assert info["metrics"]["collision.wall"] == 0
+    assert info["metrics"]["collision.obstacle"] == 0
+    plain = shopfloor.make("factory")
+    plain.reset(seed=0)
+    _, _, _, _, plain_info = plain.step(0)
+    assert "shield.interventions" not in plain_info["metrics"]
+    with pytest.raises(ValueError, match=r"plugins\.shield\.margin_m"):
+        shopfloor.make("factory", **{"plugins.shield": "(margin_m: 5.0)"})

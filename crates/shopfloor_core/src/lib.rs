@@ -7,7 +7,8 @@
 //! ([`mission`]), people ([`people`]) and the safety and social metrics around them
 //! ([`social`]) and the navigation metric suite ([`nav_metrics`]), seeded random streams ([`rng`]), typed spaces
 //! ([`spaces`]), the Gymnasium-style [`Env`] and its checker ([`checker`]), and the baseline
-//! policies ([`policy`]), and ORCA collision avoidance for people and the robot ([`orca`]).
+//! policies ([`policy`]: random, scripted, goal-seeking; the crowd-navigation baselines and the
+//! ORCA solver are in `shopfloor_crowd`).
 //!
 //! ```
 //! use shopfloor_core::prelude::*;
@@ -29,7 +30,6 @@ pub mod diff_drive;
 pub mod env;
 pub mod episode;
 pub mod floor_map;
-pub mod force_policy;
 pub mod geometry;
 pub mod io;
 pub mod mission;
@@ -37,7 +37,6 @@ pub mod nav_metrics;
 pub mod navigation;
 pub mod neighbour_grid;
 pub mod observation;
-pub mod orca;
 pub mod people;
 pub mod perception;
 pub mod person_look;
@@ -52,8 +51,6 @@ pub mod schedule;
 pub mod sections;
 pub mod social;
 pub mod spaces;
-#[cfg(test)]
-mod test_support;
 
 pub use core_plugin::{CorePlugin, sample_start};
 pub use env::{Env, EnvError, Info, PersonTruth, Step, Truth, WorldRebuilds};

@@ -20,9 +20,10 @@ use std::sync::Arc;
 
 use shopfloor_core::Env;
 use shopfloor_core::floor_map::FloorMap;
-use shopfloor_core::navigation::{DwaPolicy, Navigator};
+use shopfloor_core::navigation::Navigator;
 use shopfloor_core::observation::Observation;
-use shopfloor_core::orca::{Obstacles, OrcaPolicy};
+use shopfloor_crowd::DwaPolicy;
+use shopfloor_crowd::orca::{Obstacles, OrcaPolicy};
 use shopfloor_core::policy::{Policy, PolicyContext, ScriptedPolicy};
 use shopfloor_core::scenario::Scenario;
 use shopfloor_learn::net::FusionRegistry;

@@ -16,11 +16,9 @@ use std::str::FromStr;
 use std::sync::Arc;
 
 use shopfloor_core::Env;
-use shopfloor_core::force_policy::SocialForcePolicy;
-use shopfloor_core::navigation::DwaPolicy;
-use shopfloor_core::orca::OrcaPolicy;
 use shopfloor_core::policy::{GoalSeekingPolicy, Policy, RandomPolicy, ScriptedPolicy};
 use shopfloor_core::scenario::Scenario;
+use shopfloor_crowd::{DwaPolicy, OrcaPolicy, SocialForcePolicy};
 use shopfloor_learn::CheckpointPolicy;
 use shopfloor_learn::net::FusionRegistry;
 

@@ -13,10 +13,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use shopfloor_core::Env;
 use shopfloor_core::episode::{EpisodeResult, run_episode};
-use shopfloor_core::force_policy::SocialForcePolicy;
-use shopfloor_core::navigation::DwaPolicy;
 use shopfloor_core::observation::Observation;
-use shopfloor_core::orca::OrcaPolicy;
+use shopfloor_crowd::{DwaPolicy, OrcaPolicy, SocialForcePolicy};
 use shopfloor_core::policy::{
     GoalSeekingPolicy, Policy, PolicyContext, RandomPolicy, ScriptedPolicy,
 };

@@ -21,7 +21,7 @@
 //! ```
 //!
 //! People walk to random goals along planned paths ([`walk`]), which gives each a preferred
-//! velocity; the solver (`shopfloor_core::orca`, shared with the `orca` robot policy) picks
+//! velocity; the solver (`shopfloor_crowd::orca`, shared with the `orca` robot policy) picks
 //! for everyone at once the velocity closest to it that stays collision-free with the other
 //! people for `time_horizon` seconds and with the solids for `time_horizon_obst` seconds
 //! ([`model`]). Neighbours come from a uniform grid, so the cost grows with the people nearby,

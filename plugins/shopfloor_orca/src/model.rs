@@ -11,7 +11,7 @@ use shopfloor_core::components::{
 };
 use shopfloor_core::floor_map::FloorMap;
 use shopfloor_core::geometry::Vec2;
-use shopfloor_core::orca::{Agent, Obstacles, OrcaSolver};
+use shopfloor_crowd::orca::{Agent, Obstacles, OrcaSolver};
 use shopfloor_core::people::{GiveWay, PeopleGrid, Person, PersonRng, Walk};
 
 use crate::params::OrcaModelParams;

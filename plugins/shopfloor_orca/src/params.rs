@@ -2,7 +2,7 @@
 //! and sources listed once in [`PARAMS`] (the docs table and the error message that lists the
 //! known names both come from it).
 
-use shopfloor_core::orca::OrcaParams;
+use shopfloor_crowd::orca::OrcaParams;
 use shopfloor_core::scenario::PeopleConfig;
 
 /// A parameter that is unknown or out of range (the walker kit's, shared by every model).

@@ -1,8 +1,8 @@
-//! The ORCA solver on the standard cases (through its pure API, `shopfloor_core::orca`), and
+//! The ORCA solver on the standard cases (through its pure API, `shopfloor_crowd::orca`), and
 //! the `orca` pedestrian model through the Env.
 
 use shopfloor_core::geometry::{Footprint, Vec2};
-use shopfloor_core::orca::{Agent, Obstacles, OrcaParams, OrcaSolver};
+use shopfloor_crowd::orca::{Agent, Obstacles, OrcaParams, OrcaSolver};
 use shopfloor_core::prelude::*;
 use shopfloor_orca::OrcaPlugin;
 

@@ -5,8 +5,8 @@
 //! tracker that follows a robot along its route and replans it when the robot strays or is held
 //! up ([`tracker`]), and the [`NavigationPlugin`] that keeps a route on the robot for the
 //! route observation fields `RouteAhead` and `RouteProgress` ([`fields`]) and for route
-//! progress rewards. The scripted follower, the ORCA and DWA baselines follow the same routes
-//! (planned from the true pose: they are privileged references).
+//! progress rewards. The scripted follower, and the ORCA and DWA baselines of `shopfloor_crowd`,
+//! follow the same routes (planned from the true pose: they are privileged references).
 //!
 //! ```
 //! use shopfloor_core::navigation::Navigator;
@@ -20,7 +20,6 @@
 //! ```
 
 pub mod costmap;
-pub mod dwa;
 pub mod fields;
 pub mod local;
 mod plugin;
@@ -30,7 +29,6 @@ mod state;
 pub mod tracker;
 
 pub use costmap::{CostGrid, Inflation};
-pub use dwa::DwaPolicy;
 pub use fields::{LOOKAHEADS, ROUTE_AHEAD, ROUTE_FIELDS, ROUTE_PROGRESS};
 pub use plugin::{NavigationPlugin, follows_route, needs_route};
 pub use route::{Passage, PassageError, Route, RouteRules};

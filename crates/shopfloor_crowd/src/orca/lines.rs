@@ -6,7 +6,7 @@
 
 use super::lp::Line;
 use super::obstacles::{Near, Obstacles};
-use crate::geometry::{Vec2, cross};
+use shopfloor_core::geometry::{Vec2, cross};
 
 /// The agent whose half-planes are built.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -9,8 +9,8 @@
 use super::lines::{Me, agent_line, obstacle_lines};
 use super::lp::{Line, solve};
 use super::obstacles::{Near, Obstacles};
-use crate::geometry::Vec2;
-use crate::neighbour_grid::NeighbourGrid;
+use shopfloor_core::geometry::Vec2;
+use shopfloor_core::neighbour_grid::NeighbourGrid;
 
 /// The algorithm's parameters (RVO2's agent defaults, in metres and seconds).
 #[derive(Debug, Clone, Copy, PartialEq)]

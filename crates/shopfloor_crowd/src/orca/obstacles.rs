@@ -8,8 +8,8 @@
 //! A cell index lists the edges and discs within a reach of each 1 m cell, so finding the
 //! obstacles near an agent costs the obstacles nearby, not all of them.
 
-use crate::floor_map::FloorMap;
-use crate::geometry::{Footprint, Vec2, cross};
+use shopfloor_core::floor_map::FloorMap;
+use shopfloor_core::geometry::{Footprint, Vec2, cross};
 
 /// One vertex of a polygon, with the edge that starts at it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -140,7 +140,7 @@ impl Obstacles {
     pub fn edge_distance(&self, i: usize, p: Vec2) -> f64 {
         let a = self.vertices[i].point;
         let b = self.vertices[self.vertices[i].next].point;
-        crate::planning::point_segment_distance(p, a, b)
+        shopfloor_core::planning::point_segment_distance(p, a, b)
     }
 
     /// Whether `p` lies on the outer (right) side of the edge starting at vertex `i`, the
@@ -262,7 +262,7 @@ impl Obstacles {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenario::Scenario;
+    use shopfloor_core::scenario::Scenario;
 
     #[test]
     fn rectangles_are_convex_counter_clockwise_polygons() {

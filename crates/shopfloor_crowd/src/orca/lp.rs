@@ -5,7 +5,7 @@
 //! finds the velocity that violates the agent half-planes least (the obstacle half-planes
 //! stay hard constraints).
 
-use crate::geometry::{Vec2, cross};
+use shopfloor_core::geometry::{Vec2, cross};
 
 /// Tolerance for parallel lines, as in RVO2.
 const EPSILON: f64 = 1e-9;

@@ -11,7 +11,7 @@
 //!
 //! ```
 //! use shopfloor_core::geometry::Vec2;
-//! use shopfloor_core::orca::{Agent, Obstacles, OrcaParams, OrcaSolver};
+//! use shopfloor_crowd::orca::{Agent, Obstacles, OrcaParams, OrcaSolver};
 //!
 //! let walker = |x: f64, y: f64, dir: f64| Agent {
 //!     position: Vec2::new(x, y),

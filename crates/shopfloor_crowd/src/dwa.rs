@@ -19,12 +19,12 @@
 //! velocity (`PolicyContext::people`); `dwa:perceived` ([`DwaPolicy::perceived`]) the people the
 //! robot's lidar tracker perceives, like `orca:perceived`.
 
-use crate::components::Pose2;
-use crate::geometry::{Vec2, wrap_angle};
-use crate::navigation::local::{clearance_bound, rollout};
-use crate::observation::Observation;
+use shopfloor_core::components::Pose2;
+use shopfloor_core::geometry::{Vec2, wrap_angle};
+use shopfloor_core::navigation::local::{clearance_bound, rollout};
+use shopfloor_core::observation::Observation;
 use crate::orca::PeopleSource;
-use crate::policy::{Policy, PolicyContext, ScriptedPolicy, steering_actions};
+use shopfloor_core::policy::{Policy, PolicyContext, ScriptedPolicy, steering_actions};
 
 /// The DWA route follower (see the module docs).
 #[derive(Debug, Clone)]
@@ -181,8 +181,8 @@ impl DwaPolicy {
         poses: &[Pose2],
         dt: f64,
         r: f64,
-        grid: &super::CostGrid,
-        route: &super::Route,
+        grid: &shopfloor_core::navigation::CostGrid,
+        route: &shopfloor_core::navigation::Route,
         goal_s: f64,
         s_now: f64,
         movers: &[Mover],

@@ -24,11 +24,11 @@ use std::sync::Arc;
 
 use super::obstacles::Obstacles;
 use super::solver::{Agent, OrcaParams, OrcaSolver};
-use crate::geometry::{Vec2, wrap_angle};
-use crate::navigation::Navigator;
-use crate::observation::Observation;
-use crate::policy::{Policy, PolicyContext, ScriptedPolicy};
-use crate::scenario::Scenario;
+use shopfloor_core::geometry::{Vec2, wrap_angle};
+use shopfloor_core::navigation::Navigator;
+use shopfloor_core::observation::Observation;
+use shopfloor_core::policy::{Policy, PolicyContext, ScriptedPolicy};
+use shopfloor_core::scenario::Scenario;
 
 /// Where the policy learns about people.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -101,7 +101,7 @@ impl OrcaPolicy {
     }
 
     /// The static obstacles of a scenario as the policy sees them.
-    pub fn obstacles_for(map: &crate::floor_map::FloorMap, scenario: &Scenario) -> Obstacles {
+    pub fn obstacles_for(map: &shopfloor_core::floor_map::FloorMap, scenario: &Scenario) -> Obstacles {
         let p = Self::default_params();
         let reach =
             p.time_horizon_obst * top_speed(scenario) + scenario.robot.footprint_radius + 0.5;
@@ -211,7 +211,7 @@ impl Policy for OrcaPolicy {
 
     fn act(&mut self, _observation: &Observation, ctx: &PolicyContext) -> usize {
         let Some(target) = self.route.route_target(ctx) else {
-            return crate::policy::steering_actions(ctx.scenario).0;
+            return shopfloor_core::policy::steering_actions(ctx.scenario).0;
         };
         let u = self.orca_velocity(ctx, target);
         nearest_action(ctx.scenario, ctx.truth.pose.theta, u, self.turn_time)
