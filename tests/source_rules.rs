@@ -593,7 +593,10 @@ fn the_checks_see_what_they_should() {
     assert_eq!(functions(&code), vec![("a".to_string(), 1, 3)]);
     // A test-only file declared before the crate root's re-exports hides none of them.
     let root = code_only("mod a;\n#[cfg(test)]\nmod support;\npub use a::Thing;\n");
-    assert!(root.contains("pub use a::Thing;") && !root.contains("support"), "{root}");
+    assert!(
+        root.contains("pub use a::Thing;") && !root.contains("support"),
+        "{root}"
+    );
     let mut g = BTreeMap::new();
     let (a, b): (Module, Module) = (vec!["a".into()], vec!["b".into()]);
     g.insert(a.clone(), BTreeSet::from([b.clone()]));

@@ -19,11 +19,11 @@
 //! velocity (`PolicyContext::people`); `dwa:perceived` ([`DwaPolicy::perceived`]) the people the
 //! robot's lidar tracker perceives, like `orca:perceived`.
 
+use crate::orca::PeopleSource;
 use shopfloor_core::components::Pose2;
 use shopfloor_core::geometry::{Vec2, wrap_angle};
 use shopfloor_core::navigation::local::{clearance_bound, rollout};
 use shopfloor_core::observation::Observation;
-use crate::orca::PeopleSource;
 use shopfloor_core::policy::{Policy, PolicyContext, ScriptedPolicy, steering_actions};
 
 /// The DWA route follower (see the module docs).

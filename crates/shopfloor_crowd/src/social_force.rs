@@ -19,10 +19,10 @@
 //! Defaults: `tau` 0.5 s, `a` 2.1 m/s², `b` 0.3 m, `lambda` 0.35, `range` 3 m (Helbing &
 //! Molnár's and PySocialForce's orders of magnitude for a pedestrian-sized agent).
 
-use shopfloor_core::geometry::Vec2;
-use shopfloor_core::observation::Observation;
 use crate::orca::PeopleSource;
 use crate::orca::policy::nearest_action;
+use shopfloor_core::geometry::Vec2;
+use shopfloor_core::observation::Observation;
 use shopfloor_core::policy::{Policy, PolicyContext, ScriptedPolicy, steering_actions};
 
 /// The route follower driven by social forces (see the module docs).

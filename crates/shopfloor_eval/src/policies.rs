@@ -22,10 +22,10 @@ use shopfloor_core::Env;
 use shopfloor_core::floor_map::FloorMap;
 use shopfloor_core::navigation::Navigator;
 use shopfloor_core::observation::Observation;
-use shopfloor_crowd::DwaPolicy;
-use shopfloor_crowd::orca::{Obstacles, OrcaPolicy};
 use shopfloor_core::policy::{Policy, PolicyContext, ScriptedPolicy};
 use shopfloor_core::scenario::Scenario;
+use shopfloor_crowd::DwaPolicy;
+use shopfloor_crowd::orca::{Obstacles, OrcaPolicy};
 use shopfloor_learn::net::FusionRegistry;
 
 /// Chooses actions for several environments at once.

@@ -14,10 +14,10 @@ use pyo3::types::PyDict;
 use shopfloor_core::Env;
 use shopfloor_core::episode::{EpisodeResult, run_episode};
 use shopfloor_core::observation::Observation;
-use shopfloor_crowd::{DwaPolicy, OrcaPolicy, SocialForcePolicy};
 use shopfloor_core::policy::{
     GoalSeekingPolicy, Policy, PolicyContext, RandomPolicy, ScriptedPolicy,
 };
+use shopfloor_crowd::{DwaPolicy, OrcaPolicy, SocialForcePolicy};
 use shopfloor_eval::PolicySpec;
 use shopfloor_learn::CheckpointPolicy;
 use shopfloor_learn::checkpoint::{CheckpointError, ObservationMeta};

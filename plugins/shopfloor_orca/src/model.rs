@@ -11,8 +11,8 @@ use shopfloor_core::components::{
 };
 use shopfloor_core::floor_map::FloorMap;
 use shopfloor_core::geometry::Vec2;
-use shopfloor_crowd::orca::{Agent, Obstacles, OrcaSolver};
 use shopfloor_core::people::{GiveWay, PeopleGrid, Person, PersonRng, Walk};
+use shopfloor_crowd::orca::{Agent, Obstacles, OrcaSolver};
 
 use crate::params::OrcaModelParams;
 use shopfloor_core::people::kit::FollowContext;

@@ -2,8 +2,8 @@
 //! and sources listed once in [`PARAMS`] (the docs table and the error message that lists the
 //! known names both come from it).
 
-use shopfloor_crowd::orca::OrcaParams;
 use shopfloor_core::scenario::PeopleConfig;
+use shopfloor_crowd::orca::OrcaParams;
 
 /// A parameter that is unknown or out of range (the walker kit's, shared by every model).
 pub use shopfloor_core::people::kit::ParamError;

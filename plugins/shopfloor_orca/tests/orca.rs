@@ -2,8 +2,8 @@
 //! the `orca` pedestrian model through the Env.
 
 use shopfloor_core::geometry::{Footprint, Vec2};
-use shopfloor_crowd::orca::{Agent, Obstacles, OrcaParams, OrcaSolver};
 use shopfloor_core::prelude::*;
+use shopfloor_crowd::orca::{Agent, Obstacles, OrcaParams, OrcaSolver};
 use shopfloor_orca::OrcaPlugin;
 
 const DT: f64 = 0.1;

@@ -101,7 +101,10 @@ impl OrcaPolicy {
     }
 
     /// The static obstacles of a scenario as the policy sees them.
-    pub fn obstacles_for(map: &shopfloor_core::floor_map::FloorMap, scenario: &Scenario) -> Obstacles {
+    pub fn obstacles_for(
+        map: &shopfloor_core::floor_map::FloorMap,
+        scenario: &Scenario,
+    ) -> Obstacles {
         let p = Self::default_params();
         let reach =
             p.time_horizon_obst * top_speed(scenario) + scenario.robot.footprint_radius + 0.5;
