@@ -2,12 +2,16 @@
 //! the robot at (2, 3) facing +x, forward into a short wall just ahead is replaced by a turn
 //! (and counted), forward on an open floor is left alone, a world without the section has no
 //! shield; a random walker in the factory hall that hits walls, machines and posts in most
-//! episodes hits none with the shield (vetting from the true pose); a bad section names its
-//! field and the allowed range, or where the typo is.
+//! episodes hits none with the shield (vetting from the true pose); with speed-and-separation
+//! monitoring beside it, the monitor judges the shielded turn (the robot turns away from the
+//! wall rather than standing at it); a bad section names its field and the allowed range, or
+//! where the typo is.
 
 use shopfloor::core::policy::{Policy, PolicyContext, RandomPolicy};
 use shopfloor::core::prelude::*;
-use shopfloor::core::scenario::PluginSection;
+use shopfloor::core::scenario::{
+    LidarConfig, PluginSection, SeparationConfig, SeparationTarget,
+};
 use shopfloor_safety::shield::INTERVENTIONS;
 
 /// The hall, optionally with a 2 m wall across the robot's path at `x = wall`, and the shield
@@ -56,10 +60,12 @@ fn forward_into_a_wall_becomes_a_turn_and_is_counted() {
         .unwrap();
     env.reset(Some(1));
     env.step(FORWARD).unwrap();
+    // The shield amends the proposal (no safety rule overrode it).
     let cmd = drive(&env);
-    assert!(cmd.overridden, "{cmd:?}");
-    let turn = &env.scenario().actions[cmd_action(&env, cmd)];
-    assert!(turn.w.abs() > 0.5, "the shield turns: {cmd:?}");
+    assert!(!cmd.overridden, "{cmd:?}");
+    let turn = cmd_action(&env, cmd);
+    assert_ne!(turn, FORWARD);
+    assert!(env.scenario().actions[turn].w.abs() > 0.5, "the shield turns: {cmd:?}");
     assert_eq!(env.info().metrics[INTERVENTIONS], 1.0);
 
     // The same world without the section: forward stands and no metric is kept.
@@ -68,11 +74,35 @@ fn forward_into_a_wall_becomes_a_turn_and_is_counted() {
         .unwrap();
     plain.reset(Some(1));
     plain.step(FORWARD).unwrap();
-    assert!(!drive(&plain).overridden);
+    assert_eq!(cmd_action(&plain, drive(&plain)), FORWARD);
     assert!(!plain.info().metrics.contains_key(INTERVENTIONS));
 }
 
-/// The action of the table the command is.
+#[test]
+fn the_separation_monitor_judges_the_shielded_turn() {
+    // The wall 0.35 m ahead lies in the protective field, which stops translation; had the
+    // shield's turn joined the monitor's (0, 0) as a request, the stop would win and the robot
+    // would stand at the wall. The shield amends the proposal first, so the monitor lets the
+    // turn through.
+    let with_monitor = |shield: Option<&str>| {
+        let mut s = hall(Some(2.6), shield);
+        s.sensors.lidar = Some(LidarConfig::default());
+        s.safety.separation = Some(SeparationConfig {
+            react_to: SeparationTarget::Anything,
+            ..SeparationConfig::default()
+        });
+        let mut env = shopfloor::standard_plugins().build(s).unwrap();
+        env.reset(Some(1));
+        env.step(FORWARD).unwrap();
+        drive(&env)
+    };
+    let alone = with_monitor(None);
+    assert_eq!((alone.v, alone.w), (0.0, 0.0), "the monitor stops forward: {alone:?}");
+    let shielded = with_monitor(Some("()"));
+    assert!(shielded.w.abs() > 0.5, "the robot turns away: {shielded:?}");
+}
+
+/// The action of the table the final command is.
 fn cmd_action(env: &Env, cmd: DriveCommand) -> usize {
     env.scenario()
         .actions
@@ -89,7 +119,7 @@ fn forward_on_an_open_floor_is_left_alone() {
     env.reset(Some(1));
     for _ in 0..5 {
         env.step(FORWARD).unwrap();
-        assert!(!drive(&env).overridden);
+        assert_eq!(cmd_action(&env, drive(&env)), FORWARD);
     }
     assert_eq!(env.info().metrics[INTERVENTIONS], 0.0);
 }

@@ -6,7 +6,8 @@
 //! 1. [`SimSystems::Decide`]: a policy writes the robot's `ProposedCommand` (the Env API writes
 //!    it from the action it was given).
 //! 2. [`SimSystems::Arbitrate`]: safety rules may override it, in the [`SafetySystems`] sets
-//!    `Detect`, `Decide`, `Override`: each rule's request lands in the robot's
+//!    `Detect`, `Amend`, `Decide`, `Override`: a shield may amend the proposal, then each
+//!    rule's request lands in the robot's
 //!    [`SafetyRequests`](crate::components::SafetyRequests), the most restrictive one becomes its
 //!    `CommandOverride`.
 //! 3. [`SimSystems::Actuate`]: the proposal or the override is committed as `DriveCommand`
@@ -73,18 +74,23 @@ impl SimSystems {
 ///
 /// 1. `Detect`: perception for the rules (a person detector's probability, an estimate of where
 ///    people are).
-/// 2. `Decide`: each rule reads the proposal and the perception and, if it wants to, pushes a
+/// 2. `Amend`: filters that rewrite the proposal itself before the rules judge it (the route
+///    shield replaces an action that would hit a wall by a clear one). Two of them writing the
+///    same proposal must be ordered by their plugins (the build refuses an ambiguous order).
+/// 3. `Decide`: each rule reads the proposal and the perception and, if it wants to, pushes a
 ///    [`SafetyRequest`](crate::components::SafetyRequest) into the robot's
 ///    [`SafetyRequests`](crate::components::SafetyRequests). Rules in this set may run in any
 ///    order: they do not see each other's requests, and the combination does not depend on
 ///    their order.
-/// 3. `Override`: the core combines the requests, the most restrictive winning (see
+/// 4. `Override`: the core combines the requests, the most restrictive winning (see
 ///    [`SafetyRequests::most_restrictive`](crate::components::SafetyRequests::most_restrictive)),
 ///    into the robot's `CommandOverride`, which `SimSystems::Actuate` applies.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum SafetySystems {
     /// Perception that rules read.
     Detect,
+    /// Filters rewrite the proposal.
+    Amend,
     /// Rules push their requests.
     Decide,
     /// The requests are combined into the override.
@@ -180,6 +186,7 @@ impl Schedules {
         tick.configure_sets(
             (
                 SafetySystems::Detect,
+                SafetySystems::Amend,
                 SafetySystems::Decide,
                 SafetySystems::Override,
             )

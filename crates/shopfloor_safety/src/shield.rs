@@ -9,10 +9,12 @@
 //! face its route (at most a half turn), so a U-turn after a gate goes round on the side with
 //! room; forward and straight commands are vetted for `horizon_s` seconds.
 //!
-//! It sees only the static world: people are the other rules' job (the detector's brake,
-//! speed-and-separation monitoring), and its request combines with theirs, the most
-//! restrictive winning, so a brake still stops the robot. A proposal that is not an action of
-//! the scenario's table (a policy writing its own command) is left alone.
+//! It amends the proposal itself, in `SafetySystems::Amend`, after perception and before the rules decide: it sees
+//! only the static world, and people stay the other rules' job (the detector's brake,
+//! speed-and-separation monitoring, evasion), which then judge the shielded command, so a brake
+//! still stops the robot and a warning field slows the turn rather than a forward drive into
+//! the wall. A proposal that is not an action of the scenario's table (a policy writing its
+//! own command) is left alone.
 //!
 //! ```ron
 //! plugins: {"shield": (horizon_s: 0.8, margin_m: 0.01, pose: Observed)},
@@ -32,7 +34,7 @@ use std::sync::Arc;
 
 use bevy_ecs::prelude::*;
 use serde::{Deserialize, Serialize};
-use shopfloor_core::components::{EpisodeMetrics, Pose2, ProposedCommand, Robot, SafetyRequests};
+use shopfloor_core::components::{EpisodeMetrics, Pose2, ProposedCommand, Robot};
 use shopfloor_core::floor_map::FloorMap;
 use shopfloor_core::geometry::wrap_angle;
 use shopfloor_core::mission::MissionState;
@@ -42,7 +44,7 @@ use shopfloor_core::scenario::{Issue, RoutePose, Scenario, range_issue};
 use shopfloor_core::schedule::{Plugin, ResetSystems, SafetySystems, SimBuilder};
 use shopfloor_core::sections::ScenarioSection;
 
-/// The name of the shield's requests in [`SafetyRequests`], and of its scenario section.
+/// The name of the shield's scenario section.
 pub const SHIELD_RULE: &str = "shield";
 /// Metric: ticks whose action the shield replaced.
 pub const INTERVENTIONS: &str = "shield.interventions";
@@ -141,7 +143,7 @@ impl Plugin for ShieldPlugin {
             scenario,
         })
         .add_reset_systems(ResetSystems::Init, reset_shield)
-        .add_safety_systems(SafetySystems::Decide, shield);
+        .add_safety_systems(SafetySystems::Amend, shield);
     }
 
     fn name(&self) -> &str {
@@ -153,7 +155,7 @@ fn reset_shield(mut metrics: ResMut<EpisodeMetrics>) {
     metrics.set(INTERVENTIONS, 0.0);
 }
 
-/// `SafetySystems::Decide`: vets the proposal, and requests the replacement when it is not clear.
+/// `SafetySystems::Amend`: vets the proposal, and replaces it when it is not clear.
 fn shield(
     rt: Res<ShieldRuntime>,
     map: Res<FloorMap>,
@@ -163,15 +165,14 @@ fn shield(
     mut robots: Query<
         (
             &Pose2,
-            &ProposedCommand,
+            &mut ProposedCommand,
             Option<&RobotRoute>,
-            &mut SafetyRequests,
         ),
         With<Robot>,
     >,
 ) {
     let s = &rt.scenario;
-    for (truth, proposed, route, mut requests) in &mut robots {
+    for (truth, mut proposed, route) in &mut robots {
         let Some(wanted) = proposed.action.filter(|&a| a < s.actions.len()) else {
             continue;
         };
@@ -188,7 +189,11 @@ fn shield(
         let chosen = local::vet_action(grid, s, pose, err, wanted, rt.settings.horizon_s, r);
         if chosen != wanted {
             let a = &s.actions[chosen];
-            requests.push(SHIELD_RULE, a.v, a.w);
+            *proposed = ProposedCommand {
+                action: Some(chosen),
+                v: a.v,
+                w: a.w,
+            };
             metrics.add(INTERVENTIONS, 1.0);
         }
     }
