@@ -1,8 +1,8 @@
 //! Rules of the house that the compiler does not check, read from the sources of every
 //! workspace crate (`crates/*/src`, `plugins/*/src`, the root `src/`):
 //!
-//! - no function in library code is longer than 150 lines (a test module at the end of a file
-//!   is not library code);
+//! - no function in library code is longer than 100 lines, and no file longer than 800 (a test
+//!   module at the end of a file is not library code);
 //! - no file-level import cycle inside a crate: the graph "file A names an item of file B"
 //!   (`use crate::b::..`, `use super::..`, inline `crate::b::..` paths) has no cycle. A parent
 //!   module re-exporting or declaring its own children is not an edge, so `mod.rs` may
@@ -17,7 +17,8 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-const MAX_FUNCTION_LINES: usize = 150;
+const MAX_FUNCTION_LINES: usize = 100;
+const MAX_FILE_LINES: usize = 800;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -214,7 +215,7 @@ fn fn_name(line: &str) -> Option<String> {
 }
 
 #[test]
-fn no_library_function_is_longer_than_150_lines() {
+fn no_library_function_is_longer_than_100_lines() {
     let mut long = Vec::new();
     for dir in source_dirs() {
         let mut files = Vec::new();
@@ -232,6 +233,28 @@ fn no_library_function_is_longer_than_150_lines() {
     assert!(
         long.is_empty(),
         "functions over {MAX_FUNCTION_LINES} lines (split them into steps with one job each):\n  {}",
+        long.join("\n  ")
+    );
+}
+
+#[test]
+fn no_library_file_is_longer_than_800_lines() {
+    let mut long = Vec::new();
+    for dir in source_dirs() {
+        let mut files = Vec::new();
+        rust_files(&dir, &mut files);
+        for f in files {
+            let n = code_only(&std::fs::read_to_string(&f).unwrap()).lines().count();
+            if n > MAX_FILE_LINES {
+                let shown = f.strip_prefix(root()).unwrap_or(&f).display().to_string();
+                long.push(format!("{shown}: {n} lines"));
+            }
+        }
+    }
+    assert!(
+        long.is_empty(),
+        "files over {MAX_FILE_LINES} lines of library code (split them into modules with one \
+         job each):\n  {}",
         long.join("\n  ")
     );
 }

@@ -277,6 +277,17 @@ fn side_of(robot: Pose2, toward: Vec2) -> ContactSide {
     }
 }
 
+/// The robot's components that a sub-step updates.
+struct RobotBody<'a> {
+    pose: &'a mut Pose2,
+    vel: &'a mut BodyVelocity,
+    wheels: &'a mut Wheels,
+    path: &'a mut TickPath,
+}
+
+/// The people, in index order, with their poses and velocities.
+type Walkers<'w> = [(&'w Person, Mut<'w, Pose2>, Mut<'w, PlanarVelocity>)];
+
 /// `SimSystems::Physics`: integrates the robot (exact arcs, wheel limits, acceleration) and
 /// people over the sub-steps, moves their colliders, detects contacts and writes
 /// [`Collision`] messages. The robot stops at the first contact.
@@ -315,66 +326,21 @@ pub fn physics_step(
     let mut walkers: Vec<_> = people.iter_mut().collect();
     walkers.sort_by_key(|(p, _, _)| p.index);
     for k in 0..clock.substeps {
-        let (v, w) = drive.ramp((vel.v, vel.w), target, dt);
-        vel.v = v;
-        vel.w = w;
-        let next = integrate_arc(*pose, v, w, dt);
-        let (wl, wr) = drive.wheel_rates(v, w);
-        wheels.left_rate = wl;
-        wheels.right_rate = wr;
-        wheels.left_angle += wl * dt;
-        wheels.right_angle += wr * dt;
-        metrics.path_length += (next.position() - pose.position()).norm();
-        *pose = next;
-        path.poses.push(next);
+        let body = RobotBody {
+            pose: &mut pose,
+            vel: &mut vel,
+            wheels: &mut wheels,
+            path: &mut path,
+        };
+        let next = drive_robot(&drive, target, dt, body, &mut metrics);
         physics.set_robot_pose(next);
 
-        for (person, ppose, pvel) in walkers.iter_mut() {
-            let to = Vec2::new(ppose.x + pvel.x * dt, ppose.y + pvel.y * dt);
-            if !map.contains_disc(to, person.radius)
-                || physics.blocked_by_static(to, person.radius + PERSON_SKIN)
-            {
-                pvel.x = 0.0;
-                pvel.y = 0.0;
-            } else {
-                ppose.x = to.x;
-                ppose.y = to.y;
-                physics.set_person_position(person.index, to);
-            }
-        }
+        move_people(&mut walkers, &map, &mut physics, dt);
 
         let hits = physics.detect_robot_contacts();
         if let Some(&other) = hits.first() {
-            let kind = CollisionKind::of(other).expect("the robot never hits itself");
-            let (toward, other_vel) = match other {
-                SolidKind::Person(i) => {
-                    let (_, pp, pv) = walkers
-                        .iter()
-                        .find(|(p, _, _)| p.index == i)
-                        .expect("every person collider has an entity");
-                    (pp.position(), Vec2::new(pv.x, pv.y))
-                }
-                _ => {
-                    let fp = map
-                        .solids
-                        .iter()
-                        .find(|s| s.kind == other)
-                        .map(|s| s.footprint.closest_point(pose.position()));
-                    (fp.unwrap_or(pose.position()), Vec2::zeros())
-                }
-            };
-            let u = (toward - pose.position())
-                .try_normalize(1e-12)
-                .unwrap_or(Vec2::new(pose.theta.cos(), pose.theta.sin()));
-            let robot_vel = Vec2::new(pose.theta.cos(), pose.theta.sin()) * vel.v;
-            let c = Collision {
-                kind,
-                other: Some(other),
-                side: side_of(*pose, toward),
-                robot_closing_speed: robot_vel.dot(&u),
-                other_closing_speed: 0.0 - other_vel.dot(&u),
-                time: clock.time - clock.control_period + dt * (k + 1) as f64,
-            };
+            let time = clock.time - clock.control_period + dt * (k + 1) as f64;
+            let c = collision_with(other, *pose, vel.v, &walkers, &map, time);
             if metrics.collision.is_none() {
                 metrics.collision = Some(c);
             }
@@ -383,5 +349,97 @@ pub fn physics_step(
             vel.w = 0.0;
             break;
         }
+    }
+}
+
+/// One sub-step of `dt` for the robot: ramps its velocity toward `target`, integrates the
+/// arc and the wheels, adds to the path length and the tick's path. Returns the new pose.
+#[inline]
+fn drive_robot(
+    drive: &DiffDrive,
+    target: (f64, f64),
+    dt: f64,
+    body: RobotBody<'_>,
+    metrics: &mut EpisodeMetrics,
+) -> Pose2 {
+    let RobotBody {
+        pose,
+        vel,
+        wheels,
+        path,
+    } = body;
+    let (v, w) = drive.ramp((vel.v, vel.w), target, dt);
+    vel.v = v;
+    vel.w = w;
+    let next = integrate_arc(*pose, v, w, dt);
+    let (wl, wr) = drive.wheel_rates(v, w);
+    wheels.left_rate = wl;
+    wheels.right_rate = wr;
+    wheels.left_angle += wl * dt;
+    wheels.right_angle += wr * dt;
+    metrics.path_length += (next.position() - pose.position()).norm();
+    *pose = next;
+    path.poses.push(next);
+    next
+}
+
+/// One sub-step of `dt` for the people: each moves by its velocity, with its collider, or
+/// stops where the move would leave the floor or come within the skin of a static solid.
+#[inline]
+fn move_people(walkers: &mut Walkers<'_>, map: &FloorMap, physics: &mut Physics, dt: f64) {
+    for (person, ppose, pvel) in walkers.iter_mut() {
+        let to = Vec2::new(ppose.x + pvel.x * dt, ppose.y + pvel.y * dt);
+        if !map.contains_disc(to, person.radius)
+            || physics.blocked_by_static(to, person.radius + PERSON_SKIN)
+        {
+            pvel.x = 0.0;
+            pvel.y = 0.0;
+        } else {
+            ppose.x = to.x;
+            ppose.y = to.y;
+            physics.set_person_position(person.index, to);
+        }
+    }
+}
+
+/// The collision of the robot at `pose`, driving at `speed`, with `other` (the first of the
+/// sub-step's contacts) at simulation time `time`.
+fn collision_with(
+    other: SolidKind,
+    pose: Pose2,
+    speed: f64,
+    walkers: &Walkers<'_>,
+    map: &FloorMap,
+    time: f64,
+) -> Collision {
+    let kind = CollisionKind::of(other).expect("the robot never hits itself");
+    let (toward, other_vel) = match other {
+        SolidKind::Person(i) => {
+            let (_, pp, pv) = walkers
+                .iter()
+                .find(|(p, _, _)| p.index == i)
+                .expect("every person collider has an entity");
+            (pp.position(), Vec2::new(pv.x, pv.y))
+        }
+        _ => {
+            let fp = map
+                .solids
+                .iter()
+                .find(|s| s.kind == other)
+                .map(|s| s.footprint.closest_point(pose.position()));
+            (fp.unwrap_or(pose.position()), Vec2::zeros())
+        }
+    };
+    let u = (toward - pose.position())
+        .try_normalize(1e-12)
+        .unwrap_or(Vec2::new(pose.theta.cos(), pose.theta.sin()));
+    let robot_vel = Vec2::new(pose.theta.cos(), pose.theta.sin()) * speed;
+    Collision {
+        kind,
+        other: Some(other),
+        side: side_of(pose, toward),
+        robot_closing_speed: robot_vel.dot(&u),
+        other_closing_speed: 0.0 - other_vel.dot(&u),
+        time,
     }
 }

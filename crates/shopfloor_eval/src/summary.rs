@@ -13,7 +13,7 @@ use shopfloor_report::stats::{Interval, mean_difference, mean_interval, rate_dif
 
 pub use crate::pairing::PairedComparison;
 use crate::pairing::paired_comparison;
-use crate::plan::{Plan, Shard};
+use crate::plan::{ArmPlan, Plan, Shard};
 use crate::results::Row;
 
 /// A metric's statistics over the episodes that report it.
@@ -150,63 +150,105 @@ pub fn summarize(plan: &Plan, rows: &[Row], shard: Option<Shard>) -> Summary {
         .arms
         .iter()
         .zip(&by_arm)
-        .map(|(a, rs)| {
-            let mut outcomes = BTreeMap::new();
-            for r in rs {
-                *outcomes.entry(r.outcome.clone()).or_insert(0) += 1;
-            }
-            let collisions = CollisionKind::ALL
-                .iter()
-                .map(|&k| {
-                    let (n, t) = rate(rs, |r| r.collision == Some(k));
-                    (k.name().to_string(), wilson(n, t))
-                })
-                .collect();
-            let mut metric_values: BTreeMap<String, Vec<f64>> = BTreeMap::new();
-            for r in rs {
-                for (k, v) in &r.metrics {
-                    let e = metric_values.entry(k.clone()).or_default();
-                    if v.is_finite() {
-                        e.push(*v);
-                    }
-                }
-            }
-            let metrics = metric_values
-                .into_iter()
-                .map(|(k, v)| {
-                    let s = MetricSummary {
-                        episodes: v.len(),
-                        mean: mean_interval(&v),
-                        min: v.iter().copied().fold(f64::INFINITY, f64::min),
-                        max: v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-                    };
-                    (k, s)
-                })
-                .collect();
-            let w = |(n, t): (u64, u64)| wilson(n, t);
-            ArmSummary {
-                name: a.name.clone(),
-                scenario: a.scenario.clone(),
-                scenario_hash: a.scenario_hash.clone(),
-                policy: a.policy.clone(),
-                safety: a.safety.clone(),
-                overrides: a.overrides.clone(),
-                files: a.files.clone(),
-                episodes: rs.len(),
-                success_rate: w(rate(rs, |r| r.success)),
-                collision_rate: w(rate(rs, is_collision)),
-                miss_rate: w(rate(rs, is_miss)),
-                timeout_rate: w(rate(rs, |r| r.outcome == "timeout")),
-                collisions,
-                outcomes,
-                reward: mean_interval(&values(rs, |r| r.reward)),
-                steps: mean_interval(&values(rs, |r| r.steps as f64)),
-                gates_passed: mean_interval(&values(rs, |r| r.gates_passed as f64)),
-                path_length: mean_interval(&values(rs, |r| r.path_length)),
-                metrics,
-            }
-        })
+        .map(|(a, rs)| arm_summary(a, rs))
         .collect();
+    let comparisons = comparison_pairs(plan)
+        .into_iter()
+        .map(|(a, b)| comparison(plan, &by_arm, a, b))
+        .collect();
+    Summary {
+        experiment: plan.name.clone(),
+        description: plan.description.clone(),
+        shopfloor_version: plan.version.clone(),
+        shard: shard.map(|s| s.to_string()),
+        episodes: rows.len(),
+        failures: rows.iter().filter(|r| r.failed()).count(),
+        arms,
+        comparisons,
+        suite: plan
+            .group_baseline
+            .as_ref()
+            .map(|label| crate::suite::summarize_suite(plan, rows, label)),
+    }
+}
+
+/// The statistics of arm `a` over its rows `rs`.
+fn arm_summary(a: &ArmPlan, rs: &[&Row]) -> ArmSummary {
+    let outcomes = outcome_counts(rs);
+    let collisions = collision_rates(rs);
+    let metrics = metric_summaries(rs);
+    let w = |(n, t): (u64, u64)| wilson(n, t);
+    ArmSummary {
+        name: a.name.clone(),
+        scenario: a.scenario.clone(),
+        scenario_hash: a.scenario_hash.clone(),
+        policy: a.policy.clone(),
+        safety: a.safety.clone(),
+        overrides: a.overrides.clone(),
+        files: a.files.clone(),
+        episodes: rs.len(),
+        success_rate: w(rate(rs, |r| r.success)),
+        collision_rate: w(rate(rs, is_collision)),
+        miss_rate: w(rate(rs, is_miss)),
+        timeout_rate: w(rate(rs, |r| r.outcome == "timeout")),
+        collisions,
+        outcomes,
+        reward: mean_interval(&values(rs, |r| r.reward)),
+        steps: mean_interval(&values(rs, |r| r.steps as f64)),
+        gates_passed: mean_interval(&values(rs, |r| r.gates_passed as f64)),
+        path_length: mean_interval(&values(rs, |r| r.path_length)),
+        metrics,
+    }
+}
+
+/// Episodes of `rs` by outcome label.
+fn outcome_counts(rs: &[&Row]) -> BTreeMap<String, usize> {
+    let mut outcomes = BTreeMap::new();
+    for r in rs {
+        *outcomes.entry(r.outcome.clone()).or_insert(0) += 1;
+    }
+    outcomes
+}
+
+/// The collision rate of `rs` for each kind, by the kind's name.
+fn collision_rates(rs: &[&Row]) -> BTreeMap<String, Interval> {
+    CollisionKind::ALL
+        .iter()
+        .map(|&k| {
+            let (n, t) = rate(rs, |r| r.collision == Some(k));
+            (k.name().to_string(), wilson(n, t))
+        })
+        .collect()
+}
+
+/// The statistics of each plugin metric over the rows of `rs` with a finite value (a metric
+/// no row has a finite value of still gets an entry, of no episodes).
+fn metric_summaries(rs: &[&Row]) -> BTreeMap<String, MetricSummary> {
+    let mut metric_values: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    for r in rs {
+        for (k, v) in &r.metrics {
+            let e = metric_values.entry(k.clone()).or_default();
+            if v.is_finite() {
+                e.push(*v);
+            }
+        }
+    }
+    metric_values
+        .into_iter()
+        .map(|(k, v)| {
+            let s = MetricSummary {
+                episodes: v.len(),
+                mean: mean_interval(&v),
+                min: v.iter().copied().fold(f64::INFINITY, f64::min),
+                max: v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            };
+            (k, s)
+        })
+        .collect()
+}
+
+/// The `(a, b)` arm pairs compared, in the order `Summary::comparisons` lists them.
+fn comparison_pairs(plan: &Plan) -> Vec<(usize, usize)> {
     let mut pairs = Vec::new();
     let b = plan.baseline;
     if let Some(label) = &plan.group_baseline {
@@ -226,36 +268,22 @@ pub fn summarize(plan: &Plan, rows: &[Row], shard: Option<Shard>) -> Summary {
             }
         }
     }
-    let comparisons = pairs
-        .into_iter()
-        .map(|(a, b)| {
-            let (ra, rb) = (&by_arm[a], &by_arm[b]);
-            Comparison {
-                a: plan.arms[a].name.clone(),
-                b: plan.arms[b].name.clone(),
-                success_rate: rate_difference(rate(ra, |r| r.success), rate(rb, |r| r.success)),
-                collision_rate: rate_difference(rate(ra, is_collision), rate(rb, is_collision)),
-                reward: mean_difference(&values(ra, |r| r.reward), &values(rb, |r| r.reward)),
-                steps: mean_difference(
-                    &values(ra, |r| r.steps as f64),
-                    &values(rb, |r| r.steps as f64),
-                ),
-                paired: paired_comparison(ra, rb),
-            }
-        })
-        .collect();
-    Summary {
-        experiment: plan.name.clone(),
-        description: plan.description.clone(),
-        shopfloor_version: plan.version.clone(),
-        shard: shard.map(|s| s.to_string()),
-        episodes: rows.len(),
-        failures: rows.iter().filter(|r| r.failed()).count(),
-        arms,
-        comparisons,
-        suite: plan
-            .group_baseline
-            .as_ref()
-            .map(|label| crate::suite::summarize_suite(plan, rows, label)),
+    pairs
+}
+
+/// The difference between arms `a` and `b` of `plan`, from their rows in `by_arm`.
+fn comparison(plan: &Plan, by_arm: &[Vec<&Row>], a: usize, b: usize) -> Comparison {
+    let (ra, rb) = (&by_arm[a], &by_arm[b]);
+    Comparison {
+        a: plan.arms[a].name.clone(),
+        b: plan.arms[b].name.clone(),
+        success_rate: rate_difference(rate(ra, |r| r.success), rate(rb, |r| r.success)),
+        collision_rate: rate_difference(rate(ra, is_collision), rate(rb, is_collision)),
+        reward: mean_difference(&values(ra, |r| r.reward), &values(rb, |r| r.reward)),
+        steps: mean_difference(
+            &values(ra, |r| r.steps as f64),
+            &values(rb, |r| r.steps as f64),
+        ),
+        paired: paired_comparison(ra, rb),
     }
 }

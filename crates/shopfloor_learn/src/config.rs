@@ -361,7 +361,18 @@ impl TrainConfig {
                 v.push(format!("{field}: {msg}"));
             }
         };
-        let unit = |x: f64| (0.0..=1.0).contains(&x);
+        self.check_run(&mut check);
+        self.check_optimizer(&mut check);
+        self.check_updates(&mut check);
+        self.check_collection(&mut check);
+        self.check_eval(&mut check);
+        check(self.log_window > 0, "log_window", "must be at least 1");
+        v
+    }
+
+    /// The run's own settings: the fusion, the budget, the network, the discount and the
+    /// multi-step return.
+    fn check_run(&self, check: &mut dyn FnMut(bool, &str, &str)) {
         check(!self.fusion.is_empty(), "fusion", "must name a strategy");
         check(self.total_steps > 0, "total_steps", "must be at least 1");
         check(
@@ -380,6 +391,10 @@ impl TrainConfig {
             "n_step",
             &format!("must lie in [1, {MAX_N_STEP}]"),
         );
+    }
+
+    /// Adam's settings.
+    fn check_optimizer(&self, check: &mut dyn FnMut(bool, &str, &str)) {
         let o = &self.optimizer;
         check(
             o.lr > 0.0 && o.lr.is_finite(),
@@ -397,6 +412,11 @@ impl TrainConfig {
             "must lie in [0, 1)",
         );
         check(o.eps > 0.0, "optimizer.eps", "must be positive");
+    }
+
+    /// The gradient updates: the loss, the clipping, the batches, the replay buffer, how
+    /// often updates run, and the target network.
+    fn check_updates(&self, check: &mut dyn FnMut(bool, &str, &str)) {
         if let Loss::Huber { delta } = self.loss {
             check(delta > 0.0, "loss.delta", "must be positive");
         }
@@ -429,12 +449,20 @@ impl TrainConfig {
                 "must lie in (0, 1]",
             ),
         }
+    }
+
+    /// The experience collection: the exploration schedule, the environments and the threads.
+    fn check_collection(&self, check: &mut dyn FnMut(bool, &str, &str)) {
         let e = &self.exploration;
         check(unit(e.start), "exploration.start", "must lie in [0, 1]");
         check(unit(e.end), "exploration.end", "must lie in [0, 1]");
         check(unit(e.guide), "exploration.guide", "must lie in [0, 1]");
         check(self.num_envs > 0, "num_envs", "must be at least 1");
         check(self.threads > 0, "threads", "must be at least 1");
+    }
+
+    /// The evaluations: episodes when periodic ones run, and the seeds kept apart.
+    fn check_eval(&self, check: &mut dyn FnMut(bool, &str, &str)) {
         check(
             self.eval.every_steps == 0 || self.eval.episodes > 0,
             "eval.episodes",
@@ -452,9 +480,12 @@ impl TrainConfig {
             "eval.seed",
             "eval.seed and eval.validation_seed must differ from the training seed",
         );
-        check(self.log_window > 0, "log_window", "must be at least 1");
-        v
     }
+}
+
+/// Whether `x` lies in `[0, 1]`.
+fn unit(x: f64) -> bool {
+    (0.0..=1.0).contains(&x)
 }
 
 #[cfg(test)]

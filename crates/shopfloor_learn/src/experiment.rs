@@ -581,6 +581,8 @@ pub fn collect_experiment(
     write_report(exp, scenario, runs, out)
 }
 
+/// The report of `runs`, written under `out` as `NAME.md`, `NAME.json` and
+/// `NAME_learning_curves.png`.
 fn write_report(
     exp: &Experiment,
     scenario: &Scenario,
@@ -590,74 +592,7 @@ fn write_report(
     let arms: Vec<ArmResult> = exp
         .arms
         .iter()
-        .map(|arm| {
-            let rs: Vec<RunResult> = runs
-                .iter()
-                .filter(|r| r.label == arm.label)
-                .cloned()
-                .collect();
-            let n = rs.len().max(1) as f64;
-            let evals: Vec<&EvalSummary> = rs
-                .iter()
-                .filter_map(|r| r.summary.final_eval.as_ref())
-                .collect();
-            let (succ, eps) = evals
-                .iter()
-                .fold((0, 0), |(s, e), x| (s + x.successes, e + x.episodes));
-            let ci = (eps > 0).then(|| {
-                let w = shopfloor_report::stats::wilson(succ, eps);
-                (w.lo, w.hi)
-            });
-            let (last_succ, last_eps) = rs
-                .iter()
-                .filter_map(|r| {
-                    r.summary
-                        .final_eval_last
-                        .as_ref()
-                        .or(r.summary.final_eval.as_ref())
-                })
-                .fold((0, 0), |(s, e), x| (s + x.successes, e + x.episodes));
-            let over_seeds = |f: fn(&TrainSummary) -> f64| {
-                let i = mean_interval(&rs.iter().map(|r| f(&r.summary)).collect::<Vec<_>>());
-                (i.lo, i.hi)
-            };
-            ArmResult {
-                arm: arm.clone(),
-                training_success_rate: rs
-                    .iter()
-                    .map(|r| r.summary.training_success_rate)
-                    .sum::<f64>()
-                    / n,
-                // A rate's t interval can leave [0, 1] with few seeds; the rate cannot.
-                training_success_ci: {
-                    let (lo, hi) = over_seeds(|s| s.training_success_rate);
-                    (lo.max(0.0), hi.min(1.0))
-                },
-                global_reward_average: rs
-                    .iter()
-                    .map(|r| r.summary.training_mean_reward)
-                    .sum::<f64>()
-                    / n,
-                global_reward_ci: over_seeds(|s| s.training_mean_reward),
-                eval_success_rate: (eps > 0).then(|| succ as f64 / eps as f64),
-                eval_successes: succ,
-                eval_episodes: eps,
-                eval_success_ci: ci,
-                eval_mean_reward: (!evals.is_empty()).then(|| {
-                    mean_interval(&evals.iter().map(|e| e.mean_reward).collect::<Vec<_>>()).value
-                }),
-                best_selected: rs
-                    .iter()
-                    .filter(|r| r.summary.selected == SelectedParams::Best)
-                    .count(),
-                last_eval_successes: last_succ,
-                last_eval_episodes: last_eps,
-                env_steps: exp.train.total_steps,
-                updates: rs.iter().map(|r| r.summary.updates as f64).sum::<f64>() / n,
-                wall_seconds: rs.iter().map(|r| r.summary.wall_seconds).sum::<f64>() / n,
-                runs: rs,
-            }
-        })
+        .map(|arm| arm_result(exp, arm, &runs))
         .collect();
     let report = ExperimentReport {
         name: exp.name.clone(),
@@ -675,6 +610,85 @@ fn write_report(
     let mut json = serde_json::to_string_pretty(&report).expect("reports serialise");
     json.push('\n');
     write(format!("{}.json", exp.name), json.as_bytes())?;
+    write_learning_curves(exp, &report, out)?;
+    Ok(report)
+}
+
+/// `arm`'s result over its runs among `runs`.
+fn arm_result(exp: &Experiment, arm: &Arm, runs: &[RunResult]) -> ArmResult {
+    let rs: Vec<RunResult> = runs
+        .iter()
+        .filter(|r| r.label == arm.label)
+        .cloned()
+        .collect();
+    let n = rs.len().max(1) as f64;
+    let evals: Vec<&EvalSummary> = rs
+        .iter()
+        .filter_map(|r| r.summary.final_eval.as_ref())
+        .collect();
+    let (succ, eps) = pooled(evals.iter().copied());
+    let ci = (eps > 0).then(|| {
+        let w = shopfloor_report::stats::wilson(succ, eps);
+        (w.lo, w.hi)
+    });
+    let (last_succ, last_eps) = pooled(rs.iter().filter_map(|r| {
+        r.summary
+            .final_eval_last
+            .as_ref()
+            .or(r.summary.final_eval.as_ref())
+    }));
+    let over_seeds = |f: fn(&TrainSummary) -> f64| {
+        let i = mean_interval(&rs.iter().map(|r| f(&r.summary)).collect::<Vec<_>>());
+        (i.lo, i.hi)
+    };
+    ArmResult {
+        arm: arm.clone(),
+        training_success_rate: rs
+            .iter()
+            .map(|r| r.summary.training_success_rate)
+            .sum::<f64>()
+            / n,
+        // A rate's t interval can leave [0, 1] with few seeds; the rate cannot.
+        training_success_ci: {
+            let (lo, hi) = over_seeds(|s| s.training_success_rate);
+            (lo.max(0.0), hi.min(1.0))
+        },
+        global_reward_average: rs
+            .iter()
+            .map(|r| r.summary.training_mean_reward)
+            .sum::<f64>()
+            / n,
+        global_reward_ci: over_seeds(|s| s.training_mean_reward),
+        eval_success_rate: (eps > 0).then(|| succ as f64 / eps as f64),
+        eval_successes: succ,
+        eval_episodes: eps,
+        eval_success_ci: ci,
+        eval_mean_reward: (!evals.is_empty())
+            .then(|| mean_interval(&evals.iter().map(|e| e.mean_reward).collect::<Vec<_>>()).value),
+        best_selected: rs
+            .iter()
+            .filter(|r| r.summary.selected == SelectedParams::Best)
+            .count(),
+        last_eval_successes: last_succ,
+        last_eval_episodes: last_eps,
+        env_steps: exp.train.total_steps,
+        updates: rs.iter().map(|r| r.summary.updates as f64).sum::<f64>() / n,
+        wall_seconds: rs.iter().map(|r| r.summary.wall_seconds).sum::<f64>() / n,
+        runs: rs,
+    }
+}
+
+/// Greedy (successes, episodes) pooled over `evals`.
+fn pooled<'a>(evals: impl Iterator<Item = &'a EvalSummary>) -> (u64, u64) {
+    evals.fold((0, 0), |(s, e), x| (s + x.successes, e + x.episodes))
+}
+
+/// Plots the training rewards of each arm's first run into `out/NAME_learning_curves.png`.
+fn write_learning_curves(
+    exp: &Experiment,
+    report: &ExperimentReport,
+    out: &Path,
+) -> Result<(), ExperimentError> {
     let curves: Vec<(String, Vec<f64>)> = report
         .arms
         .iter()
@@ -694,7 +708,7 @@ fn write_report(
         exp.train.log_window,
     )
     .map_err(|e| ExperimentError::Output(format!("{}: {e:#}", png.display())))?;
-    Ok(report)
+    Ok(())
 }
 
 #[cfg(test)]

@@ -81,54 +81,14 @@ pub fn locate(
     let (w, h) = (frame.width as usize, frame.height as usize);
     let evidence = detector.evidence(frame)?;
     let strip = w.div_ceil(STRIPS).max(1);
-    let mut drops = Vec::with_capacity(STRIPS);
     let mut blanked = frame.clone();
-    for k in 0..STRIPS {
-        let (u0, u1) = ((k * strip).min(w), ((k + 1) * strip).min(w));
-        for v in 0..h {
-            for u in u0..u1 {
-                let i = v * w + u;
-                blanked.depth[i] = 0.0;
-                blanked.rgb[3 * i..3 * i + 3].fill(0);
-            }
-        }
-        drops.push(evidence - detector.evidence(&blanked)?);
-        for v in 0..h {
-            let row = v * w;
-            blanked.depth[row + u0..row + u1].copy_from_slice(&frame.depth[row + u0..row + u1]);
-            blanked.rgb[3 * (row + u0)..3 * (row + u1)]
-                .copy_from_slice(&frame.rgb[3 * (row + u0)..3 * (row + u1)]);
-        }
-    }
-    let (mut best, &drop) = drops
-        .iter()
-        .enumerate()
-        .max_by(|a, b| a.1.total_cmp(b.1).then(b.0.cmp(&a.0)))
-        .expect("STRIPS > 0");
+    let mut drops = strip_drops(detector, frame, &mut blanked, strip, evidence)?;
+    let (mut best, drop) = largest(&drops);
     if drop <= 0.0 {
         // A person wide enough that no single strip matters: keep three strips at a time
         // instead, blank the rest, and take the window the detector still fires on most.
-        let mut kept = Vec::with_capacity(STRIPS);
-        for k in 0..STRIPS {
-            let (u0, u1) = (
-                (k.saturating_sub(1) * strip).min(w),
-                ((k + 2) * strip).min(w),
-            );
-            blanked.clone_from(frame);
-            for v in 0..h {
-                for u in (0..u0).chain(u1..w) {
-                    let i = v * w + u;
-                    blanked.depth[i] = 0.0;
-                    blanked.rgb[3 * i..3 * i + 3].fill(0);
-                }
-            }
-            kept.push(detector.probability(&blanked)?);
-        }
-        let (k, &p) = kept
-            .iter()
-            .enumerate()
-            .max_by(|a, b| a.1.total_cmp(b.1).then(b.0.cmp(&a.0)))
-            .expect("STRIPS > 0");
+        let kept = window_probabilities(detector, frame, &mut blanked, strip)?;
+        let (k, p) = largest(&kept);
         if p <= 0.5 {
             return Ok(None);
         }
@@ -136,6 +96,106 @@ pub fn locate(
         drops.fill(0.0);
         drops[k] = p;
     }
+    let drop = drops[best];
+    let (lo, hi) = chosen_strips(&drops, best);
+    let fx = camera.focal_length();
+    let cz = camera.frame(Default::default()).0[2];
+    let columns = (lo * strip).min(w)..((hi + 1) * strip).min(w);
+    let solid = solid_pixels(frame, columns, fx, cz);
+    let layers = depth_layers(&solid);
+    let layer = if layers.len() > 1 {
+        // Several surfaces one behind another (a machine in front, a person behind it): the
+        // one whose blanking lowers the evidence most is what the detector fired on.
+        strongest_layer(detector, frame, &mut blanked, &solid, &layers, evidence)?
+    } else {
+        0..solid.len()
+    };
+    let nearest = solid[layer].first().map(|&(range, _, u)| (range, u));
+    Ok(nearest.map(|(range, column)| {
+        let x = (column as f64 + 0.5 - w as f64 * 0.5) / fx;
+        PersonEstimate {
+            bearing: -x.atan(),
+            range,
+            depth: range / (1.0 + x * x).sqrt(),
+            column,
+            drop,
+        }
+    }))
+}
+
+/// Blanks pixel `i` of `frame`: depth 0 and black, what the camera shows where it sees nothing.
+fn blank_pixel(frame: &mut CameraFrame, i: usize) {
+    frame.depth[i] = 0.0;
+    frame.rgb[3 * i..3 * i + 3].fill(0);
+}
+
+/// The index and value of the largest of `values`, the first of equals.
+fn largest(values: &[f32]) -> (usize, f32) {
+    let (k, &value) = values
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1).then(b.0.cmp(&a.0)))
+        .expect("STRIPS > 0");
+    (k, value)
+}
+
+/// How much blanking each strip of `strip` columns in turn lowers the detector's `evidence` on
+/// `frame`; `blanked`, a copy of `frame`, is one again afterwards.
+fn strip_drops(
+    detector: &mut dyn Detector,
+    frame: &CameraFrame,
+    blanked: &mut CameraFrame,
+    strip: usize,
+    evidence: f32,
+) -> Result<Vec<f32>, SafetyError> {
+    let (w, h) = (frame.width as usize, frame.height as usize);
+    let mut drops = Vec::with_capacity(STRIPS);
+    for k in 0..STRIPS {
+        let (u0, u1) = ((k * strip).min(w), ((k + 1) * strip).min(w));
+        for v in 0..h {
+            for u in u0..u1 {
+                blank_pixel(blanked, v * w + u);
+            }
+        }
+        drops.push(evidence - detector.evidence(blanked)?);
+        for v in 0..h {
+            let row = v * w;
+            blanked.depth[row + u0..row + u1].copy_from_slice(&frame.depth[row + u0..row + u1]);
+            blanked.rgb[3 * (row + u0)..3 * (row + u1)]
+                .copy_from_slice(&frame.rgb[3 * (row + u0)..3 * (row + u1)]);
+        }
+    }
+    Ok(drops)
+}
+
+/// The detector's probability on `frame` with only the window of three strips around each
+/// strip kept (the rest blanked in `blanked`), one per strip.
+fn window_probabilities(
+    detector: &mut dyn Detector,
+    frame: &CameraFrame,
+    blanked: &mut CameraFrame,
+    strip: usize,
+) -> Result<Vec<f32>, SafetyError> {
+    let (w, h) = (frame.width as usize, frame.height as usize);
+    let mut kept = Vec::with_capacity(STRIPS);
+    for k in 0..STRIPS {
+        let (u0, u1) = (
+            (k.saturating_sub(1) * strip).min(w),
+            ((k + 2) * strip).min(w),
+        );
+        blanked.clone_from(frame);
+        for v in 0..h {
+            for u in (0..u0).chain(u1..w) {
+                blank_pixel(blanked, v * w + u);
+            }
+        }
+        kept.push(detector.probability(blanked)?);
+    }
+    Ok(kept)
+}
+
+/// The first and last of the strips around `best` whose drop is at least half of its own.
+fn chosen_strips(drops: &[f32], best: usize) -> (usize, usize) {
     let drop = drops[best];
     // The best strip and the neighbours that carry at least half its evidence.
     let mut lo = best;
@@ -146,9 +206,18 @@ pub fn locate(
     while hi + 1 < STRIPS && drops[hi + 1] >= 0.5 * drop {
         hi += 1;
     }
-    let fx = camera.focal_length();
-    let cz = camera.frame(Default::default()).0[2];
-    let columns = (lo * strip).min(w)..((hi + 1) * strip).min(w);
+    (lo, hi)
+}
+
+/// The pixels of `frame` in `columns` with a surface above the floor (`fx` the focal length,
+/// `cz` the camera's height), as (range, pixel index, column), nearest first.
+fn solid_pixels(
+    frame: &CameraFrame,
+    columns: std::ops::Range<usize>,
+    fx: f64,
+    cz: f64,
+) -> Vec<(f64, usize, usize)> {
+    let (w, h) = (frame.width as usize, frame.height as usize);
     // The solid pixels of the chosen strips: (range, pixel index, column).
     let mut solid: Vec<(f64, usize, usize)> = Vec::new();
     for u in columns {
@@ -166,37 +235,31 @@ pub fn locate(
         }
     }
     solid.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    let layers = depth_layers(&solid);
-    let layer = if layers.len() > 1 {
-        // Several surfaces one behind another (a machine in front, a person behind it): the
-        // one whose blanking lowers the evidence most is what the detector fired on.
-        let mut best_layer = (0, f32::NEG_INFINITY);
-        for (n, range) in layers.iter().enumerate() {
-            blanked.clone_from(frame);
-            for &(_, i, _) in &solid[range.clone()] {
-                blanked.depth[i] = 0.0;
-                blanked.rgb[3 * i..3 * i + 3].fill(0);
-            }
-            let drop = evidence - detector.evidence(&blanked)?;
-            if drop > best_layer.1 {
-                best_layer = (n, drop);
-            }
+    solid
+}
+
+/// Of the `layers` of `solid`, the one whose blanking (in `blanked`) lowers the detector's
+/// `evidence` on `frame` most, the first of equals.
+fn strongest_layer(
+    detector: &mut dyn Detector,
+    frame: &CameraFrame,
+    blanked: &mut CameraFrame,
+    solid: &[(f64, usize, usize)],
+    layers: &[std::ops::Range<usize>],
+    evidence: f32,
+) -> Result<std::ops::Range<usize>, SafetyError> {
+    let mut best_layer = (0, f32::NEG_INFINITY);
+    for (n, range) in layers.iter().enumerate() {
+        blanked.clone_from(frame);
+        for &(_, i, _) in &solid[range.clone()] {
+            blank_pixel(blanked, i);
         }
-        layers[best_layer.0].clone()
-    } else {
-        0..solid.len()
-    };
-    let nearest = solid[layer].first().map(|&(range, _, u)| (range, u));
-    Ok(nearest.map(|(range, column)| {
-        let x = (column as f64 + 0.5 - w as f64 * 0.5) / fx;
-        PersonEstimate {
-            bearing: -x.atan(),
-            range,
-            depth: range / (1.0 + x * x).sqrt(),
-            column,
-            drop,
+        let drop = evidence - detector.evidence(blanked)?;
+        if drop > best_layer.1 {
+            best_layer = (n, drop);
         }
-    }))
+    }
+    Ok(layers[best_layer.0].clone())
 }
 
 #[cfg(test)]

@@ -217,6 +217,48 @@ pub fn train_resumable(
     resume: bool,
     progress: &mut dyn FnMut(u64, u64, f64),
 ) -> Result<TrainReport, SafetyError> {
+    let run = prepare(data, cfg, out)?;
+
+    let mut adam = FusedAdam::new(
+        run.net.params().vars(),
+        AdamParams {
+            lr: cfg.lr,
+            ..AdamParams::default()
+        },
+    );
+    let mut state = start_progress(out, cfg, resume, &run.dataset_id, &run.net, &mut adam)?;
+    let batches_per_epoch = run.train.len().div_ceil(cfg.batch_size) as u64;
+    let mut batches = Batches {
+        done: batches_per_epoch * state.rows.len() as u64,
+        total: batches_per_epoch * cfg.epochs as u64,
+        progress,
+    };
+    write_training_csv(out, &state.rows)?;
+    for epoch in state.rows.len() + 1..=cfg.epochs {
+        train_one_epoch(&run, cfg, epoch, &mut adam, &mut batches, &mut state)?;
+        write_training_csv(out, &state.rows)?;
+        train_state::write(out, cfg, &run.dataset_id, &run.net, &adam, &state)?;
+    }
+    finish(&run, cfg, out, command, state)
+}
+
+/// What a run trains on: the dataset, the digest of its manifest, the freshly initialised
+/// network, and the three splits, each also encoded into the network's patches.
+struct Prepared {
+    ds: Dataset,
+    dataset_id: String,
+    net: DetectorNet,
+    train: Split,
+    val: Split,
+    test: Split,
+    train_x: Vec<Vec<u8>>,
+    val_x: Vec<Vec<u8>>,
+    test_x: Vec<Vec<u8>>,
+}
+
+/// Checks the settings, opens the dataset, builds the network (initialised from the seed),
+/// loads and encodes the splits, and creates the output folder.
+fn prepare(data: &Path, cfg: &TrainConfig, out: &Path) -> Result<Prepared, SafetyError> {
     check_config(cfg)?;
     let ds = Dataset::open(data)?;
     let dataset_id = manifest_digest(&ds.dir)?;
@@ -232,66 +274,87 @@ pub fn train_resumable(
         to_patches(&net, &test),
     );
     std::fs::create_dir_all(out).map_err(SafetyError::io(out))?;
+    Ok(Prepared {
+        ds,
+        dataset_id,
+        net,
+        train,
+        val,
+        test,
+        train_x,
+        val_x,
+        test_x,
+    })
+}
 
-    let mut adam = FusedAdam::new(
-        net.params().vars(),
-        AdamParams {
-            lr: cfg.lr,
-            ..AdamParams::default()
-        },
-    );
+/// Where the run starts: with `resume`, the finished epochs of the state in `out` (restoring
+/// `net` and `adam` from it; none when there is no state), else none (any state left in `out`
+/// is removed).
+fn start_progress(
+    out: &Path,
+    cfg: &TrainConfig,
+    resume: bool,
+    dataset_id: &str,
+    net: &DetectorNet,
+    adam: &mut FusedAdam,
+) -> Result<Progress, SafetyError> {
     let state_path = train_state::state_path(out);
     let restored = if resume {
         shopfloor_core::io::remove_stale_temps(out).map_err(SafetyError::io(out))?;
-        train_state::restore(out, cfg, &dataset_id, &net, &mut adam)?
+        train_state::restore(out, cfg, dataset_id, net, adam)?
     } else {
         remove_if_present(&state_path)?;
         None
     };
-    let mut state = restored.unwrap_or(Progress {
+    Ok(restored.unwrap_or(Progress {
         rows: Vec::new(),
         best: None,
+    }))
+}
+
+/// Trains epoch `epoch`, scores it on the validation split and adds its row to `state`,
+/// keeping a copy of the parameters when its validation accuracy is the best so far.
+fn train_one_epoch(
+    run: &Prepared,
+    cfg: &TrainConfig,
+    epoch: usize,
+    adam: &mut FusedAdam,
+    batches: &mut Batches,
+    state: &mut Progress,
+) -> Result<(), SafetyError> {
+    let (net, train) = (&run.net, &run.train);
+    let (loss_sum, correct) = run_epoch(net, adam, &run.train_x, train, cfg, epoch, batches)?;
+    let v = evaluate(net, &run.val_x, &run.val.labels, cfg.threshold)?;
+    state.rows.push(EpochRow {
+        epoch,
+        train_loss: loss_sum / train.len() as f64,
+        train_accuracy: correct as f64 / train.len() as f64,
+        val_loss: v.loss,
+        val_accuracy: v.accuracy,
     });
-    let batches_per_epoch = train.len().div_ceil(cfg.batch_size) as u64;
-    let mut batches = Batches {
-        done: batches_per_epoch * state.rows.len() as u64,
-        total: batches_per_epoch * cfg.epochs as u64,
-        progress,
-    };
-    write_training_csv(out, &state.rows)?;
-    for epoch in state.rows.len() + 1..=cfg.epochs {
-        let (loss_sum, correct) =
-            run_epoch(&net, &mut adam, &train_x, &train, cfg, epoch, &mut batches)?;
-        let v = evaluate(&net, &val_x, &val.labels, cfg.threshold)?;
-        state.rows.push(EpochRow {
+    if state.best.as_ref().is_none_or(|b| v.accuracy > b.accuracy) {
+        let snapshot = snapshot_params(net)?;
+        state.best = Some(BestEpoch {
+            accuracy: v.accuracy,
             epoch,
-            train_loss: loss_sum / train.len() as f64,
-            train_accuracy: correct as f64 / train.len() as f64,
-            val_loss: v.loss,
-            val_accuracy: v.accuracy,
+            snapshot,
         });
-        if state.best.as_ref().is_none_or(|b| v.accuracy > b.accuracy) {
-            let snapshot = net
-                .params()
-                .named_tensors("")
-                .into_iter()
-                .map(|(n, t)| Ok((n, t.copy()?)))
-                .collect::<Result<Vec<_>, candle_core::Error>>()?;
-            state.best = Some(BestEpoch {
-                accuracy: v.accuracy,
-                epoch,
-                snapshot,
-            });
-        }
-        write_training_csv(out, &state.rows)?;
-        train_state::write(out, cfg, &dataset_id, &net, &adam, &state)?;
     }
-    let Progress { rows, best } = state;
-    let BestEpoch {
-        epoch: best_epoch,
-        snapshot,
-        ..
-    } = best.expect("at least one epoch ran");
+    Ok(())
+}
+
+/// A copy of the network's parameters, by name.
+fn snapshot_params(net: &DetectorNet) -> Result<Vec<(String, Tensor)>, SafetyError> {
+    Ok(net
+        .params()
+        .named_tensors("")
+        .into_iter()
+        .map(|(n, t)| Ok((n, t.copy()?)))
+        .collect::<Result<Vec<_>, candle_core::Error>>()?)
+}
+
+/// Sets the network's parameters to a copy taken by [`snapshot_params`].
+fn load_snapshot(net: &DetectorNet, snapshot: &[(String, Tensor)]) -> Result<(), SafetyError> {
     net.params()
         .load_from("", |name| {
             snapshot
@@ -299,16 +362,36 @@ pub fn train_resumable(
                 .find(|(n, _)| n == name)
                 .map(|(_, t)| t.clone())
         })
-        .map_err(SafetyError::Invalid)?;
-    let (test_m, test_p) = evaluate_with_predictions(&net, &test_x, &test.labels, cfg.threshold)?;
+        .map_err(SafetyError::Invalid)
+}
+
+/// After the last epoch: loads the best epoch's parameters, scores them on the test split,
+/// writes the curves, the test figures and the checkpoint, and removes the resume state.
+fn finish(
+    run: &Prepared,
+    cfg: &TrainConfig,
+    out: &Path,
+    command: &str,
+    state: Progress,
+) -> Result<TrainReport, SafetyError> {
+    let (net, test) = (&run.net, &run.test);
+    let Progress { rows, best } = state;
+    let BestEpoch {
+        epoch: best_epoch,
+        snapshot,
+        ..
+    } = best.expect("at least one epoch ran");
+    load_snapshot(net, &snapshot)?;
+    let (test_m, test_p) =
+        evaluate_with_predictions(net, &run.test_x, &test.labels, cfg.threshold)?;
     let by_kind = accuracy_by_kind(&test_p, &test.labels, &test.kinds, cfg.threshold);
 
     plot(out, &rows)?;
     write_test_metrics(out, &test_m, &by_kind, best_epoch)?;
-    let meta = detector_meta(&net, cfg, command, m, best_epoch, test_m);
+    let meta = detector_meta(net, cfg, command, &run.ds.manifest, best_epoch, test_m);
     let ckpt = out.join("detector.safetensors");
-    checkpoint::write(&ckpt, &net, &meta)?;
-    remove_if_present(&state_path)?;
+    checkpoint::write(&ckpt, net, &meta)?;
+    remove_if_present(&train_state::state_path(out))?;
     Ok(TrainReport {
         epochs: rows,
         best_epoch,

@@ -99,6 +99,9 @@ pub mod paths {
 /// Log the trajectory strip every this many steps (and at the episode's end).
 const TRAJECTORY_EVERY: u32 = 5;
 
+/// One logging call's result and what it logged (named in the error).
+type Logged = (Result<(), rerun::RecordingStreamError>, &'static str);
+
 fn colour(c: Rgb) -> Color {
     let [r, g, b] = c.to_u8();
     Color::from_rgb(r, g, b)
@@ -234,6 +237,51 @@ impl RerunRecorder {
         }
         self.map_logged = true;
     }
+
+    /// Adds the robot's position to its path (a new path from step 0) and logs the robot, its
+    /// heading and, every [`TRAJECTORY_EVERY`] steps and at the episode's end, the path.
+    fn log_robot(&mut self, env: &Env, step: u32) -> Vec<Logged> {
+        if step == 0 {
+            self.trajectory.clear();
+        }
+        let scenario = env.scenario();
+        let truth = env.truth();
+        let z = (scenario.robot.height * 0.5) as f32;
+        let p = [truth.pose.x as f32, truth.pose.y as f32, z];
+        self.trajectory.push(p);
+        let rec = &self.rec;
+        let mut results = Vec::new();
+        results.push((
+            rec.log(
+                paths::ROBOT,
+                &Points3D::new([p])
+                    .with_radii([scenario.robot.footprint_radius as f32])
+                    .with_colors([colour(scenario.robot.colour)]),
+            ),
+            "the robot",
+        ));
+        let (s, c) = truth.pose.theta.sin_cos();
+        results.push((
+            rec.log(
+                paths::HEADING,
+                &Arrows3D::from_vectors([[0.6 * c as f32, 0.6 * s as f32, 0.0]])
+                    .with_origins([p])
+                    .with_colors([colour(scenario.robot.colour)]),
+            ),
+            "the heading",
+        ));
+        if step.is_multiple_of(TRAJECTORY_EVERY) || env.is_done() {
+            results.push((
+                rec.log(
+                    paths::TRAJECTORY,
+                    &LineStrips3D::new([self.trajectory.clone()])
+                        .with_colors([colour(scenario.robot.colour)]),
+                ),
+                "the trajectory",
+            ));
+        }
+        results
+    }
 }
 
 /// Vertical prisms gathered for one entity.
@@ -312,108 +360,88 @@ impl Prisms {
     }
 }
 
+/// Logs the people on the floor as cylinders, in index order; `None` when the world has no
+/// people components or the scenario no people.
+fn log_people(rec: &RecordingStream, env: &Env) -> Option<Logged> {
+    let world = env.world();
+    let scenario = env.scenario();
+    let mut q = world.try_query::<(&Person, &Pose2)>()?;
+    let mut people: Vec<(usize, Pose2, Person)> = q
+        .iter(world)
+        .map(|(who, pose)| (who.index, *pose, *who))
+        .collect();
+    // An empty batch too, when the floor has emptied (people of `people.flows` left),
+    // so the viewer does not keep showing the last ones.
+    if scenario.people.total() > 0 {
+        people.sort_by_key(|(i, _, _)| *i);
+        let people_colour = colour(scenario.people.colour);
+        Some((
+            rec.log(
+                paths::PEOPLE,
+                &Cylinders3D::from_lengths_and_radii(
+                    people.iter().map(|(_, _, w)| w.height as f32),
+                    people.iter().map(|(_, _, w)| w.radius as f32),
+                )
+                .with_centers(
+                    people
+                        .iter()
+                        .map(|(_, p, w)| [p.x as f32, p.y as f32, (w.height * 0.5) as f32]),
+                )
+                .with_colors(people.iter().map(|_| people_colour))
+                .with_fill_mode(rerun::FillMode::Solid),
+            ),
+            "people",
+        ))
+    } else {
+        None
+    }
+}
+
+/// Logs the step's reward (from step 1 on), the episode's reward so far and, when the robot
+/// has a drive command, whether the arbiter overrides the policy.
+fn log_scalars(rec: &RecordingStream, env: &Env, step: u32, reward: f64) -> Vec<Logged> {
+    let world = env.world();
+    let mut results = Vec::new();
+    if step > 0 {
+        results.push((
+            rec.log(paths::REWARD, &Scalars::single(reward)),
+            "the reward",
+        ));
+    }
+    results.push((
+        rec.log(
+            paths::EPISODE_REWARD,
+            &Scalars::single(env.info().episode_reward),
+        ),
+        "the episode reward",
+    ));
+    if let Some(mut q) = world.try_query_filtered::<&DriveCommand, With<Robot>>()
+        && let Some(cmd) = q.iter(world).next()
+    {
+        results.push((
+            rec.log(
+                paths::INTERVENTION,
+                &Scalars::single(f64::from(u8::from(cmd.overridden))),
+            ),
+            "interventions",
+        ));
+    }
+    results
+}
+
 impl StepObserver for RerunRecorder {
     fn observe(&mut self, env: &Env, reward: f64) {
         if !self.map_logged {
             let map = env.floor_map().clone();
             self.log_map(&map, env);
         }
-        let world = env.world();
-        let clock = *world.resource::<SimClock>();
+        let clock = *env.world().resource::<SimClock>();
+        self.rec.set_time_sequence("step", i64::from(clock.step));
+        self.rec.set_duration_secs("sim_time", clock.time);
+        let mut results = self.log_robot(env, clock.step);
         let rec = &self.rec;
-        rec.set_time_sequence("step", i64::from(clock.step));
-        rec.set_duration_secs("sim_time", clock.time);
-        if clock.step == 0 {
-            self.trajectory.clear();
-        }
-        let scenario = env.scenario();
-        let truth = env.truth();
-        let z = (scenario.robot.height * 0.5) as f32;
-        let p = [truth.pose.x as f32, truth.pose.y as f32, z];
-        self.trajectory.push(p);
-        let mut results = Vec::new();
-        results.push((
-            rec.log(
-                paths::ROBOT,
-                &Points3D::new([p])
-                    .with_radii([scenario.robot.footprint_radius as f32])
-                    .with_colors([colour(scenario.robot.colour)]),
-            ),
-            "the robot",
-        ));
-        let (s, c) = truth.pose.theta.sin_cos();
-        results.push((
-            rec.log(
-                paths::HEADING,
-                &Arrows3D::from_vectors([[0.6 * c as f32, 0.6 * s as f32, 0.0]])
-                    .with_origins([p])
-                    .with_colors([colour(scenario.robot.colour)]),
-            ),
-            "the heading",
-        ));
-        if clock.step.is_multiple_of(TRAJECTORY_EVERY) || env.is_done() {
-            results.push((
-                rec.log(
-                    paths::TRAJECTORY,
-                    &LineStrips3D::new([self.trajectory.clone()])
-                        .with_colors([colour(scenario.robot.colour)]),
-                ),
-                "the trajectory",
-            ));
-        }
-        if let Some(mut q) = world.try_query::<(&Person, &Pose2)>() {
-            let mut people: Vec<(usize, Pose2, Person)> = q
-                .iter(world)
-                .map(|(who, pose)| (who.index, *pose, *who))
-                .collect();
-            // An empty batch too, when the floor has emptied (people of `people.flows` left),
-            // so the viewer does not keep showing the last ones.
-            if scenario.people.total() > 0 {
-                people.sort_by_key(|(i, _, _)| *i);
-                let people_colour = colour(scenario.people.colour);
-                results.push((
-                    rec.log(
-                        paths::PEOPLE,
-                        &Cylinders3D::from_lengths_and_radii(
-                            people.iter().map(|(_, _, w)| w.height as f32),
-                            people.iter().map(|(_, _, w)| w.radius as f32),
-                        )
-                        .with_centers(
-                            people
-                                .iter()
-                                .map(|(_, p, w)| [p.x as f32, p.y as f32, (w.height * 0.5) as f32]),
-                        )
-                        .with_colors(people.iter().map(|_| people_colour))
-                        .with_fill_mode(rerun::FillMode::Solid),
-                    ),
-                    "people",
-                ));
-            }
-        }
-        if clock.step > 0 {
-            results.push((
-                rec.log(paths::REWARD, &Scalars::single(reward)),
-                "the reward",
-            ));
-        }
-        results.push((
-            rec.log(
-                paths::EPISODE_REWARD,
-                &Scalars::single(env.info().episode_reward),
-            ),
-            "the episode reward",
-        ));
-        if let Some(mut q) = world.try_query_filtered::<&DriveCommand, With<Robot>>()
-            && let Some(cmd) = q.iter(world).next()
-        {
-            results.push((
-                rec.log(
-                    paths::INTERVENTION,
-                    &Scalars::single(f64::from(u8::from(cmd.overridden))),
-                ),
-                "interventions",
-            ));
-        }
+        results.extend(log_people(rec, env));
+        results.extend(log_scalars(rec, env, clock.step, reward));
         results.extend(camera::log(rec, env));
         for (r, what) in results {
             self.keep(r, what);

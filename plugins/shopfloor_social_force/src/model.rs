@@ -121,6 +121,18 @@ type WalkerState<'a> = (
     &'a mut SocialWalker,
 );
 
+/// What step 3 reads besides the scratch buffers: the model, the floor, the robot (position
+/// and velocity) and how people give way to it.
+struct ForceEnv<'a> {
+    p: &'a SocialForceParams,
+    model: &'a SocialForceModel,
+    map: &'a FloorMap,
+    robot: Option<(Vec2, Vec2)>,
+    robot_radius: f64,
+    give_way: GiveWay,
+    dt: f64,
+}
+
 /// `SimSystems::Move`: the social-force model for every person.
 #[expect(
     clippy::too_many_arguments,
@@ -142,12 +154,7 @@ pub fn social_force_step(
     let mut list: Vec<_> = people.iter_mut().collect();
     list.sort_by_key(|t| t.0.index);
     let s = &mut *scratch;
-    s.walkers.clear();
-    s.vel.clear();
-    s.desired.clear();
-    s.standing.clear();
-    s.v_max.clear();
-    s.centres.clear();
+    s.clear();
 
     // 1. Goals.
     let mut fastest: f64 = 0.0;
@@ -161,26 +168,11 @@ pub fn social_force_step(
             waypoint_radius: p.waypoint_radius,
         };
         let intent = plan_step(&ctx, person, pose, PlanState { rng, walk, sw });
-        let v = Vec2::new(vel.x, vel.y);
-        fastest = fastest.max(v.norm());
-        s.walkers.push(Walker {
-            pos: pose.position(),
-            dir: intent.dir,
-        });
-        s.vel.push(v);
-        s.desired.push(intent.desired);
-        s.standing.push(intent.standing);
-        s.v_max.push(p.max_speed_factor * walk.speed);
-        s.centres.push(pose.position() + v * (0.5 * p.step_time));
+        fastest = fastest.max(s.record(p, pose, vel, walk.speed, intent));
     }
 
-    // 2. Neighbours: a person's potential reaches at most `cell` from its ellipse's centre.
-    let half_step = 0.5 * fastest * p.step_time;
-    let cell = (p.cutoff * p.cutoff + half_step * half_step).sqrt();
-    if (s.grid.cell_size() - cell).abs() > 1e-9 {
-        s.grid = NeighbourGrid::new(map.origin, map.size, cell);
-    }
-    s.grid.rebuild(&s.centres);
+    // 2. Neighbours.
+    s.rebuild_neighbours(p, &map, fastest);
 
     // 3. Forces and integration.
     let robot = robot.single().ok().map(|(pose, v)| {
@@ -189,56 +181,141 @@ pub fn social_force_step(
             Vec2::new(pose.theta.cos(), pose.theta.sin()) * v.v,
         )
     });
-    let robot_radius = scenario.0.robot.footprint_radius;
-    let give_way = GiveWay {
-        distance: p.give_way_m,
-        half_fov: p.give_way_fov_deg.to_radians() / 2.0,
+    let env = ForceEnv {
+        p,
+        model: &model,
+        map: &map,
+        robot,
+        robot_radius: scenario.0.robot.footprint_radius,
+        give_way: GiveWay {
+            distance: p.give_way_m,
+            half_fov: p.give_way_fov_deg.to_radians() / 2.0,
+        },
+        dt,
     };
     for (i, (person, pose, vel, _, _, _)) in list.iter_mut().enumerate() {
-        let me = s.walkers[i];
-        let mut f = force::driving(p, s.vel[i], s.desired[i]);
+        let f = force::driving(p, s.vel[i], s.desired[i]);
         if s.standing[i] {
             let v = force::integrate(s.vel[i], f, dt, s.v_max[i]);
             vel.x = v.x;
             vel.y = v.y;
             continue;
         }
-        s.grid.for_each_near(me.pos, |j| {
-            if j != i {
-                f += force::repulsion(p, &me, s.walkers[j].pos, s.vel[j], 0.0, 1.0);
-            }
-        });
-        for k in model.walls.near(me.pos) {
-            let q = map.solids[k].footprint.closest_point(me.pos);
-            f += force::wall(p, me.pos, q);
-        }
-        if model.edges_repel {
-            let (lo, hi) = (map.origin, map.upper());
-            for q in [
-                Vec2::new(lo.x, me.pos.y),
-                Vec2::new(hi.x, me.pos.y),
-                Vec2::new(me.pos.x, lo.y),
-                Vec2::new(me.pos.x, hi.y),
-            ] {
-                f += force::wall(p, me.pos, q);
-            }
-        }
-        if let Some((rp, rv)) = robot
-            && p.robot_avoidance > 0.0
-        {
-            let shift = (robot_radius - person.radius).max(0.0);
-            f += force::repulsion(p, &me, rp, rv, shift, p.robot_avoidance);
-        }
-        let mut v = force::integrate(s.vel[i], f, dt, s.v_max[i]);
-        if let Some((rp, _)) = robot
-            && give_way.must_stop(me.pos, person.radius, v, rp, robot_radius)
-        {
-            v = Vec2::zeros();
-        }
+        let v = walking_velocity(&env, s, i, person.radius, f);
         vel.x = v.x;
         vel.y = v.y;
         if v.norm() > 0.05 {
             pose.theta = v.y.atan2(v.x);
         }
     }
+}
+
+impl SocialForceScratch {
+    /// Empties the per-tick buffers (the neighbour grid is kept and rebuilt).
+    fn clear(&mut self) {
+        self.walkers.clear();
+        self.vel.clear();
+        self.desired.clear();
+        self.standing.clear();
+        self.v_max.clear();
+        self.centres.clear();
+    }
+
+    /// Step 1's record of one person with `pose`, velocity `vel`, leg speed `speed` and
+    /// `intent`: its walker, velocity, desired velocity, standing flag, speed cap and
+    /// ellipse centre. Returns its speed.
+    #[inline]
+    fn record(
+        &mut self,
+        p: &SocialForceParams,
+        pose: &Pose2,
+        vel: &PlanarVelocity,
+        speed: f64,
+        intent: Intent,
+    ) -> f64 {
+        let v = Vec2::new(vel.x, vel.y);
+        let norm = v.norm();
+        self.walkers.push(Walker {
+            pos: pose.position(),
+            dir: intent.dir,
+        });
+        self.vel.push(v);
+        self.desired.push(intent.desired);
+        self.standing.push(intent.standing);
+        self.v_max.push(p.max_speed_factor * speed);
+        self.centres.push(pose.position() + v * (0.5 * p.step_time));
+        norm
+    }
+
+    /// Step 2: buckets the ellipse centres in the neighbour grid, remade when the cell size
+    /// changes; `fastest` is the highest speed this tick.
+    fn rebuild_neighbours(&mut self, p: &SocialForceParams, map: &FloorMap, fastest: f64) {
+        // A person's potential reaches at most `cell` from its ellipse's centre.
+        let half_step = 0.5 * fastest * p.step_time;
+        let cell = (p.cutoff * p.cutoff + half_step * half_step).sqrt();
+        if (self.grid.cell_size() - cell).abs() > 1e-9 {
+            self.grid = NeighbourGrid::new(map.origin, map.size, cell);
+        }
+        self.grid.rebuild(&self.centres);
+    }
+}
+
+/// Step 3 for walking person `i` of radius `radius`: adds the neighbours', walls', floor
+/// edges' and robot's forces to the driving force `f`, integrates, and stops to give way to
+/// the robot. Returns the new velocity.
+#[inline]
+fn walking_velocity(
+    env: &ForceEnv<'_>,
+    s: &SocialForceScratch,
+    i: usize,
+    radius: f64,
+    mut f: Vec2,
+) -> Vec2 {
+    let p = env.p;
+    let me = s.walkers[i];
+    s.grid.for_each_near(me.pos, |j| {
+        if j != i {
+            f += force::repulsion(p, &me, s.walkers[j].pos, s.vel[j], 0.0, 1.0);
+        }
+    });
+    f = add_wall_forces(env, me.pos, f);
+    if let Some((rp, rv)) = env.robot
+        && p.robot_avoidance > 0.0
+    {
+        let shift = (env.robot_radius - radius).max(0.0);
+        f += force::repulsion(p, &me, rp, rv, shift, p.robot_avoidance);
+    }
+    let mut v = force::integrate(s.vel[i], f, env.dt, s.v_max[i]);
+    if let Some((rp, _)) = env.robot
+        && env
+            .give_way
+            .must_stop(me.pos, radius, v, rp, env.robot_radius)
+    {
+        v = Vec2::zeros();
+    }
+    v
+}
+
+/// Adds to `f` the forces of the solids near `pos` and, when they repel, of the floor's
+/// edges, in that order.
+#[inline]
+fn add_wall_forces(env: &ForceEnv<'_>, pos: Vec2, mut f: Vec2) -> Vec2 {
+    let p = env.p;
+    let map = env.map;
+    for k in env.model.walls.near(pos) {
+        let q = map.solids[k].footprint.closest_point(pos);
+        f += force::wall(p, pos, q);
+    }
+    if env.model.edges_repel {
+        let (lo, hi) = (map.origin, map.upper());
+        for q in [
+            Vec2::new(lo.x, pos.y),
+            Vec2::new(hi.x, pos.y),
+            Vec2::new(pos.x, lo.y),
+            Vec2::new(pos.x, hi.y),
+        ] {
+            f += force::wall(p, pos, q);
+        }
+    }
+    f
 }

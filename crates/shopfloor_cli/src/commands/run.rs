@@ -6,10 +6,12 @@ use std::io::Write;
 use anyhow::Context;
 use clap::Args;
 use serde::Serialize;
+use shopfloor_core::Env;
 use shopfloor_core::episode::{EpisodeResult, run_episode};
+use shopfloor_core::policy::Policy;
 use shopfloor_report::Table;
 use shopfloor_report::progress::bar;
-use shopfloor_report::stats::{mean_interval, wilson};
+use shopfloor_report::stats::{Interval, mean_interval, wilson};
 
 use crate::Setup;
 use crate::policies::CliPolicy;
@@ -83,12 +85,40 @@ pub fn run(args: RunArgs, setup: &Setup) -> anyhow::Result<()> {
     let name = scenario.name.clone();
     let mut env = (setup.plugins)().build(scenario)?;
     let mut policy = args.policy.load_for(&env, setup)?;
-    let pb = bar(args.episodes, "episodes");
+    let (results, gates_total) = run_episodes(&mut env, policy.as_mut(), seed, args.episodes)?;
+
+    let (summary, sr, rw) = summarize(&results, name, &*policy, seed, &env);
+    let mut out = std::io::stdout().lock();
+    if args.json {
+        serde_json::to_writer_pretty(
+            &mut out,
+            &Report {
+                summary,
+                episodes: results,
+            },
+        )?;
+        writeln!(out)?;
+        return Ok(());
+    }
+    writeln!(out, "{}", episode_table(&results, &gates_total))?;
+    writeln!(out, "{}", summary_table(&summary, sr, rw))?;
+    Ok(())
+}
+
+/// Runs episodes `0..episodes` of `seed` behind a progress bar: their results, and the gate
+/// count of each one's world.
+fn run_episodes(
+    env: &mut Env,
+    policy: &mut dyn Policy,
+    seed: u64,
+    episodes: u64,
+) -> anyhow::Result<(Vec<EpisodeResult>, Vec<usize>)> {
+    let pb = bar(episodes, "episodes");
     let mut results = Vec::new();
     // A scenario distribution draws each episode's world, and with it the gate count.
     let mut gates_total = Vec::new();
-    for e in 0..args.episodes {
-        let r = run_episode(&mut env, policy.as_mut(), seed, e, false, &mut ())
+    for e in 0..episodes {
+        let r = run_episode(env, policy, seed, e, false, &mut ())
             .with_context(|| format!("episode {e} of seed {seed}"))?;
         pb.set_message(format!("last: {}", r.outcome.label()));
         pb.inc(1);
@@ -96,7 +126,18 @@ pub fn run(args: RunArgs, setup: &Setup) -> anyhow::Result<()> {
         gates_total.push(env.scenario().gates.len());
     }
     pb.finish_and_clear();
+    Ok((results, gates_total))
+}
 
+/// The summary of `results` (episodes of `seed` on the scenario named `scenario`, run by
+/// `policy` in `env`), with the intervals of its success rate and mean reward.
+fn summarize(
+    results: &[EpisodeResult],
+    scenario: String,
+    policy: &dyn Policy,
+    seed: u64,
+    env: &Env,
+) -> (Summary, Interval, Interval) {
     let n = results.len() as u64;
     let successes = results.iter().filter(|r| r.success()).count() as u64;
     let rewards: Vec<f64> = results.iter().map(|r| r.reward).collect();
@@ -104,7 +145,7 @@ pub fn run(args: RunArgs, setup: &Setup) -> anyhow::Result<()> {
     let rw = mean_interval(&rewards);
     let count = |f: &dyn Fn(&EpisodeResult) -> bool| results.iter().filter(|r| f(r)).count() as u64;
     let summary = Summary {
-        scenario: name,
+        scenario,
         policy: policy.name(),
         seed,
         episodes: n,
@@ -137,20 +178,13 @@ pub fn run(args: RunArgs, setup: &Setup) -> anyhow::Result<()> {
             shopfloor_core::scenario::SafetyMode::Detector(p) => format!("detector:{p}"),
         },
     };
-    let mut out = std::io::stdout().lock();
-    if args.json {
-        serde_json::to_writer_pretty(
-            &mut out,
-            &Report {
-                summary,
-                episodes: results,
-            },
-        )?;
-        writeln!(out)?;
-        return Ok(());
-    }
+    (summary, sr, rw)
+}
+
+/// The per-episode table: outcome, reward, steps, gates passed (of its world's) and path length.
+fn episode_table(results: &[EpisodeResult], gates_total: &[usize]) -> Table {
     let mut t = Table::new(["episode", "outcome", "reward", "steps", "gates", "path (m)"]);
-    for (r, total) in results.iter().zip(&gates_total) {
+    for (r, total) in results.iter().zip(gates_total) {
         t.row([
             r.episode.to_string(),
             r.outcome.label(),
@@ -160,12 +194,16 @@ pub fn run(args: RunArgs, setup: &Setup) -> anyhow::Result<()> {
             format!("{:.1}", r.path_length),
         ]);
     }
-    writeln!(out, "{t}")?;
+    t
+}
+
+/// The summary table, with the success rate `sr` and mean reward `rw` and their intervals.
+fn summary_table(summary: &Summary, sr: Interval, rw: Interval) -> Table {
     let mut s = Table::new(["metric", "value"]);
     s.row(["scenario", &summary.scenario])
         .row(["policy", &summary.policy])
         .row(["seed", &summary.seed.to_string()])
-        .row(["episodes", &n.to_string()])
+        .row(["episodes", &summary.episodes.to_string()])
         .row(["success rate (95% CI)", &sr.fmt_percent()])
         .row(["mean reward (95% CI)", &rw.fmt(2)])
         .row(["mean steps", &format!("{:.1}", summary.mean_steps)])
@@ -181,6 +219,5 @@ pub fn run(args: RunArgs, setup: &Setup) -> anyhow::Result<()> {
     if let Some(i) = summary.interventions {
         s.row(["safety interventions", &format!("{i}")]);
     }
-    writeln!(out, "{s}")?;
-    Ok(())
+    s
 }

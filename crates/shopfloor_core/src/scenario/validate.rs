@@ -2,24 +2,26 @@
 //! allowed range (a post inside a wall, a spawn region inside an obstacle, a gate narrower than
 //! the robot, negative or NaN sizes, an empty gate list, a ROS map off the floor, ...), and
 //! worlds that cannot be realised: more people than fit ([`capacity`]), gates no route reaches
-//! ([`route`]), crossing gates, a camera inside the body, sub-steps too long ([`sweep`]).
+//! ([`route`]), crossing gates, a camera inside the body, sub-steps too long ([`sweep`]); the
+//! sensors', people's and safety rules' numbers are checked in [`sensors`], [`people`] and
+//! [`safety`].
 
 mod capacity;
 mod drivable;
+mod people;
 mod people_flows;
 mod people_routes;
 mod raster;
 mod route;
+mod safety;
+mod sensors;
 mod sweep;
 
 use std::fmt::Display;
 
 use crate::floor_map::{FloorMap, Solid, SolidKind};
 use crate::geometry::{Vec2, v2};
-use crate::scenario::{
-    Issue, LIDAR_FIELD, LidarConfig, MapConfig, PoseSource, Scenario, Shape, Start, StepLimit,
-    VectorField,
-};
+use crate::scenario::{Issue, MapConfig, Scenario, Shape, Start, StepLimit};
 
 /// The issue of `field` when `v` is not a finite value in `[lo, hi]`, worded as every range
 /// check of the scenario is (`3.5 is out of range: allowed [0, 1]`): for plugins' sections
@@ -195,11 +197,11 @@ pub fn validate(s: &Scenario) -> Vec<Issue> {
     geometry_ok &= gates(&mut c, s);
     reward_and_timing(&mut c, s);
     actions(&mut c, s, robot_ok);
-    validate_sensors(&mut c, s);
-    validate_lidar(&mut c, s);
-    validate_people(&mut c, s);
-    validate_safety(&mut c, s);
-    validate_metrics(&mut c, s);
+    sensors::validate_sensors(&mut c, s);
+    sensors::validate_lidar(&mut c, s);
+    people::validate_people(&mut c, s);
+    safety::validate_safety(&mut c, s);
+    safety::validate_metrics(&mut c, s);
     if geometry_ok && robot_ok {
         placement(&mut c, s);
     }
@@ -656,364 +658,4 @@ fn first_free_spot(map: &FloorMap, min: Vec2, max: Vec2, r: f64) -> Option<Vec2>
         let p = Vec2::new(min.x + fx * (max.x - min.x), min.y + fy * (max.y - min.y));
         map.is_free(p, r).then_some(p)
     })
-}
-
-fn validate_sensors(c: &mut Checker, s: &Scenario) {
-    let g = &s.sensors.gps;
-    c.range("sensors.gps.noise_std", g.noise_std, 0.0, 1000.0);
-    // As large as the noise may be: a bias of 1e300 m made the estimate's rewards NaN (fuzzing).
-    c.range("sensors.gps.bias.0", g.bias.0, -1000.0, 1000.0);
-    c.range("sensors.gps.bias.1", g.bias.1, -1000.0, 1000.0);
-    c.positive("sensors.gps.rate_hz", g.rate_hz, 10_000.0);
-    if let Some(d) = &g.dropout {
-        c.range("sensors.gps.dropout.rate_per_s", d.rate_per_s, 0.0, 1000.0);
-        c.ordered("sensors.gps.dropout.duration_s", d.duration_s, 0.0, 1e6);
-    }
-    for (i, o) in g.outages.iter().enumerate() {
-        c.ordered(format_args!("sensors.gps.outages[{i}]"), *o, 0.0, 1e9);
-    }
-    let imu = &s.sensors.imu;
-    c.range("sensors.imu.gyro_noise_std", imu.gyro_noise_std, 0.0, 100.0);
-    c.range("sensors.imu.gyro_bias", imu.gyro_bias, -100.0, 100.0);
-    c.range("sensors.imu.gyro_bias_walk", imu.gyro_bias_walk, 0.0, 100.0);
-    c.range(
-        "sensors.imu.accel_noise_std",
-        imu.accel_noise_std,
-        0.0,
-        1000.0,
-    );
-    let e = &s.sensors.encoders;
-    if !(1..=1_000_000).contains(&e.ticks_per_rev) {
-        c.push(
-            "sensors.encoders.ticks_per_rev",
-            format!("{} is out of range: allowed [1, 1000000]", e.ticks_per_rev),
-        );
-    }
-    c.range("sensors.encoders.slip_std", e.slip_std, 0.0, 1.0);
-    let cam = &s.sensors.camera;
-    for (name, v) in [("width", cam.width), ("height", cam.height)] {
-        if !(1..=1024).contains(&v) {
-            c.push(
-                format!("sensors.camera.{name}"),
-                format!("{v} is out of range: allowed [1, 1024]"),
-            );
-        }
-    }
-    c.range("sensors.camera.hfov_deg", cam.hfov_deg, 1.0, 170.0);
-    c.point("sensors.camera.mount", (cam.mount.0, cam.mount.1));
-    c.positive("sensors.camera.mount.2", cam.mount.2, 100.0);
-    c.positive("sensors.camera.max_range", cam.max_range, 10_000.0);
-    if !(1..=16).contains(&cam.stack) {
-        c.push(
-            "sensors.camera.stack",
-            format!("{} is out of range: allowed [1, 16]", cam.stack),
-        );
-    }
-    if !(1..=1000).contains(&cam.skip) {
-        c.push(
-            "sensors.camera.skip",
-            format!("{} is out of range: allowed [1, 1000]", cam.skip),
-        );
-    }
-    let est = &s.sensors.estimator;
-    c.range(
-        "sensors.estimator.odometry_noise",
-        est.odometry_noise,
-        0.0,
-        10.0,
-    );
-    c.range(
-        "sensors.estimator.heading_noise",
-        est.heading_noise,
-        0.0,
-        10.0,
-    );
-    c.positive(
-        "sensors.estimator.outlier_gate_sigma",
-        est.outlier_gate_sigma,
-        1e6,
-    );
-
-    let o = &s.observation;
-    if !o.image && o.vector.is_empty() {
-        c.push(
-            "observation",
-            "observes nothing: set `image: true` or list at least one vector field",
-        );
-    }
-    if o.image && !cam.enabled {
-        c.push(
-            "observation.image",
-            "the image is observed but sensors.camera.enabled is false",
-        );
-    }
-    for (i, f) in o.vector.iter().enumerate() {
-        if o.vector[..i].contains(f) {
-            c.push(
-                format!("observation.vector[{i}]"),
-                format!("{f} is listed twice"),
-            );
-        }
-    }
-    let uses_pose = o
-        .vector
-        .iter()
-        .any(|f| VectorField::POSE_DERIVED.contains(f));
-    if uses_pose && o.pose_source == PoseSource::Estimate && !est.enabled {
-        c.push(
-            "observation.pose_source",
-            "Estimate needs sensors.estimator.enabled: true",
-        );
-    }
-}
-
-/// Most beams a lidar may have.
-const MAX_LIDAR_BEAMS: u32 = 4096;
-
-/// `sensors.lidar`, and an observed `Lidar` field without it.
-fn validate_lidar(c: &mut Checker, s: &Scenario) {
-    if let Some(l) = &s.sensors.lidar {
-        lidar_numbers(c, l);
-    }
-    for (i, f) in s.observation.vector.iter().enumerate() {
-        if *f == LIDAR_FIELD && s.sensors.lidar.is_none() {
-            c.push(
-                format!("observation.vector[{i}]"),
-                "Lidar is observed but sensors.lidar is None: add `lidar: Some(())` \
-                 (or `Some((beams: 360, ..))`) to the sensors section",
-            );
-        }
-    }
-}
-
-fn lidar_numbers(c: &mut Checker, l: &LidarConfig) {
-    if !(1..=MAX_LIDAR_BEAMS).contains(&l.beams) {
-        c.push(
-            "sensors.lidar.beams",
-            format!(
-                "{} is out of range: allowed [1, {MAX_LIDAR_BEAMS}]",
-                l.beams
-            ),
-        );
-    }
-    c.positive("sensors.lidar.fov_deg", l.fov_deg, 360.0);
-    let range_ok = c.positive("sensors.lidar.range", l.range, 1000.0);
-    if c.positive("sensors.lidar.min_range", l.min_range, 1000.0)
-        && range_ok
-        && l.min_range >= l.range
-    {
-        c.push(
-            "sensors.lidar.min_range",
-            format!(
-                "{} is out of range: allowed (0, {}), below sensors.lidar.range",
-                l.min_range, l.range
-            ),
-        );
-    }
-    c.range("sensors.lidar.noise_std", l.noise_std, 0.0, 10.0);
-    if let Some(r) = l.rate_hz {
-        c.positive("sensors.lidar.rate_hz", r, 10_000.0);
-    }
-    c.range("sensors.lidar.mount.0", l.mount.0, -10.0, 10.0);
-    c.range("sensors.lidar.mount.1", l.mount.1, -10.0, 10.0);
-    c.positive("sensors.lidar.mount.2", l.mount.2, 10.0);
-}
-
-fn validate_people(c: &mut Checker, s: &Scenario) {
-    let p = &s.people;
-    if p.count > 10_000 {
-        c.push(
-            "people.count",
-            format!("{} is out of range: allowed [0, 10000]", p.count),
-        );
-    }
-    if p.model.trim().is_empty() {
-        c.push("people.model", "model name is empty");
-    }
-    c.ordered("people.speed", p.speed, 0.0, 20.0);
-    c.ordered("people.pause_s", p.pause_s, 0.0, 1e6);
-    c.positive("people.radius", p.radius, 10.0);
-    c.positive("people.height", p.height, 10.0);
-    c.range("people.start_clearance", p.start_clearance, 0.0, 1e4);
-    for (k, v) in &p.params {
-        c.finite(format_args!("people.params.{k}"), *v);
-    }
-    validate_appearance(c, p);
-    people_routes::route_numbers(c, s);
-    people_flows::flow_numbers(c, s);
-    c.finite("reward.person_intrusion", s.reward.person_intrusion);
-    c.range(
-        "reward.personal_space_m",
-        s.reward.personal_space_m,
-        0.0,
-        100.0,
-    );
-}
-
-/// `people.appearance`: sizes that fit the physics body, hue, saturation and value ranges, and
-/// colours, whatever the body (a file switching to `Human` later should not meet new errors).
-fn validate_appearance(c: &mut Checker, p: &crate::scenario::PeopleConfig) {
-    let a = &p.appearance;
-    c.ordered("people.appearance.height_m", a.height_m, 0.5, 2.5);
-    let widest = (2.0 * p.radius - 0.02).max(0.0);
-    if c.ordered("people.appearance.shoulder_m", a.shoulder_m, 0.1, 2.0)
-        && p.radius.is_finite()
-        && a.is_human()
-        && a.shoulder_m.1 > widest
-    {
-        c.push(
-            "people.appearance.shoulder_m.1",
-            format!(
-                "{} is out of range: allowed [0.1, {widest:.2}] (the body's diameter 2 people.radius = {} m less 2 cm, so the camera shows nothing the physics body does not hold)",
-                a.shoulder_m.1,
-                2.0 * p.radius
-            ),
-        );
-    }
-    let cl = &a.clothing;
-    if cl.hue_deg.is_empty() && cl.pinned.is_none() {
-        c.push(
-            "people.appearance.clothing.hue_deg",
-            "no hue range: give at least one, e.g. [(0.0, 360.0)], or pin the colours",
-        );
-    }
-    for (i, h) in cl.hue_deg.iter().enumerate() {
-        c.ordered(
-            format_args!("people.appearance.clothing.hue_deg[{i}]"),
-            *h,
-            0.0,
-            360.0,
-        );
-    }
-    c.ordered(
-        "people.appearance.clothing.saturation",
-        cl.saturation,
-        0.0,
-        1.0,
-    );
-    c.ordered("people.appearance.clothing.value", cl.value, 0.0, 1.0);
-    let mut colour = |field: String, rgb: crate::scenario::Rgb| {
-        for (k, v) in rgb.to_array().iter().enumerate() {
-            c.range(format_args!("{field}.{k}"), *v as f64, 0.0, 1.0);
-        }
-    };
-    if let Some((top, legs)) = cl.pinned {
-        colour("people.appearance.clothing.pinned.0".into(), top);
-        colour("people.appearance.clothing.pinned.1".into(), legs);
-    }
-    for (i, s) in a.skin.iter().enumerate() {
-        colour(format!("people.appearance.skin[{i}]"), *s);
-    }
-    if a.skin.is_empty() {
-        c.push(
-            "people.appearance.skin",
-            "no skin tone: give at least one colour",
-        );
-    }
-}
-
-fn validate_metrics(c: &mut Checker, s: &Scenario) {
-    let m = &s.metrics;
-    c.range("metrics.stall_speed", m.stall_speed, 0.0, 100.0);
-    c.positive("metrics.progress_window_s", m.progress_window_s, 100_000.0);
-    c.positive("metrics.progress_distance", m.progress_distance, BIG);
-}
-
-fn validate_safety(c: &mut Checker, s: &Scenario) {
-    let sf = &s.safety;
-    c.range("safety.threshold", sf.threshold as f64, 0.0, 1.0);
-    c.range(
-        "safety.confirm_frames",
-        sf.confirm_frames as f64,
-        1.0,
-        100.0,
-    );
-    if let Some(r) = sf.release_threshold
-        && c.range("safety.release_threshold", r as f64, 0.0, 1.0)
-        && r > sf.threshold
-    {
-        c.push(
-            "safety.release_threshold",
-            format!(
-                "{r} is above safety.threshold = {}: release must be at or below the brake threshold",
-                sf.threshold
-            ),
-        );
-    }
-    c.positive("safety.near_distance", sf.near_distance, 1e4);
-    if let Some(check) = &sf.lidar_check {
-        c.range("safety.lidar_check.margin_m", check.margin_m, -1.0, 10.0);
-        if s.sensors.lidar.is_none() {
-            c.push(
-                "safety.lidar_check",
-                "the lidar check reads the lidar's tracks, but sensors.lidar is None; add \
-                 `lidar: Some(())` to the sensors section",
-            );
-        }
-    }
-    if let Some(sep) = &sf.separation {
-        c.range(
-            "safety.separation.protective_m",
-            sep.protective_m,
-            0.0,
-            100.0,
-        );
-        c.range("safety.separation.warning_m", sep.warning_m, 0.0, 100.0);
-        c.range(
-            "safety.separation.stopping_time_s",
-            sep.stopping_time_s,
-            0.0,
-            60.0,
-        );
-        c.range(
-            "safety.separation.width_margin_m",
-            sep.width_margin_m,
-            0.0,
-            10.0,
-        );
-        c.range(
-            "safety.separation.min_speed_scale",
-            sep.min_speed_scale,
-            0.0,
-            1.0,
-        );
-        c.range(
-            "safety.separation.map_tolerance_m",
-            sep.map_tolerance_m,
-            0.0,
-            10.0,
-        );
-        if s.sensors.lidar.is_none() {
-            c.push(
-                "safety.separation",
-                "the separation fields read the lidar, but sensors.lidar is None; add \
-                 `lidar: Some(())` to the sensors section",
-            );
-        }
-    }
-    if let Some(ev) = &sf.evasion {
-        c.positive("safety.evasion.horizon_s", ev.horizon_s, 60.0);
-        c.range("safety.evasion.margin_m", ev.margin_m, 0.0, 10.0);
-        c.range(
-            "safety.evasion.min_person_speed",
-            ev.min_person_speed,
-            0.0,
-            100.0,
-        );
-        c.positive("safety.evasion.person_radius_m", ev.person_radius_m, 10.0);
-        c.range("safety.evasion.map_margin_m", ev.map_margin_m, 0.0, 10.0);
-        c.range(
-            "safety.evasion.map_tolerance_m",
-            ev.map_tolerance_m,
-            0.0,
-            10.0,
-        );
-        if s.sensors.lidar.is_none() {
-            c.push(
-                "safety.evasion",
-                "the evasive rule tracks people with the lidar, but sensors.lidar is None; add \
-                 `lidar: Some(())` to the sensors section",
-            );
-        }
-    }
 }

@@ -5,7 +5,7 @@
 //! (polygon edge or disc), the same for `time_horizon_obst` with full responsibility.
 
 use super::lp::Line;
-use super::obstacles::{Near, Obstacles};
+use super::obstacles::{Near, Obstacles, Vertex};
 use shopfloor_core::geometry::{Vec2, cross};
 
 /// The agent whose half-planes are built.
@@ -183,48 +183,104 @@ fn edge_line(me: &Me, obstacles: &Obstacles, first: usize, tau: f64, lines: &mut
     let rel1 = verts[o1].point - me.position;
     let rel2 = verts[o2].point - me.position;
     // Already covered by an earlier obstacle half-plane?
-    let covered = lines.iter().any(|l| {
-        cross(rel1 * inv_tau - l.point, l.direction) - inv_tau * radius >= -1e-9
-            && cross(rel2 * inv_tau - l.point, l.direction) - inv_tau * radius >= -1e-9
-    });
-    if covered {
+    if covered_by_earlier(lines, (rel1, rel2), inv_tau, radius) {
         return;
     }
-    let dist_sq1 = rel1.norm_squared();
-    let dist_sq2 = rel2.norm_squared();
-    let r_sq = radius * radius;
     let edge = verts[o2].point - verts[o1].point;
     let s = (-rel1).dot(&edge) / edge.norm_squared();
     let dist_sq_line = (-rel1 - edge * s).norm_squared();
-    let through_origin = |rel: Vec2| Line {
+    // Collisions with a vertex or the edge.
+    if push_collision_line(
+        verts,
+        (o1, o2),
+        (rel1, rel2),
+        (s, dist_sq_line),
+        radius,
+        lines,
+    ) {
+        return;
+    }
+    let Some((o1, o2, left_leg, right_leg)) =
+        edge_legs(obstacles, o1, o2, (rel1, rel2), (s, dist_sq_line), radius)
+    else {
+        return;
+    };
+    let (left, right) = foreign_legs(verts, (o1, o2), left_leg, right_leg);
+    if let Some(line) = cutoff_or_leg_line(me, verts, (o1, o2), left, right, inv_tau) {
+        lines.push(line);
+    }
+}
+
+/// Whether an earlier obstacle half-plane in `lines` already covers both ends of the edge,
+/// at `rel1` and `rel2` relative to the agent.
+#[inline]
+fn covered_by_earlier(
+    lines: &[Line],
+    (rel1, rel2): (Vec2, Vec2),
+    inv_tau: f64,
+    radius: f64,
+) -> bool {
+    lines.iter().any(|l| {
+        cross(rel1 * inv_tau - l.point, l.direction) - inv_tau * radius >= -1e-9
+            && cross(rel2 * inv_tau - l.point, l.direction) - inv_tau * radius >= -1e-9
+    })
+}
+
+/// The half-plane through the origin that only allows velocities leading away from a point
+/// at `rel` relative to the agent.
+#[inline]
+fn through_origin(rel: Vec2) -> Line {
+    Line {
         point: Vec2::zeros(),
         direction: unit_or(Vec2::new(-rel.y, rel.x), Vec2::new(1.0, 0.0)),
-    };
-    // Collisions with a vertex or the edge.
+    }
+}
+
+/// When the agent already touches vertex `o1`, vertex `o2` or the edge between them, pushes
+/// the half-plane for that collision (if any) and returns `true`; otherwise `false`.
+#[inline]
+fn push_collision_line(
+    verts: &[Vertex],
+    (o1, o2): (usize, usize),
+    (rel1, rel2): (Vec2, Vec2),
+    (s, dist_sq_line): (f64, f64),
+    radius: f64,
+    lines: &mut Vec<Line>,
+) -> bool {
+    let dist_sq1 = rel1.norm_squared();
+    let dist_sq2 = rel2.norm_squared();
+    let r_sq = radius * radius;
     if s < 0.0 && dist_sq1 <= r_sq {
         if verts[o1].convex {
             lines.push(through_origin(rel1));
         }
-        return;
+        return true;
     }
     if s > 1.0 && dist_sq2 <= r_sq {
         if verts[o2].convex && cross(rel2, verts[o2].unit_dir) >= 0.0 {
             lines.push(through_origin(rel2));
         }
-        return;
+        return true;
     }
     if (0.0..1.0).contains(&s) && dist_sq_line <= r_sq {
         lines.push(Line {
             point: Vec2::zeros(),
             direction: -verts[o1].unit_dir,
         });
-        return;
+        return true;
     }
-    let Some((o1, o2, mut left_leg, mut right_leg)) =
-        edge_legs(obstacles, o1, o2, (rel1, rel2), (s, dist_sq_line), radius)
-    else {
-        return;
-    };
+    false
+}
+
+/// The left and right legs from vertices `o1` and `o2`, each with whether it was replaced
+/// by the neighbouring edge.
+#[inline]
+fn foreign_legs(
+    verts: &[Vertex],
+    (o1, o2): (usize, usize),
+    mut left_leg: Vec2,
+    mut right_leg: Vec2,
+) -> ((Vec2, bool), (Vec2, bool)) {
     // A leg pointing into the neighbouring edge is replaced by that edge (a "foreign" leg,
     // which adds no constraint when the velocity projects onto it).
     let left_neighbour = verts[o1].prev;
@@ -238,6 +294,42 @@ fn edge_line(me: &Me, obstacles: &Obstacles, first: usize, tau: f64, lines: &mut
         right_leg = verts[o2].unit_dir;
         right_foreign = true;
     }
+    ((left_leg, left_foreign), (right_leg, right_foreign))
+}
+
+/// The half-plane tangent to the cut-off circle at `centre` (radius `radius * inv_tau`),
+/// on the side of the velocity `v`.
+#[inline]
+fn on_circle(v: Vec2, centre: Vec2, radius: f64, inv_tau: f64) -> Line {
+    let w = unit_or(v - centre, Vec2::new(1.0, 0.0));
+    Line {
+        point: centre + w * (radius * inv_tau),
+        direction: Vec2::new(w.y, -w.x),
+    }
+}
+
+/// The half-plane along `direction` through `from`, shifted left by `radius * inv_tau`.
+#[inline]
+fn shifted(from: Vec2, direction: Vec2, radius: f64, inv_tau: f64) -> Line {
+    Line {
+        point: from + Vec2::new(-direction.y, direction.x) * (radius * inv_tau),
+        direction,
+    }
+}
+
+/// The half-plane of the part of the edge's velocity obstacle nearest the agent's velocity:
+/// a cut-off circle at a vertex, the cut-off segment, or a leg (none for a foreign leg).
+/// `left` and `right` are the legs from vertices `o1` and `o2` with their foreign flags.
+#[inline]
+fn cutoff_or_leg_line(
+    me: &Me,
+    verts: &[Vertex],
+    (o1, o2): (usize, usize),
+    (left_leg, left_foreign): (Vec2, bool),
+    (right_leg, right_foreign): (Vec2, bool),
+    inv_tau: f64,
+) -> Option<Line> {
+    let radius = me.radius;
     let left_cutoff = (verts[o1].point - me.position) * inv_tau;
     let right_cutoff = (verts[o2].point - me.position) * inv_tau;
     let cutoff_vec = right_cutoff - left_cutoff;
@@ -250,20 +342,11 @@ fn edge_line(me: &Me, obstacles: &Obstacles, first: usize, tau: f64, lines: &mut
     };
     let t_left = (v - left_cutoff).dot(&left_leg);
     let t_right = (v - right_cutoff).dot(&right_leg);
-    let on_circle = |centre: Vec2| {
-        let w = unit_or(v - centre, Vec2::new(1.0, 0.0));
-        Line {
-            point: centre + w * (radius * inv_tau),
-            direction: Vec2::new(w.y, -w.x),
-        }
-    };
     if (t < 0.0 && t_left < 0.0) || (same && t_left < 0.0 && t_right < 0.0) {
-        lines.push(on_circle(left_cutoff));
-        return;
+        return Some(on_circle(v, left_cutoff, radius, inv_tau));
     }
     if t > 1.0 && t_right < 0.0 {
-        lines.push(on_circle(right_cutoff));
-        return;
+        return Some(on_circle(v, right_cutoff, radius, inv_tau));
     }
     let inf = f64::INFINITY;
     let d_cutoff = if !(0.0..=1.0).contains(&t) || same {
@@ -281,18 +364,12 @@ fn edge_line(me: &Me, obstacles: &Obstacles, first: usize, tau: f64, lines: &mut
     } else {
         (v - (right_cutoff + right_leg * t_right)).norm_squared()
     };
-    let shifted = |from: Vec2, direction: Vec2| Line {
-        point: from + Vec2::new(-direction.y, direction.x) * (radius * inv_tau),
-        direction,
-    };
     if d_cutoff <= d_left && d_cutoff <= d_right {
-        lines.push(shifted(left_cutoff, -verts[o1].unit_dir));
+        Some(shifted(left_cutoff, -verts[o1].unit_dir, radius, inv_tau))
     } else if d_left <= d_right {
-        if !left_foreign {
-            lines.push(shifted(left_cutoff, left_leg));
-        }
-    } else if !right_foreign {
-        lines.push(shifted(right_cutoff, -right_leg));
+        (!left_foreign).then(|| shifted(left_cutoff, left_leg, radius, inv_tau))
+    } else {
+        (!right_foreign).then(|| shifted(right_cutoff, -right_leg, radius, inv_tau))
     }
 }
 

@@ -52,19 +52,8 @@ impl ColumnCamera {
         if spans.is_empty() {
             return;
         }
-        // Nearest first, ties in the order the spans came (a stable insertion sort of their
-        // indices: a handful of spans, and moving indices costs less than moving spans).
         let order = &mut s.order;
-        order.clear();
-        order.extend(0..spans.len() as u32);
-        let after = |a: &Span, b: &Span| a.t_in > b.t_in || (a.t_in == b.t_in && a.key > b.key);
-        for i in 1..order.len() {
-            let mut j = i;
-            while j > 0 && after(&spans[order[j - 1] as usize], &spans[order[j] as usize]) {
-                order.swap(j - 1, j);
-                j -= 1;
-            }
-        }
+        sort_nearest_first(order, spans);
         let depth = &mut s.depth;
         depth.resize(self.height, 0.0);
         depth.copy_from_slice(&self.floor_depth);
@@ -79,8 +68,6 @@ impl ColumnCamera {
         let mut far = f64::INFINITY;
         let mut changed = true;
         let mut drawn = false;
-        let w = self.width;
-        let max_range = self.max_range as f32;
         for sp in order.iter().map(|&i| &spans[i as usize]) {
             let reach_before = reach;
             let over_all = |v: usize| self.rows[v] >= 0.0 && cz + self.rows[v] * sp.t_in > z_top;
@@ -103,51 +90,114 @@ impl ColumnCamera {
             if sp.t_in >= far {
                 break;
             }
-            let (v0, v1) = self.rows_of(sp, cz);
-            // The height where row v's ray reaches the side, `cz + s_v t_in`, never rises
-            // with v, so the rows above the side (over its top), on it, and below it (under
-            // its bottom) are three runs, found with the very comparisons a pixel test makes.
-            let above = |v: usize| cz + self.rows[v] * sp.t_in > sp.z_hi;
-            let on = |v: usize| cz + self.rows[v] * sp.t_in >= sp.z_lo;
-            let a = first_not(above, self.row_at((sp.z_hi - cz) / sp.t_in), v0, v1);
-            let b = first_not(on, self.row_at((sp.z_lo - cz) / sp.t_in), a, v1);
-            // A face hit at `t` is taken when it lies within the prism's extent and range,
-            // and nearer than what the pixel holds; a top face is seen from above only.
-            let mut wrote = false;
-            let mut cap = |v: usize, z: f64, k: f32, depth: &mut [f64]| {
-                let t = (z - cz) / self.rows[v];
-                if t <= sp.t_out && t < depth[v] && t <= self.max_range {
-                    depth[v] = t;
-                    let rgb = shade(sp.colour, k, t as f32, max_range);
-                    out.put(v * w + u, t as f32, rgb, sp.label);
-                    true
-                } else {
-                    false
-                }
-            };
-            for v in v0..a {
-                if depth[v] > sp.t_in && self.rows[v] < 0.0 {
-                    wrote |= cap(v, sp.z_hi, self.light_up, depth);
-                }
-            }
-            for v in b..v1 {
-                if depth[v] > sp.t_in && self.rows[v] > 0.0 {
-                    wrote |= cap(v, sp.z_lo, self.light_down, depth);
-                }
-            }
-            if a < b && sp.t_in <= sp.t_out && sp.t_in <= self.max_range {
-                let rgb = shade(sp.colour, sp.side_light, sp.t_in as f32, max_range);
-                let t32 = sp.t_in as f32;
-                for (v, d) in (a..b).zip(&mut depth[a..b]) {
-                    if *d > sp.t_in {
-                        wrote = true;
-                        *d = sp.t_in;
-                        out.put(v * w + u, t32, rgb, sp.label);
-                    }
-                }
-            }
+            let wrote = self.draw_span(u, cz, sp, depth, out);
             changed |= wrote;
             drawn |= wrote;
+        }
+    }
+
+    /// Draws span `sp` into column `u` (camera height `cz`) wherever it is nearer than what
+    /// `depth` holds: its top and bottom faces, then its side. Returns whether a pixel changed.
+    #[inline]
+    fn draw_span(
+        &self,
+        u: usize,
+        cz: f64,
+        sp: &Span,
+        depth: &mut [f64],
+        out: &mut CameraFrame,
+    ) -> bool {
+        let (v0, v1) = self.rows_of(sp, cz);
+        // The height where row v's ray reaches the side, `cz + s_v t_in`, never rises
+        // with v, so the rows above the side (over its top), on it, and below it (under
+        // its bottom) are three runs, found with the very comparisons a pixel test makes.
+        let above = |v: usize| cz + self.rows[v] * sp.t_in > sp.z_hi;
+        let on = |v: usize| cz + self.rows[v] * sp.t_in >= sp.z_lo;
+        let a = first_not(above, self.row_at((sp.z_hi - cz) / sp.t_in), v0, v1);
+        let b = first_not(on, self.row_at((sp.z_lo - cz) / sp.t_in), a, v1);
+        let mut wrote = false;
+        for v in v0..a {
+            if depth[v] > sp.t_in && self.rows[v] < 0.0 {
+                wrote |= self.cap((u, v), cz, sp, (sp.z_hi, self.light_up), depth, out);
+            }
+        }
+        for v in b..v1 {
+            if depth[v] > sp.t_in && self.rows[v] > 0.0 {
+                wrote |= self.cap((u, v), cz, sp, (sp.z_lo, self.light_down), depth, out);
+            }
+        }
+        let side = self.draw_side(u, sp, (a, b), depth, out);
+        wrote | side
+    }
+
+    /// The face hit of pixel `(u, v)` on span `sp`'s top or bottom face at height `z`, lit
+    /// by `k`, seen from camera height `cz`. Returns whether it was taken.
+    #[inline]
+    fn cap(
+        &self,
+        (u, v): (usize, usize),
+        cz: f64,
+        sp: &Span,
+        (z, k): (f64, f32),
+        depth: &mut [f64],
+        out: &mut CameraFrame,
+    ) -> bool {
+        // A face hit at `t` is taken when it lies within the prism's extent and range,
+        // and nearer than what the pixel holds; a top face is seen from above only.
+        let w = self.width;
+        let max_range = self.max_range as f32;
+        let t = (z - cz) / self.rows[v];
+        if t <= sp.t_out && t < depth[v] && t <= self.max_range {
+            depth[v] = t;
+            let rgb = shade(sp.colour, k, t as f32, max_range);
+            out.put(v * w + u, t as f32, rgb, sp.label);
+            true
+        } else {
+            false
+        }
+    }
+
+    /// The side hits of span `sp` in column `u`, rows `a..b` (those whose rays meet the side
+    /// at `t_in`), where nearer than what `depth` holds. Returns whether any was taken.
+    #[inline]
+    fn draw_side(
+        &self,
+        u: usize,
+        sp: &Span,
+        (a, b): (usize, usize),
+        depth: &mut [f64],
+        out: &mut CameraFrame,
+    ) -> bool {
+        let w = self.width;
+        let max_range = self.max_range as f32;
+        let mut wrote = false;
+        if a < b && sp.t_in <= sp.t_out && sp.t_in <= self.max_range {
+            let rgb = shade(sp.colour, sp.side_light, sp.t_in as f32, max_range);
+            let t32 = sp.t_in as f32;
+            for (v, d) in (a..b).zip(&mut depth[a..b]) {
+                if *d > sp.t_in {
+                    wrote = true;
+                    *d = sp.t_in;
+                    out.put(v * w + u, t32, rgb, sp.label);
+                }
+            }
+        }
+        wrote
+    }
+}
+
+/// Sorts the indices of `spans` into `order`, nearest first by `t_in`.
+fn sort_nearest_first(order: &mut Vec<u32>, spans: &[Span]) {
+    // Nearest first, ties in the order the spans came (a stable insertion sort of their
+    // indices: a handful of spans, and moving indices costs less than moving spans).
+    order.clear();
+    order.extend(0..spans.len() as u32);
+    let after = |a: &Span, b: &Span| a.t_in > b.t_in || (a.t_in == b.t_in && a.key > b.key);
+    for i in 1..order.len() {
+        let mut j = i;
+        while j > 0 && after(&spans[order[j - 1] as usize], &spans[order[j] as usize]) {
+            order.swap(j - 1, j);
+            j -= 1;
         }
     }
 }

@@ -155,20 +155,15 @@ impl ColumnCamera {
     ) {
         let (wedge, bounds) = self.view(pose);
         s.candidates.clear();
-        let mut key = scene.len() as u32;
-        for (i, &handle) in physics.people.iter().enumerate() {
-            if let Some(parts) = bodies.get(i) {
-                for part in parts {
-                    self.consider(&wedge, Self::part_look(part, key), &mut s.candidates);
-                    key += 1;
-                }
-            } else if let Some(co) = physics.world.colliders.get(handle)
-                && let Some(look) = Self::collider_look(co, colours, key)
-            {
-                self.consider(&wedge, look, &mut s.candidates);
-                key += 1;
-            }
-        }
+        let first_key = scene.len() as u32;
+        self.consider_people(
+            &wedge,
+            physics,
+            colours,
+            bodies,
+            first_key,
+            &mut s.candidates,
+        );
         let grid = scene.cell().filter(|_| scene.len() > FEW_SOLIDS);
         let Some((_, cell_radius)) = grid else {
             // A hall's few solids (cells would cost more than they cull), or no grid.
@@ -178,11 +173,65 @@ impl ColumnCamera {
             return self.cast(pose, s);
         };
         let people = s.candidates.len();
-        let mut z_top = s
+        let z_top = s
             .candidates
             .iter()
             .map(|c| c.prism.z_hi)
             .fold(f64::NEG_INFINITY, f64::max);
+        let z_top = self.cells_in_view(scene, &wedge, (bounds, cell_radius), z_top, s);
+        let caster = Caster::new(self, pose, z_top, s);
+        for k in 0..people {
+            let c = s.candidates[k];
+            if caster.is_occluder(&c) {
+                caster.occlude(&c, s);
+            }
+        }
+        // A solid filed in several cells is met once per cell: stamp it with the frame.
+        next_frame_stamp(s, scene.len());
+        for i in 0..s.cell_order.len() {
+            let (cell, centre, _) = s.cells[s.cell_order[i] as usize];
+            self.cast_cell(scene, &wedge, &caster, (cell, centre, cell_radius), s);
+        }
+        caster.finish(s);
+    }
+
+    /// Lists the people as candidates, keyed from `key` on in index order: each body part of
+    /// a person with a body, else its collider.
+    fn consider_people(
+        &self,
+        wedge: &ViewWedge,
+        physics: &Physics,
+        colours: &impl Fn(SolidKind) -> Rgb,
+        bodies: &PeopleBodies,
+        mut key: u32,
+        candidates: &mut Vec<Candidate>,
+    ) {
+        for (i, &handle) in physics.people.iter().enumerate() {
+            if let Some(parts) = bodies.get(i) {
+                for part in parts {
+                    self.consider(wedge, Self::part_look(part, key), candidates);
+                    key += 1;
+                }
+            } else if let Some(co) = physics.world.colliders.get(handle)
+                && let Some(look) = Self::collider_look(co, colours, key)
+            {
+                self.consider(wedge, look, candidates);
+                key += 1;
+            }
+        }
+    }
+
+    /// Lists in `s.cells` the scene's non-empty cells within `bounds` whose discs (radius
+    /// `cell_radius`) may be in view, and orders them in `s.cell_order` by bands of their
+    /// centre's depth. Returns `z_top` raised to the tops of those cells.
+    fn cells_in_view(
+        &self,
+        scene: &CameraScene,
+        wedge: &ViewWedge,
+        (bounds, cell_radius): ([f64; 4], f64),
+        mut z_top: f64,
+        s: &mut Scratch,
+    ) -> f64 {
         // The cells in view by bands of their centre's depth (a counting sort).
         let mut starts = [0u32; BANDS + 1];
         let cells = &mut s.cells;
@@ -199,62 +248,49 @@ impl ColumnCamera {
             starts[b + 1] += 1;
             cells.push((cell, centre, b as u32));
         });
-        for b in 1..=BANDS {
-            starts[b] += starts[b - 1];
+        order_by_band(&mut starts, cells, &mut s.cell_order);
+        z_top
+    }
+
+    /// Step 2 for one cell in view (index, centre and disc radius): unless nearer occluders
+    /// hide its disc, lists the solids filed in it not yet met this frame, casting each
+    /// occluder as it comes.
+    #[inline]
+    fn cast_cell(
+        &self,
+        scene: &CameraScene,
+        wedge: &ViewWedge,
+        caster: &Caster<'_>,
+        (cell, centre, cell_radius): (u32, [f64; 2], f64),
+        s: &mut Scratch,
+    ) {
+        let (o, fwd, right) = (wedge.origin, wedge.fwd, wedge.right);
+        let disc = Prism {
+            fp: Footprint2::Circle {
+                c: centre,
+                r: cell_radius,
+            },
+            z_lo: 0.0,
+            z_hi: 0.0,
+        };
+        let Some((u0, u1, nearest)) = self.columns_of(&disc, o, fwd, right) else {
+            return;
+        };
+        if caster.region_hidden(nearest, u0, u1, s) {
+            return;
         }
-        let order = &mut s.cell_order;
-        order.clear();
-        order.resize(cells.len(), 0);
-        for (i, &(_, _, b)) in cells.iter().enumerate() {
-            let slot = &mut starts[b as usize];
-            order[*slot as usize] = i as u32;
-            *slot += 1;
-        }
-        let caster = Caster::new(self, pose, z_top, s);
-        for k in 0..people {
-            let c = s.candidates[k];
-            if caster.is_occluder(&c) {
+        for &k in scene.items(cell) {
+            if std::mem::replace(&mut s.stamps[k as usize], s.frame_stamp) == s.frame_stamp {
+                continue;
+            }
+            let listed = s.candidates.len();
+            self.consider(wedge, Self::scene_look(scene, k), &mut s.candidates);
+            if let Some(&c) = s.candidates.get(listed)
+                && caster.is_occluder(&c)
+            {
                 caster.occlude(&c, s);
             }
         }
-        // A solid filed in several cells is met once per cell: stamp it with the frame.
-        s.frame_stamp = s.frame_stamp.wrapping_add(1);
-        if s.frame_stamp == 0 {
-            s.stamps.fill(0);
-            s.frame_stamp = 1;
-        }
-        s.stamps.resize(scene.len(), 0);
-        let (o, fwd, right) = (wedge.origin, wedge.fwd, wedge.right);
-        for i in 0..s.cell_order.len() {
-            let (cell, centre, _) = s.cells[s.cell_order[i] as usize];
-            let disc = Prism {
-                fp: Footprint2::Circle {
-                    c: centre,
-                    r: cell_radius,
-                },
-                z_lo: 0.0,
-                z_hi: 0.0,
-            };
-            let Some((u0, u1, nearest)) = self.columns_of(&disc, o, fwd, right) else {
-                continue;
-            };
-            if caster.region_hidden(nearest, u0, u1, s) {
-                continue;
-            }
-            for &k in scene.items(cell) {
-                if std::mem::replace(&mut s.stamps[k as usize], s.frame_stamp) == s.frame_stamp {
-                    continue;
-                }
-                let listed = s.candidates.len();
-                self.consider(&wedge, Self::scene_look(scene, k), &mut s.candidates);
-                if let Some(&c) = s.candidates.get(listed)
-                    && caster.is_occluder(&c)
-                {
-                    caster.occlude(&c, s);
-                }
-            }
-        }
-        caster.finish(s);
     }
 
     /// Static solid `k` of a scene as the camera shows it, keyed by its place.
@@ -403,6 +439,36 @@ impl ColumnCamera {
         let last = self.width as f64 - 1.0;
         (u1 >= 0.0 && u0 <= last).then(|| (u0.max(0.0) as usize, u1.min(last) as usize))
     }
+}
+
+/// The counting sort's second half: turns the per-band counts in `starts` (band `b` counted
+/// at `b + 1`) into offsets and fills `order` with the indices of `cells` by band.
+fn order_by_band(
+    starts: &mut [u32; BANDS + 1],
+    cells: &[(u32, [f64; 2], u32)],
+    order: &mut Vec<u32>,
+) {
+    for b in 1..=BANDS {
+        starts[b] += starts[b - 1];
+    }
+    order.clear();
+    order.resize(cells.len(), 0);
+    for (i, &(_, _, b)) in cells.iter().enumerate() {
+        let slot = &mut starts[b as usize];
+        order[*slot as usize] = i as u32;
+        *slot += 1;
+    }
+}
+
+/// Advances the frame stamp (clearing the stamps when it wraps) and sizes the stamps for a
+/// scene of `solids` static solids.
+fn next_frame_stamp(s: &mut Scratch, solids: usize) {
+    s.frame_stamp = s.frame_stamp.wrapping_add(1);
+    if s.frame_stamp == 0 {
+        s.stamps.fill(0);
+        s.frame_stamp = 1;
+    }
+    s.stamps.resize(solids, 0);
 }
 
 #[cfg(test)]
