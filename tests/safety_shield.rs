@@ -9,9 +9,7 @@
 
 use shopfloor::core::policy::{Policy, PolicyContext, RandomPolicy};
 use shopfloor::core::prelude::*;
-use shopfloor::core::scenario::{
-    LidarConfig, PluginSection, SeparationConfig, SeparationTarget,
-};
+use shopfloor::core::scenario::{LidarConfig, PluginSection, SeparationConfig, SeparationTarget};
 use shopfloor_safety::shield::INTERVENTIONS;
 
 /// The hall, optionally with a 2 m wall across the robot's path at `x = wall`, and the shield
@@ -65,7 +63,10 @@ fn forward_into_a_wall_becomes_a_turn_and_is_counted() {
     assert!(!cmd.overridden, "{cmd:?}");
     let turn = cmd_action(&env, cmd);
     assert_ne!(turn, FORWARD);
-    assert!(env.scenario().actions[turn].w.abs() > 0.5, "the shield turns: {cmd:?}");
+    assert!(
+        env.scenario().actions[turn].w.abs() > 0.5,
+        "the shield turns: {cmd:?}"
+    );
     assert_eq!(env.info().metrics[INTERVENTIONS], 1.0);
 
     // The same world without the section: forward stands and no metric is kept.
@@ -97,7 +98,11 @@ fn the_separation_monitor_judges_the_shielded_turn() {
         drive(&env)
     };
     let alone = with_monitor(None);
-    assert_eq!((alone.v, alone.w), (0.0, 0.0), "the monitor stops forward: {alone:?}");
+    assert_eq!(
+        (alone.v, alone.w),
+        (0.0, 0.0),
+        "the monitor stops forward: {alone:?}"
+    );
     let shielded = with_monitor(Some("()"));
     assert!(shielded.w.abs() > 0.5, "the robot turns away: {shielded:?}");
 }

@@ -244,7 +244,9 @@ fn no_library_file_is_longer_than_800_lines() {
         let mut files = Vec::new();
         rust_files(&dir, &mut files);
         for f in files {
-            let n = code_only(&std::fs::read_to_string(&f).unwrap()).lines().count();
+            let n = code_only(&std::fs::read_to_string(&f).unwrap())
+                .lines()
+                .count();
             if n > MAX_FILE_LINES {
                 let shown = f.strip_prefix(root()).unwrap_or(&f).display().to_string();
                 long.push(format!("{shown}: {n} lines"));

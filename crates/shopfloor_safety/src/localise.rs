@@ -78,7 +78,7 @@ pub fn locate(
     camera: &ColumnCamera,
     frame: &CameraFrame,
 ) -> Result<Option<PersonEstimate>, SafetyError> {
-    let (w, h) = (frame.width as usize, frame.height as usize);
+    let w = frame.width as usize;
     let evidence = detector.evidence(frame)?;
     let strip = w.div_ceil(STRIPS).max(1);
     let mut blanked = frame.clone();

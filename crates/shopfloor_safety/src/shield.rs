@@ -162,14 +162,7 @@ fn shield(
     mission: Res<MissionState>,
     readings: Option<Res<VectorReadings>>,
     mut metrics: ResMut<EpisodeMetrics>,
-    mut robots: Query<
-        (
-            &Pose2,
-            &mut ProposedCommand,
-            Option<&RobotRoute>,
-        ),
-        With<Robot>,
-    >,
+    mut robots: Query<(&Pose2, &mut ProposedCommand, Option<&RobotRoute>), With<Robot>>,
 ) {
     let s = &rt.scenario;
     for (truth, mut proposed, route) in &mut robots {
