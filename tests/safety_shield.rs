@@ -4,12 +4,15 @@
 //! shield; a random walker in the factory hall that hits walls, machines and posts in most
 //! episodes hits none with the shield (vetting from the true pose); with speed-and-separation
 //! monitoring beside it, the monitor judges the shielded turn (the robot turns away from the
-//! wall rather than standing at it); a bad section names its field and the allowed range, or
+//! wall rather than standing at it), and the shield builds beside every other rule; a bad section names its field and the allowed range, or
 //! where the typo is.
 
 use shopfloor::core::policy::{Policy, PolicyContext, RandomPolicy};
 use shopfloor::core::prelude::*;
-use shopfloor::core::scenario::{LidarConfig, PluginSection, SeparationConfig, SeparationTarget};
+use shopfloor::core::scenario::{
+    EvasionConfig, LidarCheckConfig, LidarConfig, PluginSection, SafetyMode, SeparationConfig,
+    SeparationTarget,
+};
 use shopfloor_safety::shield::INTERVENTIONS;
 
 /// The hall, optionally with a 2 m wall across the robot's path at `x = wall`, and the shield
@@ -105,6 +108,23 @@ fn the_separation_monitor_judges_the_shielded_turn() {
     );
     let shielded = with_monitor(Some("()"));
     assert!(shielded.w.abs() > 0.5, "the robot turns away: {shielded:?}");
+}
+
+#[test]
+fn the_shield_builds_beside_every_other_rule() {
+    // Every rule resets its metrics at reset; the schedule refuses an ambiguous order, so a
+    // missing ordering shows here as a build error.
+    let mut s = hall(Some(2.6), Some("()"));
+    s.sensors.camera.enabled = true;
+    s.sensors.lidar = Some(LidarConfig::default());
+    s.safety.mode = SafetyMode::Oracle;
+    s.safety.lidar_check = Some(LidarCheckConfig::default());
+    s.safety.separation = Some(SeparationConfig::default());
+    s.safety.evasion = Some(EvasionConfig::default());
+    let mut env = shopfloor::standard_plugins().build(s).unwrap();
+    env.reset(Some(1));
+    env.step(FORWARD).unwrap();
+    assert_eq!(env.info().metrics[INTERVENTIONS], 1.0);
 }
 
 /// The action of the table the final command is.

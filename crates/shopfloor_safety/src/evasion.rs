@@ -231,7 +231,7 @@ impl Plugin for EvasionPlugin {
     }
 }
 
-fn reset_evasion(
+pub(crate) fn reset_evasion(
     mut metrics: ResMut<EpisodeMetrics>,
     mut q: Query<&mut EvasionState, With<Robot>>,
 ) {

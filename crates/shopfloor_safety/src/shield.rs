@@ -142,7 +142,15 @@ impl Plugin for ShieldPlugin {
             navigator,
             scenario,
         })
-        .add_reset_systems(ResetSystems::Init, reset_shield)
+        // Every reset of this crate writes the episode's metrics; ordered, so the schedule has
+        // no ambiguity beside the other rules.
+        .add_reset_systems(
+            ResetSystems::Init,
+            reset_shield
+                .after(crate::arbiter::reset_safety)
+                .after(crate::separation::reset_separation)
+                .after(crate::evasion::reset_evasion),
+        )
         .add_safety_systems(SafetySystems::Amend, shield);
     }
 
