@@ -18,7 +18,7 @@ impl StepObserver for Rerun {
 
 impl EpisodeRecorder for Rerun {
     fn finish(self: Box<Self>) -> anyhow::Result<()> {
-        self.0.finish()
+        Ok(self.0.finish()?)
     }
 }
 

@@ -308,10 +308,17 @@ pub fn paired_table(s: &Summary) -> Option<Table> {
     any.then_some(t)
 }
 
-fn report_error(path: &Path, e: anyhow::Error) -> EvalError {
+/// A report file that could not be written: the error and its causes, outermost first.
+fn report_error(path: &Path, e: &dyn std::error::Error) -> EvalError {
+    let mut message = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        message = format!("{message}: {c}");
+        cause = c.source();
+    }
     EvalError::Report {
         path: path.display().to_string(),
-        message: format!("{e:#}"),
+        message,
     }
 }
 
@@ -361,7 +368,7 @@ fn write_plots(
     for (name, title, axis, bars) in charts {
         let path = out.join(name);
         bar_chart(&path, &format!("{}: {title}", plan.name), axis, &bars)
-            .map_err(|e| report_error(&path, e))?;
+            .map_err(|e| report_error(&path, &e))?;
         written.push(name.to_string());
     }
     if let Some(suite) = &summary.suite {
@@ -370,7 +377,7 @@ fn write_plots(
         let path = out.join(name);
         let title = format!("{}: success (%) by scenario and arm", plan.name);
         shopfloor_report::plot::heatmap(&path, &title, &rows, &columns, &cells)
-            .map_err(|e| report_error(&path, e))?;
+            .map_err(|e| report_error(&path, &e))?;
         written.push(name.to_string());
         written.extend(write_sweeps(plan, suite, out)?);
     }
@@ -409,7 +416,7 @@ fn write_sweeps(
             let path = out.join(&name);
             let title = format!("{}: {} against {} N", plan.name, axis, sweep.prefix);
             line_chart(&path, &title, &format!("{}_N", sweep.prefix), axis, &lines)
-                .map_err(|e| report_error(&path, e))?;
+                .map_err(|e| report_error(&path, &e))?;
             written.push(name);
         }
     }
@@ -445,7 +452,7 @@ fn write_trajectory_plots(
             for (e, t) in episodes.iter().zip(trajectories) {
                 let world = scenario
                     .draw_world(e.seed, e.episode)
-                    .map_err(|err| report_error(&path, anyhow::Error::new(err)))?;
+                    .map_err(|err| report_error(&path, &err))?;
                 let caption = format!(
                     "seed {} episode {}: {}",
                     e.seed,
@@ -462,7 +469,7 @@ fn write_trajectory_plots(
                 "{}: {} on worlds drawn from {} (x = failure)",
                 a.name, a.policy, a.scenario_name
             );
-            floor_gallery(&path, &title, &panels, 4).map_err(|e| report_error(&path, e))?;
+            floor_gallery(&path, &title, &panels, 4).map_err(|e| report_error(&path, &e))?;
             written.push(name);
             continue;
         }
@@ -474,7 +481,7 @@ fn write_trajectory_plots(
             trajectories.len()
         );
         floor_plot(&path, &title, data.maps[arm], &trajectories)
-            .map_err(|e| report_error(&path, e))?;
+            .map_err(|e| report_error(&path, &e))?;
         written.push(name);
     }
     Ok(written)

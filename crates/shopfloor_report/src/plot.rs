@@ -3,13 +3,45 @@
 //! trajectories drawn over the floor map, and galleries of floor maps (a scenario
 //! distribution's drawn worlds).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Once;
 
-use anyhow::{Context, Result, anyhow};
 use plotters::prelude::*;
 use plotters::style::{FontStyle, register_font};
 use shopfloor_core::floor_map::{FloorMap, SolidKind};
+
+/// Why a picture could not be written: the file, and what failed.
+#[derive(Debug, thiserror::Error)]
+#[error("writing {}: {failure}", path.display())]
+pub struct PlotError {
+    /// The picture's path.
+    pub path: PathBuf,
+    /// What failed.
+    pub failure: PlotFailure,
+}
+
+/// What failed while drawing or writing a picture.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotFailure {
+    /// Nothing to draw: no finite points, no bars, no cells or no maps.
+    #[error("nothing to plot ({0})")]
+    Empty(&'static str),
+    /// The drawing backend failed (plotters: text layout, the bitmap encoder).
+    #[error("drawing failed: {0}")]
+    Draw(String),
+    /// Moving the finished picture into place failed.
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+}
+
+impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for PlotFailure {
+    fn from(e: DrawingAreaErrorKind<E>) -> Self {
+        PlotFailure::Draw(e.to_string())
+    }
+}
+
+/// What drawing a picture into its temp file gives.
+type Drawn = Result<(), PlotFailure>;
 
 static FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
 static REGISTER: Once = Once::new();
@@ -64,11 +96,13 @@ fn bounds(points: impl Iterator<Item = (f64, f64)>) -> Option<((f64, f64), (f64,
 
 /// Draws a picture into a temp file beside `path` with `draw`, then moves it into place, so a
 /// killed run never leaves a half-written PNG; errors name `path`.
-fn write_png(path: &Path, draw: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+fn write_png(path: &Path, draw: impl FnOnce(&Path) -> Drawn) -> Result<(), PlotError> {
     let tmp = shopfloor_core::io::temp_path_keeping_extension(path);
     let drawn = draw(&tmp);
-    shopfloor_core::io::commit_temp(&tmp, path, drawn)
-        .with_context(|| format!("writing {}", path.display()))
+    shopfloor_core::io::commit_temp(&tmp, path, drawn).map_err(|failure| PlotError {
+        path: path.to_path_buf(),
+        failure,
+    })
 }
 
 /// Draws lines into a PNG.
@@ -78,24 +112,17 @@ pub fn line_chart(
     x_label: &str,
     y_label: &str,
     lines: &[Line],
-) -> Result<()> {
+) -> Result<(), PlotError> {
     write_png(path, |tmp| {
-        draw_line_chart(tmp, path, title, x_label, y_label, lines)
+        draw_line_chart(tmp, title, x_label, y_label, lines)
     })
 }
 
-/// Draws [`line_chart`]'s picture into the temp file `tmp` (messages name `path`).
-fn draw_line_chart(
-    tmp: &Path,
-    path: &Path,
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    lines: &[Line],
-) -> Result<()> {
+/// Draws [`line_chart`]'s picture into the temp file `tmp`.
+fn draw_line_chart(tmp: &Path, title: &str, x_label: &str, y_label: &str, lines: &[Line]) -> Drawn {
     ensure_font();
     let ((x0, x1), (y0, y1)) = bounds(lines.iter().flat_map(|l| l.points.iter().copied()))
-        .ok_or_else(|| anyhow!("nothing to plot in {}", path.display()))?;
+        .ok_or(PlotFailure::Empty("no finite points"))?;
     let root = BitMapBackend::new(tmp, (960, 540)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
@@ -131,8 +158,7 @@ fn draw_line_chart(
             .position(SeriesLabelPosition::UpperLeft)
             .draw()?;
     }
-    root.present()
-        .with_context(|| format!("writing {}", path.display()))?;
+    root.present()?;
     Ok(())
 }
 
@@ -158,7 +184,7 @@ pub fn learning_curves(
     title: &str,
     runs: &[(String, Vec<f64>)],
     window: usize,
-) -> Result<()> {
+) -> Result<(), PlotError> {
     let mut lines = Vec::new();
     for (i, (label, rewards)) in runs.iter().enumerate() {
         let colour = PALETTE[i % PALETTE.len()];
@@ -213,15 +239,15 @@ pub struct Bar {
 }
 
 /// A bar chart with error bars.
-pub fn bar_chart(path: &Path, title: &str, y_label: &str, bars: &[Bar]) -> Result<()> {
-    write_png(path, |tmp| draw_bar_chart(tmp, path, title, y_label, bars))
+pub fn bar_chart(path: &Path, title: &str, y_label: &str, bars: &[Bar]) -> Result<(), PlotError> {
+    write_png(path, |tmp| draw_bar_chart(tmp, title, y_label, bars))
 }
 
-/// Draws [`bar_chart`]'s picture into the temp file `tmp` (messages name `path`).
-fn draw_bar_chart(tmp: &Path, path: &Path, title: &str, y_label: &str, bars: &[Bar]) -> Result<()> {
+/// Draws [`bar_chart`]'s picture into the temp file `tmp`.
+fn draw_bar_chart(tmp: &Path, title: &str, y_label: &str, bars: &[Bar]) -> Drawn {
     ensure_font();
     if bars.is_empty() {
-        return Err(anyhow!("no bars to plot in {}", path.display()));
+        return Err(PlotFailure::Empty("no bars"));
     }
     let top = bars
         .iter()
@@ -273,8 +299,7 @@ fn draw_bar_chart(tmp: &Path, path: &Path, title: &str, y_label: &str, bars: &[B
             12,
         )))?;
     }
-    root.present()
-        .with_context(|| format!("writing {}", path.display()))?;
+    root.present()?;
     Ok(())
 }
 
@@ -286,10 +311,8 @@ pub fn heatmap(
     rows: &[String],
     columns: &[String],
     cells: &[Vec<Option<f64>>],
-) -> Result<()> {
-    write_png(path, |tmp| {
-        draw_heatmap(tmp, path, title, rows, columns, cells)
-    })
+) -> Result<(), PlotError> {
+    write_png(path, |tmp| draw_heatmap(tmp, title, rows, columns, cells))
 }
 
 fn heat_colour(pct: f64) -> RGBColor {
@@ -304,15 +327,14 @@ fn heat_colour(pct: f64) -> RGBColor {
 
 fn draw_heatmap(
     tmp: &Path,
-    path: &Path,
     title: &str,
     rows: &[String],
     columns: &[String],
     cells: &[Vec<Option<f64>>],
-) -> Result<()> {
+) -> Drawn {
     ensure_font();
     if rows.is_empty() || columns.is_empty() {
-        return Err(anyhow!("no cells to plot in {}", path.display()));
+        return Err(PlotFailure::Empty("no cells"));
     }
     let (cell_w, cell_h, left, top) = (110u32, 30u32, 190u32, 110u32);
     let size = (
@@ -349,8 +371,7 @@ fn draw_heatmap(
             }
         }
     }
-    root.present()
-        .with_context(|| format!("writing {}", path.display()))?;
+    root.present()?;
     Ok(())
 }
 
@@ -376,10 +397,8 @@ pub fn floor_plot(
     title: &str,
     map: &FloorMap,
     trajectories: &[Trajectory],
-) -> Result<()> {
-    write_png(path, |tmp| {
-        draw_floor_plot(tmp, path, title, map, trajectories)
-    })
+) -> Result<(), PlotError> {
+    write_png(path, |tmp| draw_floor_plot(tmp, title, map, trajectories))
 }
 
 /// One panel of a [`floor_gallery`]: a caption, a floor map and trajectories on it.
@@ -387,22 +406,24 @@ pub type Panel = (String, FloorMap, Vec<Trajectory>);
 
 /// A grid of floor maps, each with its caption and trajectories (the drawn worlds of a scenario
 /// distribution), `columns` wide, every panel at the same scale so sizes compare.
-pub fn floor_gallery(path: &Path, title: &str, maps: &[Panel], columns: usize) -> Result<()> {
-    if maps.is_empty() {
-        return Err(anyhow!("a gallery needs at least one map"));
-    }
-    write_png(path, |tmp| {
-        draw_floor_gallery(tmp, path, title, maps, columns.max(1))
-    })
-}
-
-fn draw_floor_gallery(
-    tmp: &Path,
+pub fn floor_gallery(
     path: &Path,
     title: &str,
     maps: &[Panel],
     columns: usize,
-) -> Result<()> {
+) -> Result<(), PlotError> {
+    if maps.is_empty() {
+        return Err(PlotError {
+            path: path.to_path_buf(),
+            failure: PlotFailure::Empty("a gallery needs at least one map"),
+        });
+    }
+    write_png(path, |tmp| {
+        draw_floor_gallery(tmp, title, maps, columns.max(1))
+    })
+}
+
+fn draw_floor_gallery(tmp: &Path, title: &str, maps: &[Panel], columns: usize) -> Drawn {
     ensure_font();
     let columns = columns.min(maps.len());
     let rows = maps.len().div_ceil(columns);
@@ -434,8 +455,7 @@ fn draw_floor_gallery(
         draw_map(&mut chart, map, 11)?;
         draw_trajectories(&mut chart, trajectories)?;
     }
-    root.present()
-        .with_context(|| format!("writing {}", path.display()))?;
+    root.present()?;
     Ok(())
 }
 
@@ -446,7 +466,7 @@ type MapChart<'a, 'b> = ChartContext<
 >;
 
 /// Draws the floor, its solids and the numbered gates on a chart.
-fn draw_map(chart: &mut MapChart<'_, '_>, map: &FloorMap, label_size: u32) -> Result<()> {
+fn draw_map(chart: &mut MapChart<'_, '_>, map: &FloorMap, label_size: u32) -> Drawn {
     let (lo, hi) = (map.origin, map.upper());
     chart.draw_series(std::iter::once(Rectangle::new(
         [(lo.x, lo.y), (hi.x, hi.y)],
@@ -492,7 +512,7 @@ fn draw_map(chart: &mut MapChart<'_, '_>, map: &FloorMap, label_size: u32) -> Re
 }
 
 /// Draws trajectories: a line each, a dot at the start, a dot or (failure) a cross at the end.
-fn draw_trajectories(chart: &mut MapChart<'_, '_>, trajectories: &[Trajectory]) -> Result<()> {
+fn draw_trajectories(chart: &mut MapChart<'_, '_>, trajectories: &[Trajectory]) -> Drawn {
     for t in trajectories {
         chart.draw_series(std::iter::once(PathElement::new(
             t.points.clone(),
@@ -512,14 +532,8 @@ fn draw_trajectories(chart: &mut MapChart<'_, '_>, trajectories: &[Trajectory]) 
     Ok(())
 }
 
-/// Draws [`floor_plot`]'s picture into the temp file `tmp` (messages name `path`).
-fn draw_floor_plot(
-    tmp: &Path,
-    path: &Path,
-    title: &str,
-    map: &FloorMap,
-    trajectories: &[Trajectory],
-) -> Result<()> {
+/// Draws [`floor_plot`]'s picture into the temp file `tmp`.
+fn draw_floor_plot(tmp: &Path, title: &str, map: &FloorMap, trajectories: &[Trajectory]) -> Drawn {
     ensure_font();
     // 50 pixels a metre, fewer for large floors (at most about 3,000 pixels a side).
     let scale = 50.0f64.min(3000.0 / map.size.x.max(map.size.y).max(1.0));
@@ -541,8 +555,7 @@ fn draw_floor_plot(
         .draw()?;
     draw_map(&mut chart, map, 16)?;
     draw_trajectories(&mut chart, trajectories)?;
-    root.present()
-        .with_context(|| format!("writing {}", path.display()))?;
+    root.present()?;
     Ok(())
 }
 

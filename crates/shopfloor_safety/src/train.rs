@@ -562,7 +562,7 @@ fn plot(out: &Path, rows: &[EpochRow]) -> Result<(), SafetyError> {
     let (blue, orange) = (PALETTE[0], PALETTE[1]);
     // A plot that cannot be written is an I/O failure (exit code 1), like any other file.
     let fail = |p: PathBuf| {
-        move |e: anyhow::Error| SafetyError::Io {
+        move |e: shopfloor_report::plot::PlotError| SafetyError::Io {
             source: std::io::Error::other(format!("plotting: {e:#}")),
             path: p,
         }

@@ -26,7 +26,7 @@
 //!
 //! ```no_run
 //! # #[cfg(feature = "sdk")]
-//! # fn main() -> anyhow::Result<()> {
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! use shopfloor_core::prelude::*;
 //! use shopfloor_core::episode::run_episode;
 //! let mut env = PluginSet::new().with(TruthObservationPlugin).build(Scenario::bundled("factory")?)?;
@@ -45,7 +45,6 @@
 
 use std::path::Path;
 
-use anyhow::{Context, Result};
 use rerun::{
     Arrows3D, Boxes3D, Color, Cylinders3D, LineStrips3D, Points3D, RecordingStream, Scalars,
     ViewCoordinates,
@@ -99,6 +98,38 @@ pub mod paths {
 /// Log the trajectory strip every this many steps (and at the episode's end).
 const TRAJECTORY_EVERY: u32 = 5;
 
+/// A cause from the rerun SDK.
+type Cause = Box<dyn std::error::Error + Send + Sync>;
+
+/// Why a recording could not be made or finished.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordingError {
+    /// The `.rrd` file could not be created.
+    #[error("creating the recording {path}: {source}")]
+    Create {
+        /// The file.
+        path: String,
+        /// The SDK's error.
+        source: Cause,
+    },
+    /// No viewer could be started.
+    #[error(
+        "starting a rerun viewer (install one with `pip install rerun-sdk==0.36.3` or `cargo binstall rerun-cli@0.36.3`, or write a file with --record): {0}"
+    )]
+    Spawn(#[source] Cause),
+    /// A logging call failed (the first one that did).
+    #[error("logging {what}: {source}")]
+    Log {
+        /// What was being logged.
+        what: String,
+        /// The SDK's error.
+        source: Cause,
+    },
+    /// Flushing the recording to its sink failed.
+    #[error("flushing the recording: {0}")]
+    Flush(#[source] Cause),
+}
+
 /// One logging call's result and what it logged (named in the error).
 type Logged = (Result<(), rerun::RecordingStreamError>, &'static str);
 
@@ -112,23 +143,26 @@ pub struct RerunRecorder {
     rec: RecordingStream,
     map_logged: bool,
     trajectory: Vec<[f32; 3]>,
-    error: Option<anyhow::Error>,
+    error: Option<RecordingError>,
 }
 
 impl RerunRecorder {
     /// Records into an `.rrd` file (no viewer, no network).
-    pub fn save(path: &Path, application: &'static str) -> Result<Self> {
+    pub fn save(path: &Path, application: &'static str) -> Result<Self, RecordingError> {
         let rec = rerun::RecordingStreamBuilder::new(application)
             .save(path)
-            .with_context(|| format!("creating the recording {}", path.display()))?;
+            .map_err(|e| RecordingError::Create {
+                path: path.display().to_string(),
+                source: Box::new(e),
+            })?;
         Ok(Self::from_stream(rec))
     }
 
     /// Spawns a rerun viewer (the `rerun` executable must be on the PATH) and streams to it.
-    pub fn spawn(application: &'static str) -> Result<Self> {
-        let rec = rerun::RecordingStreamBuilder::new(application).spawn().context(
-            "starting a rerun viewer (install one with `pip install rerun-sdk==0.36.3` or `cargo binstall rerun-cli@0.36.3`, or write a file with --record)",
-        )?;
+    pub fn spawn(application: &'static str) -> Result<Self, RecordingError> {
+        let rec = rerun::RecordingStreamBuilder::new(application)
+            .spawn()
+            .map_err(|e| RecordingError::Spawn(Box::new(e)))?;
         Ok(Self::from_stream(rec))
     }
 
@@ -143,13 +177,13 @@ impl RerunRecorder {
     }
 
     /// Flushes everything to the sink; returns the first logging error, if any happened.
-    pub fn finish(self) -> Result<()> {
+    pub fn finish(self) -> Result<(), RecordingError> {
         if let Some(e) = self.error {
             return Err(e);
         }
         self.rec
             .flush_blocking()
-            .context("flushing the recording")?;
+            .map_err(|e| RecordingError::Flush(Box::new(e)))?;
         Ok(())
     }
 
@@ -157,7 +191,10 @@ impl RerunRecorder {
         if let Err(e) = r
             && self.error.is_none()
         {
-            self.error = Some(anyhow::Error::new(e).context(format!("logging {what}")));
+            self.error = Some(RecordingError::Log {
+                what: what.to_string(),
+                source: Box::new(e),
+            });
         }
     }
 
