@@ -32,6 +32,7 @@ pub mod episode;
 pub mod floor_map;
 pub mod geometry;
 pub mod io;
+pub mod lockstep;
 pub mod mission;
 pub mod nav_metrics;
 pub mod navigation;

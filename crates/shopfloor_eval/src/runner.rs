@@ -1,10 +1,11 @@
 //! Running one unit: the episodes of one arm, one per lane, stepped in lockstep so a batched
-//! policy sees all running lanes' observations at once. Each lane is a
-//! [`shopfloor_core::episode::EpisodeRun`], so with one lane this is exactly
-//! [`shopfloor_core::episode::run_episode`] (a test checks it).
+//! policy sees all running lanes' observations at once, on core's lockstep runner
+//! ([`shopfloor_core::lockstep`], which training's validation uses too). With one lane this is
+//! exactly [`shopfloor_core::episode::run_episode`] (a test checks it).
 
 use shopfloor_core::Env;
-use shopfloor_core::episode::{EpisodeResult, EpisodeRun, StepObserver};
+use shopfloor_core::episode::{EpisodeResult, StepObserver};
+use shopfloor_core::lockstep::{LaneActor, LockstepError, LockstepOptions, run_lockstep};
 use shopfloor_core::policy::PolicyContext;
 
 use crate::policies::BatchPolicy;
@@ -26,53 +27,52 @@ pub fn run_lanes(
     policy: &mut dyn BatchPolicy,
     episodes: &[(u64, u64)],
     record_trajectories: bool,
-    mut watch: Option<LaneObserver<'_>>,
+    watch: Option<LaneObserver<'_>>,
 ) -> Result<Vec<EpisodeResult>, String> {
-    let n = episodes.len();
-    assert!(envs.len() >= n, "one environment per lane");
-    let mut runs = Vec::with_capacity(n);
-    for (lane, &(seed, episode)) in episodes.iter().enumerate() {
-        let env = &mut envs[lane];
-        runs.push(EpisodeRun::start(env, seed, episode, record_trajectories));
-        policy.reset(lane, &PolicyContext::from_env(env));
-        if let Some(w) = watch.as_mut().filter(|w| w.lane == lane) {
-            w.observer.observe(env, 0.0);
-        }
+    assert!(envs.len() >= episodes.len(), "one environment per lane");
+    let options = LockstepOptions {
+        record_trajectories,
+        pool: None,
+        watch: watch.map(|w| (w.lane, w.observer)),
+    };
+    // As many lanes as episodes, so lane `i` runs episode `i`.
+    let lanes = episodes.len();
+    run_lockstep(&mut envs[..lanes], episodes, &mut Batch(policy), options)
+        .map_err(|e| e.to_string())
+}
+
+/// A batch policy as the lockstep runner's actor.
+struct Batch<'p>(&'p mut dyn BatchPolicy);
+
+/// Why a unit stopped: its policy's message, or the runner's.
+#[derive(Debug, thiserror::Error)]
+enum UnitError {
+    #[error("{0}")]
+    Policy(String),
+    #[error(transparent)]
+    Lockstep(#[from] LockstepError),
+}
+
+impl LaneActor for Batch<'_> {
+    type Error = UnitError;
+
+    fn start(&mut self, lane: usize, env: &Env) {
+        self.0.reset(lane, &PolicyContext::from_env(env));
     }
-    let mut active: Vec<usize> = (0..n).collect();
-    let mut actions = Vec::with_capacity(n);
-    while !active.is_empty() {
-        actions.clear();
-        {
-            let observations: Vec<_> = active.iter().map(|&l| envs[l].observation()).collect();
-            let contexts: Vec<_> = active
-                .iter()
-                .map(|&l| PolicyContext::from_env(&envs[l]))
-                .collect();
-            policy.act_batch(&active, &observations, &contexts, &mut actions)?;
-        }
-        if actions.len() != active.len() {
-            return Err(format!(
-                "the policy returned {} actions for {} environments",
-                actions.len(),
-                active.len()
-            ));
-        }
-        let mut still = Vec::with_capacity(active.len());
-        for (&lane, &action) in active.iter().zip(&actions) {
-            let env = &mut envs[lane];
-            let (reward, done) = runs[lane].step(env, action).map_err(|e| e.to_string())?;
-            if let Some(w) = watch.as_mut().filter(|w| w.lane == lane) {
-                w.observer.observe(env, reward);
-            }
-            if !done {
-                still.push(lane);
-            }
-        }
-        active = still;
+
+    fn act(
+        &mut self,
+        lanes: &[usize],
+        envs: &[&Env],
+        actions: &mut Vec<usize>,
+    ) -> Result<(), UnitError> {
+        let observations: Vec<_> = envs.iter().map(|env| env.observation()).collect();
+        let contexts: Vec<_> = envs
+            .iter()
+            .map(|env| PolicyContext::from_env(env))
+            .collect();
+        self.0
+            .act_batch(lanes, &observations, &contexts, actions)
+            .map_err(UnitError::Policy)
     }
-    runs.into_iter()
-        .zip(envs.iter())
-        .map(|(run, env)| run.finish(env).map_err(|e| e.to_string()))
-        .collect()
 }

@@ -6,6 +6,7 @@ use rayon::ThreadPool;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use shopfloor_core::episode::{EpisodeError, EpisodeResult};
+use shopfloor_core::lockstep::{LaneActor, LockstepError, LockstepOptions, run_lockstep};
 use shopfloor_core::{Env, EnvError};
 use shopfloor_report::stats::{mean_interval, wilson};
 
@@ -23,6 +24,10 @@ pub enum EvalError {
     /// An episode could not be summarised.
     #[error("episode: {0}")]
     Episode(#[from] EpisodeError),
+    /// The lockstep runner stopped (an environment refused a step, or an episode could not be
+    /// summarised).
+    #[error("{0}")]
+    Lockstep(#[from] LockstepError),
 }
 
 /// Runs `f` on every item, on `pool` if given (in parallel), else in order on this thread.
@@ -86,7 +91,8 @@ impl EvalSummary {
 }
 
 /// Runs episodes `0..episodes` of `seed` greedily with `net` on `envs` (at least one), stepping
-/// the running environments together. Results are in episode order.
+/// the running environments together (on core's lockstep runner, as the evaluator does).
+/// Results are in episode order.
 pub fn greedy_evaluate(
     net: &QNet,
     envs: &mut [Env],
@@ -94,82 +100,41 @@ pub fn greedy_evaluate(
     seed: u64,
     episodes: u64,
 ) -> Result<Vec<EpisodeResult>, EvalError> {
-    struct Running<'a> {
-        env: &'a mut Env,
-        episode: Option<u64>,
-        action: usize,
-        error: Option<EnvError>,
-    }
-    let mut results: Vec<Option<EpisodeResult>> = vec![None; episodes as usize];
-    let mut next = 0u64;
-    let mut running: Vec<Running> = envs
-        .iter_mut()
-        .map(|env| Running {
-            env,
-            episode: None,
-            action: 0,
-            error: None,
-        })
-        .collect();
-    for r in &mut running {
-        if next < episodes {
-            r.env.reset_episode(seed, next);
-            r.episode = Some(next);
-            next += 1;
-        }
-    }
-    let with_image = net.spec().image.is_some();
-    loop {
-        let active: Vec<usize> = (0..running.len())
-            .filter(|&i| running[i].episode.is_some())
-            .collect();
-        if active.is_empty() {
-            break;
-        }
-        let q = {
-            let images: Vec<&[f32]> = if with_image {
-                active
-                    .iter()
-                    .map(|&i| running[i].env.observation().image.as_slice())
-                    .collect()
-            } else {
-                Vec::new()
-            };
-            let vectors: Vec<&[f32]> = active
-                .iter()
-                .map(|&i| running[i].env.observation().vector.as_slice())
-                .collect();
-            net.q_values(&images, &vectors)?
+    let queue: Vec<(u64, u64)> = (0..episodes).map(|e| (seed, e)).collect();
+    let options = LockstepOptions {
+        pool,
+        ..LockstepOptions::default()
+    };
+    run_lockstep(envs, &queue, &mut Greedy(net), options)
+}
+
+/// The network's greedy action for every running lane, from one batched forward pass.
+struct Greedy<'n>(&'n QNet);
+
+impl LaneActor for Greedy<'_> {
+    type Error = EvalError;
+
+    fn start(&mut self, _lane: usize, _env: &Env) {}
+
+    fn act(
+        &mut self,
+        _lanes: &[usize],
+        envs: &[&Env],
+        actions: &mut Vec<usize>,
+    ) -> Result<(), EvalError> {
+        let images: Vec<&[f32]> = if self.0.spec().image.is_some() {
+            envs.iter()
+                .map(|env| env.observation().image.as_slice())
+                .collect()
+        } else {
+            Vec::new()
         };
-        for (&i, q) in active.iter().zip(&q) {
-            running[i].action = argmax(q);
-        }
-        for_each_mut(pool, &mut running, |r| {
-            if r.episode.is_some()
-                && let Err(e) = r.env.step(r.action)
-            {
-                r.error = Some(e);
-            }
-        });
-        for r in &mut running {
-            if let Some(e) = r.error.take() {
-                return Err(e.into());
-            }
-            let Some(ep) = r.episode else { continue };
-            if r.env.is_done() {
-                results[ep as usize] = Some(EpisodeResult::from_env(r.env, seed, ep, None)?);
-                if next < episodes {
-                    r.env.reset_episode(seed, next);
-                    r.episode = Some(next);
-                    next += 1;
-                } else {
-                    r.episode = None;
-                }
-            }
-        }
+        let vectors: Vec<&[f32]> = envs
+            .iter()
+            .map(|env| env.observation().vector.as_slice())
+            .collect();
+        let q = self.0.q_values(&images, &vectors)?;
+        actions.extend(q.iter().map(|q| argmax(q)));
+        Ok(())
     }
-    Ok(results
-        .into_iter()
-        .map(|r| r.expect("every episode ran"))
-        .collect())
 }
