@@ -126,12 +126,11 @@ pub fn run_lockstep<A: LaneActor>(
             lanes[i].action = a;
         }
         step_lanes(options.pool, &mut lanes);
-        for i in 0..lanes.len() {
-            let Some(stepped) = lanes[i].stepped.take() else {
+        for (i, lane) in lanes.iter_mut().enumerate() {
+            let Some(stepped) = lane.stepped.take() else {
                 continue;
             };
             let (reward, done) = stepped.map_err(LockstepError::from)?;
-            let lane = &mut lanes[i];
             let k = lane.job.as_ref().expect("a stepped lane runs an episode").0;
             if let Some((_, observer)) = options.watch.as_mut().filter(|(w, _)| *w == k) {
                 observer.observe(lane.env, reward);
