@@ -248,7 +248,9 @@ impl Plugin for SafetyPlugin {
     }
 }
 
-pub(crate) fn reset_safety(
+/// `ResetSystems::Init`: the arbiter starts released and its metrics at 0. A plugin whose own
+/// reset writes `EpisodeMetrics` runs `.after(reset_safety)`, so the reset order is defined.
+pub fn reset_safety(
     mut rt: ResMut<SafetyRuntime>,
     mut metrics: ResMut<EpisodeMetrics>,
     mut q: Query<&mut SafetyState, With<Robot>>,

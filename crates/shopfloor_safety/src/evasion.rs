@@ -231,7 +231,9 @@ impl Plugin for EvasionPlugin {
     }
 }
 
-pub(crate) fn reset_evasion(
+/// `ResetSystems::Init`: no evasion under way and the rule's metrics at 0 (after the arbiter's
+/// and the separation monitor's resets, which also write `EpisodeMetrics`).
+pub fn reset_evasion(
     mut metrics: ResMut<EpisodeMetrics>,
     mut q: Query<&mut EvasionState, With<Robot>>,
 ) {

@@ -167,7 +167,9 @@ impl Plugin for SeparationPlugin {
     }
 }
 
-pub(crate) fn reset_separation(
+/// `ResetSystems::Init`: the fields clear and the monitor's metrics start at 0 (after the
+/// arbiter's reset, which also writes `EpisodeMetrics`).
+pub fn reset_separation(
     mut metrics: ResMut<EpisodeMetrics>,
     mut q: Query<&mut SeparationState, With<Robot>>,
 ) {

@@ -159,7 +159,9 @@ impl Plugin for ShieldPlugin {
     }
 }
 
-fn reset_shield(mut metrics: ResMut<EpisodeMetrics>) {
+/// `ResetSystems::Init`: the interventions counter starts at 0 (after the other rules' resets,
+/// which also write `EpisodeMetrics`).
+pub fn reset_shield(mut metrics: ResMut<EpisodeMetrics>) {
     metrics.set(INTERVENTIONS, 0.0);
 }
 
