@@ -1,7 +1,7 @@
 //! The ECS vocabulary: components of the robot, people and static solids, and the resources
 //! every plugin shares (scenario, clock, commands, collisions, episode metrics).
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 
 use bevy_ecs::prelude::*;
@@ -310,6 +310,12 @@ pub struct EpisodeMetrics {
     /// Plugin metrics by name.
     pub values: BTreeMap<String, f64>,
 }
+
+/// The per-episode metrics the world's plugins declared ([`SimBuilder::declare_metric`](crate::schedule::SimBuilder::declare_metric)):
+/// every episode starts with each at 0, set by the core's reset right after it clears the
+/// metrics, so a plugin's counters need no reset system of its own.
+#[derive(Debug, Clone, Default, PartialEq, Resource)]
+pub struct DeclaredMetrics(pub BTreeSet<String>);
 
 impl EpisodeMetrics {
     /// Sets a named metric.

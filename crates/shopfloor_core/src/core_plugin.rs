@@ -192,12 +192,16 @@ fn clear_episode(
     scenario: Res<ScenarioConfig>,
     mut limit: ResMut<EpisodeLimit>,
     mut metrics: ResMut<EpisodeMetrics>,
+    declared: Option<Res<DeclaredMetrics>>,
     mut messages: ResMut<Messages<Collision>>,
     mut robot: Query<EpisodeState, With<Robot>>,
 ) {
     // An `Auto` limit is worked out from the route in `ResetSystems::Init`.
     limit.0 = scenario.0.timing.max_steps.fixed().unwrap_or(u32::MAX);
     *metrics = EpisodeMetrics::default();
+    for name in declared.iter().flat_map(|d| d.0.iter()) {
+        metrics.set(name, 0.0);
+    }
     messages.clear();
     for (mut v, mut w, mut p, mut o, mut r, mut c, mut path) in &mut robot {
         *v = BodyVelocity::default();

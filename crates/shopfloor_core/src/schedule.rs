@@ -314,6 +314,8 @@ impl SimBuilder {
         }
         // The registry plugins add their fields to while building: it starts empty.
         world.remove_resource::<crate::observation::ObservationFields>();
+        // So are the declared metrics: each draw's plugins declare their own.
+        world.remove_resource::<crate::components::DeclaredMetrics>();
         Self::with_world(world, scenario, None)
     }
 
@@ -526,6 +528,20 @@ impl SimBuilder {
     pub fn world_mut(&mut self) -> &mut World {
         self.touched_outside_plugins();
         &mut self.world
+    }
+
+    /// Declares the per-episode metric `name`: every episode of this world starts with it at 0
+    /// (the core's reset sets it right after clearing the metrics), so a plugin's counters need
+    /// no reset system. Two reset systems that both wrote `EpisodeMetrics` would need an order
+    /// (the reset schedule refuses an ambiguous one); declared metrics need none. A world whose
+    /// plugins do not declare it has no such metric until a system adds to it.
+    pub fn declare_metric(&mut self, name: &str) -> &mut Self {
+        self.touched_outside_plugins();
+        self.world
+            .get_resource_or_insert_with(crate::components::DeclaredMetrics::default)
+            .0
+            .insert(name.to_string());
+        self
     }
 
     /// Declares that a plugin implements the pedestrian model `name`.

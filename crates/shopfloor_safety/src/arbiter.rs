@@ -228,6 +228,20 @@ impl Plugin for SafetyPlugin {
             );
             return;
         }
+        for name in [
+            metrics::INTERVENTIONS,
+            metrics::FALSE_BRAKES,
+            metrics::BRAKING_TIME,
+            metrics::PROBABILITY_MAX,
+        ] {
+            sim.declare_metric(name);
+        }
+        if cfg.range_check {
+            sim.declare_metric(metrics::RANGE_VETOES);
+        }
+        if cfg.lidar_check.is_some() {
+            sim.declare_metric(metrics::LIDAR_VETOES);
+        }
         let world = sim.world_mut();
         world.entity_mut(robot).insert(SafetyState::default());
         sim.insert_resource(SafetyRuntime {
@@ -248,28 +262,10 @@ impl Plugin for SafetyPlugin {
     }
 }
 
-/// `ResetSystems::Init`: the arbiter starts released and its metrics at 0. A plugin whose own
-/// reset writes `EpisodeMetrics` runs `.after(reset_safety)`, so the reset order is defined.
-pub fn reset_safety(
-    mut rt: ResMut<SafetyRuntime>,
-    mut metrics: ResMut<EpisodeMetrics>,
-    mut q: Query<&mut SafetyState, With<Robot>>,
-) {
+/// `ResetSystems::Init`: the arbiter starts released (its metrics are declared, so they start
+/// at 0 without a reset).
+fn reset_safety(mut rt: ResMut<SafetyRuntime>, mut q: Query<&mut SafetyState, With<Robot>>) {
     rt.arbiter.reset();
-    for name in [
-        metrics::INTERVENTIONS,
-        metrics::FALSE_BRAKES,
-        metrics::BRAKING_TIME,
-        metrics::PROBABILITY_MAX,
-    ] {
-        metrics.set(name, 0.0);
-    }
-    if rt.range_check {
-        metrics.set(metrics::RANGE_VETOES, 0.0);
-    }
-    if rt.lidar_reach.is_some() {
-        metrics.set(metrics::LIDAR_VETOES, 0.0);
-    }
     for mut s in &mut q {
         *s = SafetyState::default();
     }

@@ -215,14 +215,10 @@ impl Plugin for EvasionPlugin {
             robot_radius: s.robot.footprint_radius,
             top_speed: s.robot.max_speed,
         })
-        // Every reset of this crate writes the episode's metrics; ordered, so the schedule has
-        // no ambiguity.
-        .add_reset_systems(
-            ResetSystems::Init,
-            reset_evasion
-                .after(crate::arbiter::reset_safety)
-                .after(crate::separation::reset_separation),
-        )
+        .declare_metric(metrics::MANOEUVRES)
+        .declare_metric(metrics::TIME)
+        .declare_metric(metrics::THREATS)
+        .add_reset_systems(ResetSystems::Init, reset_evasion)
         .add_safety_systems(SafetySystems::Decide, evade);
     }
 
@@ -231,15 +227,9 @@ impl Plugin for EvasionPlugin {
     }
 }
 
-/// `ResetSystems::Init`: no evasion under way and the rule's metrics at 0 (after the arbiter's
-/// and the separation monitor's resets, which also write `EpisodeMetrics`).
-pub fn reset_evasion(
-    mut metrics: ResMut<EpisodeMetrics>,
-    mut q: Query<&mut EvasionState, With<Robot>>,
-) {
-    for name in [metrics::MANOEUVRES, metrics::TIME, metrics::THREATS] {
-        metrics.set(name, 0.0);
-    }
+/// `ResetSystems::Init`: no evasion under way (the rule's metrics are declared, so they start
+/// at 0 without a reset).
+fn reset_evasion(mut q: Query<&mut EvasionState, With<Robot>>) {
     // The tracks are the tracker's to clear (PeopleTrackingPlugin).
     for mut s in &mut q {
         *s = EvasionState::default();

@@ -154,11 +154,10 @@ impl Plugin for SeparationPlugin {
             cfg,
             radius: s.robot.footprint_radius,
         })
-        // Both resets write the episode's metrics; ordered, so the schedule has no ambiguity.
-        .add_reset_systems(
-            ResetSystems::Init,
-            reset_separation.after(crate::arbiter::reset_safety),
-        )
+        .declare_metric(metrics::PROTECTIVE_STOPS)
+        .declare_metric(metrics::PROTECTIVE_TIME)
+        .declare_metric(metrics::WARNING_TIME)
+        .add_reset_systems(ResetSystems::Init, reset_separation)
         .add_safety_systems(SafetySystems::Decide, separation);
     }
 
@@ -167,19 +166,9 @@ impl Plugin for SeparationPlugin {
     }
 }
 
-/// `ResetSystems::Init`: the fields clear and the monitor's metrics start at 0 (after the
-/// arbiter's reset, which also writes `EpisodeMetrics`).
-pub fn reset_separation(
-    mut metrics: ResMut<EpisodeMetrics>,
-    mut q: Query<&mut SeparationState, With<Robot>>,
-) {
-    for name in [
-        metrics::PROTECTIVE_STOPS,
-        metrics::PROTECTIVE_TIME,
-        metrics::WARNING_TIME,
-    ] {
-        metrics.set(name, 0.0);
-    }
+/// `ResetSystems::Init`: the fields clear (the monitor's metrics are declared, so they start at
+/// 0 without a reset).
+fn reset_separation(mut q: Query<&mut SeparationState, With<Robot>>) {
     for mut s in &mut q {
         *s = SeparationState::default();
     }

@@ -41,7 +41,7 @@ use shopfloor_core::mission::MissionState;
 use shopfloor_core::navigation::{Navigator, RobotRoute, WorldNavigator, local};
 use shopfloor_core::observation::VectorReadings;
 use shopfloor_core::scenario::{Issue, RoutePose, Scenario, range_issue};
-use shopfloor_core::schedule::{Plugin, ResetSystems, SafetySystems, SimBuilder};
+use shopfloor_core::schedule::{Plugin, SafetySystems, SimBuilder};
 use shopfloor_core::sections::ScenarioSection;
 
 /// The name of the shield's scenario section.
@@ -142,27 +142,13 @@ impl Plugin for ShieldPlugin {
             navigator,
             scenario,
         })
-        // Every reset of this crate writes the episode's metrics; ordered, so the schedule has
-        // no ambiguity beside the other rules.
-        .add_reset_systems(
-            ResetSystems::Init,
-            reset_shield
-                .after(crate::arbiter::reset_safety)
-                .after(crate::separation::reset_separation)
-                .after(crate::evasion::reset_evasion),
-        )
+        .declare_metric(INTERVENTIONS)
         .add_safety_systems(SafetySystems::Amend, shield);
     }
 
     fn name(&self) -> &str {
         "shield"
     }
-}
-
-/// `ResetSystems::Init`: the interventions counter starts at 0 (after the other rules' resets,
-/// which also write `EpisodeMetrics`).
-pub fn reset_shield(mut metrics: ResMut<EpisodeMetrics>) {
-    metrics.set(INTERVENTIONS, 0.0);
 }
 
 /// `SafetySystems::Amend`: vets the proposal, and replaces it when it is not clear.
