@@ -110,6 +110,21 @@ impl Policy for RandomPolicy {
     }
 }
 
+/// The scripted follower's pure-pursuit distance along the route, metres (its default
+/// `lookahead`; the route shield aims its turns the same way).
+pub const PURSUIT_LOOKAHEAD_M: f64 = 0.5;
+/// A route turn sharper than this is pursued as a corner, radians (the default `corner`).
+pub const PURSUIT_CORNER_RAD: f64 = 0.6;
+/// How long the follower holds an action when vetting it, seconds (the default
+/// `check_horizon`, and the route shield's default `horizon_s`).
+pub const VET_HORIZON_S: f64 = 0.8;
+/// Clearance the follower's vetting keeps beyond the footprint, metres (and the shield's
+/// default `margin_m`).
+pub const VET_MARGIN_M: f64 = 0.01;
+/// A route corner nearer than this no longer holds the pursuit point: the robot is at it,
+/// metres.
+pub const PURSUIT_REACHED_M: f64 = 0.1;
+
 /// Follows the robot's global route through the gates (the inflated cost grid's A* route of
 /// [`crate::navigation`], through each gate's opening in its forward direction), planned and
 /// followed from the true pose: the privileged reference that proves a world drivable.
@@ -143,10 +158,10 @@ impl Default for ScriptedPolicy {
             navigator: None,
             tracker: None,
             steps: 0,
-            lookahead: 0.5,
+            lookahead: PURSUIT_LOOKAHEAD_M,
             turn_threshold: 0.12,
-            corner: 0.6,
-            check_horizon: 0.8,
+            corner: PURSUIT_CORNER_RAD,
+            check_horizon: VET_HORIZON_S,
         }
     }
 }
@@ -203,7 +218,7 @@ impl ScriptedPolicy {
         }
         self.tracker
             .as_ref()
-            .map(|t| t.pursuit_point(self.lookahead, self.corner, 0.1))
+            .map(|t| t.pursuit_point(self.lookahead, self.corner, PURSUIT_REACHED_M))
     }
 
     /// The action toward `target` by pure pursuit, vetted on the cost grid (see the type's
@@ -224,7 +239,7 @@ impl ScriptedPolicy {
         let Some(nav) = &self.navigator else {
             return wanted;
         };
-        let r = ctx.scenario.robot.footprint_radius + 0.01;
+        let r = ctx.scenario.robot.footprint_radius + VET_MARGIN_M;
         crate::navigation::local::vet_action(
             nav.grid(),
             ctx.scenario,

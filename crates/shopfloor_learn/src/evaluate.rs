@@ -5,9 +5,9 @@
 use rayon::ThreadPool;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use shopfloor_core::episode::{EpisodeError, EpisodeResult};
+use shopfloor_core::Env;
+use shopfloor_core::episode::EpisodeResult;
 use shopfloor_core::lockstep::{LaneActor, LockstepError, LockstepOptions, run_lockstep};
-use shopfloor_core::{Env, EnvError};
 use shopfloor_report::stats::{mean_interval, wilson};
 
 use crate::net::{NetError, QNet, argmax};
@@ -15,18 +15,11 @@ use crate::net::{NetError, QNet, argmax};
 /// Why an evaluation failed.
 #[derive(Debug, thiserror::Error)]
 pub enum EvalError {
-    /// The environment refused a step.
-    #[error("environment: {0}")]
-    Env(#[from] EnvError),
     /// The network failed.
     #[error("network: {0}")]
     Net(#[from] NetError),
-    /// An episode could not be summarised.
+    /// An environment refused a step, or an episode could not be summarised.
     #[error("episode: {0}")]
-    Episode(#[from] EpisodeError),
-    /// The lockstep runner stopped (an environment refused a step, or an episode could not be
-    /// summarised).
-    #[error("{0}")]
     Lockstep(#[from] LockstepError),
 }
 

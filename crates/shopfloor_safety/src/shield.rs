@@ -40,6 +40,9 @@ use shopfloor_core::geometry::wrap_angle;
 use shopfloor_core::mission::MissionState;
 use shopfloor_core::navigation::{Navigator, RobotRoute, WorldNavigator, local};
 use shopfloor_core::observation::VectorReadings;
+use shopfloor_core::policy::{
+    PURSUIT_CORNER_RAD, PURSUIT_LOOKAHEAD_M, PURSUIT_REACHED_M, VET_HORIZON_S, VET_MARGIN_M,
+};
 use shopfloor_core::scenario::{Issue, RoutePose, Scenario, range_issue};
 use shopfloor_core::schedule::{Plugin, SafetySystems, SimBuilder};
 use shopfloor_core::sections::ScenarioSection;
@@ -48,12 +51,6 @@ use shopfloor_core::sections::ScenarioSection;
 pub const SHIELD_RULE: &str = "shield";
 /// Metric: ticks whose action the shield replaced.
 pub const INTERVENTIONS: &str = "shield.interventions";
-
-/// How far along the route the shield looks for the direction it turns toward, metres (the
-/// scripted follower's pure-pursuit distance).
-const LOOKAHEAD_M: f64 = 0.5;
-/// A route turn sharper than this is aimed at as a corner, radians (as the scripted follower).
-const CORNER_RAD: f64 = 0.6;
 
 /// The `plugins.shield` section.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -74,11 +71,11 @@ pub struct ShieldSettings {
 }
 
 fn default_horizon() -> f64 {
-    0.8
+    VET_HORIZON_S
 }
 
 fn default_margin() -> f64 {
-    0.01
+    VET_MARGIN_M
 }
 
 impl Default for ShieldSettings {
@@ -201,7 +198,9 @@ fn toward_route(
     };
     let target = route
         .and_then(|r| r.tracker.as_ref())
-        .map_or(gate.mid, |t| t.pursuit_point(LOOKAHEAD_M, CORNER_RAD, 0.1));
+        .map_or(gate.mid, |t| {
+            t.pursuit_point(PURSUIT_LOOKAHEAD_M, PURSUIT_CORNER_RAD, PURSUIT_REACHED_M)
+        });
     let d = target - pose.position();
     wrap_angle(d.y.atan2(d.x) - pose.theta)
 }
