@@ -188,6 +188,60 @@ fn the_lidar_check_confirms_tracked_people_and_vetoes_what_it_cannot_see() {
     );
 }
 
+/// `safety.lidar_check.way_horizon_s`: a person standing on the robot's path 1.3 m ahead holds
+/// it with or without the way check; one standing 1.8 m ahead and 0.8 m to the side, near and
+/// in view but clear of where the forward command takes the robot, holds it only without.
+/// Out-of-range settings name their field.
+#[test]
+fn the_way_check_holds_the_robot_only_for_a_person_in_its_way() {
+    use shopfloor::core::scenario::{LidarCheckConfig, LidarConfig};
+    let check = |way_horizon_s| LidarCheckConfig {
+        way_horizon_s,
+        way_clearance_m: 0.2,
+        ..LidarCheckConfig::default()
+    };
+    let run = |person: (f64, f64), way_horizon_s: Option<f64>| {
+        let mut s = scenario(false, SafetyMode::Oracle);
+        s.sensors.lidar = Some(LidarConfig::default());
+        s.safety.lidar_check = Some(check(way_horizon_s));
+        let mut b = SimBuilder::new(s);
+        b.add_plugin(SensorsPlugin)
+            .add_plugin(shopfloor_safety::SafetyPlugin)
+            .add_plugin(shopfloor_safety::PeopleTrackingPlugin);
+        let mut env = b.build().unwrap();
+        env.reset(Some(0));
+        place_person(&mut env, person);
+        step_forward(&mut env);
+        step_forward(&mut env).1
+    };
+    for way in [None, Some(1.5)] {
+        let state = run((3.3, 3.0), way);
+        assert!(state.braking, "in the way ({way:?}): {state:?}");
+    }
+    let state = run((3.8, 3.8), None);
+    assert!(state.braking && state.person_near, "{state:?}");
+    let state = run((3.8, 3.8), Some(1.5));
+    assert!(state.person_near, "{state:?}");
+    assert!(!state.braking, "beside the way: {state:?}");
+
+    let mut s = scenario(false, SafetyMode::Oracle);
+    s.sensors.lidar = Some(LidarConfig::default());
+    s.safety.lidar_check = Some(LidarCheckConfig {
+        way_clearance_m: 5.0,
+        ..check(Some(0.0))
+    });
+    let fields: Vec<String> = shopfloor::core::scenario::validate(&s)
+        .into_iter()
+        .map(|i| i.field)
+        .collect();
+    for field in [
+        "safety.lidar_check.way_horizon_s",
+        "safety.lidar_check.way_clearance_m",
+    ] {
+        assert!(fields.iter().any(|f| f == field), "{field}: {fields:?}");
+    }
+}
+
 #[test]
 fn oracle_does_not_brake_for_a_person_behind_a_wall() {
     let mut env = env_for(scenario(true, SafetyMode::Oracle));

@@ -97,7 +97,7 @@ fn lidar_tracks_match_the_people_within_the_stated_bounds() {
 }
 
 /// A 10 x 6 m hall, the robot at (2, 3) facing +x, one person placed by the test.
-fn hall(evasion: bool) -> Scenario {
+fn hall(evasion: Option<EvasionConfig>) -> Scenario {
     let text = r#"(
         name: "evasion_test",
         floor: (size: (10.0, 6.0), perimeter: Some((thickness: 0.2, height: 2.5))),
@@ -109,9 +109,7 @@ fn hall(evasion: bool) -> Scenario {
         timing: (control_period: 0.1, physics_substeps: 2, max_steps: 200),
     )"#;
     let mut s = Scenario::from_ron_str(text, "evasion_test").unwrap();
-    if evasion {
-        s.safety.evasion = Some(EvasionConfig::default());
-    }
+    s.safety.evasion = evasion;
     s
 }
 
@@ -150,16 +148,18 @@ fn place_person(env: &mut Env, p: Vec2) {
 }
 
 /// A person (placed by the test, so the walkers' own collision checks do not see them) walks
-/// from (6, 3) towards -x at 1 m/s, straight at the robot, for 55 ticks; the policy keeps
-/// proposing forward. Returns the smallest gap between the robot's and the person's bodies
-/// (negative: they overlap) and whether the rule evaded at a tick where the brake also held.
-fn walk_at_the_robot(evasion: bool) -> (f64, bool) {
+/// from (6, 3) towards -x at `speed` m/s, straight at the robot, until they would have walked
+/// 5.5 m; the policy keeps proposing forward. Returns the smallest gap between the robot's and
+/// the person's bodies (negative: they overlap) and whether the rule evaded at a tick where the
+/// brake also held.
+fn walk_at_the_robot(evasion: Option<EvasionConfig>, speed: f64) -> (f64, bool) {
     let mut env = shopfloor::standard_plugins().build(hall(evasion)).unwrap();
     env.reset(Some(0));
     let mut evaded_over_the_brake = false;
     let mut gap = f64::INFINITY;
-    for k in 0..55 {
-        let person = Vec2::new(6.0 - 0.1 * f64::from(k), 3.0);
+    let step = 0.1 * speed;
+    for k in 0..(5.5 / step).round() as u32 {
+        let person = Vec2::new(6.0 - step * f64::from(k), 3.0);
         place_person(&mut env, person);
         env.step(0).unwrap();
         let world = env.world_mut();
@@ -173,7 +173,7 @@ fn walk_at_the_robot(evasion: bool) -> (f64, bool) {
         if state.is_some_and(|s| s.evading) && safety.braking && (cmd.v, cmd.w) != (0.0, 0.0) {
             evaded_over_the_brake = true;
         }
-        let next = Vec2::new(person.x - 0.1, person.y);
+        let next = Vec2::new(person.x - step, person.y);
         if std::env::var("DBG").is_ok() {
             eprintln!(
                 "k {k} person {:.2} robot ({:.2}, {:.2}, {:.2}) cmd ({:.2}, {:.2}) evading {:?} braking {}",
@@ -194,12 +194,12 @@ fn walk_at_the_robot(evasion: bool) -> (f64, bool) {
 
 #[test]
 fn the_robot_gets_out_of_the_way_of_a_person_walking_at_it() {
-    let (gap, _) = walk_at_the_robot(false);
+    let (gap, _) = walk_at_the_robot(None, 1.0);
     assert!(
         gap < 0.0,
         "braked and standing, the robot is walked into (gap {gap})"
     );
-    let (gap, evaded_over_the_brake) = walk_at_the_robot(true);
+    let (gap, evaded_over_the_brake) = walk_at_the_robot(Some(EvasionConfig::default()), 1.0);
     assert!(
         gap > 0.0,
         "the evasive rule must get the robot out of the way (gap {gap})"
@@ -207,5 +207,23 @@ fn the_robot_gets_out_of_the_way_of_a_person_walking_at_it() {
     assert!(
         evaded_over_the_brake,
         "the escape must outrank the brake's stop"
+    );
+}
+
+/// `safety.evasion.escape_speed`: a person running at the robot at 2.5 m/s runs into it when the
+/// rule has only its slow escapes (at 1.6 m/s the slow ones keep 0.20 m, the fast 0.28 m), and
+/// misses it when the fast ones may be tried.
+#[test]
+fn fast_escapes_get_out_of_the_way_of_a_person_the_slow_ones_cannot() {
+    let slow = EvasionConfig::default();
+    let (slow_gap, _) = walk_at_the_robot(Some(slow.clone()), 2.5);
+    let fast = EvasionConfig {
+        escape_speed: 0.75,
+        ..slow
+    };
+    let (fast_gap, _) = walk_at_the_robot(Some(fast), 2.5);
+    assert!(
+        slow_gap < 0.0 && fast_gap > 0.0,
+        "slow escapes: gap {slow_gap}; fast: {fast_gap}"
     );
 }

@@ -35,7 +35,9 @@
 //! passed) is treated as probability 1: the arbiter fails safe.
 
 use bevy_ecs::prelude::*;
-use shopfloor_core::components::{EpisodeMetrics, Pose2, Robot, SafetyRequests, SimClock};
+use shopfloor_core::components::{
+    EpisodeMetrics, Pose2, ProposedCommand, Robot, SafetyRequests, SimClock,
+};
 use shopfloor_core::perception::PerceivedPeople;
 use shopfloor_core::scenario::{SafetyConfig, SafetyMode};
 use shopfloor_core::schedule::{Plugin, ResetSystems, SafetySystems, SimBuilder};
@@ -43,7 +45,7 @@ use shopfloor_sensors::camera::RgbdCamera;
 use shopfloor_sensors::{CameraFrame, LidarScan};
 
 use crate::detector::{CnnDetector, Detector, OracleDetector, nearest_person_depth};
-use crate::lidar_check::nearest_track_depth;
+use crate::lidar_check::{RobotWay, nearest_track_depth};
 use crate::localise::locate;
 
 /// Metric names.
@@ -164,6 +166,8 @@ pub struct SafetyRuntime {
     range_check: bool,
     /// `safety.lidar_check`'s reach: near distance plus margin.
     lidar_reach: Option<f64>,
+    /// `safety.lidar_check.way_horizon_s` and the footprint radius plus the way's clearance.
+    way: Option<(f64, f64)>,
     failed: bool,
     untracked: bool,
 }
@@ -253,6 +257,10 @@ impl Plugin for SafetyPlugin {
                 .lidar_check
                 .as_ref()
                 .map(|c| cfg.near_distance + c.margin_m),
+            way: cfg.lidar_check.as_ref().and_then(|c| {
+                c.way_horizon_s
+                    .map(|h| (h, s.robot.footprint_radius + c.way_clearance_m))
+            }),
             failed: false,
             untracked: false,
         })
@@ -286,6 +294,7 @@ type DetectInputs<'a> = (
     &'a CameraFrame,
     &'a RgbdCamera,
     &'a Pose2,
+    &'a ProposedCommand,
     Option<&'a PerceivedPeople>,
     &'a mut SafetyState,
 );
@@ -296,7 +305,7 @@ fn detect(
     mut metrics: ResMut<EpisodeMetrics>,
     mut q: Query<DetectInputs, With<Robot>>,
 ) {
-    for (frame, camera, pose, people, mut state) in &mut q {
+    for (frame, camera, pose, proposed, people, mut state) in &mut q {
         let mut p = match rt.detector.probability(frame) {
             Ok(p) => p,
             Err(e) => {
@@ -327,7 +336,12 @@ fn detect(
         {
             match people {
                 Some(people) => {
-                    state.track_depth = nearest_track_depth(&camera.0, *pose, people);
+                    let way = rt.way.map(|(horizon_s, reach)| RobotWay {
+                        command: (proposed.v, proposed.w),
+                        horizon_s,
+                        reach_m: reach + people.person_radius,
+                    });
+                    state.track_depth = nearest_track_depth(&camera.0, *pose, people, way.as_ref());
                     if state.track_depth.is_none_or(|d| d > reach) {
                         // Nothing the map does not explain stands near in view.
                         p = 0.0;

@@ -5,7 +5,8 @@
 //! not explain, no ground truth). A track is a **threat** when it has been seen twice, walks at
 //! `min_person_speed` or more, is closing in, and, with the robot standing still, will pass
 //! within `margin_m` of the footprint in the next `horizon_s`. Then the rule rolls out each
-//! command of a small set ([`ESCAPES`], scaled to the robot's top speed, and the proposed one):
+//! command of a small set ([`ESCAPES`], scaled to the robot's top speed, [`FAST_ESCAPES`] too
+//! when `escape_speed` asks for them, and the proposed one):
 //! the robot holds it for the horizon and then stands, every track walks on in a straight line
 //! for twice the horizon (so backing away in a person's path, which only delays the collision,
 //! scores as badly as it ends). It discards commands that come within `map_margin_m` of the
@@ -60,6 +61,20 @@ pub const ESCAPES: [(f64, f64); 15] = [
     (0.0, 1.0),
     (0.0, -1.0),
     (0.0, 0.0),
+];
+
+/// Fast escapes `(v as a fraction of safety.evasion.escape_speed, w in rad/s)`, tried before
+/// [`ESCAPES`] when `escape_speed` is above 0.4: straight back and forward, wide arcs either
+/// way, and forward turns.
+pub const FAST_ESCAPES: [(f64, f64); 8] = [
+    (-1.0, 0.0),
+    (1.0, 0.0),
+    (-1.0, 0.6),
+    (-1.0, -0.6),
+    (1.0, 0.6),
+    (1.0, -0.6),
+    (0.7, 1.0),
+    (0.7, -1.0),
 ];
 
 /// The last tick's escape is kept while it scores within this of the best, metres.
@@ -121,13 +136,25 @@ pub fn rollout(
             nearest = nearest.min((q - here).norm() - robot_radius - cfg.person_radius_m);
         }
         if k < hold {
-            th += w * ROLLOUT_DT * 0.5;
-            x += v * ROLLOUT_DT * th.cos();
-            y += v * ROLLOUT_DT * th.sin();
-            th += w * ROLLOUT_DT * 0.5;
+            (x, y, th) = arc_step((x, y, th), (v, w), ROLLOUT_DT);
         }
     }
     Some(nearest)
+}
+
+/// One step of `dt` seconds of a unicycle driving `(v, w)` from `(x, y, theta)` (midpoint
+/// heading).
+pub(crate) fn arc_step(
+    (x, y, th): (f64, f64, f64),
+    (v, w): (f64, f64),
+    dt: f64,
+) -> (f64, f64, f64) {
+    let mid = th + w * dt * 0.5;
+    (
+        x + v * dt * mid.cos(),
+        y + v * dt * mid.sin(),
+        mid + w * dt * 0.5,
+    )
 }
 
 /// Where the robot is and what it may do, for [`choose_escape`].
@@ -149,14 +176,20 @@ pub struct EscapeContext<'a> {
     pub top_speed: f64,
 }
 
-/// The escape to request, if any: the candidate (of [`ESCAPES`] at the top speed) that keeps
+/// The escape to request, if any: the candidate (of [`FAST_ESCAPES`] when asked for and
+/// [`ESCAPES`], at the top speed) that keeps
 /// the most distance from the tracks without touching the map (last tick's escape while it
 /// scores within [`COMMITMENT`] of it), when it keeps more than the proposed command does.
 pub fn choose_escape(ctx: &EscapeContext, tracks: &[Track]) -> Option<(f64, f64)> {
     let score = |cmd| rollout(ctx.pose, cmd, tracks, ctx.map, ctx.cfg, ctx.robot_radius);
     let keep = score(ctx.proposed).unwrap_or(f64::NEG_INFINITY);
     let mut best: Option<((f64, f64), f64)> = None;
-    for (fv, fw) in ESCAPES {
+    let fast = ctx.cfg.escape_speed > ESCAPES[0].0.abs();
+    let fast = FAST_ESCAPES
+        .iter()
+        .filter(|_| fast)
+        .map(|&(fv, fw)| (fv * ctx.cfg.escape_speed, fw));
+    for (fv, fw) in fast.chain(ESCAPES) {
         let cmd = (fv * ctx.top_speed, fw);
         if let Some(d) = score(cmd)
             && best.is_none_or(|(_, b)| d > b)

@@ -4,18 +4,60 @@
 //! person the camera sees near is such a thing; a post, a machine or a person beyond the near
 //! distance is not, so requiring both removes the camera's false alarms on mapped objects and
 //! its range errors at the boundary.
+//!
+//! With `safety.lidar_check.way_horizon_s`, only a track **in the robot's way** confirms
+//! ([`RobotWay`]): one the robot would come near driving the policy's command, the person
+//! walking straight on. People walking away or crossing ahead then no longer hold the robot.
 
 use shopfloor_core::components::Pose2;
-use shopfloor_core::perception::PerceivedPeople;
+use shopfloor_core::perception::{PerceivedPeople, Track};
 use shopfloor_sensors::camera::ColumnCamera;
+
+use crate::evasion::arc_step;
+
+/// Step of the way's roll-out, seconds.
+const WAY_DT: f64 = 0.1;
+
+/// The robot's way over the next seconds: the command it would drive, for how long, and how
+/// near a track must come to be in it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotWay {
+    /// The command the robot would drive, `(v, w)`.
+    pub command: (f64, f64),
+    /// How long it drives it, seconds.
+    pub horizon_s: f64,
+    /// Centre-to-centre distance under which a track is in the way (footprint radius plus the
+    /// tracker's person radius plus the clearance), metres.
+    pub reach_m: f64,
+}
+
+impl RobotWay {
+    /// Whether `track`, walking straight on at its velocity, comes within `reach_m` of the
+    /// robot driving `command` from `pose`, at any step of the horizon (now included).
+    pub fn blocked_by(&self, pose: Pose2, track: &Track) -> bool {
+        let steps = (self.horizon_s / WAY_DT).ceil() as usize;
+        let (mut x, mut y, mut th) = (pose.x, pose.y, pose.theta);
+        let (v, w) = self.command;
+        for k in 0..=steps {
+            let q = track.position + track.velocity * (k as f64 * WAY_DT);
+            if (q.x - x).hypot(q.y - y) < self.reach_m {
+                return true;
+            }
+            (x, y, th) = arc_step((x, y, th), (v, w), WAY_DT);
+        }
+        false
+    }
+}
 
 /// The depth along the camera's optical axis of the nearest point of the nearest tracked person
 /// inside the camera's horizontal field of view, metres; `None` when no track is in view. A
-/// track counts as in view when any part of its disc (the tracker's person radius) is.
+/// track counts as in view when any part of its disc (the tracker's person radius) is. With a
+/// `way`, only tracks in it ([`RobotWay::blocked_by`]) count.
 pub fn nearest_track_depth(
     camera: &ColumnCamera,
     pose: Pose2,
     people: &PerceivedPeople,
+    way: Option<&RobotWay>,
 ) -> Option<f64> {
     let (centre, fwd, right) = camera.frame(pose);
     let half_tan = camera.half_fov_tan();
@@ -23,6 +65,7 @@ pub fn nearest_track_depth(
     people
         .tracks
         .iter()
+        .filter(|t| way.is_none_or(|w| w.blocked_by(pose, t)))
         .filter_map(|t| {
             let dx = t.position.x - centre[0];
             let dy = t.position.y - centre[1];
@@ -71,14 +114,14 @@ mod tests {
         };
         let (c, _, _) = cam.frame(pose);
         let ahead = people(&[(c[0] + 1.5, c[1])]);
-        let d = nearest_track_depth(&cam, pose, &ahead).expect("in view");
+        let d = nearest_track_depth(&cam, pose, &ahead, None).expect("in view");
         assert!((d - 1.25).abs() < 1e-9, "{d}");
         assert_eq!(
-            nearest_track_depth(&cam, pose, &people(&[(c[0] - 1.5, c[1])])),
+            nearest_track_depth(&cam, pose, &people(&[(c[0] - 1.5, c[1])]), None),
             None
         );
         let both = people(&[(c[0] + 3.0, c[1]), (c[0] + 1.0, c[1] + 0.1)]);
-        let d = nearest_track_depth(&cam, pose, &both).expect("in view");
+        let d = nearest_track_depth(&cam, pose, &both, None).expect("in view");
         assert!((d - 0.75).abs() < 1e-9, "the nearest: {d}");
     }
 
@@ -104,13 +147,55 @@ mod tests {
             people(&[(x, y)])
         };
         assert!(
-            nearest_track_depth(&cam, pose, &at(0.2)).is_some(),
+            nearest_track_depth(&cam, pose, &at(0.2), None).is_some(),
             "the disc overlaps the view"
         );
         assert_eq!(
-            nearest_track_depth(&cam, pose, &at(0.3)),
+            nearest_track_depth(&cam, pose, &at(0.3), None),
             None,
             "clear of the view"
         );
+    }
+
+    fn walker(p: (f64, f64), v: (f64, f64)) -> Track {
+        Track {
+            position: Vec2::new(p.0, p.1),
+            velocity: Vec2::new(v.0, v.1),
+            seen: 3,
+        }
+    }
+
+    #[test]
+    fn only_a_person_in_the_robots_way_confirms_when_the_way_is_asked_for() {
+        let cam = camera();
+        let pose = Pose2 {
+            x: 0.0,
+            y: 0.0,
+            theta: 0.0,
+        };
+        let way = RobotWay {
+            command: (0.5, 0.0),
+            horizon_s: 2.0,
+            reach_m: 0.26 + 0.25 + 0.3,
+        };
+        // Standing 1.5 m ahead: the robot would drive into them.
+        assert!(way.blocked_by(pose, &walker((1.5, 0.0), (0.0, 0.0))));
+        // Walking away ahead faster than the robot drives.
+        assert!(!way.blocked_by(pose, &walker((1.5, 0.0), (1.0, 0.0))));
+        // Crossing 1.8 m ahead, gone to the side before the robot gets there.
+        assert!(!way.blocked_by(pose, &walker((1.8, -0.3), (0.0, 1.2))));
+        // Crossing into the robot's path as it arrives.
+        assert!(way.blocked_by(pose, &walker((1.4, -1.2), (0.0, 1.0))));
+        // Standing still, the robot's way is where it stands.
+        let standing = RobotWay {
+            command: (0.0, 0.0),
+            ..way
+        };
+        assert!(!standing.blocked_by(pose, &walker((1.5, 0.0), (0.0, 0.0))));
+        let (c, _, _) = cam.frame(pose);
+        let mut both = people(&[(c[0] + 1.5, c[1])]);
+        both.tracks[0].velocity = Vec2::new(1.0, 0.0);
+        assert!(nearest_track_depth(&cam, pose, &both, None).is_some());
+        assert_eq!(nearest_track_depth(&cam, pose, &both, Some(&way)), None);
     }
 }

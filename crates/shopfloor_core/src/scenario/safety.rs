@@ -68,16 +68,43 @@ pub struct LidarCheckConfig {
     /// factory_people, docs/safety.md), and the bundled experiments set -0.1.
     #[serde(default = "default_lidar_check_margin")]
     pub margin_m: f64,
+    /// Confirm only a track that is **in the robot's way** (`None`, the default, for any track
+    /// near in view; skipped when `None`, so scenarios without it serialise and hash as before
+    /// it existed): the robot driving the policy's proposed command for this many seconds and
+    /// the track walking straight on at its velocity come within `way_clearance_m` of each other
+    /// (footprint to the tracker's person disc). A person walking away faster than the robot
+    /// drives, or crossing ahead and gone before the robot gets there, then does not hold the
+    /// robot; one standing or walking into its path does. In crowds the brake otherwise holds
+    /// the robot for most of an episode (docs/safety.md, "In the robot's way").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub way_horizon_s: Option<f64>,
+    /// With `way_horizon_s`: how near the robot's footprint and a track's disc must come for the
+    /// track to be in the way, metres (default 0.3).
+    #[serde(
+        default = "default_way_clearance",
+        skip_serializing_if = "is_default_way_clearance"
+    )]
+    pub way_clearance_m: f64,
 }
 
 fn default_lidar_check_margin() -> f64 {
     0.0
 }
 
+fn default_way_clearance() -> f64 {
+    0.3
+}
+
+fn is_default_way_clearance(v: &f64) -> bool {
+    *v == default_way_clearance()
+}
+
 impl Default for LidarCheckConfig {
     fn default() -> Self {
         Self {
             margin_m: default_lidar_check_margin(),
+            way_horizon_s: None,
+            way_clearance_m: default_way_clearance(),
         }
     }
 }
@@ -110,6 +137,24 @@ pub struct EvasionConfig {
     /// (default 0.1).
     #[serde(default = "default_map_tolerance")]
     pub map_tolerance_m: f64,
+    /// The fastest escape, as a fraction of the robot's top speed (default 0.4: the slow
+    /// escapes only). Above 0.4 the rule also tries straight and arcing escapes at this speed
+    /// (`shopfloor_safety::evasion::FAST_ESCAPES`), which get the robot out of the way of a
+    /// person walking faster than it backs away. Skipped when 0.4, so scenarios without it
+    /// serialise and hash as before it existed.
+    #[serde(
+        default = "default_escape_speed",
+        skip_serializing_if = "is_default_escape_speed"
+    )]
+    pub escape_speed: f64,
+}
+
+fn default_escape_speed() -> f64 {
+    0.4
+}
+
+fn is_default_escape_speed(v: &f64) -> bool {
+    *v == default_escape_speed()
 }
 
 fn default_horizon() -> f64 {
@@ -137,6 +182,7 @@ impl Default for EvasionConfig {
             person_radius_m: default_person_radius(),
             map_margin_m: default_map_margin(),
             map_tolerance_m: default_map_tolerance(),
+            escape_speed: default_escape_speed(),
         }
     }
 }

@@ -34,16 +34,7 @@ pub(super) fn validate_safety(c: &mut Checker, s: &Scenario) {
         );
     }
     c.positive("safety.near_distance", sf.near_distance, 1e4);
-    if let Some(check) = &sf.lidar_check {
-        c.range("safety.lidar_check.margin_m", check.margin_m, -1.0, 10.0);
-        if s.sensors.lidar.is_none() {
-            c.push(
-                "safety.lidar_check",
-                "the lidar check reads the lidar's tracks, but sensors.lidar is None; add \
-                 `lidar: Some(())` to the sensors section",
-            );
-        }
-    }
+    validate_lidar_check(c, s);
     if let Some(sep) = &sf.separation {
         c.range(
             "safety.separation.protective_m",
@@ -95,6 +86,7 @@ pub(super) fn validate_safety(c: &mut Checker, s: &Scenario) {
         );
         c.positive("safety.evasion.person_radius_m", ev.person_radius_m, 10.0);
         c.range("safety.evasion.map_margin_m", ev.map_margin_m, 0.0, 10.0);
+        c.range("safety.evasion.escape_speed", ev.escape_speed, 0.0, 1.0);
         c.range(
             "safety.evasion.map_tolerance_m",
             ev.map_tolerance_m,
@@ -108,5 +100,29 @@ pub(super) fn validate_safety(c: &mut Checker, s: &Scenario) {
                  `lidar: Some(())` to the sensors section",
             );
         }
+    }
+}
+
+/// `safety.lidar_check`: its margins and way, and the lidar it reads.
+fn validate_lidar_check(c: &mut Checker, s: &Scenario) {
+    let Some(check) = &s.safety.lidar_check else {
+        return;
+    };
+    c.range("safety.lidar_check.margin_m", check.margin_m, -1.0, 10.0);
+    if let Some(h) = check.way_horizon_s {
+        c.range("safety.lidar_check.way_horizon_s", h, 0.1, 10.0);
+    }
+    c.range(
+        "safety.lidar_check.way_clearance_m",
+        check.way_clearance_m,
+        0.0,
+        2.0,
+    );
+    if s.sensors.lidar.is_none() {
+        c.push(
+            "safety.lidar_check",
+            "the lidar check reads the lidar's tracks, but sensors.lidar is None; add \
+             `lidar: Some(())` to the sensors section",
+        );
     }
 }
