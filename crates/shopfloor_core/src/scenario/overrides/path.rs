@@ -144,7 +144,8 @@ pub fn check_exists(root: &Value, segs: &[Seg]) -> Result<(), String> {
 /// The JSON tree overrides are checked against and patched into: the scenario with every
 /// default written out, including what its canonical RON leaves out while it holds the
 /// default (the `metrics` section; `map`, `sensors.lidar`, `safety.separation`,
-/// `safety.evasion` and `safety.lidar_check` while they are `None`; `safety.confirm_frames`,
+/// `safety.evasion` and `safety.lidar_check` while they are `None`, and their crowd settings
+/// while they hold their defaults; `safety.confirm_frames`,
 /// `safety.range_check`, `reward.person_intrusion`, `reward.personal_space_m` and
 /// `people.appearance`, `people.routes`, `people.flows` and `people.regions` while they hold their defaults), so
 /// those can be overridden by path too
@@ -181,6 +182,19 @@ pub fn override_base(scenario: &Scenario) -> Value {
             safety.entry("lidar_check").or_insert(Value::Null);
             safety.entry("confirm_frames").or_insert(Value::from(1u32));
             safety.entry("range_check").or_insert(Value::from(false));
+            if let Some(Value::Object(evasion)) = safety.get_mut("evasion") {
+                let default = crate::scenario::EvasionConfig::default();
+                evasion
+                    .entry("escape_speed")
+                    .or_insert(Value::from(default.escape_speed));
+            }
+            if let Some(Value::Object(check)) = safety.get_mut("lidar_check") {
+                let default = crate::scenario::LidarCheckConfig::default();
+                check.entry("way_horizon_s").or_insert(Value::Null);
+                check
+                    .entry("way_clearance_m")
+                    .or_insert(Value::from(default.way_clearance_m));
+            }
         }
         map.entry("plugins")
             .or_insert(Value::Object(Default::default()));
@@ -231,6 +245,28 @@ mod tests {
         assert!(parse_path("a[x]").unwrap_err().contains("not a list index"));
     }
 
+    /// The rules' crowd settings, left out of the canonical RON while they hold their defaults,
+    /// can be overridden by path inside a rule the scenario already sets.
+    #[test]
+    fn the_crowd_settings_override_by_path_inside_set_rules() {
+        use crate::scenario::overrides::apply_ron_overrides;
+        use crate::scenario::{EvasionConfig, LidarCheckConfig};
+        let mut s = Scenario::bundled("factory").unwrap();
+        s.safety.evasion = Some(EvasionConfig::default());
+        s.safety.lidar_check = Some(LidarCheckConfig::default());
+        let pairs = [
+            ("safety.evasion.escape_speed", "0.75"),
+            ("safety.lidar_check.way_horizon_s", "Some(1.5)"),
+            ("safety.lidar_check.way_clearance_m", "0.2"),
+        ]
+        .map(|(p, v)| (p.to_string(), v.to_string()));
+        let o = apply_ron_overrides(&s, &pairs).unwrap();
+        assert_eq!(o.safety.evasion.unwrap().escape_speed, 0.75);
+        let check = o.safety.lidar_check.unwrap();
+        assert_eq!(check.way_horizon_s, Some(1.5));
+        assert_eq!(check.way_clearance_m, 0.2);
+    }
+
     /// Every field a scenario can hold is in the override base of a scenario that leaves it at
     /// its default, so it can be overridden by path: a new field that is skipped while it holds
     /// its default must be added to `override_base`, or this fails naming it.
@@ -243,8 +279,15 @@ mod tests {
         let mut full = plain.clone();
         full.sensors.lidar = Some(LidarConfig::default());
         full.safety.separation = Some(SeparationConfig::default());
-        full.safety.evasion = Some(EvasionConfig::default());
-        full.safety.lidar_check = Some(LidarCheckConfig::default());
+        full.safety.evasion = Some(EvasionConfig {
+            escape_speed: 0.75,
+            ..EvasionConfig::default()
+        });
+        full.safety.lidar_check = Some(LidarCheckConfig {
+            way_horizon_s: Some(1.5),
+            way_clearance_m: 0.25,
+            ..LidarCheckConfig::default()
+        });
         full.safety.confirm_frames = 3;
         full.safety.range_check = true;
         full.reward.person_intrusion = 1.0;
