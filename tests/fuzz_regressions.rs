@@ -15,6 +15,9 @@
 //!   1798126996039089136) gave a NaN reward: a bias beyond 1 km is now refused.
 //! - twelve ORCA people in `factory_people` (by hand, before the `crowds` target) panicked in
 //!   the solver's 3-D fallback: it now runs like RVO2's.
+//! - `procedural_people.ron` with `people.count` = 515 (`scenario_struct`, seed
+//!   1798191045602265483) validated and then could not place its last person: the capacity
+//!   check keeps a margin below the jamming coverage.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -452,4 +455,39 @@ fn a_crowd_of_orca_people_squeezed_between_solids_does_not_panic() {
     let result =
         shopfloor_core::episode::run_episode(&mut env, &mut policy, 2, 0, false, &mut ()).unwrap();
     assert!(result.steps > 0);
+}
+
+/// `procedural_people.ron` with 515 people and other edits (found by `scenario_struct` with
+/// seed 1798191045602265483): validation let the count through (under the jamming coverage of
+/// random placement, 0.547) and the first episode could not place the last person. The check
+/// now keeps a margin (0.47; at 0.547 on this floor 572 people validated and 532 spawned): the largest count that validates spawns on the world validation
+/// drew.
+#[test]
+fn the_largest_count_that_validates_spawns() {
+    use shopfloor_core::scenario::{Scenario, validate};
+    let base = Scenario::from_path(root().join("scenarios/procedural_people.ron")).unwrap();
+    let with = |count: u32| {
+        let mut s = base.clone();
+        s.people.count = count;
+        s
+    };
+    let refused = |count: u32| {
+        validate(&with(count))
+            .iter()
+            .any(|i| i.field == "people.count")
+    };
+    let mut hi = 64;
+    while !refused(hi) {
+        hi *= 2;
+    }
+    let mut lo = 1;
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if refused(mid) { hi = mid } else { lo = mid }
+    }
+    let s = with(lo);
+    let seed = s.seed;
+    let mut env = shopfloor::standard_plugins().build(s).unwrap();
+    env.try_reset(Some(seed))
+        .unwrap_or_else(|e| panic!("{lo} people validate but do not spawn: {e}"));
 }

@@ -3,9 +3,11 @@
 //! Spawning draws centres uniformly and keeps every body [`SPAWN_GAP`] from the others, from
 //! the robot's start and from every solid: random sequential placement of discs of radius
 //! `people.radius + SPAWN_GAP / 2`. Such placement jams when the discs cover about 0.547 of
-//! the area they can reach (random sequential adsorption of discs, Feder 1980), so a count
-//! whose discs would cover more than [`PACKING_LIMIT`] of it can never be spawned and is an
-//! error naming `people.count`. The area is measured on a grid: the cells where a disc's
+//! the area they can reach (random sequential adsorption of discs, Feder 1980), and with a
+//! finite number of draws per body it gives up before that (on `procedural_people.ron`'s first
+//! world it placed 532 bodies, a coverage of 0.509, where the jamming limit let 572 through),
+//! so a count whose discs would cover more than [`PACKING_LIMIT`] of it, 0.47, is an error
+//! naming `people.count`. The area is measured on a grid: the cells where a disc's
 //! centre fits (inside a spawn rectangle, clear of solids, not within the start clearance of
 //! any point the robot may start from), grown by the disc's radius, since a body reaches past
 //! its centre.
@@ -20,8 +22,9 @@ use crate::scenario::{Scenario, Start};
 use super::Checker;
 use super::raster::FreeGrid;
 
-/// The largest fraction of the reachable spawn area that people's padded discs may cover.
-pub const PACKING_LIMIT: f64 = 0.547;
+/// The largest fraction of the reachable spawn area that people's padded discs may cover: the
+/// jamming coverage (0.547) less a margin for placement's finite number of draws.
+pub const PACKING_LIMIT: f64 = 0.47;
 
 /// The most grid cells the measurement uses (coarser cells on huge floors).
 const MAX_CELLS: f64 = 250_000.0;
