@@ -133,7 +133,11 @@ fn orca_perceived_needs_the_lidar_and_avoids_the_people_it_tracks() {
         .build(Scenario::bundled("factory_people").unwrap())
         .unwrap();
     let err = spec.load_for(&blind).err().expect("no lidar, no tracks");
-    assert!(err.contains("sensors.lidar"), "{err}");
+    assert!(
+        matches!(err, shopfloor_eval::PolicyError::Unfit(_))
+            && err.to_string().contains("sensors.lidar"),
+        "{err}"
+    );
 
     let mut s = Scenario::bundled("factory_people").unwrap();
     s.sensors.lidar = Some(Default::default());

@@ -6,7 +6,9 @@ use std::process::ExitCode;
 use std::sync::Arc;
 
 use shopfloor::core::prelude::*;
-use shopfloor_eval::{BuiltinPolicies, FnFactory, PolicyFactory, PolicyRequest, PolicyResolver};
+use shopfloor_eval::{
+    BuiltinPolicies, FnFactory, PolicyError, PolicyFactory, PolicyRequest, PolicyResolver,
+};
 
 /// Always drives straight on (action 0).
 struct Straight;
@@ -25,11 +27,11 @@ impl Policy for Straight {
 struct Picky;
 
 impl PolicyFactory for Picky {
-    fn make(&self) -> Result<Box<dyn Policy>, String> {
+    fn make(&self) -> Result<Box<dyn Policy>, PolicyError> {
         Ok(Box::new(Straight))
     }
 
-    fn check(&self, _env: &Env) -> Result<(), String> {
+    fn check(&self, _env: &Env) -> Result<(), PolicyError> {
         Err("picky needs a floor with a beacon".into())
     }
 }
@@ -38,7 +40,7 @@ impl PolicyFactory for Picky {
 struct Mine;
 
 impl PolicyResolver for Mine {
-    fn resolve(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, String> {
+    fn resolve(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, PolicyError> {
         match request.spec {
             "straight" => Ok(Arc::new(FnFactory(|| {
                 Ok(Box::new(Straight) as Box<dyn Policy>)

@@ -14,8 +14,8 @@ use shopfloor::core::scenario::Scenario;
 use shopfloor_eval::policies::{PolicyRequest, ScriptedFactory};
 use shopfloor_eval::runner::run_lanes;
 use shopfloor_eval::{
-    BatchPolicy, BuiltinPolicies, EvalError, MergeOptions, PerEnv, PolicyFactory, PolicyResolver,
-    RunOptions, Shard, load_experiment, merge, replay,
+    BatchPolicy, BuiltinPolicies, EvalError, MergeOptions, PerEnv, PolicyError, PolicyFactory,
+    PolicyResolver, RunOptions, Shard, load_experiment, merge, replay,
 };
 
 fn plugins() -> PluginSet {
@@ -437,20 +437,20 @@ impl BatchPolicy for CountingBatch {
         obs: &[&Observation],
         ctx: &[PolicyContext],
         actions: &mut Vec<usize>,
-    ) -> Result<(), String> {
+    ) -> Result<(), PolicyError> {
         self.sizes.lock().unwrap().push(lanes.len());
         self.inner.act_batch(lanes, obs, ctx, actions)
     }
 }
 
 impl PolicyFactory for CountingFactory {
-    fn make(&self) -> Result<Box<dyn Policy>, String> {
+    fn make(&self) -> Result<Box<dyn Policy>, PolicyError> {
         self.inner.make()
     }
     fn batched(&self) -> bool {
         true
     }
-    fn make_batch(&self, lanes: usize) -> Result<Box<dyn BatchPolicy>, String> {
+    fn make_batch(&self, lanes: usize) -> Result<Box<dyn BatchPolicy>, PolicyError> {
         let policies = (0..lanes)
             .map(|_| self.inner.make())
             .collect::<Result<_, _>>()?;
@@ -464,7 +464,7 @@ impl PolicyFactory for CountingFactory {
 struct Counting(Arc<Mutex<Vec<usize>>>);
 
 impl PolicyResolver for Counting {
-    fn resolve(&self, r: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, String> {
+    fn resolve(&self, r: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, PolicyError> {
         match r.spec {
             "batched" => Ok(Arc::new(CountingFactory {
                 inner: ScriptedFactory::new(r.map, r.scenario),

@@ -385,6 +385,11 @@ fn a_checkpoint_of_floor_independent_fields_runs_on_other_gate_counts() {
     let env = plugins.build(s).unwrap();
     let err = spec.load_for(&env).err().unwrap();
     assert!(
+        matches!(err, shopfloor_eval::PolicyError::Checkpoint(_)),
+        "{err}"
+    );
+    let err = err.to_string();
+    assert!(
         err.contains("gate_ahead.distance") && err.contains("next_gate.0"),
         "{err}"
     );

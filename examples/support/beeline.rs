@@ -8,7 +8,9 @@ use std::sync::Arc;
 use shopfloor::core::geometry::wrap_angle;
 use shopfloor::core::policy::steering_actions;
 use shopfloor::core::prelude::*;
-use shopfloor_eval::{BuiltinPolicies, FnFactory, PolicyFactory, PolicyRequest, PolicyResolver};
+use shopfloor_eval::{
+    BuiltinPolicies, FnFactory, PolicyError, PolicyFactory, PolicyRequest, PolicyResolver,
+};
 
 /// Turns toward the next gate's midpoint; drives forward when facing it.
 pub struct Beeline;
@@ -38,7 +40,7 @@ impl Policy for Beeline {
 pub struct WithBeeline;
 
 impl PolicyResolver for WithBeeline {
-    fn resolve(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, String> {
+    fn resolve(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, PolicyError> {
         match request.spec {
             "beeline" => Ok(Arc::new(FnFactory(|| {
                 Ok(Box::new(Beeline) as Box<dyn Policy>)

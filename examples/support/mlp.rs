@@ -5,7 +5,7 @@
 use std::sync::Arc;
 
 use candle_core::Tensor;
-use shopfloor_eval::{BuiltinPolicies, PolicyFactory, PolicyRequest, PolicyResolver};
+use shopfloor_eval::{BuiltinPolicies, PolicyError, PolicyFactory, PolicyRequest, PolicyResolver};
 use shopfloor_learn::net::{Dense, FusionRegistry, Mode, NetError, NetInput, NetSpec, QNetwork};
 use shopfloor_learn::ops::Activation;
 use shopfloor_learn::params::ParamBuilder;
@@ -66,7 +66,7 @@ pub fn registry_with_mlp() -> FusionRegistry {
 pub struct WithMlp;
 
 impl PolicyResolver for WithMlp {
-    fn resolve(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, String> {
+    fn resolve(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, PolicyError> {
         BuiltinPolicies.resolve(request)
     }
     fn fusions(&self) -> FusionRegistry {

@@ -67,6 +67,12 @@ impl std::fmt::Debug for Setup {
 #[error("{0}")]
 pub struct BadInput(pub String);
 
+impl From<shopfloor_eval::PolicyError> for BadInput {
+    fn from(e: shopfloor_eval::PolicyError) -> Self {
+        Self(e.to_string())
+    }
+}
+
 /// shopfloor: simulate, train and evaluate autonomous mobile robots on an industrial floor.
 #[derive(Debug, Parser)]
 #[command(name = "shopfloor", version, about, long_about = None)]

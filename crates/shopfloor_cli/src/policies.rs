@@ -58,7 +58,7 @@ impl CliPolicy {
             Self::Builtin(spec) => spec
                 .adopt_observation_with(scenario, Path::new("."), &setup.policies.fusions())
                 .map(drop)
-                .map_err(BadInput),
+                .map_err(BadInput::from),
             Self::Resolved(_) => Ok(()),
         }
     }
@@ -68,7 +68,7 @@ impl CliPolicy {
     pub fn load_for(&self, env: &Env, setup: &Setup) -> Result<Box<dyn Policy>, BadInput> {
         let fusions = setup.policies.fusions();
         match self {
-            Self::Builtin(spec) => spec.load_for_with(env, &fusions).map_err(BadInput),
+            Self::Builtin(spec) => spec.load_for_with(env, &fusions).map_err(BadInput::from),
             Self::Resolved(name) => {
                 // The world's own map (a real map's boxes are not built twice).
                 let request = PolicyRequest {
@@ -78,9 +78,9 @@ impl CliPolicy {
                     base_dir: Path::new("."),
                     fusions: &fusions,
                 };
-                let factory = setup.policies.resolve(&request).map_err(BadInput)?;
-                factory.check(env).map_err(BadInput)?;
-                factory.make().map_err(BadInput)
+                let factory = setup.policies.resolve(&request).map_err(BadInput::from)?;
+                factory.check(env).map_err(BadInput::from)?;
+                factory.make().map_err(BadInput::from)
             }
         }
     }

@@ -10,6 +10,7 @@ use shopfloor_core::policy::{Policy, PolicyContext};
 use shopfloor_learn::CheckpointPolicy;
 
 use crate::policies::{BatchPolicy, PolicyFactory};
+use crate::policy_error::PolicyError;
 
 /// The factory sharing a loaded checkpoint; the manifest records the file it was read from.
 pub(crate) fn factory(policy: CheckpointPolicy) -> Arc<dyn PolicyFactory> {
@@ -25,7 +26,7 @@ struct CheckpointFactory {
 }
 
 impl PolicyFactory for CheckpointFactory {
-    fn make(&self) -> Result<Box<dyn Policy>, String> {
+    fn make(&self) -> Result<Box<dyn Policy>, PolicyError> {
         Ok(Box::new(Shared(self.policy.clone())))
     }
 
@@ -33,12 +34,12 @@ impl PolicyFactory for CheckpointFactory {
         true
     }
 
-    fn make_batch(&self, _lanes: usize) -> Result<Box<dyn BatchPolicy>, String> {
+    fn make_batch(&self, _lanes: usize) -> Result<Box<dyn BatchPolicy>, PolicyError> {
         Ok(Box::new(Shared(self.policy.clone())))
     }
 
-    fn check(&self, env: &Env) -> Result<(), String> {
-        self.policy.check_compatible(env).map_err(|e| e.to_string())
+    fn check(&self, env: &Env) -> Result<(), PolicyError> {
+        Ok(self.policy.check_compatible(env)?)
     }
 
     fn files(&self) -> Vec<PathBuf> {
@@ -69,11 +70,11 @@ impl BatchPolicy for Shared {
         observations: &[&Observation],
         _contexts: &[PolicyContext],
         actions: &mut Vec<usize>,
-    ) -> Result<(), String> {
+    ) -> Result<(), PolicyError> {
         let chosen = self
             .0
             .act_batch(observations)
-            .map_err(|e| format!("{}: {e}", self.0.path().display()))?;
+            .map_err(|e| PolicyError::Act(format!("{}: {e}", self.0.path().display())))?;
         actions.extend(chosen);
         Ok(())
     }

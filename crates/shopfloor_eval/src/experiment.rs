@@ -246,8 +246,10 @@ fn finish_arm(
             base_dir,
             fusions: &fusions,
         })
-        .map_err(|m| invalid(".policy", m))?;
-    factory.check(&env).map_err(|m| invalid(".policy", m))?;
+        .map_err(|m| invalid(".policy", m.to_string()))?;
+    factory
+        .check(&env)
+        .map_err(|m| invalid(".policy", m.to_string()))?;
     let files =
         file_digests(&scenario, &factory.files(), base_dir).map_err(|(f, m)| invalid(f, m))?;
     Ok((
@@ -510,7 +512,7 @@ fn arm_scenario(
     pin_detector(&mut scenario, base_dir).map_err(|m| invalid(".safety", m))?;
     if let Ok(spec) = a.policy.parse::<crate::spec::PolicySpec>() {
         spec.adopt_observation_with(&mut scenario, base_dir, &policies.fusions())
-            .map_err(|m| invalid(".policy", m))?;
+            .map_err(|m| invalid(".policy", m.to_string()))?;
     }
     let issues = shopfloor_core::scenario::validate(&scenario);
     if !issues.is_empty() {
@@ -608,7 +610,8 @@ pub fn prepare_manifest(
                 ),
             ));
         }
-        let policy = policy_restore(&a.policy, &dirs).map_err(|m| invalid(".policy", m))?;
+        let policy =
+            policy_restore(&a.policy, &dirs).map_err(|m| invalid(".policy", m.to_string()))?;
         let (prepared, files) =
             finish_arm(scenario, &policy, &base_dir, plugins, policies, &invalid)?;
         check_files(&a.files, &files).map_err(|m| invalid(".files", m))?;

@@ -10,6 +10,7 @@
 //! - [`plan`]: the canonical episode order, units (lanes stepped in lockstep) and shards;
 //! - [`spec`]: the one [`PolicySpec`] (`scripted`, `random`, `checkpoint:PATH`) and its resolver;
 //! - [`policies`]: policy factories, resolvers and the [`BatchPolicy`] hook for batched inference;
+//!   [`PolicyError`] is their error;
 //! - [`batch`]: the parallel run streaming `episodes.csv` in plan order, with `--resume`;
 //! - [`trajectories`]: which episodes the trajectory plots show, recorded while the batch runs;
 //! - [`results`], [`summary`], [`report`]: rows, statistics with 95% intervals, Markdown, PNGs
@@ -49,6 +50,7 @@ pub mod pairing;
 pub mod paths;
 pub mod plan;
 pub mod policies;
+pub mod policy_error;
 pub mod replay;
 pub mod report;
 pub mod results;
@@ -67,6 +69,7 @@ pub use manifest::Manifest;
 pub use merge::{MergeOptions, merge};
 pub use plan::{Plan, Shard};
 pub use policies::{BatchPolicy, FnFactory, PerEnv, PolicyFactory, PolicyRequest, PolicyResolver};
+pub use policy_error::PolicyError;
 pub use replay::{Replay, replay};
 pub use results::Row;
 pub use spec::{BuiltinPolicies, PolicySpec};

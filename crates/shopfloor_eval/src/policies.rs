@@ -28,6 +28,8 @@ use shopfloor_crowd::DwaPolicy;
 use shopfloor_crowd::orca::{Obstacles, OrcaPolicy};
 use shopfloor_learn::net::FusionRegistry;
 
+use crate::policy_error::PolicyError;
+
 /// Chooses actions for several environments at once.
 ///
 /// Lanes are numbered `0..lanes` within one unit; `reset` is called when a lane starts its
@@ -43,7 +45,7 @@ pub trait BatchPolicy: Send {
         observations: &[&Observation],
         contexts: &[PolicyContext],
         actions: &mut Vec<usize>,
-    ) -> Result<(), String>;
+    ) -> Result<(), PolicyError>;
 }
 
 /// The blanket fallback: one [`Policy`] per lane, each acting on its own observation.
@@ -60,7 +62,7 @@ impl BatchPolicy for PerEnv {
         observations: &[&Observation],
         contexts: &[PolicyContext],
         actions: &mut Vec<usize>,
-    ) -> Result<(), String> {
+    ) -> Result<(), PolicyError> {
         for ((&lane, obs), ctx) in lanes.iter().zip(observations).zip(contexts) {
             actions.push(self.0[lane].act(obs, ctx));
         }
@@ -71,7 +73,7 @@ impl BatchPolicy for PerEnv {
 /// Builds an arm's policies.
 pub trait PolicyFactory: Send + Sync {
     /// A fresh policy for one environment.
-    fn make(&self) -> Result<Box<dyn Policy>, String>;
+    fn make(&self) -> Result<Box<dyn Policy>, PolicyError>;
 
     /// Whether [`make_batch`](Self::make_batch) batches inference (then the arm runs units of
     /// the experiment's `batch_size` lanes; otherwise one lane per unit).
@@ -81,7 +83,7 @@ pub trait PolicyFactory: Send + Sync {
 
     /// A policy for `lanes` environments stepped in lockstep; by default one
     /// [`make`](Self::make) per lane.
-    fn make_batch(&self, lanes: usize) -> Result<Box<dyn BatchPolicy>, String> {
+    fn make_batch(&self, lanes: usize) -> Result<Box<dyn BatchPolicy>, PolicyError> {
         let policies = (0..lanes)
             .map(|_| self.make())
             .collect::<Result<Vec<_>, _>>()?;
@@ -90,7 +92,7 @@ pub trait PolicyFactory: Send + Sync {
 
     /// Checks that the policy fits an environment of its arm (observation shape, action count),
     /// before any episode runs.
-    fn check(&self, _env: &Env) -> Result<(), String> {
+    fn check(&self, _env: &Env) -> Result<(), PolicyError> {
         Ok(())
     }
 
@@ -106,9 +108,9 @@ pub struct FnFactory<F>(pub F);
 
 impl<F> PolicyFactory for FnFactory<F>
 where
-    F: Fn() -> Result<Box<dyn Policy>, String> + Send + Sync,
+    F: Fn() -> Result<Box<dyn Policy>, PolicyError> + Send + Sync,
 {
-    fn make(&self) -> Result<Box<dyn Policy>, String> {
+    fn make(&self) -> Result<Box<dyn Policy>, PolicyError> {
         (self.0)()
     }
 }
@@ -119,13 +121,13 @@ pub struct TrackedFactory<F>(pub F);
 
 impl<F> PolicyFactory for TrackedFactory<F>
 where
-    F: Fn() -> Result<Box<dyn Policy>, String> + Send + Sync,
+    F: Fn() -> Result<Box<dyn Policy>, PolicyError> + Send + Sync,
 {
-    fn make(&self) -> Result<Box<dyn Policy>, String> {
+    fn make(&self) -> Result<Box<dyn Policy>, PolicyError> {
         (self.0)()
     }
 
-    fn check(&self, env: &Env) -> Result<(), String> {
+    fn check(&self, env: &Env) -> Result<(), PolicyError> {
         check_tracker(env)
     }
 }
@@ -152,7 +154,7 @@ pub struct PolicyRequest<'a> {
 /// command) for policies of its own.
 pub trait PolicyResolver: Send + Sync {
     /// The factory for a spec, or why there is none.
-    fn resolve(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, String>;
+    fn resolve(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, PolicyError>;
 
     /// The fusion networks that checkpoints (and training, from the command line) may use:
     /// the built-in ones unless a resolver adds its own (`FusionRegistry::register`).
@@ -195,7 +197,7 @@ impl ScriptedFactory {
 }
 
 impl PolicyFactory for ScriptedFactory {
-    fn make(&self) -> Result<Box<dyn Policy>, String> {
+    fn make(&self) -> Result<Box<dyn Policy>, PolicyError> {
         Ok(Box::new(match &self.navigator {
             Some(n) => ScriptedPolicy::with_navigator(n.clone()),
             None => ScriptedPolicy::default(),
@@ -236,7 +238,7 @@ impl DwaFactory {
 }
 
 impl PolicyFactory for DwaFactory {
-    fn make(&self) -> Result<Box<dyn Policy>, String> {
+    fn make(&self) -> Result<Box<dyn Policy>, PolicyError> {
         let route = self
             .navigator
             .clone()
@@ -252,16 +254,16 @@ impl PolicyFactory for DwaFactory {
 
 /// Fails unless `env`'s robot has a people tracker (for `orca:perceived`, `dwa:perceived`,
 /// `social_force:perceived`).
-pub fn check_tracker(env: &Env) -> Result<(), String> {
+pub fn check_tracker(env: &Env) -> Result<(), PolicyError> {
     if PolicyContext::from_env(env).perceived_people().is_some() {
         Ok(())
     } else {
-        Err(
+        Err(PolicyError::Unfit(
             "a `:perceived` policy (orca:perceived, dwa:perceived, social_force:perceived) \
              avoids the people the lidar tracks, but the robot has no lidar: set sensors.lidar \
              (in an experiment arm, overrides: {\"sensors.lidar\": Some(())})"
                 .into(),
-        )
+        ))
     }
 }
 
@@ -285,7 +287,7 @@ impl OrcaFactory {
 }
 
 impl PolicyFactory for OrcaFactory {
-    fn make(&self) -> Result<Box<dyn Policy>, String> {
+    fn make(&self) -> Result<Box<dyn Policy>, PolicyError> {
         let policy = OrcaPolicy::with_shared(self.navigator.clone(), self.obstacles.clone());
         Ok(Box::new(if self.perceived {
             policy.perceived()
@@ -294,7 +296,7 @@ impl PolicyFactory for OrcaFactory {
         }))
     }
 
-    fn check(&self, env: &Env) -> Result<(), String> {
+    fn check(&self, env: &Env) -> Result<(), PolicyError> {
         if self.perceived {
             check_tracker(env)
         } else {

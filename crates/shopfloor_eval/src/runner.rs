@@ -9,6 +9,7 @@ use shopfloor_core::lockstep::{LaneActor, LockstepError, LockstepOptions, run_lo
 use shopfloor_core::policy::PolicyContext;
 
 use crate::policies::BatchPolicy;
+use crate::policy_error::PolicyError;
 
 /// Where a unit's per-step observer goes: lane `lane`'s environment.
 pub struct LaneObserver<'a> {
@@ -44,11 +45,11 @@ pub fn run_lanes(
 /// A batch policy as the lockstep runner's actor.
 struct Batch<'p>(&'p mut dyn BatchPolicy);
 
-/// Why a unit stopped: its policy's message, or the runner's.
+/// Why a unit stopped: its policy's error, or the runner's.
 #[derive(Debug, thiserror::Error)]
 enum UnitError {
-    #[error("{0}")]
-    Policy(String),
+    #[error(transparent)]
+    Policy(#[from] PolicyError),
     #[error(transparent)]
     Lockstep(#[from] LockstepError),
 }

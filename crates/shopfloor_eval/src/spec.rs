@@ -26,6 +26,7 @@ use crate::policies::{
     DwaFactory, FnFactory, OrcaFactory, PolicyFactory, PolicyRequest, PolicyResolver,
     ScriptedFactory, TrackedFactory, resolve_path,
 };
+use crate::policy_error::PolicyError;
 
 /// The specs [`PolicySpec`] knows, for error messages.
 pub const BUILTIN_SPECS: &str = "scripted, goal, orca, orca:perceived, dwa, dwa:perceived, \
@@ -62,6 +63,12 @@ pub enum PolicySpec {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("unknown policy `{0}`: expected {BUILTIN_SPECS}")]
 pub struct UnknownPolicy(pub String);
+
+impl From<UnknownPolicy> for PolicyError {
+    fn from(e: UnknownPolicy) -> Self {
+        Self::Unknown(e.to_string())
+    }
+}
 
 impl FromStr for PolicySpec {
     type Err = UnknownPolicy;
@@ -109,7 +116,7 @@ pub fn checkpoint_file(path: &Path) -> PathBuf {
 
 /// Loads the checkpoint a path means, with the built-in fusion networks; fails at once when
 /// there is no such file.
-pub fn load_checkpoint(path: &Path) -> Result<CheckpointPolicy, String> {
+pub fn load_checkpoint(path: &Path) -> Result<CheckpointPolicy, PolicyError> {
     load_checkpoint_with(path, &FusionRegistry::builtin())
 }
 
@@ -117,12 +124,12 @@ pub fn load_checkpoint(path: &Path) -> Result<CheckpointPolicy, String> {
 pub fn load_checkpoint_with(
     path: &Path,
     fusions: &FusionRegistry,
-) -> Result<CheckpointPolicy, String> {
+) -> Result<CheckpointPolicy, PolicyError> {
     let file = checkpoint_file(path);
     if !file.is_file() {
-        return Err(format!("checkpoint file {} does not exist", file.display()));
+        return Err(PolicyError::MissingCheckpoint(file));
     }
-    CheckpointPolicy::load_with(&file, fusions).map_err(|e| e.to_string())
+    Ok(CheckpointPolicy::load_with(&file, fusions)?)
 }
 
 impl PolicySpec {
@@ -134,7 +141,7 @@ impl PolicySpec {
         &self,
         scenario: &mut Scenario,
         base_dir: &Path,
-    ) -> Result<bool, String> {
+    ) -> Result<bool, PolicyError> {
         self.adopt_observation_with(scenario, base_dir, &FusionRegistry::builtin())
     }
 
@@ -144,7 +151,7 @@ impl PolicySpec {
         scenario: &mut Scenario,
         base_dir: &Path,
         fusions: &FusionRegistry,
-    ) -> Result<bool, String> {
+    ) -> Result<bool, PolicyError> {
         let Self::Checkpoint(path) = self else {
             return Ok(false);
         };
@@ -157,7 +164,7 @@ impl PolicySpec {
 
     /// A fresh policy for `env`; a checkpoint must have been trained on `env`'s observation
     /// (image shape, vector fields, action count). A relative path is taken as given.
-    pub fn load_for(&self, env: &Env) -> Result<Box<dyn Policy>, String> {
+    pub fn load_for(&self, env: &Env) -> Result<Box<dyn Policy>, PolicyError> {
         self.load_for_with(env, &FusionRegistry::builtin())
     }
 
@@ -166,7 +173,7 @@ impl PolicySpec {
         &self,
         env: &Env,
         fusions: &FusionRegistry,
-    ) -> Result<Box<dyn Policy>, String> {
+    ) -> Result<Box<dyn Policy>, PolicyError> {
         Ok(match self {
             Self::Scripted => Box::new(ScriptedPolicy::default()),
             Self::Goal => Box::new(GoalSeekingPolicy::default()),
@@ -188,7 +195,7 @@ impl PolicySpec {
             Self::Random => Box::new(RandomPolicy::default()),
             Self::Checkpoint(path) => {
                 let policy = load_checkpoint_with(Path::new(path), fusions)?;
-                policy.check_compatible(env).map_err(|e| e.to_string())?;
+                policy.check_compatible(env)?;
                 Box::new(policy)
             }
         })
@@ -196,7 +203,7 @@ impl PolicySpec {
 
     /// The factory of an arm with this policy; a relative checkpoint path is looked up in the
     /// request's `base_dir` first, then as given.
-    pub fn factory(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, String> {
+    pub fn factory(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, PolicyError> {
         match self {
             Self::Scripted => Ok(Arc::new(ScriptedFactory::new(
                 request.map,
@@ -240,11 +247,8 @@ impl PolicySpec {
 pub struct BuiltinPolicies;
 
 impl PolicyResolver for BuiltinPolicies {
-    fn resolve(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, String> {
-        let spec: PolicySpec = request
-            .spec
-            .parse()
-            .map_err(|e: UnknownPolicy| e.to_string())?;
+    fn resolve(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, PolicyError> {
+        let spec: PolicySpec = request.spec.parse()?;
         spec.factory(request)
     }
 }

@@ -70,7 +70,10 @@ pub(crate) fn run_unit(
     };
     let outcome = catch_unwind(AssertUnwindSafe(|| -> Result<_, String> {
         let envs = cache.get(prepared, plugins, unit.arm, unit.len)?;
-        let mut policy = prepared.arms[unit.arm].factory.make_batch(unit.len)?;
+        let mut policy = prepared.arms[unit.arm]
+            .factory
+            .make_batch(unit.len)
+            .map_err(|e| e.to_string())?;
         let ids: Vec<(u64, u64)> = eps.iter().map(|e| (e.seed, e.episode)).collect();
         run_lanes(envs, policy.as_mut(), &ids, record_trajectories, watch)
     }));

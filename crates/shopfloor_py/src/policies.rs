@@ -193,7 +193,7 @@ impl PyPolicy {
             Ok(PolicySpec::OrcaPerceived) => {
                 if let Some(env) = env {
                     shopfloor_eval::policies::check_tracker(&env.env)
-                        .map_err(PyValueError::new_err)?;
+                        .map_err(|e| PyValueError::new_err(e.to_string()))?;
                 }
                 Ok(Self::new(Box::new(OrcaPolicy::default().perceived())))
             }
@@ -201,7 +201,7 @@ impl PyPolicy {
             Ok(PolicySpec::DwaPerceived) => {
                 if let Some(env) = env {
                     shopfloor_eval::policies::check_tracker(&env.env)
-                        .map_err(PyValueError::new_err)?;
+                        .map_err(|e| PyValueError::new_err(e.to_string()))?;
                 }
                 Ok(Self::new(Box::new(DwaPolicy::default().perceived())))
             }
@@ -209,7 +209,7 @@ impl PyPolicy {
             Ok(PolicySpec::SocialForcePerceived) => {
                 if let Some(env) = env {
                     shopfloor_eval::policies::check_tracker(&env.env)
-                        .map_err(PyValueError::new_err)?;
+                        .map_err(|e| PyValueError::new_err(e.to_string()))?;
                 }
                 Ok(Self::new(Box::new(
                     SocialForcePolicy::default().perceived(),

@@ -18,7 +18,7 @@
 use std::sync::Arc;
 
 use shopfloor::PluginSet;
-use shopfloor_eval::{PolicyFactory, PolicyRequest, PolicyResolver};
+use shopfloor_eval::{PolicyError, PolicyFactory, PolicyRequest, PolicyResolver};
 use shopfloor_learn::net::FusionRegistry;
 
 #[path = "../../support/beeline.rs"]
@@ -39,7 +39,7 @@ pub fn plugins() -> PluginSet {
 pub struct MyPolicies;
 
 impl PolicyResolver for MyPolicies {
-    fn resolve(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, String> {
+    fn resolve(&self, request: &PolicyRequest) -> Result<Arc<dyn PolicyFactory>, PolicyError> {
         beeline::WithBeeline.resolve(request)
     }
 
