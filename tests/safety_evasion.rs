@@ -212,7 +212,7 @@ fn the_robot_gets_out_of_the_way_of_a_person_walking_at_it() {
 
 /// `safety.evasion.escape_speed`: a person running at the robot at 2.5 m/s runs into it when the
 /// rule has only its slow escapes (at 1.6 m/s the slow ones keep 0.20 m, the fast 0.28 m), and
-/// misses it when the fast ones may be tried.
+/// misses it when the fast ones may be tried. A speed outside [0.4, 1] names the field.
 #[test]
 fn fast_escapes_get_out_of_the_way_of_a_person_the_slow_ones_cannot() {
     let slow = EvasionConfig::default();
@@ -226,4 +226,17 @@ fn fast_escapes_get_out_of_the_way_of_a_person_the_slow_ones_cannot() {
         slow_gap < 0.0 && fast_gap > 0.0,
         "slow escapes: gap {slow_gap}; fast: {fast_gap}"
     );
+    for bad in [0.2, 1.5, f64::NAN] {
+        let s = hall(Some(EvasionConfig {
+            escape_speed: bad,
+            ..EvasionConfig::default()
+        }));
+        let issues = shopfloor::core::scenario::validate(&s);
+        assert!(
+            issues
+                .iter()
+                .any(|i| i.field == "safety.evasion.escape_speed" && i.message.contains("[0.4, 1]")),
+            "{bad}: {issues:?}"
+        );
+    }
 }

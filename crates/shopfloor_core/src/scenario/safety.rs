@@ -75,7 +75,7 @@ pub struct LidarCheckConfig {
     /// (footprint to the tracker's person disc). A person walking away faster than the robot
     /// drives, or crossing ahead and gone before the robot gets there, then does not hold the
     /// robot; one standing or walking into its path does. In crowds the brake otherwise holds
-    /// the robot for most of an episode (docs/safety.md, "In the robot's way").
+    /// the robot for most of an episode (docs/safety.md, "In crowds").
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub way_horizon_s: Option<f64>,
     /// With `way_horizon_s`: how near the robot's footprint and a track's disc must come for the
@@ -137,8 +137,8 @@ pub struct EvasionConfig {
     /// (default 0.1).
     #[serde(default = "default_map_tolerance")]
     pub map_tolerance_m: f64,
-    /// The fastest escape, as a fraction of the robot's top speed (default 0.4: the slow
-    /// escapes only). Above 0.4 the rule also tries straight and arcing escapes at this speed
+    /// The fastest escape, as a fraction of the robot's top speed, in [0.4, 1] (default 0.4:
+    /// the slow escapes only, the fastest of which is 0.4). Above 0.4 the rule also tries straight and arcing escapes at this speed
     /// (`shopfloor_safety::evasion::FAST_ESCAPES`), which get the robot out of the way of a
     /// person walking faster than it backs away. Skipped when 0.4, so scenarios without it
     /// serialise and hash as before it existed.
