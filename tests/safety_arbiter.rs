@@ -135,6 +135,21 @@ fn the_range_check_vetoes_a_detection_of_something_far() {
     assert_eq!(vetoes, Some(0.0));
 }
 
+/// An env of `s` with the arbiter and the people tracker, person 0 at `person`, stepped once:
+/// that step scans and tracks the person where it now stands, so the next one decides on a
+/// frame and tracks that agree.
+fn tracked_with_person(s: Scenario, person: (f64, f64)) -> Env {
+    let mut b = SimBuilder::new(s);
+    b.add_plugin(SensorsPlugin)
+        .add_plugin(shopfloor_safety::SafetyPlugin)
+        .add_plugin(shopfloor_safety::PeopleTrackingPlugin);
+    let mut env = b.build().unwrap();
+    env.reset(Some(0));
+    place_person(&mut env, person);
+    step_forward(&mut env);
+    env
+}
+
 /// `safety.lidar_check`: the oracle's brake for a person 1.2 m ahead is confirmed by the lidar's
 /// track (its near surface within 2 m); a person the camera sees 1.6 m ahead and 22 degrees to
 /// the left, in a blind spot of a lidar that looks only 10 degrees wide, is not confirmed and
@@ -148,16 +163,7 @@ fn the_lidar_check_confirms_tracked_people_and_vetoes_what_it_cannot_see() {
             ..Default::default()
         });
         s.safety.lidar_check = Some(shopfloor::core::scenario::LidarCheckConfig::default());
-        let mut b = SimBuilder::new(s);
-        b.add_plugin(SensorsPlugin)
-            .add_plugin(shopfloor_safety::SafetyPlugin)
-            .add_plugin(shopfloor_safety::PeopleTrackingPlugin);
-        let mut env = b.build().unwrap();
-        env.reset(Some(0));
-        place_person(&mut env, person);
-        // The first step scans and tracks the person where it now stands; the second decides
-        // on a frame and tracks that agree.
-        step_forward(&mut env);
+        let mut env = tracked_with_person(s, person);
         let (overridden, state) = step_forward(&mut env);
         let vetoes = env.info().metrics["safety.lidar_vetoes"];
         (overridden, state, vetoes)
@@ -204,14 +210,7 @@ fn the_way_check_holds_the_robot_only_for_a_person_in_its_way() {
         let mut s = scenario(false, SafetyMode::Oracle);
         s.sensors.lidar = Some(LidarConfig::default());
         s.safety.lidar_check = Some(check(way_horizon_s));
-        let mut b = SimBuilder::new(s);
-        b.add_plugin(SensorsPlugin)
-            .add_plugin(shopfloor_safety::SafetyPlugin)
-            .add_plugin(shopfloor_safety::PeopleTrackingPlugin);
-        let mut env = b.build().unwrap();
-        env.reset(Some(0));
-        place_person(&mut env, person);
-        step_forward(&mut env);
+        let mut env = tracked_with_person(s, person);
         step_forward(&mut env).1
     };
     for way in [None, Some(1.5)] {
