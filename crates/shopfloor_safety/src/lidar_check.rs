@@ -65,7 +65,6 @@ pub fn nearest_track_depth(
     people
         .tracks
         .iter()
-        .filter(|t| way.is_none_or(|w| w.blocked_by(pose, t)))
         .filter_map(|t| {
             let dx = t.position.x - centre[0];
             let dy = t.position.y - centre[1];
@@ -73,7 +72,9 @@ pub fn nearest_track_depth(
             let side = (dx * right[0] + dy * right[1]).abs();
             // The disc touches the view when its centre lies within r of the view's edge ray.
             let edge_distance = (side - forward * half_tan) / (1.0 + half_tan * half_tan).sqrt();
-            (forward + r > 0.0 && edge_distance <= r).then_some((forward - r).max(0.0))
+            // The way's roll-out only for tracks in view.
+            (forward + r > 0.0 && edge_distance <= r && way.is_none_or(|w| w.blocked_by(pose, t)))
+                .then_some((forward - r).max(0.0))
         })
         .reduce(f64::min)
 }
