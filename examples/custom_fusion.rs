@@ -54,7 +54,10 @@ fn main() -> anyhow::Result<()> {
         checkpoint_every: 0,
         ..TrainConfig::default()
     };
-    let out = std::env::temp_dir().join(format!("shopfloor-custom-fusion-{}", std::process::id()));
+    let run_dir = tempfile::Builder::new()
+        .prefix("shopfloor-custom-fusion-")
+        .tempdir()?;
+    let out = run_dir.path().to_path_buf();
     let summary = train(
         &scenario,
         &plugins,
@@ -119,6 +122,5 @@ fn main() -> anyhow::Result<()> {
         "evaluated as an experiment arm: success {}",
         report.summary.arms[0].success_rate.fmt_percent()
     );
-    std::fs::remove_dir_all(&out)?;
     Ok(())
 }

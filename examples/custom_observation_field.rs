@@ -116,10 +116,10 @@ fn main() -> anyhow::Result<()> {
         checkpoint_every: 0,
         ..TrainConfig::default()
     };
-    let out = std::env::temp_dir().join(format!(
-        "shopfloor-custom-observation-field-{}",
-        std::process::id()
-    ));
+    let run_dir = tempfile::Builder::new()
+        .prefix("shopfloor-custom-observation-field-")
+        .tempdir()?;
+    let out = run_dir.path().to_path_buf();
     let summary = train(
         &scenario,
         &plugins,
@@ -150,6 +150,5 @@ fn main() -> anyhow::Result<()> {
         .check_compatible(&without.build(plain)?)
         .expect_err("a world without the field");
     println!("loaded into a world without the field: {mismatch}");
-    std::fs::remove_dir_all(&out)?;
     Ok(())
 }

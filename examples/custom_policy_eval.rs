@@ -39,7 +39,13 @@ fn main() -> Result<(), shopfloor_eval::EvalError> {
         &plugins,
         &WithBeeline,
     )?;
-    let out = std::env::temp_dir().join(format!("shopfloor_beeline_{}", std::process::id()));
+    // A fresh folder each run (kept, so you can open the results): a name built from the
+    // process id can collide with a folder an earlier run left behind.
+    let out = tempfile::Builder::new()
+        .prefix("shopfloor_beeline_")
+        .tempdir()
+        .expect("a temporary folder")
+        .keep();
     let report = shopfloor_eval::run(
         &prepared,
         &plugins,
