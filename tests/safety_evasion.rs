@@ -240,3 +240,81 @@ fn fast_escapes_get_out_of_the_way_of_a_person_the_slow_ones_cannot() {
         );
     }
 }
+
+/// `safety.turn_while_braking`: a person stands 1.2 m ahead, so the oracle's brake holds the
+/// robot, and the policy keeps proposing `left` (0.15 m/s, 1 rad/s). With the paper's brake the
+/// robot does not move; with the flag it turns in place, and does not translate, until the
+/// person is out of view and the brake lets go.
+#[test]
+fn turning_while_braking_turns_in_place_and_never_drives() {
+    let turn = |flag: bool| {
+        let mut s = hall(None);
+        s.safety.turn_while_braking = flag;
+        let mut env = shopfloor::standard_plugins().build(s).unwrap();
+        env.reset(Some(0));
+        let start = env.truth().pose;
+        let (mut braked_turning, mut free) = (0, 0);
+        for _ in 0..10 {
+            place_person(&mut env, Vec2::new(3.2, 3.0));
+            env.step(1).unwrap();
+            let world = env.world_mut();
+            let mut q = world
+                .query_filtered::<(&DriveCommand, &shopfloor_safety::SafetyState), With<Robot>>();
+            let (cmd, safety) = q.single(world).unwrap();
+            if safety.braking {
+                assert_eq!(cmd.v, 0.0, "a braked robot never drives");
+                braked_turning += usize::from(cmd.w != 0.0);
+            } else {
+                free += 1;
+            }
+        }
+        let end = env.truth().pose;
+        (start, end, braked_turning, free)
+    };
+    let (start, end, turning, free) = turn(false);
+    assert_eq!((turning, free), (0, 0), "held for good");
+    assert!(
+        (end.theta - start.theta).abs() < 1e-3,
+        "held: {start:?} -> {end:?}"
+    );
+    let (start, end, turning, free) = turn(true);
+    assert!(turning >= 3, "{turning} braked ticks turning");
+    assert!(
+        end.theta - start.theta > 0.3,
+        "turned left: {start:?} -> {end:?}"
+    );
+    // Only the ticks after the brake let go drive (0.15 m/s for 0.1 s each).
+    let driven = (end.position() - start.position()).norm();
+    assert!(
+        driven <= 0.015 * free as f64 + 0.01,
+        "turned in place: {driven} m in {free} free ticks"
+    );
+}
+
+/// `safety.evasion.enough_clearance_m` outside [0, 2] names its field and range.
+#[test]
+fn enough_clearance_out_of_range_names_the_field() {
+    for bad in [-0.1, 2.5, f64::NAN] {
+        let s = hall(Some(EvasionConfig {
+            enough_clearance_m: Some(bad),
+            ..EvasionConfig::default()
+        }));
+        let issues = shopfloor::core::scenario::validate(&s);
+        assert!(
+            issues
+                .iter()
+                .any(|i| i.field == "safety.evasion.enough_clearance_m"
+                    && i.message.contains("[0, 2]")),
+            "{bad}: {issues:?}"
+        );
+    }
+    let s = hall(Some(EvasionConfig {
+        enough_clearance_m: Some(0.3),
+        ..EvasionConfig::default()
+    }));
+    let issues = shopfloor::core::scenario::validate(&s);
+    assert!(
+        !issues.iter().any(|i| i.field.starts_with("safety.evasion")),
+        "{issues:?}"
+    );
+}

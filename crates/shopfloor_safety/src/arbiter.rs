@@ -1,7 +1,8 @@
 //! The safety arbiter: after the policy has proposed a command (`SimSystems::Decide`), it asks
 //! the scenario's detector for the probability that a person is near in the current camera
 //! frame (the one the policy saw; `SafetySystems::Detect`) and, while braking, requests a stop
-//! (a `SafetyRequest` of `(0, 0)` named `brake`, `SafetySystems::Decide`). The core combines it
+//! (a `SafetyRequest` of `(0, 0)` named `brake`, `SafetySystems::Decide`; `(0, w)` with the
+//! policy's turn rate `w` under `safety.turn_while_braking`). The core combines it
 //! with any other rule's request, the most restrictive winning (a stop always wins), into the
 //! robot's `CommandOverride`, applied in `SimSystems::Actuate`.
 //!
@@ -168,6 +169,8 @@ pub struct SafetyRuntime {
     lidar_reach: Option<f64>,
     /// `safety.lidar_check.way_horizon_s` and the footprint radius plus the way's clearance.
     way: Option<(f64, f64)>,
+    /// `safety.turn_while_braking`.
+    turn_while_braking: bool,
     failed: bool,
     untracked: bool,
 }
@@ -253,6 +256,7 @@ impl Plugin for SafetyPlugin {
             arbiter: Arbiter::new(cfg),
             near_distance: cfg.near_distance,
             range_check: cfg.range_check,
+            turn_while_braking: cfg.turn_while_braking,
             lidar_reach: cfg
                 .lidar_check
                 .as_ref()
@@ -386,13 +390,18 @@ fn brake(
     mut rt: ResMut<SafetyRuntime>,
     clock: Res<SimClock>,
     mut metrics: ResMut<EpisodeMetrics>,
-    mut q: Query<(&mut SafetyRequests, &mut SafetyState), With<Robot>>,
+    mut q: Query<(&mut SafetyRequests, &mut SafetyState, &ProposedCommand), With<Robot>>,
 ) {
-    for (mut requests, mut state) in &mut q {
+    for (mut requests, mut state, proposed) in &mut q {
         let p = state.probability;
         let d = rt.arbiter.update(p);
         if d.brake {
-            requests.push(BRAKE_RULE, 0.0, 0.0);
+            let w = if rt.turn_while_braking {
+                proposed.w
+            } else {
+                0.0
+            };
+            requests.push(BRAKE_RULE, 0.0, w);
             bump(&mut metrics, metrics::BRAKING_TIME, clock.control_period);
         }
         if d.onset {

@@ -14,7 +14,10 @@
 //! beats the proposed command, as an **evasive** request (named `evasion`): the core lets it
 //! outrank stops and slow-downs, since standing still is what gets the robot hit. The escape of
 //! the last tick is kept while it scores within [`COMMITMENT`] of the best, so the robot does
-//! not dither between two escapes.
+//! not dither between two escapes. With `enough_clearance_m` a distance is enough: the rule
+//! leaves a proposed command that keeps it alone, and otherwise requests, of the escapes that
+//! keep it, the one nearest the proposed command (the smallest change), so in an aisle the
+//! robot steps aside rather than backing out; the most distance only when none keeps enough.
 //!
 //! **Metrics** (per episode, when `safety.evasion` is set): `evasion.manoeuvres` (onsets),
 //! `evasion.time_s` (control periods evading), `evasion.threats` (ticks with a threat).
@@ -183,17 +186,29 @@ pub struct EscapeContext<'a> {
 pub fn choose_escape(ctx: &EscapeContext, tracks: &[Track]) -> Option<(f64, f64)> {
     let score = |cmd| rollout(ctx.pose, cmd, tracks, ctx.map, ctx.cfg, ctx.robot_radius);
     let keep = score(ctx.proposed).unwrap_or(f64::NEG_INFINITY);
-    let mut best: Option<((f64, f64), f64)> = None;
     let fast = ctx.cfg.escape_speed > ESCAPES[0].0.abs();
     let fast = FAST_ESCAPES
         .iter()
         .filter(|_| fast)
         .map(|&(fv, fw)| (fv * ctx.cfg.escape_speed, fw));
-    for (fv, fw) in fast.chain(ESCAPES) {
-        let cmd = (fv * ctx.top_speed, fw);
-        if let Some(d) = score(cmd)
-            && best.is_none_or(|(_, b)| d > b)
-        {
+    let scored = fast
+        .chain(ESCAPES)
+        .filter_map(|(fv, fw)| {
+            let cmd = (fv * ctx.top_speed, fw);
+            score(cmd).map(|d| (cmd, d))
+        })
+        .collect::<Vec<_>>();
+    if let Some(enough) = ctx.cfg.enough_clearance_m {
+        if keep >= enough {
+            return None;
+        }
+        if let Some(cmd) = nearest_enough(ctx, &scored, enough) {
+            return Some(cmd);
+        }
+    }
+    let mut best: Option<((f64, f64), f64)> = None;
+    for &(cmd, d) in &scored {
+        if best.is_none_or(|(_, b)| d > b) {
             best = Some((cmd, d));
         }
     }
@@ -205,6 +220,39 @@ pub fn choose_escape(ctx: &EscapeContext, tracks: &[Track]) -> Option<(f64, f64)
         (cmd, d) = (prev, p);
     }
     (d > keep + 1e-9).then_some(cmd)
+}
+
+/// Of the escapes that keep `enough` from every track, the one nearest the policy's command
+/// (speeds as fractions of the top speed, turn rates per rad/s): the smallest change that is
+/// safe enough, as a safety filter should make. Last tick's escape while it is still enough and
+/// changes the command by at most [`COMMITMENT`] more than the nearest, so the robot does not
+/// dither.
+fn nearest_enough(
+    ctx: &EscapeContext,
+    scored: &[((f64, f64), f64)],
+    enough: f64,
+) -> Option<(f64, f64)> {
+    let change = |(v, w): (f64, f64)| {
+        let dv = (v - ctx.proposed.0) / ctx.top_speed;
+        let dw = w - ctx.proposed.1;
+        (dv * dv + dw * dw).sqrt()
+    };
+    let mut best: Option<((f64, f64), f64)> = None;
+    for &(cmd, d) in scored {
+        let c = change(cmd);
+        if d >= enough && best.is_none_or(|(_, b)| c < b) {
+            best = Some((cmd, c));
+        }
+    }
+    let (cmd, c) = best?;
+    if let Some(prev) = ctx.previous
+        && let Some(&(_, d)) = scored.iter().find(|(p, _)| *p == prev)
+        && d >= enough
+        && change(prev) <= c + COMMITMENT
+    {
+        return Some(prev);
+    }
+    Some(cmd)
 }
 
 /// The rule's settings in a world.
@@ -386,5 +434,57 @@ mod tests {
         let mut once = track((2.0, 0.0), (-1.0, 0.0));
         once.seen = 1;
         assert!(!is_threat(&once, robot, reach, 2.0, 0.2));
+    }
+
+    /// A person walking at the robot, which drives at them in an open 20 x 20 m hall:
+    /// the most distance is had by backing away; with `enough_clearance_m` the rule
+    /// takes the smallest change to the forward command that keeps that much, an arc past the
+    /// person, and leaves the command alone when it already keeps that much.
+    #[test]
+    fn with_enough_clearance_the_rule_steps_aside_instead_of_backing_away() {
+        let hall = shopfloor_core::scenario::Scenario::from_ron_str(
+            r#"(name: "hall", floor: (size: (20.0, 20.0)),
+                gates: [(name: "g", posts: ((18.0, 9.0), (18.0, 11.0)), colour: (0.1, 0.8, 0.2))],
+                robot: (start: Pose(position: (10.0, 10.0), heading_deg: 0.0)))"#,
+            "<hall>",
+        )
+        .unwrap();
+        let map = FloorMap::from_scenario(&hall);
+        let pose = Pose2 {
+            x: 10.0,
+            y: 10.0,
+            theta: 0.0,
+        };
+        // 3 m ahead, 0.5 m to the left, walking at 1 m/s.
+        let walker = [track((13.0, 10.5), (-1.0, 0.0))];
+        let most = EvasionConfig {
+            escape_speed: 0.75,
+            ..EvasionConfig::default()
+        };
+        let enough = EvasionConfig {
+            enough_clearance_m: Some(0.3),
+            ..most.clone()
+        };
+        let ctx = |cfg| EscapeContext {
+            pose,
+            proposed: (0.5, 0.0),
+            previous: None,
+            map: &map,
+            cfg,
+            robot_radius: 0.26,
+            top_speed: 0.5,
+        };
+        let (v, w) = choose_escape(&ctx(&most), &walker).expect("an escape");
+        assert!(v < 0.0, "backs away: {v}, {w}");
+        let (v, w) = choose_escape(&ctx(&enough), &walker).expect("an escape");
+        assert!(
+            v > 0.0 && w < 0.0,
+            "arcs forward to the right, past the person: {v}, {w}"
+        );
+        let kept = rollout(pose, (v, w), &walker, &map, &enough, 0.26).unwrap();
+        assert!(kept >= 0.3, "keeps enough: {kept}");
+        // Walking past 1.5 m to the side: the forward command keeps enough, nothing changes.
+        let past = [track((12.0, 11.5), (-1.0, 0.0))];
+        assert_eq!(choose_escape(&ctx(&enough), &past), None);
     }
 }

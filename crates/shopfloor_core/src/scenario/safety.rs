@@ -55,6 +55,12 @@ pub struct SafetyConfig {
     /// none; skipped when `None`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub evasion: Option<EvasionConfig>,
+    /// While the detector's brake holds the robot, let the policy turn in place (default
+    /// false: the brake stops the robot, as the paper's does; skipped when false). The
+    /// footprint is round, so turning in place sweeps nothing new; a policy facing a person who
+    /// stands in its way can turn away instead of waiting for good.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub turn_while_braking: bool,
 }
 
 /// The lidar's confirmation of a camera brake (`safety.lidar_check`).
@@ -147,6 +153,13 @@ pub struct EvasionConfig {
         skip_serializing_if = "is_default_escape_speed"
     )]
     pub escape_speed: f64,
+    /// A distance from every track that is enough, metres, in [0, 2] (default `None`: the
+    /// rule always requests the escape that keeps the most). With it the rule leaves the
+    /// policy's command alone while that command keeps this much, and otherwise requests, of
+    /// the escapes that keep this much, the one nearest the policy's command (the most distance
+    /// only when none does): in an aisle it steps aside instead of backing out.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub enough_clearance_m: Option<f64>,
 }
 
 fn default_escape_speed() -> f64 {
@@ -183,6 +196,7 @@ impl Default for EvasionConfig {
             map_margin_m: default_map_margin(),
             map_tolerance_m: default_map_tolerance(),
             escape_speed: default_escape_speed(),
+            enough_clearance_m: None,
         }
     }
 }
@@ -302,6 +316,7 @@ impl Default for SafetyConfig {
             detector_digest: None,
             separation: None,
             evasion: None,
+            turn_while_braking: false,
         }
     }
 }

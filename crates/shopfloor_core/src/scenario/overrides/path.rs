@@ -146,7 +146,7 @@ pub fn check_exists(root: &Value, segs: &[Seg]) -> Result<(), String> {
 /// default (the `metrics` section; `map`, `sensors.lidar`, `safety.separation`,
 /// `safety.evasion` and `safety.lidar_check` while they are `None`, and their crowd settings
 /// while they hold their defaults; `safety.confirm_frames`,
-/// `safety.range_check`, `reward.person_intrusion`, `reward.personal_space_m` and
+/// `safety.range_check`, `safety.turn_while_braking`, `reward.person_intrusion`, `reward.personal_space_m` and
 /// `people.appearance`, `people.routes`, `people.flows` and `people.regions` while they hold their defaults), so
 /// those can be overridden by path too
 /// (`"metrics.nav": false`, `"sensors.lidar": {"beams": 90}`, `"safety.separation": Some(())`).
@@ -182,11 +182,15 @@ pub fn override_base(scenario: &Scenario) -> Value {
             safety.entry("lidar_check").or_insert(Value::Null);
             safety.entry("confirm_frames").or_insert(Value::from(1u32));
             safety.entry("range_check").or_insert(Value::from(false));
+            safety
+                .entry("turn_while_braking")
+                .or_insert(Value::from(false));
             if let Some(Value::Object(evasion)) = safety.get_mut("evasion") {
                 let default = crate::scenario::EvasionConfig::default();
                 evasion
                     .entry("escape_speed")
                     .or_insert(Value::from(default.escape_speed));
+                evasion.entry("enough_clearance_m").or_insert(Value::Null);
             }
             if let Some(Value::Object(check)) = safety.get_mut("lidar_check") {
                 let default = crate::scenario::LidarCheckConfig::default();
@@ -258,10 +262,15 @@ mod tests {
             ("safety.evasion.escape_speed", "0.75"),
             ("safety.lidar_check.way_horizon_s", "Some(1.5)"),
             ("safety.lidar_check.way_clearance_m", "0.2"),
+            ("safety.evasion.enough_clearance_m", "Some(0.3)"),
+            ("safety.turn_while_braking", "true"),
         ]
         .map(|(p, v)| (p.to_string(), v.to_string()));
         let o = apply_ron_overrides(&s, &pairs).unwrap();
-        assert_eq!(o.safety.evasion.unwrap().escape_speed, 0.75);
+        assert!(o.safety.turn_while_braking);
+        let evasion = o.safety.evasion.unwrap();
+        assert_eq!(evasion.escape_speed, 0.75);
+        assert_eq!(evasion.enough_clearance_m, Some(0.3));
         let check = o.safety.lidar_check.unwrap();
         assert_eq!(check.way_horizon_s, Some(1.5));
         assert_eq!(check.way_clearance_m, 0.2);
@@ -281,8 +290,10 @@ mod tests {
         full.safety.separation = Some(SeparationConfig::default());
         full.safety.evasion = Some(EvasionConfig {
             escape_speed: 0.75,
+            enough_clearance_m: Some(0.3),
             ..EvasionConfig::default()
         });
+        full.safety.turn_while_braking = true;
         full.safety.lidar_check = Some(LidarCheckConfig {
             way_horizon_s: Some(1.5),
             way_clearance_m: 0.25,

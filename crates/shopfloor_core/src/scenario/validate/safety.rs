@@ -87,6 +87,9 @@ pub(super) fn validate_safety(c: &mut Checker, s: &Scenario) {
         c.positive("safety.evasion.person_radius_m", ev.person_radius_m, 10.0);
         c.range("safety.evasion.map_margin_m", ev.map_margin_m, 0.0, 10.0);
         c.range("safety.evasion.escape_speed", ev.escape_speed, 0.4, 1.0);
+        if let Some(enough) = ev.enough_clearance_m {
+            c.range("safety.evasion.enough_clearance_m", enough, 0.0, 2.0);
+        }
         c.range(
             "safety.evasion.map_tolerance_m",
             ev.map_tolerance_m,
