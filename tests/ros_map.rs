@@ -832,3 +832,47 @@ fn a_map_with_a_negative_origin_loads_as_published_in_its_own_frame() {
         "lies outside the floor [-15.1, -5.1] x [-25, -19]",
     );
 }
+
+/// `load_map`'s errors are typed (`RosMapError`): a caller can tell a missing file, a bad key
+/// and a bad image apart and reach the paths, and the messages name the file and key.
+#[test]
+fn load_map_errors_are_typed_and_name_the_file_and_key() {
+    use shopfloor::core::ros_map::{MetaError, RosMapError};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let missing = d.join("none.yaml");
+    let e = load_map(&missing, UnknownCells::Occupied).unwrap_err();
+    assert!(
+        matches!(&e, RosMapError::Read { path, .. } if *path == missing),
+        "{e}"
+    );
+    assert!(e.to_string().starts_with(&missing.display().to_string()));
+    let bad = Yaml {
+        resolution: -1.0,
+        ..Yaml::default()
+    };
+    let p = write_map(d, "bad", &bad, &pgm(10, 10, wall_map));
+    let e = load_map(&p, UnknownCells::Occupied).unwrap_err();
+    assert!(
+        matches!(
+            &e,
+            RosMapError::Meta {
+                error: MetaError::Key {
+                    key: "resolution",
+                    ..
+                },
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("key `resolution`"), "{e}");
+    let p = write_map(d, "gif", &Yaml::default(), b"GIF89a");
+    let e = load_map(&p, UnknownCells::Occupied).unwrap_err();
+    let RosMapError::Image { yaml, image, error } = &e else {
+        panic!("{e}");
+    };
+    assert_eq!(*yaml, p);
+    assert_eq!(*image, d.join(Yaml::default().image));
+    assert!(error.0.contains("not a PGM"), "{error}");
+}

@@ -3,6 +3,8 @@
 //! and `P3`, maxval up to 65535, scaled to 0..=255), and PNG through the `png` crate (grey, grey
 //! with alpha, RGB, RGBA and palette images, 1 to 16 bits, expanded and stripped to 8 bits).
 
+pub use super::error::ImageError;
+
 /// Pixels the loader accepts at most (16 384 x 16 384), so a corrupt header cannot ask for
 /// gigabytes.
 pub const MAX_PIXELS: usize = 1 << 28;
@@ -35,7 +37,7 @@ impl Raster {
 
 /// Decodes a PGM/PPM or PNG image from its bytes (told apart by their magic numbers). The error
 /// says what is wrong, without the file name.
-pub fn decode(bytes: &[u8]) -> Result<Raster, String> {
+pub fn decode(bytes: &[u8]) -> Result<Raster, ImageError> {
     if bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
         decode_png(bytes)
     } else if bytes.len() >= 2 && bytes[0] == b'P' && b"2356".contains(&bytes[1]) {
@@ -47,30 +49,32 @@ pub fn decode(bytes: &[u8]) -> Result<Raster, String> {
             .map(|b| format!("{b:02x}"))
             .collect::<Vec<_>>()
             .join(" ");
-        Err(format!(
+        Err(ImageError(format!(
             "not a PGM (P2/P5), PPM (P3/P6) or PNG image: it starts with bytes [{head}]"
-        ))
+        )))
     }
 }
 
-fn check_size(width: usize, height: usize) -> Result<(), String> {
+fn check_size(width: usize, height: usize) -> Result<(), ImageError> {
     if width == 0 || height == 0 {
-        return Err(format!("the image is empty ({width} x {height} pixels)"));
+        return Err(ImageError(format!(
+            "the image is empty ({width} x {height} pixels)"
+        )));
     }
     if width.saturating_mul(height) > MAX_PIXELS {
-        return Err(format!(
+        return Err(ImageError(format!(
             "the image is {width} x {height} pixels, more than the {MAX_PIXELS} pixels allowed"
-        ));
+        )));
     }
     Ok(())
 }
 
-fn decode_png(bytes: &[u8]) -> Result<Raster, String> {
+fn decode_png(bytes: &[u8]) -> Result<Raster, ImageError> {
     let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
     decoder.set_transformations(png::Transformations::normalize_to_color8());
     let mut reader = decoder
         .read_info()
-        .map_err(|e| format!("bad PNG header: {e}"))?;
+        .map_err(|e| ImageError(format!("bad PNG header: {e}")))?;
     let (w, h) = reader.info().size();
     check_size(w as usize, h as usize)?;
     let size = reader
@@ -79,7 +83,7 @@ fn decode_png(bytes: &[u8]) -> Result<Raster, String> {
     let mut buf = vec![0; size];
     let info = reader
         .next_frame(&mut buf)
-        .map_err(|e| format!("bad PNG image data: {e}"))?;
+        .map_err(|e| ImageError(format!("bad PNG image data: {e}")))?;
     let channels = match info.color_type {
         png::ColorType::Grayscale => 1,
         png::ColorType::GrayscaleAlpha => 2,
@@ -123,7 +127,7 @@ impl Header<'_> {
         }
     }
 
-    fn number(&mut self, what: &str) -> Result<usize, String> {
+    fn number(&mut self, what: &str) -> Result<usize, ImageError> {
         self.skip_space();
         let start = self.at;
         while self.bytes.get(self.at).is_some_and(u8::is_ascii_digit) {
@@ -134,18 +138,18 @@ impl Header<'_> {
                 Some(b) => format!("`{}`", *b as char),
                 None => "the end of the file".into(),
             };
-            return Err(format!(
+            return Err(ImageError(format!(
                 "bad Netpbm header: expected the {what}, found {found}"
-            ));
+            )));
         }
         std::str::from_utf8(&self.bytes[start..self.at])
             .ok()
             .and_then(|s| s.parse().ok())
-            .ok_or_else(|| format!("bad Netpbm header: the {what} is too large"))
+            .ok_or_else(|| ImageError(format!("bad Netpbm header: the {what} is too large")))
     }
 }
 
-fn decode_pnm(bytes: &[u8]) -> Result<Raster, String> {
+fn decode_pnm(bytes: &[u8]) -> Result<Raster, ImageError> {
     let kind = bytes[1];
     let channels = if kind == b'2' || kind == b'5' { 1 } else { 3 };
     let mut h = Header { bytes, at: 2 };
@@ -153,15 +157,17 @@ fn decode_pnm(bytes: &[u8]) -> Result<Raster, String> {
     let height = h.number("height")?;
     let maxval = h.number("maxval")?;
     if !(1..=65535).contains(&maxval) {
-        return Err(format!(
+        return Err(ImageError(format!(
             "bad Netpbm header: maxval {maxval} is out of range: allowed [1, 65535]"
-        ));
+        )));
     }
     check_size(width, height)?;
     let n = width * height * channels;
-    let scale = |v: usize| -> Result<u8, String> {
+    let scale = |v: usize| -> Result<u8, ImageError> {
         if v > maxval {
-            return Err(format!("a sample is {v}, above the maxval {maxval}"));
+            return Err(ImageError(format!(
+                "a sample is {v}, above the maxval {maxval}"
+            )));
         }
         Ok(((v as f64) * 255.0 / maxval as f64).round() as u8)
     };
@@ -175,10 +181,10 @@ fn decode_pnm(bytes: &[u8]) -> Result<Raster, String> {
         let wide = maxval > 255;
         let need = if wide { 2 * n } else { n };
         if raster.len() < need {
-            return Err(format!(
+            return Err(ImageError(format!(
                 "truncated pixel data: {width} x {height} pixels need {need} bytes, the file has {}",
                 raster.len()
-            ));
+            )));
         }
         for k in 0..n {
             let v = if wide {
@@ -190,9 +196,9 @@ fn decode_pnm(bytes: &[u8]) -> Result<Raster, String> {
         }
     } else {
         for k in 0..n {
-            let v = h
-                .number(&format!("sample {k} of {n}"))
-                .map_err(|e| e.replace("bad Netpbm header", "bad ASCII pixel data"))?;
+            let v = h.number(&format!("sample {k} of {n}")).map_err(|e| {
+                ImageError(e.0.replace("bad Netpbm header", "bad ASCII pixel data"))
+            })?;
             data.push(scale(v)?);
         }
     }
@@ -229,19 +235,31 @@ mod tests {
 
     #[test]
     fn bad_images_say_what_is_wrong() {
-        assert!(decode(b"GIF89a").unwrap_err().contains("not a PGM"));
+        assert!(decode(b"GIF89a").unwrap_err().0.contains("not a PGM"));
         assert!(
             decode(b"P5 4 4 255\n\x00\x00")
                 .unwrap_err()
+                .0
                 .contains("truncated")
         );
         assert!(
             decode(b"P2 2 1 100\n5 101")
                 .unwrap_err()
+                .0
                 .contains("above the maxval")
         );
-        assert!(decode(b"P5 0 4 255\n").unwrap_err().contains("empty"));
-        assert!(decode(b"P5 x").unwrap_err().contains("expected the width"));
-        assert!(decode(b"\x89PNG\r\n\x1a\nxx").unwrap_err().contains("PNG"));
+        assert!(decode(b"P5 0 4 255\n").unwrap_err().0.contains("empty"));
+        assert!(
+            decode(b"P5 x")
+                .unwrap_err()
+                .0
+                .contains("expected the width")
+        );
+        assert!(
+            decode(b"\x89PNG\r\n\x1a\nxx")
+                .unwrap_err()
+                .0
+                .contains("PNG")
+        );
     }
 }

@@ -6,6 +6,8 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+use super::error::MetaError;
+
 /// How pixel values become occupancy (map_server's `mode`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -63,9 +65,9 @@ pub struct MapMeta {
 
 /// Parses and checks the YAML text of the map file at `path` (used to resolve `image`).
 /// The error names the key and says what is allowed.
-pub fn parse_meta(text: &str, path: &Path) -> Result<MapMeta, String> {
-    let raw: RawMeta = yaml_serde::from_str(text).map_err(|e| format!("bad map YAML: {e}"))?;
-    let key = |k: &str, msg: String| format!("key `{k}`: {msg}");
+pub fn parse_meta(text: &str, path: &Path) -> Result<MapMeta, MetaError> {
+    let raw: RawMeta = yaml_serde::from_str(text).map_err(|e| MetaError::Yaml(e.to_string()))?;
+    let key = |key: &'static str, message: String| MetaError::Key { key, message };
     if raw.image.trim().is_empty() {
         return Err(key("image", "is empty: name the PGM or PNG file".into()));
     }
@@ -158,7 +160,7 @@ mod tests {
     #[test]
     fn errors_name_the_key() {
         let p = Path::new("m.yaml");
-        let err = |t: String| parse_meta(&t, p).unwrap_err();
+        let err = |t: String| parse_meta(&t, p).unwrap_err().to_string();
         assert!(err(GOOD.replace("0.196", "0.7")).contains("key `free_thresh`"));
         assert!(err(GOOD.replace("0.65", "1.5")).contains("key `occupied_thresh`"));
         assert!(err(GOOD.replace("2.0, 0.0]", "2.0, 0.5]")).contains("yaw 0.5 is not supported"));

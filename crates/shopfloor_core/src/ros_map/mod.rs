@@ -18,6 +18,7 @@
 //! ```
 
 pub mod boxes;
+pub mod error;
 pub mod image;
 pub mod meta;
 
@@ -27,6 +28,7 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 pub use boxes::{CellRect, merge_cells};
+pub use error::{ImageError, MetaError, RosMapError};
 pub use image::{Raster, decode};
 pub use meta::{MapMeta, MapMode, parse_meta};
 
@@ -158,25 +160,29 @@ pub fn cells_of(raster: &Raster, meta: &MapMeta) -> Vec<CellState> {
 
 /// Loads a map_server map from its YAML file. The error starts with the file it is about and
 /// names the YAML key where one is at fault.
-pub fn load_map(yaml_path: &Path, unknown: UnknownCells) -> Result<MapGrid, String> {
-    let yaml_bytes = std::fs::read(yaml_path)
-        .map_err(|e| format!("{}: cannot read the map file: {e}", yaml_path.display()))?;
-    let text = std::str::from_utf8(&yaml_bytes)
-        .map_err(|e| format!("{}: the map file is not UTF-8: {e}", yaml_path.display()))?;
-    let meta = parse_meta(text, yaml_path).map_err(|e| format!("{}: {e}", yaml_path.display()))?;
-    let image_bytes = std::fs::read(&meta.image).map_err(|e| {
-        format!(
-            "{}: key `image`: cannot read {}: {e}",
-            yaml_path.display(),
-            meta.image.display()
-        )
+pub fn load_map(yaml_path: &Path, unknown: UnknownCells) -> Result<MapGrid, RosMapError> {
+    let path = || yaml_path.to_path_buf();
+    let yaml_bytes = std::fs::read(yaml_path).map_err(|source| RosMapError::Read {
+        path: path(),
+        source,
     })?;
-    let raster = decode(&image_bytes).map_err(|e| {
-        format!(
-            "{}: key `image`: {}: {e}",
-            yaml_path.display(),
-            meta.image.display()
-        )
+    let text = std::str::from_utf8(&yaml_bytes).map_err(|source| RosMapError::NotUtf8 {
+        path: path(),
+        source,
+    })?;
+    let meta = parse_meta(text, yaml_path).map_err(|error| RosMapError::Meta {
+        path: path(),
+        error,
+    })?;
+    let image_bytes = std::fs::read(&meta.image).map_err(|source| RosMapError::ReadImage {
+        yaml: path(),
+        image: meta.image.clone(),
+        source,
+    })?;
+    let raster = decode(&image_bytes).map_err(|error| RosMapError::Image {
+        yaml: path(),
+        image: meta.image.clone(),
+        error,
     })?;
     let mut hasher = Sha256::new();
     hasher.update((yaml_bytes.len() as u64).to_le_bytes());

@@ -91,7 +91,8 @@ impl MapConfig {
             ));
         };
         let path = std::path::absolute(&joined).unwrap_or(joined);
-        let grid = load_map(&path, self.unknown).map_err(|e| ("map.yaml".to_string(), e))?;
+        let grid =
+            load_map(&path, self.unknown).map_err(|e| ("map.yaml".to_string(), e.to_string()))?;
         if let Some(expected) = &self.digest
             && *expected != grid.digest
         {
