@@ -1016,3 +1016,60 @@ fn a_suite_without_its_baseline_in_a_group_is_refused() {
         );
     }
 }
+
+/// A batch policy that fails at its first step, or gives one action too few.
+struct Failing {
+    too_few: bool,
+}
+
+impl BatchPolicy for Failing {
+    fn reset(&mut self, _lane: usize, _ctx: &PolicyContext) {}
+
+    fn act_batch(
+        &mut self,
+        lanes: &[usize],
+        _observations: &[&Observation],
+        _contexts: &[PolicyContext],
+        actions: &mut Vec<usize>,
+    ) -> Result<(), PolicyError> {
+        if !self.too_few {
+            return Err("the network is on fire".into());
+        }
+        actions.extend(lanes.iter().skip(1).map(|_| 0));
+        Ok(())
+    }
+}
+
+/// `run_lanes` says why it stopped with a typed `RunError`: the policy's own error kept whole,
+/// or the lockstep runner's (here, fewer actions than lanes).
+#[test]
+fn run_lanes_errors_are_typed() {
+    use shopfloor::core::lockstep::LockstepError;
+    use shopfloor_eval::runner::RunError;
+    let plugins = shopfloor::default_plugins();
+    let scenario = Scenario::bundled("corridor").unwrap();
+    let mut envs: Vec<_> = (0..2)
+        .map(|_| plugins.build(scenario.clone()).unwrap())
+        .collect();
+    let ids = [(0, 0), (1, 0)];
+    let e = run_lanes(
+        &mut envs,
+        &mut Failing { too_few: false },
+        &ids,
+        false,
+        None,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(&e, RunError::Policy(PolicyError::Other(m)) if m == "the network is on fire"),
+        "{e}"
+    );
+    let e = run_lanes(&mut envs, &mut Failing { too_few: true }, &ids, false, None).unwrap_err();
+    assert!(
+        matches!(
+            &e,
+            RunError::Lockstep(LockstepError::ActionCount { got: 1, want: 2 })
+        ),
+        "{e}"
+    );
+}

@@ -26,7 +26,7 @@ use ron::value::RawValue;
 use serde::{Deserialize, Serialize};
 use shopfloor_core::floor_map::FloorMap;
 use shopfloor_core::scenario::{SafetyMode, Scenario};
-use shopfloor_core::{Env, PluginSet};
+use shopfloor_core::{Env, EnvError, PluginSet};
 
 use crate::error::EvalError;
 use crate::files::{
@@ -210,10 +210,8 @@ pub struct Prepared {
 
 impl Prepared {
     /// Builds an environment for arm `arm`.
-    pub fn build_env(&self, plugins: &PluginSet, arm: usize) -> Result<Env, String> {
-        plugins
-            .build(self.arms[arm].scenario.clone())
-            .map_err(|e| e.to_string())
+    pub fn build_env(&self, plugins: &PluginSet, arm: usize) -> Result<Env, EnvError> {
+        plugins.build(self.arms[arm].scenario.clone())
     }
 }
 

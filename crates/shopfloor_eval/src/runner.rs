@@ -3,10 +3,10 @@
 //! ([`shopfloor_core::lockstep`], which training's validation uses too). With one lane this is
 //! exactly [`shopfloor_core::episode::run_episode`] (a test checks it).
 
-use shopfloor_core::Env;
 use shopfloor_core::episode::{EpisodeResult, StepObserver};
 use shopfloor_core::lockstep::{LaneActor, LockstepError, LockstepOptions, run_lockstep};
 use shopfloor_core::policy::PolicyContext;
+use shopfloor_core::{Env, EnvError};
 
 use crate::policies::BatchPolicy;
 use crate::policy_error::PolicyError;
@@ -29,7 +29,7 @@ pub fn run_lanes(
     episodes: &[(u64, u64)],
     record_trajectories: bool,
     watch: Option<LaneObserver<'_>>,
-) -> Result<Vec<EpisodeResult>, String> {
+) -> Result<Vec<EpisodeResult>, RunError> {
     assert!(envs.len() >= episodes.len(), "one environment per lane");
     let options = LockstepOptions {
         record_trajectories,
@@ -39,23 +39,29 @@ pub fn run_lanes(
     // As many lanes as episodes, so lane `i` runs episode `i`.
     let lanes = episodes.len();
     run_lockstep(&mut envs[..lanes], episodes, &mut Batch(policy), options)
-        .map_err(|e| e.to_string())
 }
 
 /// A batch policy as the lockstep runner's actor.
 struct Batch<'p>(&'p mut dyn BatchPolicy);
 
-/// Why a unit stopped: its policy's error, or the runner's.
+/// Why a unit could not be run: an environment could not be built, the policy failed, or the
+/// lockstep runner stopped (an environment refused a step, the policy gave the wrong number of
+/// actions).
 #[derive(Debug, thiserror::Error)]
-enum UnitError {
+pub enum RunError {
+    /// An arm's environment could not be built.
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    /// The policy could not be made or could not act.
     #[error(transparent)]
     Policy(#[from] PolicyError),
+    /// The lockstep runner stopped.
     #[error(transparent)]
     Lockstep(#[from] LockstepError),
 }
 
 impl LaneActor for Batch<'_> {
-    type Error = UnitError;
+    type Error = RunError;
 
     fn start(&mut self, lane: usize, env: &Env) {
         self.0.reset(lane, &PolicyContext::from_env(env));
@@ -66,7 +72,7 @@ impl LaneActor for Batch<'_> {
         lanes: &[usize],
         envs: &[&Env],
         actions: &mut Vec<usize>,
-    ) -> Result<(), UnitError> {
+    ) -> Result<(), RunError> {
         let observations: Vec<_> = envs.iter().map(|env| env.observation()).collect();
         let contexts: Vec<_> = envs
             .iter()
@@ -74,6 +80,6 @@ impl LaneActor for Batch<'_> {
             .collect();
         self.0
             .act_batch(lanes, &observations, &contexts, actions)
-            .map_err(UnitError::Policy)
+            .map_err(RunError::Policy)
     }
 }

@@ -8,12 +8,12 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 
 use shopfloor_core::episode::EpisodeResult;
-use shopfloor_core::{Env, PluginSet};
+use shopfloor_core::{Env, EnvError, PluginSet};
 
 use crate::error::EvalError;
 use crate::experiment::Prepared;
 use crate::plan::{EpisodeRef, Unit};
-use crate::runner::{LaneObserver, run_lanes};
+use crate::runner::{LaneObserver, RunError, run_lanes};
 
 /// Builds environments for units, keeping them for reuse (a worker's cache, one list per arm).
 #[derive(Default)]
@@ -28,7 +28,7 @@ impl EnvCache {
         plugins: &PluginSet,
         arm: usize,
         lanes: usize,
-    ) -> Result<&mut [Env], String> {
+    ) -> Result<&mut [Env], EnvError> {
         let envs = self.envs.entry(arm).or_default();
         while envs.len() < lanes {
             envs.push(prepared.build_env(plugins, arm)?);
@@ -68,17 +68,14 @@ pub(crate) fn run_unit(
         },
         message,
     };
-    let outcome = catch_unwind(AssertUnwindSafe(|| -> Result<_, String> {
+    let outcome = catch_unwind(AssertUnwindSafe(|| -> Result<_, RunError> {
         let envs = cache.get(prepared, plugins, unit.arm, unit.len)?;
-        let mut policy = prepared.arms[unit.arm]
-            .factory
-            .make_batch(unit.len)
-            .map_err(|e| e.to_string())?;
+        let mut policy = prepared.arms[unit.arm].factory.make_batch(unit.len)?;
         let ids: Vec<(u64, u64)> = eps.iter().map(|e| (e.seed, e.episode)).collect();
         run_lanes(envs, policy.as_mut(), &ids, record_trajectories, watch)
     }));
     match outcome {
-        Ok(r) => r.map_err(fail),
+        Ok(r) => r.map_err(|e| fail(e.to_string())),
         Err(p) => {
             cache.forget(unit.arm);
             Err(fail(format!("panicked: {}", panic_message(p))))
