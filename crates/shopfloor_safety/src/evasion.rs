@@ -183,6 +183,9 @@ pub struct EscapeContext<'a> {
 /// [`ESCAPES`], at the top speed) that keeps
 /// the most distance from the tracks without touching the map (last tick's escape while it
 /// scores within [`COMMITMENT`] of it), when it keeps more than the proposed command does.
+/// With `enough_clearance_m`: none while the proposed command keeps that much, else the
+/// candidate keeping that much that changes the proposed command least, and the most distance
+/// only when no candidate keeps that much.
 pub fn choose_escape(ctx: &EscapeContext, tracks: &[Track]) -> Option<(f64, f64)> {
     let score = |cmd| rollout(ctx.pose, cmd, tracks, ctx.map, ctx.cfg, ctx.robot_radius);
     let keep = score(ctx.proposed).unwrap_or(f64::NEG_INFINITY);
