@@ -1,4 +1,4 @@
-//! Policies that drive an [`Env`](crate::env::Env) from outside: the [`Policy`] trait, a
+//! Policies that drive an [`Env`] from outside: the [`Policy`] trait, a
 //! uniformly random baseline, and the scripted gate follower (the global route through the
 //! gates' openings on the inflated cost grid, followed with the true pose: the reference that
 //! proves a scenario is solvable).

@@ -1,5 +1,5 @@
 //! The tick schedule, the reset schedule, the [`Plugin`] trait and the [`SimBuilder`] that
-//! assembles an [`Env`](crate::env::Env) from a scenario and plugins.
+//! assembles an [`Env`] from a scenario and plugins.
 //!
 //! Each tick runs the [`SimSystems`] sets in this order:
 //!

@@ -15,7 +15,7 @@
 //! - [`trajectories`]: which episodes the trajectory plots show, recorded while the batch runs;
 //! - [`results`], [`summary`], [`report`]: rows, statistics with 95% intervals, Markdown, PNGs
 //!   (the report only writes files: it runs nothing);
-//! - [`key`], [`replay`]: replay keys and exact replays; [`merge`]: shards back into one result;
+//! - [`key`], [`replay()`]: replay keys and exact replays; [`merge()`]: shards back into one result;
 //! - [`paths`]: the normalised display paths plans and summaries show for files (checkpoints,
 //!   detectors and maps are identified by the SHA-256 of their bytes, never by a path).
 //!

@@ -5,7 +5,7 @@
 //! - [`net`]: the shared CNN of paper Table 1 and the fusion strategies (`pure`, `late`,
 //!   `interactive`) in a [`net::FusionRegistry`] that users extend;
 //! - [`agent`]: DQN and Double DQN updates; [`replay`]: the uniform replay buffer;
-//! - [`train`]: the training loop over the Env API, with checkpoints, CSV, plots and resume;
+//! - [`train`](mod@train): the training loop over the Env API, with checkpoints, CSV, plots and resume;
 //! - [`evaluate`]: batched greedy evaluation; [`experiment`]: Table-2 style experiments; [`policy`]: a checkpoint as a
 //!   [`shopfloor_core::policy::Policy`]; [`ensemble`]: several trained networks as one
 //!   checkpoint, greedy on the mean of their Q-values;

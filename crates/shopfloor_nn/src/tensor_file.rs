@@ -5,7 +5,7 @@
 //!
 //! The metadata type names its `format` and `format_version` ([`TensorFileMeta`]); [`read`]
 //! checks both before it parses the rest, so a file of another kind or version is refused with
-//! a message that says so. [`write`] commits the safetensors file with one atomic rename (the
+//! a message that says so. [`write()`] commits the safetensors file with one atomic rename (the
 //! tensors and the metadata together) and writes the sidecar just after; loaders read the
 //! embedded copy. A truncated or corrupt file is a [`TensorFileError::Corrupt`] naming what is
 //! wrong.

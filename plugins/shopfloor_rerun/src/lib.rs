@@ -1,9 +1,9 @@
 //! # shopfloor_rerun
 //!
-//! rerun recordings of shopfloor episodes: a [`RerunRecorder`] is a core
+//! rerun recordings of shopfloor episodes: a `RerunRecorder` is a core
 //! [`StepObserver`](shopfloor_core::episode::StepObserver), called after reset and after every
-//! step, that logs to an `.rrd` file ([`RerunRecorder::save`]) or a live viewer
-//! ([`RerunRecorder::spawn`], when one is installed):
+//! step, that logs to an `.rrd` file (`RerunRecorder::save`) or a live viewer
+//! (`RerunRecorder::spawn`, when one is installed):
 //!
 //! | entity | what | when |
 //! |---|---|---|

@@ -2,7 +2,7 @@
 //! for SPL's shortest-path length, and per gate a route-distance field (the length of the
 //! shortest grid route from any cell to the gate's midpoint), for progress.
 //!
-//! Both use the planning grids the scripted follower used before routes ([`GateGrids`]: 0.1 m cells, every other
+//! Both use the planning grids the scripted follower used before routes (`GateGrids`: 0.1 m cells, every other
 //! gate's line and the sides of the due gate's posts as virtual walls, so a route never misses
 //! or skips a gate) for a disc of the robot's footprint radius, without the follower's comfort
 //! margin. The route may cross a gate at any of [`CROSSINGS`] evenly spaced points of its

@@ -67,7 +67,7 @@ pub enum PassageError {
 const SHORTER: [f64; 3] = [1.0, 0.75, 0.5];
 
 /// The passage of each gate: the longest approach and exit (of the asked distances shortened
-/// by [`SHORTER`]) whose straight run to the midpoint crosses no lethal cell and whose end
+/// by `SHORTER`) whose straight run to the midpoint crosses no lethal cell and whose end
 /// keeps the rules' turning room beyond the lethal radius. The last gate ends the mission as
 /// it is crossed, so its exit is only as long as fits (down to the midpoint itself).
 pub fn passages(

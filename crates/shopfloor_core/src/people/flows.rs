@@ -4,7 +4,7 @@
 //! Each flow owns a pool of `cap` person entities, made once with the world (person indices
 //! after the `people.count` random walkers and the routes' people, flow by flow). A pooled
 //! person off the floor is *parked*: its [`Person`] is kept in [`Parked`] instead, its body
-//! waits at [`parking_spot`](crate::physics::parking_spot), and so every system that queries
+//! waits at [`parking_spot`], and so every system that queries
 //! `Person` (models, sensors' bodies, metrics, the Env's truth) sees only the people on the
 //! floor, with no filter to remember. Every pooled person is parked at each reset.
 //!

@@ -3,7 +3,7 @@
 //! A scenario with a `variation` section jitters what the file already holds (obstacle centres,
 //! sizes and yaws, obstacles left out with a probability, gate positions and orientations, the
 //! start region, the people count); one with a `generator` section builds a whole floor
-//! procedurally ([`Generator`]). Either way the world of episode `e` under seed `s` is drawn from
+//! procedurally ([`Generator`](super::Generator)). Either way the world of episode `e` under seed `s` is drawn from
 //! the ChaCha stream `layout` of `(s, e)` ([`Scenario::draw_world`]), so it is reproducible from
 //! the file, the seed and the episode index alone, and it is checked with the same validation
 //! as a hand-written file (routes through every gate with the robot's clearance included). A
