@@ -352,7 +352,8 @@ pub fn prepare(
             .ok_or_else(|| invalid_at("baseline", format!("no arm is named `{b}`")))?,
     };
     if let Some(label) = &file.group_baseline {
-        crate::suite::check_groups(&plans, label).map_err(|m| invalid_at("group_baseline", m))?;
+        crate::suite::check_groups(&plans, label)
+            .map_err(|e| invalid_at("group_baseline", e.to_string()))?;
     }
     Ok(Prepared {
         plan: Plan {

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use sha2::{Digest, Sha256};
 use shopfloor_core::scenario::{SafetyMode, Scenario};
 
-use crate::paths::{absolute, display_path, locate};
+use crate::paths::{NotFound, absolute, display_path, locate};
 use crate::policies::resolve_path;
 use crate::spec::PolicySpec;
 
@@ -63,14 +63,14 @@ pub(crate) fn restore_paths(
         && m.grid().is_none()
     {
         m.yaml = locate(&m.yaml, dirs)
-            .map_err(|e| ("map.yaml".to_string(), e))?
+            .map_err(|e| ("map.yaml".to_string(), e.to_string()))?
             .display()
             .to_string();
     }
     if scenario.safety.detector_digest.is_some()
         && let SafetyMode::Detector(p) = &scenario.safety.mode
     {
-        let file = locate(p, dirs).map_err(|e| ("safety.mode".to_string(), e))?;
+        let file = locate(p, dirs).map_err(|e| ("safety.mode".to_string(), e.to_string()))?;
         scenario
             .safety
             .pin_detector(&file)
@@ -92,7 +92,7 @@ pub(crate) fn policy_display(spec: &str, base_dir: &Path) -> String {
 
 /// A `checkpoint:` spec of the plan with its path looked up in `dirs` (absolute); other
 /// specs unchanged.
-pub(crate) fn policy_restore(spec: &str, dirs: &[PathBuf]) -> Result<String, String> {
+pub(crate) fn policy_restore(spec: &str, dirs: &[PathBuf]) -> Result<String, NotFound> {
     match spec.parse::<PolicySpec>() {
         Ok(PolicySpec::Checkpoint(p)) => Ok(format!("checkpoint:{}", locate(&p, dirs)?.display())),
         _ => Ok(spec.to_string()),

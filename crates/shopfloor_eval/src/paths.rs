@@ -74,15 +74,39 @@ pub fn display_path(file: &Path, base: &Path) -> String {
     slashes(&rel)
 }
 
+/// A recorded path that [`locate`] could not find again.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum NotFound {
+    /// An absolute path that no longer exists.
+    #[error("{0} does not exist")]
+    Absolute(String),
+    /// A relative path in none of the folders it was looked up in.
+    #[error(
+        "{recorded} is in none of the folders it is looked up in ({})",
+        list(looked)
+    )]
+    Nowhere {
+        /// The path as recorded.
+        recorded: String,
+        /// The folders it was looked up in, in order.
+        looked: Vec<PathBuf>,
+    },
+}
+
+fn list(dirs: &[PathBuf]) -> String {
+    let shown: Vec<String> = dirs.iter().map(|d| d.display().to_string()).collect();
+    shown.join(", ")
+}
+
 /// A recorded path found again: absolute as recorded, else the first of `dirs` holding it.
 /// The error lists where it looked.
-pub fn locate(recorded: &str, dirs: &[PathBuf]) -> Result<PathBuf, String> {
+pub fn locate(recorded: &str, dirs: &[PathBuf]) -> Result<PathBuf, NotFound> {
     let p = Path::new(recorded);
     if p.is_absolute() {
         return if p.exists() {
             Ok(p.to_path_buf())
         } else {
-            Err(format!("{recorded} does not exist"))
+            Err(NotFound::Absolute(recorded.to_string()))
         };
     }
     for d in dirs {
@@ -91,11 +115,10 @@ pub fn locate(recorded: &str, dirs: &[PathBuf]) -> Result<PathBuf, String> {
             return Ok(absolute(&candidate));
         }
     }
-    let looked: Vec<String> = dirs.iter().map(|d| d.display().to_string()).collect();
-    Err(format!(
-        "{recorded} is in none of the folders it is looked up in ({})",
-        looked.join(", ")
-    ))
+    Err(NotFound::Nowhere {
+        recorded: recorded.to_string(),
+        looked: dirs.to_vec(),
+    })
 }
 
 #[cfg(test)]
@@ -165,8 +188,15 @@ mod tests {
             locate("f", &[a.clone(), b.clone()]).unwrap(),
             absolute(&b.join("f"))
         );
-        let e = locate("g", &[a, b]).unwrap_err();
-        assert!(e.contains("g is in none"), "{e}");
+        let e = locate("g", &[a.clone(), b.clone()]).unwrap_err();
+        assert_eq!(
+            e,
+            NotFound::Nowhere {
+                recorded: "g".into(),
+                looked: vec![a, b]
+            }
+        );
+        assert!(e.to_string().contains("g is in none"), "{e}");
         let abs = absolute(&dir.path().join("b/f"));
         assert_eq!(locate(abs.to_str().unwrap(), &[]).unwrap(), abs);
     }

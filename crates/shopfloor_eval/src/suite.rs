@@ -24,23 +24,45 @@ pub fn split_name(name: &str) -> Option<(&str, &str)> {
         .filter(|(g, l)| !g.is_empty() && !l.is_empty())
 }
 
+/// Why a suite's arms do not make a suite ([`check_groups`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum SuiteError {
+    /// An arm's name has no `GROUP.LABEL` form.
+    #[error("arm `{arm}` is not named GROUP.LABEL (a suite's arms are, e.g. `doorway.{baseline}`)")]
+    NotGrouped {
+        /// The arm's name.
+        arm: String,
+        /// The suite's baseline label.
+        baseline: String,
+    },
+    /// A group has no arm with the baseline label.
+    #[error("group `{group}` has no arm labelled `{baseline}` (no arm named `{group}.{baseline}`)")]
+    NoBaseline {
+        /// The group.
+        group: String,
+        /// The suite's baseline label.
+        baseline: String,
+    },
+}
+
 /// Checks a suite's arms: every name is `GROUP.LABEL`, and every group has an arm labelled
 /// `baseline`.
-pub fn check_groups(arms: &[ArmPlan], baseline: &str) -> Result<(), String> {
+pub fn check_groups(arms: &[ArmPlan], baseline: &str) -> Result<(), SuiteError> {
     let mut groups: BTreeMap<&str, bool> = BTreeMap::new();
     for a in arms {
         let Some((g, l)) = split_name(&a.name) else {
-            return Err(format!(
-                "arm `{}` is not named GROUP.LABEL (a suite's arms are, e.g. `doorway.{baseline}`)",
-                a.name
-            ));
+            return Err(SuiteError::NotGrouped {
+                arm: a.name.clone(),
+                baseline: baseline.to_string(),
+            });
         };
         *groups.entry(g).or_default() |= l == baseline;
     }
     match groups.iter().find(|(_, has)| !**has) {
-        Some((g, _)) => Err(format!(
-            "group `{g}` has no arm labelled `{baseline}` (no arm named `{g}.{baseline}`)"
-        )),
+        Some((g, _)) => Err(SuiteError::NoBaseline {
+            group: g.to_string(),
+            baseline: baseline.to_string(),
+        }),
         None => Ok(()),
     }
 }
