@@ -12,6 +12,7 @@ cd "$work"
 "$bin" train floor.ron --config train.ron --seed 0 --out runs/mlp > /dev/null
 "$bin" run floor.ron --policy beeline --episodes 2 > /dev/null
 "$bin" eval compare.ron --out runs/compare > /dev/null
-key="$(grep ',mlp,' runs/compare/episodes.csv | head -1 | cut -d, -f1)"
+# grep -m1, not grep | head -1: with pipefail, grep killed by SIGPIPE after head exits fails the script.
+key="$(grep -m1 ',mlp,' runs/compare/episodes.csv | cut -d, -f1)"
 "$bin" replay "$key" --from runs/compare > /dev/null
 echo "my_floor: checked, trained, ran, evaluated and replayed ($key)"
