@@ -227,18 +227,23 @@ fn fast_escapes_get_out_of_the_way_of_a_person_the_slow_ones_cannot() {
         "slow escapes: gap {slow_gap}; fast: {fast_gap}"
     );
     for bad in [0.2, 1.5, f64::NAN] {
-        let s = hall(Some(EvasionConfig {
+        let rule = EvasionConfig {
             escape_speed: bad,
             ..EvasionConfig::default()
-        }));
-        let issues = shopfloor::core::scenario::validate(&s);
-        assert!(
-            issues
-                .iter()
-                .any(|i| i.field == "safety.evasion.escape_speed" && i.message.contains("[0.4, 1]")),
-            "{bad}: {issues:?}"
-        );
+        };
+        assert_names_field(rule, "safety.evasion.escape_speed", "[0.4, 1]");
     }
+}
+
+/// Validation of the hall with evasive rule `rule` names `field` with the allowed `range`.
+fn assert_names_field(rule: EvasionConfig, field: &str, range: &str) {
+    let issues = shopfloor::core::scenario::validate(&hall(Some(rule)));
+    assert!(
+        issues
+            .iter()
+            .any(|i| i.field == field && i.message.contains(range)),
+        "{field}: {issues:?}"
+    );
 }
 
 /// `safety.turn_while_braking`: a person stands 1.2 m ahead, so the oracle's brake holds the
@@ -295,18 +300,11 @@ fn turning_while_braking_turns_in_place_and_never_drives() {
 #[test]
 fn enough_clearance_out_of_range_names_the_field() {
     for bad in [-0.1, 2.5, f64::NAN] {
-        let s = hall(Some(EvasionConfig {
+        let rule = EvasionConfig {
             enough_clearance_m: Some(bad),
             ..EvasionConfig::default()
-        }));
-        let issues = shopfloor::core::scenario::validate(&s);
-        assert!(
-            issues
-                .iter()
-                .any(|i| i.field == "safety.evasion.enough_clearance_m"
-                    && i.message.contains("[0, 2]")),
-            "{bad}: {issues:?}"
-        );
+        };
+        assert_names_field(rule, "safety.evasion.enough_clearance_m", "[0, 2]");
     }
     let s = hall(Some(EvasionConfig {
         enough_clearance_m: Some(0.3),
