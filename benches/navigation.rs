@@ -17,7 +17,7 @@ use criterion::{BenchmarkId, Criterion, Throughput};
 use replay::Replay;
 use shopfloor::core::floor_map::FloorMap;
 use shopfloor::core::geometry::Vec2;
-use shopfloor::core::navigation::{CostGrid, Navigator, RouteTracker};
+use shopfloor::core::navigation::{CostGrid, Navigator, RouteTracker, forget_fixed_layers};
 use shopfloor::core::policy::{Policy, PolicyContext, ScriptedPolicy};
 use shopfloor::core::prelude::*;
 use shopfloor::core::scenario::Warehouse;
@@ -81,7 +81,15 @@ fn main() {
     let mut group = c.benchmark_group("navigation_60x100");
     group.sample_size(20);
     let inflation = Navigator::inflation(&world);
+    // A world of a floor measured before (the drawn worlds of one scenario: only the posts
+    // are measured anew), and the first world of a floor (everything measured).
     group.bench_function("cost_grid", |b| b.iter(|| CostGrid::new(&map, inflation)));
+    group.bench_function("cost_grid_first_world", |b| {
+        b.iter(|| {
+            forget_fixed_layers();
+            CostGrid::new(&map, inflation)
+        })
+    });
     group.bench_function("leg_to_first_gate", |b| {
         b.iter(|| nav.plan_leg(0, start).expect("a leg"))
     });
@@ -114,6 +122,23 @@ fn main() {
     let real = Scenario::from_path(root.join("scenarios/held_out/real_maps/nav2_warehouse.ron"))
         .expect("the Nav2 warehouse scenario");
     let factory = Scenario::bundled("factory").expect("bundled factory");
+    // A reset into the next episode of the real map: its world drawn and validated (gates and
+    // start jittered), its route planned for the Auto step limit.
+    let mut group = c.benchmark_group("reset_real_map");
+    group.sample_size(20);
+    let mut env = shopfloor::default_plugins()
+        .build(real.clone())
+        .expect("builds");
+    let mut episode = 0;
+    group.bench_function("nav2_warehouse_30x50", |b| {
+        b.iter(|| {
+            episode += 1;
+            env.reset_episode(0, episode);
+            env.is_done()
+        })
+    });
+    group.finish();
+
     let mut group = c.benchmark_group("env_step_real_map");
     group.throughput(Throughput::Elements(1));
     // And both without the camera (the route-guided generalist's observation has no image).

@@ -10,6 +10,7 @@
 //! solid, so a margin of at least half a cell diagonal (0.071 m at 0.1 m cells) keeps a route
 //! of cell moves collision-free for the footprint.
 
+use super::fixed_layer::{LayerKey, is_moved, layer};
 use crate::floor_map::FloorMap;
 use crate::geometry::{Footprint, Vec2};
 
@@ -18,6 +19,9 @@ use crate::geometry::{Footprint, Vec2};
 /// `band` (each solid is measured only over the cells within `band` of its bounds, so the cost
 /// grows with the solids' area, not the floor's times their number). Below the cap the values
 /// are bit for bit `min(FloorMap::clearance, edge distance)` at the centres, as `f32`.
+///
+/// Everything but the gates' posts is measured once per thread for a map and reused for the
+/// next world on the same map ([`super::fixed_layer`]); the result is the same either way.
 pub fn banded_clearance(
     map: &FloorMap,
     resolution: f64,
@@ -25,31 +29,43 @@ pub fn banded_clearance(
     height: usize,
     band: f64,
 ) -> Vec<f32> {
-    let mut clearance = Vec::with_capacity(width * height);
-    // The floor's edges, one row and one column test at a time.
-    let edge_x: Vec<f64> = (0..width)
-        .map(|i| {
-            let x = (i as f64 + 0.5) * resolution;
-            x.min(map.size.x - x)
-        })
-        .collect();
-    for j in 0..height {
-        let y = (j as f64 + 0.5) * resolution;
-        let edge_y = y.min(map.size.y - y);
-        clearance.extend(
-            edge_x
-                .iter()
-                .map(|&ex| ex.min(edge_y).clamp(0.0, band) as f32),
-        );
-    }
     let raster = Raster {
         origin: map.origin,
         resolution,
         width,
         height,
     };
-    for solid in &map.solids {
+    let key = LayerKey::of(map, resolution, width, height, band);
+    let fixed = layer(key, |key| fixed_clearance(key, &raster));
+    let mut clearance = Vec::clone(&fixed);
+    for solid in map.solids.iter().filter(|s| is_moved(s.kind)) {
         raster.lower_to(&mut clearance, &solid.footprint, band);
+    }
+    clearance
+}
+
+/// The clearance to the floor's edges and the solids of `key`.
+fn fixed_clearance(key: &LayerKey, raster: &Raster) -> Vec<f32> {
+    let (width, height, resolution, band) = (key.width, key.height, key.resolution, key.band);
+    let mut clearance = Vec::with_capacity(width * height);
+    // The floor's edges, one row and one column test at a time.
+    let edge_x: Vec<f64> = (0..width)
+        .map(|i| {
+            let x = (i as f64 + 0.5) * resolution;
+            x.min(key.size.x - x)
+        })
+        .collect();
+    for j in 0..height {
+        let y = (j as f64 + 0.5) * resolution;
+        let edge_y = y.min(key.size.y - y);
+        clearance.extend(
+            edge_x
+                .iter()
+                .map(|&ex| ex.min(edge_y).clamp(0.0, band) as f32),
+        );
+    }
+    for footprint in &key.solids {
+        raster.lower_to(&mut clearance, footprint, band);
     }
     clearance
 }
@@ -387,6 +403,7 @@ fn step(v: usize, s: isize) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::floor_map::SolidKind;
     use crate::scenario::Scenario;
 
     fn inflation() -> Inflation {
@@ -442,6 +459,44 @@ mod tests {
         let near = grid.cell(Vec2::new(5.0 + 0.5 + 0.36, 3.0)).unwrap();
         let far = grid.cell(Vec2::new(5.0 + 0.5 + 0.8, 3.0)).unwrap();
         assert!(grid.cost(near) > grid.cost(far) && grid.cost(far) > 0);
+    }
+
+    /// The drawn worlds of one scenario reuse the fixed layer; every grid equals the one
+    /// measured from scratch, whether the cache held its map or another's, and a map whose
+    /// fixed solids changed is measured anew.
+    #[test]
+    fn reused_fixed_layers_give_the_grids_measured_from_scratch() {
+        let scenario = Scenario::bundled("warehouse").unwrap();
+        let worlds: Vec<FloorMap> = (0..4)
+            .map(|e| FloorMap::from_scenario(&scenario.draw_world(7, e).unwrap()))
+            .chain([hall()])
+            .collect();
+        let cold: Vec<CostGrid> = worlds
+            .iter()
+            .map(|m| {
+                super::super::forget_fixed_layers();
+                CostGrid::new(m, inflation())
+            })
+            .collect();
+        super::super::forget_fixed_layers();
+        for _ in 0..2 {
+            for (m, want) in worlds.iter().zip(&cold) {
+                assert_eq!(CostGrid::new(m, inflation()), *want);
+            }
+        }
+        // Same solids, posts moved: only the posts are measured anew, and the grid changes.
+        let mut moved = hall();
+        for solid in &mut moved.solids {
+            if let (SolidKind::Post { .. }, Footprint::Circle { center, .. }) =
+                (solid.kind, &mut solid.footprint)
+            {
+                center.x -= 1.3;
+            }
+        }
+        let warm = CostGrid::new(&moved, inflation());
+        super::super::forget_fixed_layers();
+        assert_eq!(warm, CostGrid::new(&moved, inflation()));
+        assert_ne!(warm, cold[4]);
     }
 
     /// A supercover line visits a chain of edge-adjacent cells from one end to the other.

@@ -21,6 +21,7 @@
 
 pub mod costmap;
 pub mod fields;
+mod fixed_layer;
 pub mod local;
 mod plugin;
 pub mod route;
@@ -30,6 +31,7 @@ pub mod tracker;
 
 pub use costmap::{CostGrid, Inflation};
 pub use fields::{LOOKAHEADS, ROUTE_AHEAD, ROUTE_FIELDS, ROUTE_PROGRESS};
+pub use fixed_layer::forget_fixed_layers;
 pub use plugin::{NavigationPlugin, follows_route, needs_route};
 pub use route::{Passage, PassageError, Route, RouteRules};
 pub use state::{NavigationSystems, RobotRoute, WorldNavigator};

@@ -253,7 +253,7 @@ fn open_cell_near(grid: &CostGrid, scratch: &Scratch, p: Vec2, snap: f64) -> Opt
 
 /// The open cells a robot's centre can reach from `from` (snapped to the nearest open cell
 /// within `snap` metres) without entering a lethal or blocked cell: an 8-connected flood, the
-/// same moves A* makes.
+/// same moves A* makes, filled a row's run of open cells at a time.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Reach {
     reached: Vec<bool>,
@@ -270,35 +270,9 @@ impl Reach {
             let Some(start) = open_cell_near(grid, s, from, snap) else {
                 return Self { reached };
             };
-            let (w, h) = (grid.width() as isize, grid.height() as isize);
-            let mut queue = vec![start];
-            reached[start] = true;
-            while let Some(cell) = queue.pop() {
-                let (i, j) = (
-                    (cell % grid.width()) as isize,
-                    (cell / grid.width()) as isize,
-                );
-                for (di, dj) in [
-                    (1, 0),
-                    (-1, 0),
-                    (0, 1),
-                    (0, -1),
-                    (1, 1),
-                    (-1, 1),
-                    (1, -1),
-                    (-1, -1),
-                ] {
-                    let (ni, nj) = (i + di, j + dj);
-                    if ni < 0 || nj < 0 || ni >= w || nj >= h {
-                        continue;
-                    }
-                    let n = (nj * w + ni) as usize;
-                    if !reached[n] && is_open(grid, s, n) {
-                        reached[n] = true;
-                        queue.push(n);
-                    }
-                }
-            }
+            flood_runs(grid.width(), grid.height(), start, &mut reached, |c| {
+                is_open(grid, s, c)
+            });
             Self { reached }
         })
     }
@@ -345,12 +319,65 @@ impl Reach {
     }
 }
 
+/// Marks in `reached` every cell 8-connected to `start` through cells that are `open` (a
+/// `width` x `height` grid, row-major; `start` is taken as open): a scanline fill. A seed fills
+/// the whole run of open cells along its row, and seeds one cell of each run of open, unfilled
+/// cells in the rows above and below that touches it (diagonals included). A run is always
+/// filled whole, so a seed found filled when its turn comes has nothing left to do.
+fn flood_runs(
+    width: usize,
+    height: usize,
+    start: usize,
+    reached: &mut [bool],
+    open: impl Fn(usize) -> bool,
+) {
+    let fresh = |reached: &[bool], c: usize| !reached[c] && open(c);
+    let mut seeds = vec![start];
+    while let Some(seed) = seeds.pop() {
+        if reached[seed] {
+            continue;
+        }
+        let (row, i) = (seed / width, seed % width);
+        let base = row * width;
+        reached[seed] = true;
+        let (mut lo, mut hi) = (i, i);
+        while lo > 0 && fresh(reached, base + lo - 1) {
+            lo -= 1;
+            reached[base + lo] = true;
+        }
+        while hi + 1 < width && fresh(reached, base + hi + 1) {
+            hi += 1;
+            reached[base + hi] = true;
+        }
+        let (from, to) = (lo.saturating_sub(1), (hi + 1).min(width - 1));
+        for next in [row.wrapping_sub(1), row + 1] {
+            if next >= height {
+                continue;
+            }
+            let nb = next * width;
+            let mut in_run = false;
+            for k in from..=to {
+                let here = fresh(reached, nb + k);
+                if here && !in_run {
+                    seeds.push(nb + k);
+                }
+                in_run = here;
+            }
+        }
+    }
+}
+
 /// The octile distance between two cells, metres.
 fn octile(grid: &CostGrid, a: usize, b: usize) -> f32 {
-    let ((ai, aj), (bi, bj)) = (grid.coords(a), grid.coords(b));
-    let (dx, dy) = (ai.abs_diff(bi) as f32, aj.abs_diff(bj) as f32);
+    octile_between(grid.coords(a), grid.coords(b), grid.resolution() as f32)
+}
+
+/// The octile distance between cells at (column, row) `a` and `b` of cells `res` wide.
+#[inline]
+fn octile_between(a: (usize, usize), b: (usize, usize), res: f32) -> f32 {
+    let (dx, dy) = (a.0.abs_diff(b.0) as f32, a.1.abs_diff(b.1) as f32);
     let (lo, hi) = if dx < dy { (dx, dy) } else { (dy, dx) };
-    (hi + (std::f32::consts::SQRT_2 - 1.0) * lo) * grid.resolution() as f32
+    (hi + (std::f32::consts::SQRT_2 - 1.0) * lo) * res
 }
 
 /// The search proper: the cells from `start` to `goal`, and how many were expanded.
@@ -369,6 +396,7 @@ fn astar(
     s.seen[start] = stamp;
     s.g[start] = 0.0;
     s.parent[start] = u32::MAX;
+    let goal_at = grid.coords(goal);
     s.open.push(Reverse(key(octile(grid, start, goal), start)));
     let costs_of = grid.costs();
     let mut expanded = 0;
@@ -412,7 +440,8 @@ fn astar(
                 s.seen[n] = stamp;
                 s.g[n] = ng;
                 s.parent[n] = cell as u32;
-                s.open.push(Reverse(key(ng + octile(grid, n, goal), n)));
+                let h = octile_between((ni as usize, nj as usize), goal_at, res);
+                s.open.push(Reverse(key(ng + h, n)));
             }
         }
     }
@@ -521,6 +550,50 @@ mod tests {
         obstacles: [(shape: Box(center: (5.0, 2.5), size: (1.0, 5.0)), height: 1.0)],
         gates: [(posts: ((9.0, 4.0), (9.0, 2.0)), colour: (0.0, 1.0, 0.0))],
         robot: (start: Pose(position: (1.0, 1.0), heading_deg: 0.0)))"#;
+
+    /// The cells a cell-by-cell 8-connected flood reaches, for checking the scanline fill.
+    fn flood_cell_by_cell(w: usize, h: usize, start: usize, open: &[bool]) -> Vec<bool> {
+        let mut reached = vec![false; w * h];
+        let mut stack = vec![start];
+        reached[start] = true;
+        while let Some(c) = stack.pop() {
+            let (i, j) = ((c % w) as isize, (c / w) as isize);
+            for dj in -1..=1 {
+                for di in -1..=1 {
+                    let (ni, nj) = (i + di, j + dj);
+                    if ni < 0 || nj < 0 || ni >= w as isize || nj >= h as isize {
+                        continue;
+                    }
+                    let n = nj as usize * w + ni as usize;
+                    if !reached[n] && open[n] {
+                        reached[n] = true;
+                        stack.push(n);
+                    }
+                }
+            }
+        }
+        reached
+    }
+
+    proptest::proptest! {
+        /// The scanline fill reaches exactly the cells a cell-by-cell flood does, on grids
+        /// from nearly open to nearly closed.
+        #[test]
+        fn scanline_fill_reaches_what_a_cell_flood_does(
+            w in 1usize..40,
+            h in 1usize..40,
+            density in 0.0f64..0.8,
+            seed in proptest::prelude::any::<u64>(),
+        ) {
+            use rand::{RngExt, SeedableRng};
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let open: Vec<bool> = (0..w * h).map(|_| !rng.random_bool(density)).collect();
+            let start = rng.random_range(0..w * h);
+            let mut reached = vec![false; w * h];
+            flood_runs(w, h, start, &mut reached, |c| open[c]);
+            proptest::prop_assert_eq!(reached, flood_cell_by_cell(w, h, start, &open));
+        }
+    }
 
     fn length(points: &[Vec2]) -> f64 {
         points.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
