@@ -508,7 +508,7 @@ fn arm_scenario(
         }
         scenario.safety.mode = mode;
     }
-    pin_detector(&mut scenario, base_dir).map_err(|m| invalid(".safety", m))?;
+    pin_detector(&mut scenario, base_dir).map_err(|e| invalid(".safety", e.to_string()))?;
     if let Ok(spec) = a.policy.parse::<crate::spec::PolicySpec>() {
         spec.adopt_observation_with(&mut scenario, base_dir, &policies.fusions())
             .map_err(|m| invalid(".policy", m.to_string()))?;
@@ -613,7 +613,7 @@ pub fn prepare_manifest(
             policy_restore(&a.policy, &dirs).map_err(|m| invalid(".policy", m.to_string()))?;
         let (prepared, files) =
             finish_arm(scenario, &policy, &base_dir, plugins, policies, &invalid)?;
-        check_files(&a.files, &files).map_err(|m| invalid(".files", m))?;
+        check_files(&a.files, &files).map_err(|e| invalid(".files", e.to_string()))?;
         arms.push(prepared);
     }
     Ok(Prepared {

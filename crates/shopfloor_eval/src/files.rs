@@ -9,30 +9,66 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use sha2::{Digest, Sha256};
-use shopfloor_core::scenario::{SafetyMode, Scenario};
+use shopfloor_core::scenario::{PinError, SafetyMode, Scenario, sha256_file};
 
 use crate::paths::{NotFound, absolute, display_path, locate};
 use crate::policies::resolve_path;
 use crate::spec::PolicySpec;
 
-/// SHA-256 of a file's bytes, as 64 hex digits.
-pub(crate) fn sha256_file(path: &Path) -> Result<String, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    Ok(hex::encode(Sha256::digest(&bytes)))
+/// Why the files an arm reads could not be identified, or are not the files a run read.
+#[derive(Debug, thiserror::Error)]
+pub enum FileError {
+    /// The scenario's detector file is not there.
+    #[error("detector file {0} does not exist")]
+    NoDetector(String),
+    /// A file could not be read or pinned to its digest.
+    #[error(transparent)]
+    Pin(#[from] PinError),
+    /// A file the run read has other bytes now.
+    #[error("{path} changed since the run: its SHA-256 is now {now}, the run read {recorded}")]
+    Changed {
+        /// Its display path.
+        path: String,
+        /// Its digest now.
+        now: String,
+        /// The digest the run recorded.
+        recorded: String,
+    },
+    /// A file the run read is not among the files the arm reads now.
+    #[error(
+        "the run read {path} (SHA-256 {digest}), which this arm no longer reads (now: {now:?})"
+    )]
+    NoLongerRead {
+        /// Its display path.
+        path: String,
+        /// The digest the run recorded.
+        digest: String,
+        /// The files the arm reads now, by display path.
+        now: BTreeMap<String, String>,
+    },
+    /// The arm reads more files than the run did.
+    #[error(
+        "the files this arm reads differ from the recorded ones (recorded {recorded:?}, now {now:?})"
+    )]
+    Differ {
+        /// The files the run read.
+        recorded: BTreeMap<String, String>,
+        /// The files the arm reads now.
+        now: BTreeMap<String, String>,
+    },
 }
 
 /// Resolves the scenario's detector path (relative to `base_dir` first, then as given) to the
 /// absolute file and pins it to its digest; nothing for other safety modes.
-pub(crate) fn pin_detector(scenario: &mut Scenario, base_dir: &Path) -> Result<(), String> {
+pub(crate) fn pin_detector(scenario: &mut Scenario, base_dir: &Path) -> Result<(), FileError> {
     let SafetyMode::Detector(p) = &scenario.safety.mode else {
         return Ok(());
     };
     let resolved = resolve_path(base_dir, p);
     if !resolved.is_file() {
-        return Err(format!("detector file {p} does not exist"));
+        return Err(FileError::NoDetector(p.clone()));
     }
-    scenario.safety.pin_detector(&absolute(&resolved))
+    Ok(scenario.safety.pin_detector(&absolute(&resolved))?)
 }
 
 /// The scenario as the plan stores it: a pinned detector's and a loaded map's paths written
@@ -74,7 +110,7 @@ pub(crate) fn restore_paths(
         scenario
             .safety
             .pin_detector(&file)
-            .map_err(|e| ("safety.detector_digest".to_string(), e))?;
+            .map_err(|e| ("safety.detector_digest".to_string(), e.to_string()))?;
     }
     Ok(())
 }
@@ -130,14 +166,14 @@ pub(crate) fn file_digests(
 ) -> Result<BTreeMap<String, String>, (&'static str, String)> {
     let mut files = BTreeMap::new();
     for f in policy_files {
-        let digest = sha256_file(f).map_err(|m| (".policy", m))?;
+        let digest = sha256_file(f).map_err(|e| (".policy", e.to_string()))?;
         files.insert(display_path(f, base_dir), digest);
     }
     if let SafetyMode::Detector(p) = &scenario.safety.mode {
         let digest = match &scenario.safety.detector_digest {
             Some(d) => d.clone(),
             // Unpinned: a scenario of a manifest written before detectors were pinned.
-            None => sha256_file(Path::new(p)).map_err(|m| (".safety", m))?,
+            None => sha256_file(Path::new(p)).map_err(|e| (".safety", e.to_string()))?,
         };
         files.insert(display_path(Path::new(p), base_dir), digest);
     }
@@ -150,28 +186,32 @@ pub(crate) fn file_digests(
 pub(crate) fn check_files(
     recorded: &BTreeMap<String, String>,
     now: &BTreeMap<String, String>,
-) -> Result<(), String> {
+) -> Result<(), FileError> {
     for (path, digest) in recorded {
         match now.get(path) {
             Some(d) if d == digest => {}
             Some(d) => {
-                return Err(format!(
-                    "{path} changed since the run: its SHA-256 is now {d}, the run read {digest}"
-                ));
+                return Err(FileError::Changed {
+                    path: path.clone(),
+                    now: d.clone(),
+                    recorded: digest.clone(),
+                });
             }
             None if now.values().any(|d| d == digest) => {}
             None => {
-                return Err(format!(
-                    "the run read {path} (SHA-256 {digest}), which this arm no longer reads \
-                     (now: {now:?})"
-                ));
+                return Err(FileError::NoLongerRead {
+                    path: path.clone(),
+                    digest: digest.clone(),
+                    now: now.clone(),
+                });
             }
         }
     }
     if recorded.len() != now.len() {
-        return Err(format!(
-            "the files this arm reads differ from the recorded ones (recorded {recorded:?}, now {now:?})"
-        ));
+        return Err(FileError::Differ {
+            recorded: recorded.clone(),
+            now: now.clone(),
+        });
     }
     Ok(())
 }
@@ -190,9 +230,9 @@ mod tests {
             "same content, other spelling"
         );
         let changed: BTreeMap<String, String> = [("../a.st".to_string(), "22".to_string())].into();
-        let e = check_files(&rec, &changed).unwrap_err();
+        let e = check_files(&rec, &changed).unwrap_err().to_string();
         assert!(e.contains("../a.st changed") && e.contains("22"), "{e}");
-        let e = check_files(&rec, &BTreeMap::new()).unwrap_err();
+        let e = check_files(&rec, &BTreeMap::new()).unwrap_err().to_string();
         assert!(e.contains("no longer reads"), "{e}");
     }
 

@@ -71,6 +71,6 @@ pub use plan::{Plan, Shard};
 pub use policies::{BatchPolicy, FnFactory, PerEnv, PolicyFactory, PolicyRequest, PolicyResolver};
 pub use policy_error::PolicyError;
 pub use replay::{Replay, replay};
-pub use results::Row;
+pub use results::{Row, RowError};
 pub use spec::{BuiltinPolicies, PolicySpec};
 pub use summary::Summary;

@@ -155,27 +155,37 @@ impl Row {
     }
 
     /// Parses CSV cells written by [`to_record`](Self::to_record) with the same metric columns.
-    pub fn from_record(cells: &csv::StringRecord, metrics: &[String]) -> Result<Self, String> {
+    pub fn from_record(cells: &csv::StringRecord, metrics: &[String]) -> Result<Self, RowError> {
         let expected = FIXED_COLUMNS.len() + metrics.len() + 1;
         if cells.len() != expected {
-            return Err(format!("{} cells, expected {expected}", cells.len()));
+            return Err(RowError::Cells {
+                found: cells.len(),
+                expected,
+            });
         }
         let cell = |i: usize| cells.get(i).unwrap_or("");
-        fn parse<T: std::str::FromStr>(s: &str, what: &str) -> Result<T, String> {
-            s.parse()
-                .map_err(|_| format!("{what}: `{s}` is not a valid value"))
+        fn parse<T: std::str::FromStr>(s: &str, what: &str) -> Result<T, RowError> {
+            s.parse().map_err(|_| RowError::Value {
+                column: what.to_string(),
+                value: s.to_string(),
+            })
         }
-        let key: ReplayKey = cell(0).parse().map_err(|e: EvalError| e.to_string())?;
+        let key: ReplayKey = cell(0)
+            .parse()
+            .map_err(|e: EvalError| RowError::Key(e.to_string()))?;
         if cell(1) != key.arm
             || cell(2) != key.seed.to_string()
             || cell(3) != key.episode.to_string()
         {
-            return Err(format!("arm, seed and episode do not match the key {key}"));
+            return Err(RowError::KeyMismatch(key.to_string()));
         }
         let flag = |i: usize, what: &str| match cell(i) {
             "0" => Ok(false),
             "1" => Ok(true),
-            s => Err(format!("{what}: `{s}` is not 0 or 1")),
+            s => Err(RowError::NotFlag {
+                column: what.to_string(),
+                value: s.to_string(),
+            }),
         };
         let mut collision = None;
         for (j, kind) in CollisionKind::ALL.into_iter().enumerate() {
@@ -188,7 +198,7 @@ impl Row {
             "front" => Some(ContactSide::Front),
             "side" => Some(ContactSide::Side),
             "rear" => Some(ContactSide::Rear),
-            s => return Err(format!("collision_side: `{s}` is not front, side or rear")),
+            s => return Err(RowError::Side(s.to_string())),
         };
         let mut values = BTreeMap::new();
         for (j, m) in metrics.iter().enumerate() {
@@ -202,7 +212,7 @@ impl Row {
             for item in extra.split(';') {
                 let (k, v) = item
                     .split_once('=')
-                    .ok_or_else(|| format!("extra: `{item}` is not name=value"))?;
+                    .ok_or_else(|| RowError::Extra(item.to_string()))?;
                 values.insert(k.to_string(), parse::<f64>(v, k)?);
             }
         }
@@ -257,6 +267,47 @@ fn parse_rows(reader: impl Read, path: &Path, metrics: &[String]) -> Result<Vec<
         );
     }
     Ok(rows)
+}
+
+/// Why a line of `episodes.csv` is not a row of this experiment.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RowError {
+    /// The line has another number of cells than the header.
+    #[error("{found} cells, expected {expected}")]
+    Cells {
+        /// Cells on the line.
+        found: usize,
+        /// Cells the header has.
+        expected: usize,
+    },
+    /// The replay key does not parse.
+    #[error("{0}")]
+    Key(String),
+    /// The arm, seed or episode cells disagree with the key.
+    #[error("arm, seed and episode do not match the key {0}")]
+    KeyMismatch(String),
+    /// A yes/no column holds something else.
+    #[error("{column}: `{value}` is not 0 or 1")]
+    NotFlag {
+        /// The column.
+        column: String,
+        /// What it holds.
+        value: String,
+    },
+    /// `collision_side` holds something else.
+    #[error("collision_side: `{0}` is not front, side or rear")]
+    Side(String),
+    /// A numeric column holds something else.
+    #[error("{column}: `{value}` is not a valid value")]
+    Value {
+        /// The column.
+        column: String,
+        /// What it holds.
+        value: String,
+    },
+    /// An item of the `extra` column is not `name=value`.
+    #[error("extra: `{0}` is not name=value")]
+    Extra(String),
 }
 
 /// Appends rows to `episodes.csv`, each with one write to the operating system.
@@ -400,6 +451,41 @@ mod tests {
             cells.get(cells.len() - 1),
             Some("custom.thing=-0.0000000015")
         );
+    }
+
+    /// A damaged line names the column and what it holds.
+    #[test]
+    fn damaged_cells_name_their_column() {
+        let m = metric_cols();
+        let good = row(3).to_record(&m);
+        let with = |i: usize, v: &str| {
+            let mut cells = good.clone();
+            cells[i] = v.to_string();
+            Row::from_record(&csv::StringRecord::from(cells), &m).unwrap_err()
+        };
+        assert_eq!(
+            with(5, "yes"),
+            RowError::NotFlag {
+                column: "success".into(),
+                value: "yes".into()
+            }
+        );
+        assert_eq!(with(14, "top"), RowError::Side("top".into()));
+        assert_eq!(
+            with(7, "many"),
+            RowError::Value {
+                column: "steps".into(),
+                value: "many".into()
+            }
+        );
+        assert!(matches!(with(2, "99"), RowError::KeyMismatch(_)));
+        let last = good.len() - 1;
+        assert_eq!(with(last, "oops"), RowError::Extra("oops".into()));
+        let short = csv::StringRecord::from(good[..3].to_vec());
+        assert!(matches!(
+            Row::from_record(&short, &m),
+            Err(RowError::Cells { found: 3, .. })
+        ));
     }
 
     #[test]

@@ -39,7 +39,8 @@ pub use observation::{
 };
 pub use people::{PeopleConfig, PersonFlow, PersonRoute, Region, RouteMode, Waypoint};
 pub use safety::{
-    EvasionConfig, LidarCheckConfig, SafetyConfig, SafetyMode, SeparationConfig, SeparationTarget,
+    EvasionConfig, LidarCheckConfig, PinError, SafetyConfig, SafetyMode, SeparationConfig,
+    SeparationTarget, sha256_file,
 };
 pub use schema::*;
 pub use sections::{PluginSection, SectionAt};

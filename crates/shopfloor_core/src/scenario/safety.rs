@@ -3,7 +3,7 @@
 //! in `detector_digest`, and `Scenario::content_hash` then hashes that digest instead of the path,
 //! so the scenario's identity follows what the detector file holds, not how its path is spelled.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -322,25 +322,55 @@ impl Default for SafetyConfig {
 }
 
 /// SHA-256 of a file's bytes, as 64 hex digits.
-fn sha256_file(path: &Path) -> Result<String, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+pub fn sha256_file(path: &Path) -> Result<String, PinError> {
+    let bytes = std::fs::read(path).map_err(|source| PinError::Unreadable {
+        path: path.to_path_buf(),
+        source,
+    })?;
     Ok(hex::encode(Sha256::digest(&bytes)))
+}
+
+/// Why a file could not be pinned to its digest.
+#[derive(Debug, thiserror::Error)]
+pub enum PinError {
+    /// The file could not be read.
+    #[error("cannot read {}: {source}", path.display())]
+    Unreadable {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The file no longer hashes to the digest recorded for it.
+    #[error(
+        "the detector file {} now hashes to {found}, not {expected}: it changed since this \
+         scenario was recorded",
+        path.display()
+    )]
+    Changed {
+        /// The file.
+        path: PathBuf,
+        /// Its digest now.
+        found: String,
+        /// The digest recorded.
+        expected: String,
+    },
 }
 
 impl SafetyConfig {
     /// Makes `file` the detector (`mode` becomes `Detector(file)`, as given) and records its
     /// SHA-256 in `detector_digest`. When a digest was already recorded, the file must still
     /// hash to it: the error says the detector changed since the scenario was recorded.
-    pub fn pin_detector(&mut self, file: &Path) -> Result<(), String> {
+    pub fn pin_detector(&mut self, file: &Path) -> Result<(), PinError> {
         let digest = sha256_file(file)?;
         if let Some(expected) = &self.detector_digest
             && *expected != digest
         {
-            return Err(format!(
-                "the detector file {} now hashes to {digest}, not {expected}: it changed since \
-                 this scenario was recorded",
-                file.display()
-            ));
+            return Err(PinError::Changed {
+                path: file.to_path_buf(),
+                found: digest,
+                expected: expected.clone(),
+            });
         }
         self.mode = SafetyMode::Detector(file.display().to_string());
         self.detector_digest = Some(digest);
