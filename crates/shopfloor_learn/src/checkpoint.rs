@@ -21,7 +21,9 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use shopfloor_core::scenario::{ObservationSpec, Scenario};
 use shopfloor_core::{Env, ObservationLayout};
-use shopfloor_nn::tensor_file::{self, NamedTensor, TensorFile, TensorFileError, TensorFileMeta};
+use shopfloor_nn::tensor_file::{
+    self, ContentError, NamedTensor, TensorFile, TensorFileError, TensorFileMeta,
+};
 
 use crate::config::TrainConfig;
 use crate::net::{NetError, NetSpec};
@@ -357,7 +359,7 @@ pub fn resolve_policy(path: &Path) -> PathBuf {
 }
 
 /// Serialises a checkpoint to safetensors bytes (JSON embedded).
-pub fn to_bytes(meta: &CheckpointMeta, tensors: &[NamedTensor]) -> Result<Vec<u8>, String> {
+pub fn to_bytes(meta: &CheckpointMeta, tensors: &[NamedTensor]) -> Result<Vec<u8>, ContentError> {
     tensor_file::to_bytes(meta, tensors)
 }
 
@@ -376,7 +378,7 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
 }
 
 /// Parses safetensors bytes written by [`to_bytes`].
-pub fn from_bytes(bytes: &[u8]) -> Result<Checkpoint, String> {
+pub fn from_bytes(bytes: &[u8]) -> Result<Checkpoint, ContentError> {
     tensor_file::from_bytes(bytes)
 }
 
@@ -385,7 +387,10 @@ impl From<TensorFileError> for CheckpointError {
         match e {
             TensorFileError::Missing { path } => CheckpointError::Missing { path },
             TensorFileError::Io { path, source } => CheckpointError::Io { path, source },
-            TensorFileError::Corrupt { path, reason } => CheckpointError::Corrupt { path, reason },
+            TensorFileError::Corrupt { path, reason } => CheckpointError::Corrupt {
+                path,
+                reason: reason.to_string(),
+            },
         }
     }
 }

@@ -83,7 +83,7 @@ fn read_member(file: &Path) -> Result<(Vec<u8>, checkpoint::Checkpoint), Checkpo
     })?;
     let ck = checkpoint::from_bytes(&bytes).map_err(|reason| CheckpointError::Corrupt {
         path: file.to_path_buf(),
-        reason,
+        reason: reason.to_string(),
     })?;
     Ok((bytes, ck))
 }

@@ -83,8 +83,74 @@ pub enum TensorFileError {
         /// The file.
         path: PathBuf,
         /// What is wrong.
-        reason: String,
+        reason: ContentError,
     },
+}
+
+/// What is wrong with the bytes of a tensor file (or with what was to be written).
+#[derive(Debug, thiserror::Error)]
+pub enum ContentError {
+    /// The file is shorter or longer than its header says.
+    #[error(
+        "truncated or incomplete safetensors file ({len} bytes, fewer or more than its header \
+         describes): {source}"
+    )]
+    Truncated {
+        /// The file's length, bytes.
+        len: usize,
+        /// What safetensors found.
+        source: SafeTensorError,
+    },
+    /// The bytes are not a safetensors file.
+    #[error("not a safetensors file: {0}")]
+    NotSafetensors(SafeTensorError),
+    /// A safetensors file without shopfloor's metadata.
+    #[error("the safetensors header has no shopfloor metadata")]
+    NoMetadata,
+    /// The metadata is not JSON.
+    #[error("metadata JSON: {0}")]
+    MetadataJson(serde_json::Error),
+    /// A file of another kind (the message says which, where the kind knows it).
+    #[error("{0}")]
+    OtherFormat(String),
+    /// A `format_version` this build does not read.
+    #[error("format_version {found:?} is not supported (this build reads {supported})")]
+    Version {
+        /// The version in the file (none when absent).
+        found: Option<u64>,
+        /// The version this build reads.
+        supported: u32,
+    },
+    /// The metadata does not have this kind's fields.
+    #[error("metadata: {0}")]
+    Metadata(serde_json::Error),
+    /// The tensors cannot be read.
+    #[error("safetensors: {0}")]
+    Tensors(SafeTensorError),
+    /// A tensor that is not `f32`.
+    #[error("tensor `{name}` is {dtype}, expected F32")]
+    Dtype {
+        /// The tensor.
+        name: String,
+        /// Its type.
+        dtype: String,
+    },
+    /// A tensor holding NaN or an infinity (no writer stores one).
+    #[error("tensor `{name}` is corrupt: value {index} is {value}")]
+    NotFinite {
+        /// The tensor.
+        name: String,
+        /// The value's index.
+        index: usize,
+        /// The value.
+        value: f32,
+    },
+    /// The metadata could not be serialised.
+    #[error("metadata: {0}")]
+    Serialise(serde_json::Error),
+    /// The tensors could not be serialised.
+    #[error("safetensors: {0}")]
+    Write(SafeTensorError),
 }
 
 struct F32View<'a> {
@@ -117,14 +183,17 @@ pub fn sidecar(path: &Path) -> PathBuf {
 }
 
 /// Serialises tensors and metadata to safetensors bytes (the JSON embedded in the header).
-pub fn to_bytes<M: TensorFileMeta>(meta: &M, tensors: &[NamedTensor]) -> Result<Vec<u8>, String> {
-    let json = serde_json::to_string(meta).map_err(|e| e.to_string())?;
+pub fn to_bytes<M: TensorFileMeta>(
+    meta: &M,
+    tensors: &[NamedTensor],
+) -> Result<Vec<u8>, ContentError> {
+    let json = serde_json::to_string(meta).map_err(ContentError::Serialise)?;
     let views: Vec<(String, F32View)> = tensors
         .iter()
         .map(|(n, s, d)| (n.clone(), F32View { shape: s, data: d }))
         .collect();
     let info = HashMap::from([(METADATA_KEY.to_string(), json)]);
-    safetensors::serialize(views, Some(info)).map_err(|e| e.to_string())
+    safetensors::serialize(views, Some(info)).map_err(ContentError::Write)
 }
 
 /// Writes `path` (atomically) and then its sidecar.
@@ -145,7 +214,7 @@ pub fn write<M: TensorFileMeta>(
     let side = sidecar(path);
     let mut json = serde_json::to_string_pretty(meta).map_err(|e| TensorFileError::Corrupt {
         path: side.clone(),
-        reason: e.to_string(),
+        reason: ContentError::Serialise(e),
     })?;
     json.push('\n');
     shopfloor_core::io::write_atomic(&side, json.as_bytes()).map_err(io(&side))?;
@@ -176,24 +245,24 @@ pub fn read<M: TensorFileMeta>(path: &Path) -> Result<TensorFile<M>, TensorFileE
 
 /// Parses safetensors bytes written by [`to_bytes`]: the header, the format and version, the
 /// metadata, then the tensors (all f32).
-pub fn from_bytes<M: TensorFileMeta>(bytes: &[u8]) -> Result<TensorFile<M>, String> {
+pub fn from_bytes<M: TensorFileMeta>(bytes: &[u8]) -> Result<TensorFile<M>, ContentError> {
     let (_, header) =
         SafeTensors::read_metadata(bytes).map_err(|e| header_error(bytes.len(), e))?;
     let json = header
         .metadata()
         .as_ref()
         .and_then(|m| m.get(METADATA_KEY))
-        .ok_or("the safetensors header has no shopfloor metadata")?;
+        .ok_or(ContentError::NoMetadata)?;
     check_format::<M>(json)?;
-    let meta: M = serde_json::from_str(json).map_err(|e| format!("metadata: {e}"))?;
-    let st = SafeTensors::deserialize(bytes).map_err(|e| format!("safetensors: {e}"))?;
+    let meta: M = serde_json::from_str(json).map_err(ContentError::Metadata)?;
+    let st = SafeTensors::deserialize(bytes).map_err(ContentError::Tensors)?;
     let mut tensors = HashMap::new();
     for (name, view) in st.tensors() {
         if view.dtype() != Dtype::F32 {
-            return Err(format!(
-                "tensor `{name}` is {:?}, expected F32",
-                view.dtype()
-            ));
+            return Err(ContentError::Dtype {
+                name,
+                dtype: format!("{:?}", view.dtype()),
+            });
         }
         let data: Vec<f32> = view
             .data()
@@ -202,11 +271,12 @@ pub fn from_bytes<M: TensorFileMeta>(bytes: &[u8]) -> Result<TensorFile<M>, Stri
             .collect();
         // No writer stores NaN or infinite parameters; one is a corrupt file (or a diverged
         // run) that would make every output NaN without an error.
-        if let Some(k) = data.iter().position(|x| !x.is_finite()) {
-            return Err(format!(
-                "tensor `{name}` is corrupt: value {k} is {}",
-                data[k]
-            ));
+        if let Some(index) = data.iter().position(|x| !x.is_finite()) {
+            return Err(ContentError::NotFinite {
+                name,
+                index,
+                value: data[index],
+            });
         }
         tensors.insert(name, (view.shape().to_vec(), data));
     }
@@ -214,37 +284,36 @@ pub fn from_bytes<M: TensorFileMeta>(bytes: &[u8]) -> Result<TensorFile<M>, Stri
 }
 
 /// The metadata's `format` and `format_version` against `M`'s.
-fn check_format<M: TensorFileMeta>(json: &str) -> Result<(), String> {
+fn check_format<M: TensorFileMeta>(json: &str) -> Result<(), ContentError> {
     let probe: serde_json::Value =
-        serde_json::from_str(json).map_err(|e| format!("metadata JSON: {e}"))?;
+        serde_json::from_str(json).map_err(ContentError::MetadataJson)?;
     match probe.get("format").and_then(|f| f.as_str()) {
         Some(f) if f == M::FORMAT => {}
         found => {
-            return Err(found
-                .and_then(M::other_format)
-                .unwrap_or_else(|| format!("metadata `format` is not `{}`", M::FORMAT)));
+            return Err(ContentError::OtherFormat(
+                found
+                    .and_then(M::other_format)
+                    .unwrap_or_else(|| format!("metadata `format` is not `{}`", M::FORMAT)),
+            ));
         }
     }
     let version = probe.get("format_version").and_then(|v| v.as_u64());
     if version != Some(M::FORMAT_VERSION as u64) {
-        return Err(format!(
-            "format_version {version:?} is not supported (this build reads {})",
-            M::FORMAT_VERSION
-        ));
+        return Err(ContentError::Version {
+            found: version,
+            supported: M::FORMAT_VERSION,
+        });
     }
     Ok(())
 }
 
 /// A header that cannot be read: a file cut short, or not safetensors at all.
-fn header_error(len: usize, e: SafeTensorError) -> String {
+fn header_error(len: usize, e: SafeTensorError) -> ContentError {
     match e {
         SafeTensorError::HeaderTooSmall
         | SafeTensorError::InvalidHeaderLength
-        | SafeTensorError::MetadataIncompleteBuffer => format!(
-            "truncated or incomplete safetensors file ({len} bytes, fewer or more than its \
-             header describes): {e}"
-        ),
-        _ => format!("not a safetensors file: {e}"),
+        | SafeTensorError::MetadataIncompleteBuffer => ContentError::Truncated { len, source: e },
+        _ => ContentError::NotSafetensors(e),
     }
 }
 
@@ -323,7 +392,16 @@ mod tests {
     fn bad_files_are_clear_errors() {
         let (meta, tensors) = example();
         let bytes = to_bytes(&meta, &tensors).unwrap();
-        let err = |b: &[u8]| from_bytes::<ExampleMeta>(b).unwrap_err();
+        let kind = |b: &[u8]| from_bytes::<ExampleMeta>(b).unwrap_err();
+        let err = |b: &[u8]| kind(b).to_string();
+        assert!(matches!(
+            kind(&bytes[..5]),
+            ContentError::Truncated { len: 5, .. }
+        ));
+        assert!(matches!(
+            kind(b"not a tensor file at all"),
+            ContentError::NotSafetensors(_)
+        ));
         assert!(err(&bytes[..bytes.len() - 3]).contains("truncated"));
         assert!(err(&bytes[..5]).contains("truncated"));
         assert!(err(b"not a tensor file at all").contains("not a safetensors file"));
@@ -339,11 +417,19 @@ mod tests {
         newer.format_version = 2;
         let b = to_bytes(&newer, &tensors).unwrap();
         assert!(err(&b).contains("format_version Some(2) is not supported"));
+        assert!(matches!(
+            kind(&b),
+            ContentError::Version {
+                found: Some(2),
+                supported: 1
+            }
+        ));
 
         let mut nan = tensors.clone();
         nan[0].2[1] = f32::NAN;
         let b = to_bytes(&example().0, &nan).unwrap();
         assert_eq!(err(&b), "tensor `b.bias` is corrupt: value 1 is NaN");
+        assert!(matches!(kind(&b), ContentError::NotFinite { index: 1, .. }));
 
         let dir = tempfile::tempdir().unwrap();
         let missing = read::<ExampleMeta>(&dir.path().join("nope.safetensors"));

@@ -111,7 +111,10 @@ impl From<TensorFileError> for SafetyError {
         match e {
             TensorFileError::Missing { path } => SafetyError::MissingCheckpoint { path },
             TensorFileError::Io { path, source } => SafetyError::Io { path, source },
-            TensorFileError::Corrupt { path, reason } => SafetyError::Corrupt { path, reason },
+            TensorFileError::Corrupt { path, reason } => SafetyError::Corrupt {
+                path,
+                reason: reason.to_string(),
+            },
         }
     }
 }

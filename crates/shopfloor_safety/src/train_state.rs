@@ -143,7 +143,7 @@ pub(crate) fn write(
     let path = state_path(out);
     let bytes = tensor_file::to_bytes(&meta, &tensors).map_err(|reason| SafetyError::Corrupt {
         path: path.clone(),
-        reason,
+        reason: reason.to_string(),
     })?;
     shopfloor_core::io::write_atomic(&path, &bytes).map_err(SafetyError::io(&path))
 }

@@ -21,7 +21,8 @@ use crate::geometry::{Footprint, Vec2};
 /// are bit for bit `min(FloorMap::clearance, edge distance)` at the centres, as `f32`.
 ///
 /// Everything but the gates' posts is measured once per thread for a map and reused for the
-/// next world on the same map ([`super::fixed_layer`]); the result is the same either way.
+/// next world on the same map (see [`forget_fixed_layers`](super::forget_fixed_layers)); the
+/// result is the same either way.
 pub fn banded_clearance(
     map: &FloorMap,
     resolution: f64,
