@@ -19,7 +19,7 @@ mod truth;
 use bevy_ecs::prelude::*;
 
 pub use builtin::{BuiltinFieldsPlugin, VectorReadings};
-pub use field::{FieldElement, FieldSlot, ObservationField, ObservationFields};
+pub use field::{FieldElement, FieldSlot, ObservationField, ObservationFields, RegisteredTwice};
 pub(crate) use layout::finish_observation;
 pub use layout::{ObservationAssembly, ObservationLayout};
 pub use truth::TruthObservationPlugin;

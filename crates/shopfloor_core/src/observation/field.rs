@@ -135,16 +135,19 @@ impl ObservationFields {
     }
 
     /// Adds a field; a name can be registered once.
-    pub fn register(&mut self, field: ObservationField) -> Result<(), String> {
+    pub fn register(&mut self, field: ObservationField) -> Result<(), RegisteredTwice> {
         let name = field.name;
         if self.fields.insert(name, field).is_some() {
-            return Err(format!(
-                "observation field `{name}` is registered twice: one plugin provides each field"
-            ));
+            return Err(RegisteredTwice(name));
         }
         Ok(())
     }
 }
+
+/// An observation field registered by two plugins.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("observation field `{0}` is registered twice: one plugin provides each field")]
+pub struct RegisteredTwice(pub VectorField);
 
 impl SimBuilder {
     /// Registers an observation field, so a scenario may list it in `observation.vector`.
@@ -155,8 +158,8 @@ impl SimBuilder {
             .world_mut()
             .get_resource_or_init::<ObservationFields>()
             .register(field);
-        if let Err(message) = result {
-            self.fail(message);
+        if let Err(e) = result {
+            self.fail(e.to_string());
         }
         self
     }

@@ -34,8 +34,8 @@ pub use map::MapConfig;
 pub use metrics::MetricsConfig;
 pub use navigation::{NavigationConfig, ReplanConfig, RouteConfig, RoutePose};
 pub use observation::{
-    GATE_AHEAD_RANGE, GATE_FRAME_SCALE, GATE_WIDTH_SCALE, ObservationSpec, PoseSource, VectorField,
-    default_vector,
+    GATE_AHEAD_RANGE, GATE_FRAME_SCALE, GATE_WIDTH_SCALE, NotFieldName, ObservationSpec,
+    PoseSource, VectorField, default_vector,
 };
 pub use people::{PeopleConfig, PersonFlow, PersonRoute, Region, RouteMode, Waypoint};
 pub use safety::{

@@ -123,13 +123,11 @@ impl VectorField {
     }
 
     /// A field name read at run time; an error says why `name` is not an identifier.
-    pub fn parse(name: &str) -> Result<Self, String> {
+    pub fn parse(name: &str) -> Result<Self, NotFieldName> {
         if is_identifier(name) {
             Ok(Self(intern(name)))
         } else {
-            Err(format!(
-                "`{name}` is not a field name: use ASCII letters, digits and `_`, not starting with a digit"
-            ))
+            Err(NotFieldName(name.to_string()))
         }
     }
 
@@ -182,6 +180,11 @@ fn intern(name: &str) -> &'static str {
     names.insert(leaked);
     leaked
 }
+
+/// A name that cannot be an observation field's.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("`{0}` is not a field name: use ASCII letters, digits and `_`, not starting with a digit")]
+pub struct NotFieldName(pub String);
 
 impl fmt::Debug for VectorField {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {

@@ -55,10 +55,10 @@ pub enum OverrideError {
 }
 
 impl OverrideError {
-    pub(crate) fn path(path: &str, message: impl Into<String>) -> Self {
+    pub(crate) fn path(path: &str, message: impl std::fmt::Display) -> Self {
         OverrideError::Path {
             path: path.to_string(),
-            message: message.into(),
+            message: message.to_string(),
         }
     }
 }

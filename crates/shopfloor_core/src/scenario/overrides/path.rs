@@ -25,13 +25,96 @@ impl fmt::Display for Seg {
     }
 }
 
+/// Why an override path does not name a field of the scenario.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum PathError {
+    /// Two separators in a row, or one at an end.
+    #[error("empty field name")]
+    EmptyField,
+    /// Something in brackets, or after a list, that is not a number.
+    #[error("`{0}` is not a list index")]
+    NotIndex(String),
+    /// A part that is not a name of letters, digits and `_`.
+    #[error("`{0}` is not a field name (expected a path like `people.count` or `gates[1].colour`)")]
+    NotFieldName(String),
+    /// A `[` without its `]`.
+    #[error("unclosed `[` in `{0}`")]
+    Unclosed(String),
+    /// Text after an index's `]`.
+    #[error("unexpected `{rest}` after an index in `{part}`")]
+    AfterIndex {
+        /// What follows the index.
+        rest: String,
+        /// The part of the path.
+        part: String,
+    },
+    /// A section without the field (`at` is where: "the scenario" or a path in backticks).
+    #[error("{at} has no field `{name}` (fields: {})", fields.join(", "))]
+    NoField {
+        /// Where.
+        at: String,
+        /// The field asked for.
+        name: String,
+        /// The fields it has.
+        fields: Vec<String>,
+    },
+    /// A list shorter than the index.
+    #[error("{at} has {len} entries, so index {index} does not exist")]
+    NoEntry {
+        /// Where.
+        at: String,
+        /// Its entries.
+        len: usize,
+        /// The index asked for.
+        index: usize,
+    },
+    /// A field inside an optional section that is `None`.
+    #[error(
+        "{at} is None, so it has no field `{name}`: override `{walked}` as a whole, e.g. Some((..))"
+    )]
+    InsideNone {
+        /// Where.
+        at: String,
+        /// The field asked for.
+        name: String,
+        /// The path of the `None` section.
+        walked: String,
+    },
+    /// A field of a value that is not a section.
+    #[error("{at} is {what}, so it has no field `{name}`")]
+    NotSection {
+        /// Where.
+        at: String,
+        /// What it holds.
+        what: &'static str,
+        /// The field asked for.
+        name: String,
+    },
+    /// An index into a value that is not a list.
+    #[error("{at} is {what}, not a list, so `[{index}]` does not apply")]
+    NotList {
+        /// Where.
+        at: String,
+        /// What it holds.
+        what: &'static str,
+        /// The index asked for.
+        index: usize,
+    },
+    /// A path inside a plugin section (sections are set whole).
+    #[error(
+        "a plugin section is set as a whole: override `plugins.{0}` with the section, \
+         e.g. \"plugins.{0}\": (..) (from Python, the section's RON as a string)"
+    )]
+    InsidePluginSection(String),
+}
+
 /// Splits a path into segments: parts between `.` or `__`, a part of digits is a list index,
 /// and `[i]` after a name indexes it.
-pub fn parse_path(path: &str) -> Result<Vec<Seg>, String> {
+pub fn parse_path(path: &str) -> Result<Vec<Seg>, PathError> {
     let mut segs = Vec::new();
     for part in path.split('.').flat_map(|p| p.split("__")) {
         if part.is_empty() {
-            return Err("empty field name".into());
+            return Err(PathError::EmptyField);
         }
         let (name, mut rest) = match part.find('[') {
             Some(i) => (&part[..i], &part[i..]),
@@ -40,29 +123,30 @@ pub fn parse_path(path: &str) -> Result<Vec<Seg>, String> {
         if !name.is_empty() && name.chars().all(|c| c.is_ascii_digit()) && !segs.is_empty() {
             let index = name
                 .parse::<usize>()
-                .map_err(|_| format!("`{name}` is not a list index"))?;
+                .map_err(|_| PathError::NotIndex(name.to_string()))?;
             segs.push(Seg::Index(index));
         } else if name.is_empty()
             || name.chars().all(|c| c.is_ascii_digit())
             || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
         {
-            return Err(format!(
-                "`{part}` is not a field name (expected a path like `people.count` or `gates[1].colour`)"
-            ));
+            return Err(PathError::NotFieldName(part.to_string()));
         } else {
             segs.push(Seg::Field(name.to_string()));
         }
         while !rest.is_empty() {
             let close = rest
                 .find(']')
-                .ok_or_else(|| format!("unclosed `[` in `{part}`"))?;
+                .ok_or_else(|| PathError::Unclosed(part.to_string()))?;
             let index = rest[1..close]
                 .parse::<usize>()
-                .map_err(|_| format!("`{}` is not a list index", &rest[1..close]))?;
+                .map_err(|_| PathError::NotIndex(rest[1..close].to_string()))?;
             segs.push(Seg::Index(index));
             rest = &rest[close + 1..];
             if !rest.is_empty() && !rest.starts_with('[') {
-                return Err(format!("unexpected `{rest}` after an index in `{part}`"));
+                return Err(PathError::AfterIndex {
+                    rest: rest.to_string(),
+                    part: part.to_string(),
+                });
             }
         }
     }
@@ -82,7 +166,7 @@ pub fn describe(v: &Value) -> &'static str {
 }
 
 /// Checks that `segs` names an existing field of `root`.
-pub fn check_exists(root: &Value, segs: &[Seg]) -> Result<(), String> {
+pub fn check_exists(root: &Value, segs: &[Seg]) -> Result<(), PathError> {
     let mut here = root;
     let mut walked = String::new();
     for seg in segs {
@@ -95,38 +179,43 @@ pub fn check_exists(root: &Value, segs: &[Seg]) -> Result<(), String> {
             (Seg::Field(name), Value::Object(map)) => match map.get(name) {
                 Some(v) => v,
                 None => {
-                    let fields: Vec<&str> = map.keys().map(String::as_str).collect();
-                    return Err(format!(
-                        "{shown} has no field `{name}` (fields: {})",
-                        fields.join(", ")
-                    ));
+                    return Err(PathError::NoField {
+                        at: shown,
+                        name: name.clone(),
+                        fields: map.keys().cloned().collect(),
+                    });
                 }
             },
             (Seg::Index(i), Value::Array(items)) => match items.get(*i) {
                 Some(v) => v,
                 None => {
-                    return Err(format!(
-                        "{shown} has {} entries, so index {i} does not exist",
-                        items.len()
-                    ));
+                    return Err(PathError::NoEntry {
+                        at: shown,
+                        len: items.len(),
+                        index: *i,
+                    });
                 }
             },
             (Seg::Field(name), Value::Null) => {
-                return Err(format!(
-                    "{shown} is None, so it has no field `{name}`: override `{walked}` as a whole, e.g. Some((..))"
-                ));
+                return Err(PathError::InsideNone {
+                    at: shown,
+                    name: name.clone(),
+                    walked,
+                });
             }
             (Seg::Field(name), other) => {
-                return Err(format!(
-                    "{shown} is {}, so it has no field `{name}`",
-                    describe(other)
-                ));
+                return Err(PathError::NotSection {
+                    at: shown,
+                    what: describe(other),
+                    name: name.clone(),
+                });
             }
             (Seg::Index(i), other) => {
-                return Err(format!(
-                    "{shown} is {}, not a list, so `[{i}]` does not apply",
-                    describe(other)
-                ));
+                return Err(PathError::NotList {
+                    at: shown,
+                    what: describe(other),
+                    index: *i,
+                });
             }
         };
         match seg {
@@ -209,7 +298,7 @@ pub fn override_base(scenario: &Scenario) -> Value {
 /// Makes room for an override of a plugin section (`plugins.proximity`): it may name a section
 /// the scenario does not have yet, which the override adds. A path inside a section is refused:
 /// a section is RON text that only its plugin types, so it is set as a whole.
-pub fn open_plugin_section(root: &mut Value, segs: &[Seg]) -> Result<(), String> {
+pub fn open_plugin_section(root: &mut Value, segs: &[Seg]) -> Result<(), PathError> {
     let [Seg::Field(first), Seg::Field(name), rest @ ..] = segs else {
         return Ok(());
     };
@@ -217,10 +306,7 @@ pub fn open_plugin_section(root: &mut Value, segs: &[Seg]) -> Result<(), String>
         return Ok(());
     }
     if !rest.is_empty() {
-        return Err(format!(
-            "a plugin section is set as a whole: override `plugins.{name}` with the section, \
-             e.g. \"plugins.{name}\": (..) (from Python, the section's RON as a string)"
-        ));
+        return Err(PathError::InsidePluginSection(name.clone()));
     }
     if let Some(Value::Object(plugins)) = root.get_mut("plugins") {
         plugins
@@ -244,9 +330,17 @@ mod tests {
         for p in ["gates[1].colour", "gates.1.colour", "gates__1__colour"] {
             assert_eq!(parse_path(p).unwrap(), want, "{p}");
         }
-        assert_eq!(parse_path("timing.").unwrap_err(), "empty field name");
-        assert!(parse_path("1.x").unwrap_err().contains("not a field name"));
-        assert!(parse_path("a[x]").unwrap_err().contains("not a list index"));
+        assert_eq!(parse_path("timing.").unwrap_err(), PathError::EmptyField);
+        assert!(
+            parse_path("1.x")
+                .unwrap_err()
+                .to_string()
+                .contains("not a field name")
+        );
+        assert_eq!(
+            parse_path("a[x]").unwrap_err(),
+            PathError::NotIndex("x".into())
+        );
     }
 
     /// The rules' crowd settings, left out of the canonical RON while they hold their defaults,

@@ -62,11 +62,11 @@ pub fn apply_ron_overrides(
     let mut base = override_base(scenario);
     let mut root = BTreeMap::new();
     for (path, ron) in overrides {
-        let fail = |message: String| OverrideError::path(path, message);
-        let segs = parse_path(path).map_err(fail)?;
-        open_plugin_section(&mut base, &segs).map_err(fail)?;
-        check_exists(&base, &segs).map_err(fail)?;
-        insert(&mut root, &segs, path, ron).map_err(fail)?;
+        let fail = |message: &dyn std::fmt::Display| OverrideError::path(path, message);
+        let segs = parse_path(path).map_err(|e| fail(&e))?;
+        open_plugin_section(&mut base, &segs).map_err(|e| fail(&e))?;
+        check_exists(&base, &segs).map_err(|e| fail(&e))?;
+        insert(&mut root, &segs, path, ron).map_err(|e| fail(&e))?;
     }
     let root = Patch::Node(root);
     let mut patched = Scenario::deserialize(PatchDe {
